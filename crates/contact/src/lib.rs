@@ -1,0 +1,93 @@
+//! Contact physics of hertzchain.
+//!
+//! Two neighbours overlap by δ = r_i + r_{i+1} − (z_{i+1} − z_i). While
+//! δ > 0 they repel with the Hertz force
+//!
+//! ```text
+//! F = (5/2) a δ^{3/2} = k δ^{3/2},   V = a δ^{5/2} = (2/5) k δ^{5/2},
+//! a = (2/(5D)) √(R_i R_{i+1}/(R_i + R_{i+1})),   k = √R_eff / D,
+//! ```
+//!
+//! with D the pair constant of Eq. (2) and, for a rigid wall (infinite
+//! radius), R_eff = R_i. While a contact unloads (dδ/dt < 0) its force is
+//! (1 − ω) times the loading force (Eq. 5); for one isolated collision this
+//! gives the coefficient of restitution e = √(1 − ω) exactly.
+//!
+//! This crate knows nothing about time stepping: it turns overlaps and
+//! overlap rates into forces and energies, and it gives the closed forms of
+//! a binary Hertz collision that set time scales and serve as test oracles.
+//!
+//! # References
+//!
+//! Doney & Sen, Phys. Rev. E 72, 041304 (2005), Eqs. (1)–(5);
+//! L. D. Landau and E. M. Lifshitz, *Theory of Elasticity*, §9;
+//! K. L. Johnson, *Contact Mechanics*, ch. 11.
+
+mod binary;
+mod table;
+
+pub use binary::{BinaryCollision, CONTACT_TIME_FACTOR};
+pub use table::ContactTable;
+
+/// Hertz force F = k δ^{3/2} for δ > 0, else 0 (kN, with k in kN/mm^{3/2}, δ in mm).
+#[inline(always)]
+pub fn hertz_force(k: f64, delta_mm: f64) -> f64 {
+    if delta_mm > 0.0 {
+        k * delta_mm * delta_mm.sqrt()
+    } else {
+        0.0
+    }
+}
+
+/// Hertz potential V = (2/5) k δ^{5/2} for δ > 0, else 0 (J).
+#[inline(always)]
+pub fn hertz_potential(k: f64, delta_mm: f64) -> f64 {
+    if delta_mm > 0.0 {
+        0.4 * k * delta_mm * delta_mm * delta_mm.sqrt()
+    } else {
+        0.0
+    }
+}
+
+/// The contact force with the restitution law of Eq. (5): the Hertz force,
+/// times `keep` = 1 − ω while the contact unloads (`rate` = dδ/dt < 0).
+///
+/// This is the one place the loss branch is decided; every integrator calls it.
+#[inline(always)]
+pub fn contact_force(k: f64, keep: f64, delta_mm: f64, rate: f64) -> f64 {
+    let f = hertz_force(k, delta_mm);
+    if rate < 0.0 { keep * f } else { f }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn force_is_minus_gradient_of_potential() {
+        // F = dV/dδ, checked by central differences over several decades.
+        let k = 484.1;
+        for &d in &[1e-6, 1e-4, 1e-3, 0.01, 0.05] {
+            let h = d * 1e-5;
+            let dv = (hertz_potential(k, d + h) - hertz_potential(k, d - h)) / (2.0 * h);
+            let f = hertz_force(k, d);
+            assert!((dv - f).abs() <= 1e-8 * f, "δ = {d}: dV/dδ = {dv}, F = {f}");
+        }
+    }
+
+    #[test]
+    fn open_contacts_carry_nothing() {
+        assert_eq!(hertz_force(1.0, 0.0), 0.0);
+        assert_eq!(hertz_force(1.0, -1e-3), 0.0);
+        assert_eq!(hertz_potential(1.0, -1.0), 0.0);
+        assert_eq!(contact_force(1.0, 0.5, -1.0, -1.0), 0.0);
+    }
+
+    #[test]
+    fn unloading_branch_is_reduced() {
+        let f = hertz_force(2.0, 0.01);
+        assert_eq!(contact_force(2.0, 0.9, 0.01, 1.0), f);
+        assert_eq!(contact_force(2.0, 0.9, 0.01, 0.0), f);
+        assert_eq!(contact_force(2.0, 0.9, 0.01, -1.0), 0.9 * f);
+    }
+}

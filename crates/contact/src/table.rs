@@ -1,0 +1,189 @@
+use hertzchain_core::{Chain, ContactEnds, End, pair_d_coef};
+
+use crate::{BinaryCollision, contact_force, hertz_potential};
+
+/// Per-contact constants of a chain, computed once.
+///
+/// Contacts are numbered 0…N as in `hertzchain_core`; absent contacts (free
+/// ends) have `k = 0` and so carry no force. Displacement and velocity
+/// arrays passed to [`ContactTable::forces`] are *padded*: length N + 2, with
+/// the left wall at index 0, grain i (0-based) at index i + 1 and the right
+/// wall at index N + 1; walls never move, so their entries stay 0. Contact
+/// `c` joins padded bodies `c` and `c + 1`, and its overlap is
+/// δ_c = u_c − u_{c+1} − gap_c.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ContactTable {
+    /// Hertz stiffness k_c = √R_eff / D_c (F = k δ^{3/2}), kN/mm^{3/2}; 0 if absent.
+    pub k: Vec<f64>,
+    /// Loss factor 1 − ω applied while unloading (Eq. 5).
+    pub keep: Vec<f64>,
+    /// Initial gap, mm (δ = −gap at rest).
+    pub gap_mm: Vec<f64>,
+    /// Reduced mass of the two bodies (the grain's mass at a wall), mg; 0 if absent.
+    pub mu_mg: Vec<f64>,
+    /// Effective radius R_i R_j/(R_i + R_j) (R_i at a wall), mm; 0 if absent.
+    pub r_eff_mm: Vec<f64>,
+    /// Whether any contact loses energy (ω > 0).
+    pub lossy: bool,
+}
+
+impl ContactTable {
+    /// The contact constants of `chain`.
+    pub fn new(chain: &Chain) -> Self {
+        let slots = chain.contact_slots();
+        let (r, m, mat) = (chain.radius_mm(), chain.mass_mg(), chain.material());
+        let mut t = ContactTable {
+            k: vec![0.0; slots],
+            keep: vec![1.0 - chain.omega(); slots],
+            gap_mm: chain.gap_mm().to_vec(),
+            mu_mg: vec![0.0; slots],
+            r_eff_mm: vec![0.0; slots],
+            lossy: chain.omega() > 0.0,
+        };
+        let wall_material = |e: End| match e {
+            End::Wall { material } => Some(material),
+            End::Free => None,
+        };
+        for c in 0..slots {
+            let (r_eff, d, mu) = match chain.contact_ends(c) {
+                ContactEnds::Grains(i, j) => (
+                    r[i] * r[j] / (r[i] + r[j]),
+                    pair_d_coef(&mat[i], &mat[j]),
+                    m[i] * m[j] / (m[i] + m[j]),
+                ),
+                ContactEnds::LeftWall => {
+                    let w = wall_material(chain.left()).expect("left wall");
+                    (r[0], pair_d_coef(&mat[0], &w), m[0])
+                }
+                ContactEnds::RightWall => {
+                    let n = chain.len() - 1;
+                    let w = wall_material(chain.right()).expect("right wall");
+                    (r[n], pair_d_coef(&mat[n], &w), m[n])
+                }
+                ContactEnds::None => continue,
+            };
+            t.k[c] = r_eff.sqrt() / d;
+            t.mu_mg[c] = mu;
+            t.r_eff_mm[c] = r_eff;
+        }
+        t
+    }
+
+    /// Number of contact slots, N + 1.
+    pub fn len(&self) -> usize {
+        self.k.len()
+    }
+    /// Always false.
+    pub fn is_empty(&self) -> bool {
+        self.k.is_empty()
+    }
+
+    /// Overlap δ_c of contact `c` from padded displacements, mm.
+    #[inline(always)]
+    pub fn overlap_mm(&self, c: usize, u: &[f64]) -> f64 {
+        u[c] - u[c + 1] - self.gap_mm[c]
+    }
+
+    /// The binary collision contact `c` would make at relative speed `speed`.
+    /// Returns `None` for an absent contact.
+    pub fn binary(&self, c: usize, speed_mm_per_us: f64) -> Option<BinaryCollision> {
+        (self.k[c] > 0.0).then(|| BinaryCollision {
+            k: self.k[c],
+            mu_mg: self.mu_mg[c],
+            speed_mm_per_us,
+        })
+    }
+
+    /// Contact forces of the whole chain into `f` (length N + 1, kN) from
+    /// padded displacements `u` and padded velocities `v` (the velocities
+    /// only decide the loading/unloading branch and are not read when
+    /// `LOSSY` is false). `LOSSY = false` is exact only when ω = 0.
+    #[inline]
+    pub fn forces<const LOSSY: bool>(&self, u: &[f64], v: &[f64], f: &mut [f64]) {
+        let n = self.k.len();
+        let (k, keep, gap) = (&self.k[..n], &self.keep[..n], &self.gap_mm[..n]);
+        let (u0, u1) = (&u[..n], &u[1..n + 1]);
+        let f = &mut f[..n];
+        if LOSSY {
+            let (v0, v1) = (&v[..n], &v[1..n + 1]);
+            for c in 0..n {
+                let d = u0[c] - u1[c] - gap[c];
+                f[c] = contact_force(k[c], keep[c], d, v0[c] - v1[c]);
+            }
+        } else {
+            for c in 0..n {
+                let d = u0[c] - u1[c] - gap[c];
+                f[c] = if d > 0.0 { k[c] * d * d.sqrt() } else { 0.0 };
+            }
+        }
+    }
+
+    /// Stored elastic energy recoverable along each contact's current branch
+    /// (the loading potential V, times 1 − ω where the contact unloads), J.
+    pub fn potential_energy_j(&self, u: &[f64], v: &[f64]) -> f64 {
+        (0..self.k.len())
+            .map(|c| {
+                let e = hertz_potential(self.k[c], self.overlap_mm(c, u));
+                if v[c] - v[c + 1] < 0.0 {
+                    self.keep[c] * e
+                } else {
+                    e
+                }
+            })
+            .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hertzchain_core::{ChainSpec, Material};
+
+    #[test]
+    fn prefactors_match_eq1() {
+        let chain = ChainSpec::doney_sen_tapered(3, 0.1, 0.05).build().unwrap();
+        let t = ContactTable::new(&chain);
+        let d = Material::silicon_carbide().d_coef_mm2_per_kn;
+        let r = chain.radius_mm();
+        // Eq. (1): F = (5/2) a δ^{3/2}, a = (2/(5D)) √(R1 R2/(R1 + R2)).
+        let a12 = 2.0 / (5.0 * d) * (r[0] * r[1] / (r[0] + r[1])).sqrt();
+        assert!((t.k[1] - 2.5 * a12).abs() < 1e-9 * t.k[1]);
+        // Walls: R_eff = R_i.
+        assert!((t.k[0] - r[0].sqrt() / d).abs() < 1e-9 * t.k[0]);
+        assert!((t.k[3] - r[2].sqrt() / d).abs() < 1e-9 * t.k[3]);
+        assert!(t.keep.iter().all(|&x| (x - 0.95).abs() < 1e-15));
+    }
+
+    #[test]
+    fn mixed_materials_use_eq2() {
+        let mut spec = ChainSpec::doney_sen_tapered(2, 0.0, 0.0);
+        let steel = Material::from_moduli(7.8, 200.0, 0.3).unwrap();
+        spec.grain_materials = Some(vec![Material::silicon_carbide(), steel]);
+        spec.left = End::Free;
+        spec.right = End::Free;
+        let chain = spec.build().unwrap();
+        let t = ContactTable::new(&chain);
+        let d = 0.75 * ((1.0 - 0.3f64.powi(2)) / 200.0) + 0.5 * 0.003266;
+        assert!((t.k[1] - 2.5f64.sqrt() / d).abs() < 1e-9 * t.k[1]);
+        assert_eq!(t.k[0], 0.0);
+        assert_eq!(t.k[2], 0.0);
+    }
+
+    #[test]
+    fn forces_from_padded_arrays() {
+        let chain = ChainSpec::doney_sen_monodisperse(2, 0.2).build().unwrap();
+        let t = ContactTable::new(&chain);
+        let u = [0.0, 0.01, 0.0, 0.0];
+        let v = [0.0, -1.0, 0.0, 0.0];
+        let mut f = [0.0; 3];
+        t.forces::<true>(&u, &v, &mut f);
+        // Left wall–grain 1 is open (δ = −0.01) and unloads nothing; grain 1 –
+        // grain 2 overlaps 0.01 mm while δ decreases (v₁ − v₂ < 0).
+        assert_eq!(f[0], 0.0);
+        assert!((f[1] - 0.8 * t.k[1] * 0.01f64.powf(1.5)).abs() < 1e-12);
+        assert_eq!(f[2], 0.0);
+        let mut g = [0.0; 3];
+        t.forces::<false>(&u, &v, &mut g);
+        assert!((g[1] - t.k[1] * 0.01f64.powf(1.5)).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,321 @@
+use serde::{Deserialize, Serialize};
+
+use crate::{Chain, Error, Material, Result, units};
+
+/// The radii of a chain.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Shape {
+    /// Tapered chain: r₁ = `radius_mm`, r_{i+1} = (1 − q) r_i; the impulse
+    /// enters the largest grain. Allowed: grains ≥ 2, 0 ≤ q < 1.
+    Tapered {
+        /// Number of grains N.
+        grains: usize,
+        /// Tapering q (a fraction, 0.1 = 10 %).
+        taper: f64,
+        /// Radius of grain 1, mm.
+        radius_mm: f64,
+    },
+    /// Inverse tapered chain: r₁ = `radius_mm`, r_{i+1} = (1 + q) r_i; the
+    /// impulse enters the smallest grain (Doney & Sen, Fig. 9).
+    /// Allowed: grains ≥ 2, q ≥ 0 with every radius and mass finite.
+    Inverse {
+        /// Number of grains N.
+        grains: usize,
+        /// Tapering q (a fraction).
+        taper: f64,
+        /// Radius of grain 1 (the smallest), mm.
+        radius_mm: f64,
+    },
+    /// Equal grains of radius `radius_mm`.
+    Monodisperse {
+        /// Number of grains N.
+        grains: usize,
+        /// Radius of every grain, mm.
+        radius_mm: f64,
+    },
+    /// Any list of radii, grain 1 first. Allowed: at least one grain.
+    Explicit {
+        /// Radii, mm.
+        radii_mm: Vec<f64>,
+    },
+}
+
+/// What bounds the chain at one end.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum End {
+    /// A rigid wall: a sphere of infinite radius of the given material, so the
+    /// contact's effective radius is the grain's radius.
+    Wall {
+        /// Material of the wall (enters D of Eq. 2).
+        material: Material,
+    },
+    /// No contact: the end grain moves freely.
+    Free,
+}
+
+impl End {
+    /// A wall of silicon carbide, as in Doney & Sen (2005).
+    pub fn sic_wall() -> Self {
+        End::Wall {
+            material: Material::silicon_carbide(),
+        }
+    }
+    /// Whether this end is a wall.
+    pub fn is_wall(&self) -> bool {
+        matches!(self, End::Wall { .. })
+    }
+}
+
+/// The initial velocities.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Initial {
+    /// Grain 1 moves at `velocity_mm_per_us` into the chain (towards grain 2),
+    /// every other grain is at rest.
+    Struck {
+        /// Velocity v₀ of grain 1, mm/µs; finite.
+        velocity_mm_per_us: f64,
+    },
+    /// One velocity per grain, mm/µs, positive towards grain N.
+    Velocities {
+        /// Velocities, grain 1 first.
+        velocities_mm_per_us: Vec<f64>,
+    },
+}
+
+/// A complete description of a chain: grains, materials, ends, loss and
+/// initial condition. [`ChainSpec::build`] validates it into a [`Chain`].
+///
+/// Initially every pair of neighbours touches with zero overlap unless
+/// `gaps_mm` says otherwise (no precompression: a "sonic vacuum").
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChainSpec {
+    /// The radii.
+    pub shape: Shape,
+    /// Material of every grain unless `grain_materials` is given.
+    pub material: Material,
+    /// One material per grain (overrides `material`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grain_materials: Option<Vec<Material>>,
+    /// The end before grain 1.
+    pub left: End,
+    /// The end after grain N.
+    pub right: End,
+    /// Restitutive loss ω of Eq. (5) at every contact, walls included:
+    /// while a contact unloads its force is (1 − ω) times the loading force.
+    /// Allowed: 0 ≤ ω < 1.
+    pub omega: f64,
+    /// Initial velocities.
+    pub initial: Initial,
+    /// Initial gap at each contact that exists, in order from the left end
+    /// (wall contacts included), mm; default all zero. Must be ≥ 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gaps_mm: Option<Vec<f64>>,
+}
+
+impl ChainSpec {
+    fn paper(shape: Shape, omega: f64) -> Self {
+        ChainSpec {
+            shape,
+            material: Material::silicon_carbide(),
+            grain_materials: None,
+            left: End::sic_wall(),
+            right: End::sic_wall(),
+            omega,
+            initial: Initial::Struck {
+                velocity_mm_per_us: units::PAPER_VELOCITY_MM_PER_US,
+            },
+            gaps_mm: None,
+        }
+    }
+
+    /// The tapered SiC chain of Doney & Sen (2005) between two SiC walls:
+    /// R₁ = 5 mm, v₀ = 0.01 mm/µs into grain 1.
+    pub fn doney_sen_tapered(grains: usize, taper: f64, omega: f64) -> Self {
+        Self::paper(
+            Shape::Tapered {
+                grains,
+                taper,
+                radius_mm: units::PAPER_RADIUS_MM,
+            },
+            omega,
+        )
+    }
+
+    /// The inverse tapered SiC chain of Doney & Sen (2005), Fig. 9:
+    /// r₁ = 5 mm is the struck, smallest grain and r_{i+1} = (1 + q) r_i.
+    pub fn doney_sen_inverse(grains: usize, taper: f64, omega: f64) -> Self {
+        Self::paper(
+            Shape::Inverse {
+                grains,
+                taper,
+                radius_mm: units::PAPER_RADIUS_MM,
+            },
+            omega,
+        )
+    }
+
+    /// A monodisperse SiC chain (R = 5 mm) between SiC walls.
+    pub fn doney_sen_monodisperse(grains: usize, omega: f64) -> Self {
+        Self::paper(
+            Shape::Monodisperse {
+                grains,
+                radius_mm: units::PAPER_RADIUS_MM,
+            },
+            omega,
+        )
+    }
+
+    /// Number of grains the shape describes (before validation).
+    pub fn grains(&self) -> usize {
+        match &self.shape {
+            Shape::Tapered { grains, .. }
+            | Shape::Inverse { grains, .. }
+            | Shape::Monodisperse { grains, .. } => *grains,
+            Shape::Explicit { radii_mm } => radii_mm.len(),
+        }
+    }
+
+    /// The radii, mm, grain 1 first, validated.
+    pub fn radii_mm(&self) -> Result<Vec<f64>> {
+        let check_grains = |grains: usize| {
+            if grains < 2 {
+                Err(Error::TooFewGrains { grains, min: 2 })
+            } else {
+                Ok(())
+            }
+        };
+        let check_r1 = |r: f64| {
+            if r.is_finite() && r > 0.0 {
+                Ok(())
+            } else {
+                Err(Error::invalid(
+                    "radius_mm",
+                    r,
+                    "a radius must be finite and > 0 (mm)",
+                ))
+            }
+        };
+        let radii: Vec<f64> = match &self.shape {
+            Shape::Tapered {
+                grains,
+                taper,
+                radius_mm,
+            } => {
+                check_grains(*grains)?;
+                check_r1(*radius_mm)?;
+                if !(*taper >= 0.0 && *taper < 1.0) {
+                    return Err(Error::invalid(
+                        "taper",
+                        *taper,
+                        "a tapered chain needs 0 ≤ q < 1 (r_{i+1} = (1 − q) r_i)",
+                    ));
+                }
+                geometric(*radius_mm, 1.0 - taper, *grains)
+            }
+            Shape::Inverse {
+                grains,
+                taper,
+                radius_mm,
+            } => {
+                check_grains(*grains)?;
+                check_r1(*radius_mm)?;
+                if !(taper.is_finite() && *taper >= 0.0) {
+                    return Err(Error::invalid(
+                        "taper",
+                        *taper,
+                        "an inverse chain needs q ≥ 0 (r_{i+1} = (1 + q) r_i)",
+                    ));
+                }
+                geometric(*radius_mm, 1.0 + taper, *grains)
+            }
+            Shape::Monodisperse { grains, radius_mm } => {
+                check_grains(*grains)?;
+                check_r1(*radius_mm)?;
+                vec![*radius_mm; *grains]
+            }
+            Shape::Explicit { radii_mm } => {
+                if radii_mm.is_empty() {
+                    return Err(Error::TooFewGrains { grains: 0, min: 1 });
+                }
+                radii_mm.clone()
+            }
+        };
+        for (i, &r) in radii.iter().enumerate() {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(Error::invalid(
+                    format!("radius of grain {}", i + 1),
+                    r,
+                    "every radius must be finite and > 0 (mm); a strong taper over many \
+                     grains can underflow or overflow: use fewer grains or a smaller q",
+                ));
+            }
+        }
+        Ok(radii)
+    }
+
+    /// Validates the specification and builds the chain.
+    pub fn build(&self) -> Result<Chain> {
+        Chain::from_spec(self)
+    }
+}
+
+fn geometric(r1: f64, ratio: f64, n: usize) -> Vec<f64> {
+    // r_i = r1 ratio^(i-1), computed by powi so errors do not accumulate.
+    (0..n).map(|i| r1 * ratio.powi(i as i32)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn length_mm(spec: &ChainSpec) -> f64 {
+        spec.radii_mm().unwrap().iter().map(|r| 2.0 * r).sum()
+    }
+
+    #[test]
+    fn fig1_geometry() {
+        // Doney & Sen, Fig. 1: N = 10, q = 8 %, L = 70.7 mm.
+        let l = length_mm(&ChainSpec::doney_sen_tapered(10, 0.08, 0.0));
+        assert!((l - 70.7).abs() < 0.05, "L = {l}");
+    }
+
+    #[test]
+    fn fig4_radii() {
+        // Doney & Sen, Fig. 4: N = 15, q = 0.1, grains 11–15.
+        let r = ChainSpec::doney_sen_tapered(15, 0.1, 0.0)
+            .radii_mm()
+            .unwrap();
+        for (got, want) in r[10..].iter().zip([1.74, 1.57, 1.41, 1.27, 1.14]) {
+            assert!((got - want).abs() < 0.005, "{got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn inverse_grows() {
+        let r = ChainSpec::doney_sen_inverse(3, 0.1, 0.0)
+            .radii_mm()
+            .unwrap();
+        assert_eq!(r[0], 5.0);
+        assert!((r[2] - 5.0 * 1.21).abs() < 1e-12);
+    }
+
+    #[test]
+    fn rejects_bad_shapes() {
+        let cases = [
+            ChainSpec::doney_sen_tapered(1, 0.1, 0.0),
+            ChainSpec::doney_sen_tapered(10, 1.0, 0.0),
+            ChainSpec::doney_sen_tapered(10, -0.1, 0.0),
+            ChainSpec::doney_sen_tapered(10, f64::NAN, 0.0),
+            ChainSpec::doney_sen_inverse(10, -0.5, 0.0),
+            ChainSpec::doney_sen_inverse(2000, 1.0, 0.0),
+            ChainSpec::doney_sen_tapered(2000, 0.9, 0.0),
+        ];
+        for c in cases {
+            assert!(c.radii_mm().is_err() || c.build().is_err(), "{c:?}");
+        }
+    }
+}

@@ -1,0 +1,62 @@
+/// Why a run could not be made or was stopped.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// The step is not a finite positive number.
+    #[error("dt = {dt_us} µs is not allowed: the time step must be finite and > 0")]
+    InvalidStep {
+        /// The rejected step, µs.
+        dt_us: f64,
+    },
+    /// The step exceeds the stability limit estimated for this scene.
+    #[error(
+        "dt = {dt_us} µs exceeds the Verlet stability limit of this scene, ≈ {limit_us:.3e} µs \
+         (2/ω_max, with ω_max bounded from the stiffest Hertz contact the impact can reach); \
+         use dt ≤ {limit_us:.3e} µs, e.g. the default {safe_us:.3e} µs"
+    )]
+    AboveStabilityLimit {
+        /// The rejected step, µs.
+        dt_us: f64,
+        /// The estimated stability limit, µs.
+        limit_us: f64,
+        /// The default step for this scene, µs.
+        safe_us: f64,
+    },
+    /// The end time is not a finite non-negative number.
+    #[error("t_end = {t_end_us} µs is not allowed: the end time must be finite and ≥ 0")]
+    InvalidEndTime {
+        /// The rejected end time, µs.
+        t_end_us: f64,
+    },
+    /// The run would take more steps than can be counted sensibly.
+    #[error("t_end / dt = {steps:.3e} steps is too many (at most 1e12): raise dt or lower t_end")]
+    TooManySteps {
+        /// t_end / dt.
+        steps: f64,
+    },
+    /// Nothing moves, so there is no time scale and nothing to simulate.
+    #[error(
+        "no grain moves initially: give the struck grain a non-zero velocity \
+         (--velocity or velocity_mm_per_us)"
+    )]
+    NothingMoves,
+    /// The state became non-finite or gained energy: the step is too large.
+    #[error(
+        "the run became unstable at t = {t_us:.6} µs (step {step}): {what} at grain {grain}; \
+         the time step dt = {dt_us:e} µs is too large for this scene, try dt ≤ {suggest_us:.3e} µs"
+    )]
+    Unstable {
+        /// Time of detection, µs.
+        t_us: f64,
+        /// Step of detection.
+        step: u64,
+        /// Grain (numbered from 1) with the largest or non-finite kinetic energy.
+        grain: usize,
+        /// What was seen.
+        what: String,
+        /// The step in use, µs.
+        dt_us: f64,
+        /// A smaller step to try, µs.
+        suggest_us: f64,
+    },
+}

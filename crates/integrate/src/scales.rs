@@ -1,0 +1,138 @@
+use hertzchain_contact::ContactTable;
+use hertzchain_core::{Chain, ContactEnds};
+
+use crate::{Error, Result};
+
+/// Time scales of a scene, from the binary Hertz collisions it can produce.
+///
+/// No grain can carry more kinetic energy than the chain was given, so grain
+/// i never moves faster than v_i^max = √(2 E₀ / m_i). Each contact's binary
+/// collision at the relative speed v_a^max + v_b^max bounds how short
+/// (t_c) and how stiff (dF/dδ at δ_max) that contact can be. These bounds
+/// scale exactly like the dynamics (times as R · v^{−1/5}), so a step chosen
+/// from them makes results scale invariant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TimeScales {
+    /// Shortest binary Hertz contact time over all contacts, µs.
+    pub contact_time_min_us: f64,
+    /// Contact with the shortest contact time.
+    pub contact_min: usize,
+    /// Estimated Verlet stability limit 2/ω_max, µs, with ω_max² bounded by
+    /// Gershgorin's theorem on M⁻¹K at each contact's peak stiffness.
+    pub stability_limit_us: f64,
+}
+
+impl TimeScales {
+    /// Steps per shortest contact time used by the default Verlet step.
+    ///
+    /// Chosen from measurement: with dt = t_c,min / 400, T_N and F_N of the
+    /// paper's chains at ω = 0 are within 1e-6 relative of the converged
+    /// values (README, "Accuracy").
+    pub const STEPS_PER_CONTACT_TIME: f64 = 400.0;
+
+    /// The time scales of `chain`.
+    pub fn new(chain: &Chain, table: &ContactTable) -> Result<Self> {
+        let e0 = chain.initial_kinetic_energy_j();
+        if !(e0 > 0.0) {
+            return Err(Error::NothingMoves);
+        }
+        let vmax: Vec<f64> = chain
+            .mass_mg()
+            .iter()
+            .map(|m| (2.0 * e0 / m).sqrt())
+            .collect();
+        let n = chain.len();
+        let mut tc_min = f64::INFINITY;
+        let mut c_min = 0;
+        // Σ_c 2 s_c per grain (Gershgorin row sum of K for grain i).
+        let mut row = vec![0.0; n];
+        for c in 0..table.len() {
+            let (speed, bodies) = match chain.contact_ends(c) {
+                ContactEnds::Grains(i, j) => (vmax[i] + vmax[j], [Some(i), Some(j)]),
+                ContactEnds::LeftWall => (vmax[0], [Some(0), None]),
+                ContactEnds::RightWall => (vmax[n - 1], [Some(n - 1), None]),
+                ContactEnds::None => continue,
+            };
+            let b = table.binary(c, speed).expect("present contact");
+            let tc = b.contact_time_us();
+            if tc < tc_min {
+                tc_min = tc;
+                c_min = c;
+            }
+            let s = b.peak_stiffness_kn_per_mm();
+            for i in bodies.into_iter().flatten() {
+                row[i] += 2.0 * s;
+            }
+        }
+        let omega2_max = row
+            .iter()
+            .zip(chain.inv_mass())
+            .map(|(r, im)| r * im)
+            .fold(0.0, f64::max);
+        let stability_limit_us = if omega2_max > 0.0 {
+            2.0 / omega2_max.sqrt()
+        } else {
+            f64::INFINITY
+        };
+        if !tc_min.is_finite() {
+            // No contact at all: free grains; any step is exact.
+            tc_min = f64::INFINITY;
+        }
+        Ok(TimeScales {
+            contact_time_min_us: tc_min,
+            contact_min: c_min,
+            stability_limit_us,
+        })
+    }
+
+    /// The default Verlet step: t_c,min / [`Self::STEPS_PER_CONTACT_TIME`], µs.
+    pub fn default_dt_us(&self) -> f64 {
+        if self.contact_time_min_us.is_finite() {
+            self.contact_time_min_us / Self::STEPS_PER_CONTACT_TIME
+        } else {
+            1.0
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hertzchain_core::ChainSpec;
+
+    #[test]
+    fn limit_is_well_above_default_and_below_contact_time() {
+        for spec in [
+            ChainSpec::doney_sen_tapered(20, 0.1, 0.0),
+            ChainSpec::doney_sen_monodisperse(10, 0.0),
+            ChainSpec::doney_sen_inverse(10, 0.2, 0.05),
+        ] {
+            let chain = spec.build().unwrap();
+            let t = TimeScales::new(&chain, &ContactTable::new(&chain)).unwrap();
+            assert!(t.stability_limit_us < t.contact_time_min_us);
+            assert!(t.default_dt_us() < 0.05 * t.stability_limit_us, "{t:?}");
+        }
+    }
+
+    #[test]
+    fn time_scales_scale_as_r_v_minus_fifth() {
+        let s = |r: f64, v: f64| {
+            let mut spec = ChainSpec::doney_sen_tapered(12, 0.07, 0.0);
+            spec.shape = hertzchain_core::Shape::Tapered {
+                grains: 12,
+                taper: 0.07,
+                radius_mm: r,
+            };
+            spec.initial = hertzchain_core::Initial::Struck {
+                velocity_mm_per_us: v,
+            };
+            let chain = spec.build().unwrap();
+            TimeScales::new(&chain, &ContactTable::new(&chain)).unwrap()
+        };
+        let a = s(5.0, 0.01);
+        let b = s(10.0, 0.1);
+        let ratio = 2.0 * 10f64.powf(-0.2);
+        assert!((b.contact_time_min_us / a.contact_time_min_us - ratio).abs() < 1e-12);
+        assert!((b.stability_limit_us / a.stability_limit_us - ratio).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,234 @@
+use hertzchain_contact::ContactTable;
+use hertzchain_core::Chain;
+
+use crate::{Error, Flow, Observer, Result, RunStats, StepView, StopReason, TimeScales};
+
+/// Settings of a fixed-step velocity Verlet run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VerletSettings {
+    /// Time step, µs. Finite, > 0 and below the scene's stability limit
+    /// ([`TimeScales::stability_limit_us`]). Default: [`TimeScales::default_dt_us`].
+    pub dt_us: f64,
+    /// End time, µs; the run stops earlier if the observer says so.
+    pub t_end_us: f64,
+}
+
+/// Velocity Verlet (Allen & Tildesley, *Computer Simulation of Liquids*,
+/// §3.2) on the Hertz chain, fixed step:
+///
+/// ```text
+/// v ← v + (dt/2) a;  u ← u + dt v;  a ← F(u, v)/m;  v ← v + (dt/2) a
+/// ```
+///
+/// The loss branch of each contact (Eq. 5) is decided by the sign of dδ/dt
+/// at the half step, i.e. whether δ grew over the step. A plain step over the
+/// loading→unloading switch is first order in dt; at ω = 0 the method is
+/// second order and symplectic.
+///
+/// The state arrays are padded with one fixed wall entry at each end so the
+/// hot loop has no special cases; nothing is allocated per step.
+#[derive(Clone, Debug)]
+pub struct Verlet<'c> {
+    table: &'c ContactTable,
+    inv_mass: Vec<f64>,
+    mass_mg: Vec<f64>,
+    u: Vec<f64>,
+    v: Vec<f64>,
+    a: Vec<f64>,
+    f: Vec<f64>,
+    dt_us: f64,
+    step: u64,
+    e0_j: f64,
+    scales: TimeScales,
+}
+
+/// Steps between the cheap energy checks that catch instability.
+const CHECK_EVERY: u64 = 256;
+/// Kinetic energy may exceed the initial energy by this fraction before the
+/// run is stopped as unstable (physically it never exceeds it).
+const ENERGY_SLACK: f64 = 0.05;
+
+impl<'c> Verlet<'c> {
+    /// Prepares a run of `chain` with `table`; validates the step.
+    pub fn new(chain: &Chain, table: &'c ContactTable, dt_us: f64) -> Result<Self> {
+        if !(dt_us.is_finite() && dt_us > 0.0) {
+            return Err(Error::InvalidStep { dt_us });
+        }
+        let scales = TimeScales::new(chain, table)?;
+        if dt_us > scales.stability_limit_us {
+            return Err(Error::AboveStabilityLimit {
+                dt_us,
+                limit_us: scales.stability_limit_us,
+                safe_us: scales.default_dt_us(),
+            });
+        }
+        let n = chain.len();
+        let pad = |x: &[f64]| {
+            let mut p = Vec::with_capacity(n + 2);
+            p.push(0.0);
+            p.extend_from_slice(x);
+            p.push(0.0);
+            p
+        };
+        let mut s = Verlet {
+            table,
+            inv_mass: pad(chain.inv_mass()),
+            mass_mg: chain.mass_mg().to_vec(),
+            u: vec![0.0; n + 2],
+            v: pad(chain.velocity0()),
+            a: vec![0.0; n + 2],
+            f: vec![0.0; n + 1],
+            dt_us,
+            step: 0,
+            e0_j: chain.initial_kinetic_energy_j(),
+            scales,
+        };
+        s.update_forces();
+        Ok(s)
+    }
+
+    /// The scene's time scales.
+    pub fn scales(&self) -> &TimeScales {
+        &self.scales
+    }
+
+    /// Current time, µs.
+    pub fn t_us(&self) -> f64 {
+        self.step as f64 * self.dt_us
+    }
+
+    /// A view of the current state.
+    pub fn view(&self) -> StepView<'_> {
+        StepView::new(
+            self.t_us(),
+            self.step,
+            &self.u,
+            &self.v,
+            &self.a,
+            &self.f,
+            self.table,
+        )
+    }
+
+    fn update_forces(&mut self) {
+        if self.table.lossy {
+            self.table.forces::<true>(&self.u, &self.v, &mut self.f);
+        } else {
+            self.table.forces::<false>(&self.u, &self.v, &mut self.f);
+        }
+        let n = self.u.len() - 2;
+        for i in 1..=n {
+            self.a[i] = (self.f[i - 1] - self.f[i]) * self.inv_mass[i];
+        }
+    }
+
+    /// Runs until `t_end_us` or until `observer` stops it; the observer sees
+    /// t = 0 and every step.
+    pub fn run<O: Observer>(&mut self, t_end_us: f64, observer: &mut O) -> Result<RunStats> {
+        if !(t_end_us.is_finite() && t_end_us >= 0.0) {
+            return Err(Error::InvalidEndTime { t_end_us });
+        }
+        let steps_f = (t_end_us / self.dt_us).ceil();
+        if steps_f > 1e12 {
+            return Err(Error::TooManySteps { steps: steps_f });
+        }
+        let last = steps_f as u64;
+        if observer.observe(&self.view()) == Flow::Stop {
+            return Ok(self.stats(StopReason::ObserverDone));
+        }
+        if self.table.lossy {
+            self.run_loop::<true, O>(last, observer)
+        } else {
+            self.run_loop::<false, O>(last, observer)
+        }
+    }
+
+    fn run_loop<const LOSSY: bool, O: Observer>(
+        &mut self,
+        last: u64,
+        observer: &mut O,
+    ) -> Result<RunStats> {
+        let n = self.u.len() - 2;
+        let dt = self.dt_us;
+        let h = 0.5 * dt;
+        while self.step < last {
+            {
+                let (u, v, a) = (&mut self.u[1..=n], &mut self.v[1..=n], &self.a[1..=n]);
+                for i in 0..n {
+                    v[i] += h * a[i];
+                    u[i] += dt * v[i];
+                }
+            }
+            self.table.forces::<LOSSY>(&self.u, &self.v, &mut self.f);
+            {
+                let (v, a, im) = (
+                    &mut self.v[1..=n],
+                    &mut self.a[1..=n],
+                    &self.inv_mass[1..=n],
+                );
+                let (fl, fr) = (&self.f[0..n], &self.f[1..=n]);
+                for i in 0..n {
+                    a[i] = (fl[i] - fr[i]) * im[i];
+                    v[i] += h * a[i];
+                }
+            }
+            self.step += 1;
+            if self.step % CHECK_EVERY == 0 {
+                self.check()?;
+            }
+            if observer.observe(&self.view()) == Flow::Stop {
+                self.check()?;
+                return Ok(self.stats(StopReason::ObserverDone));
+            }
+        }
+        self.check()?;
+        Ok(self.stats(StopReason::TimeReached))
+    }
+
+    /// Stops the run if the state is non-finite or kinetic energy exceeds
+    /// the initial energy (which the physics never allows).
+    fn check(&self) -> Result<()> {
+        let mut ke = 0.0;
+        let mut worst = (0usize, 0.0f64);
+        for (i, (m, v)) in self.mass_mg.iter().zip(&self.v[1..]).enumerate() {
+            let e = 0.5 * m * v * v;
+            if !(e.is_finite() && self.u[i + 1].is_finite()) {
+                return Err(self.unstable(i, "a non-finite velocity or displacement".to_string()));
+            }
+            ke += e;
+            if e > worst.1 {
+                worst = (i, e);
+            }
+        }
+        if ke > self.e0_j * (1.0 + ENERGY_SLACK) {
+            return Err(self.unstable(
+                worst.0,
+                format!(
+                    "the kinetic energy {ke:.6e} J exceeds the initial energy {:.6e} J (fastest grain)",
+                    self.e0_j
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    fn unstable(&self, grain: usize, what: String) -> Error {
+        Error::Unstable {
+            t_us: self.t_us(),
+            step: self.step,
+            grain: grain + 1,
+            what,
+            dt_us: self.dt_us,
+            suggest_us: self.scales.default_dt_us().min(0.25 * self.dt_us),
+        }
+    }
+
+    fn stats(&self, reason: StopReason) -> RunStats {
+        RunStats {
+            steps: self.step,
+            stopped_at_us: self.t_us(),
+            dt_us: self.dt_us,
+            reason,
+        }
+    }
+}

@@ -1,0 +1,131 @@
+use hertzchain_contact::ContactTable;
+
+/// What an observer tells the integrator after each state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Flow {
+    /// Keep stepping.
+    Continue,
+    /// The observer has everything it needs.
+    Stop,
+}
+
+/// Something fed every accepted state of a run (t = 0 included).
+pub trait Observer {
+    /// Looks at one state; returning [`Flow::Stop`] ends the run.
+    fn observe(&mut self, view: &StepView<'_>) -> Flow;
+}
+
+/// A read-only view of the integrator's state at one time.
+///
+/// Grains are 0-based here (grain 1 of the paper is index 0); contacts are
+/// numbered 0…N as in `hertzchain_core`.
+#[derive(Clone, Copy, Debug)]
+pub struct StepView<'a> {
+    /// Time, µs.
+    pub t_us: f64,
+    /// Steps taken so far.
+    pub step: u64,
+    pub(crate) u: &'a [f64],
+    pub(crate) v: &'a [f64],
+    pub(crate) a: &'a [f64],
+    pub(crate) f: &'a [f64],
+    /// The contact table the run uses.
+    pub table: &'a ContactTable,
+}
+
+impl<'a> StepView<'a> {
+    /// Builds a view from padded arrays (length N + 2, walls at both ends)
+    /// and contact forces (length N + 1).
+    pub fn new(
+        t_us: f64,
+        step: u64,
+        u: &'a [f64],
+        v: &'a [f64],
+        a: &'a [f64],
+        f: &'a [f64],
+        table: &'a ContactTable,
+    ) -> Self {
+        StepView {
+            t_us,
+            step,
+            u,
+            v,
+            a,
+            f,
+            table,
+        }
+    }
+    /// Number of grains N.
+    #[inline]
+    pub fn grains(&self) -> usize {
+        self.u.len() - 2
+    }
+    /// Displacement of grain `i` from its initial position, mm.
+    #[inline]
+    pub fn displacement_mm(&self, i: usize) -> f64 {
+        self.u[i + 1]
+    }
+    /// Velocity of grain `i`, mm/µs.
+    #[inline]
+    pub fn velocity_mm_per_us(&self, i: usize) -> f64 {
+        self.v[i + 1]
+    }
+    /// Acceleration of grain `i`, mm/µs².
+    #[inline]
+    pub fn acceleration(&self, i: usize) -> f64 {
+        self.a[i + 1]
+    }
+    /// Force on contact `c` (repulsive, ≥ 0), kN.
+    #[inline]
+    pub fn contact_force_kn(&self, c: usize) -> f64 {
+        self.f[c]
+    }
+    /// Net force on grain `i`, positive towards grain N, kN.
+    #[inline]
+    pub fn net_force_kn(&self, i: usize) -> f64 {
+        self.f[i] - self.f[i + 1]
+    }
+    /// Overlap of contact `c`, mm (negative when open).
+    #[inline]
+    pub fn overlap_mm(&self, c: usize) -> f64 {
+        self.table.overlap_mm(c, self.u)
+    }
+    /// Rate dδ/dt of contact `c`, mm/µs.
+    #[inline]
+    pub fn overlap_rate(&self, c: usize) -> f64 {
+        self.v[c] - self.v[c + 1]
+    }
+    /// Padded displacements (walls at both ends).
+    pub fn padded_displacements(&self) -> &'a [f64] {
+        self.u
+    }
+    /// Padded velocities (walls at both ends).
+    pub fn padded_velocities(&self) -> &'a [f64] {
+        self.v
+    }
+    /// Kinetic energy Σ ½ m_i v_i², J.
+    pub fn kinetic_energy_j(&self, mass_mg: &[f64]) -> f64 {
+        mass_mg
+            .iter()
+            .zip(&self.v[1..])
+            .map(|(m, v)| 0.5 * m * v * v)
+            .sum()
+    }
+    /// Stored elastic energy along each contact's current branch, J.
+    pub fn potential_energy_j(&self) -> f64 {
+        self.table.potential_energy_j(self.u, self.v)
+    }
+}
+
+/// Observers compose: a pair is done when both are.
+impl<A: Observer, B: Observer> Observer for (A, B) {
+    fn observe(&mut self, view: &StepView<'_>) -> Flow {
+        let a = self.0.observe(view);
+        let b = self.1.observe(view);
+        if a == Flow::Stop && b == Flow::Stop {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
+    }
+}

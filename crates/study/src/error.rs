@@ -1,0 +1,51 @@
+use std::path::PathBuf;
+
+/// Why a study could not be run.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// The chain is invalid.
+    #[error(transparent)]
+    Chain(#[from] hertzchain_core::Error),
+    /// The integrator refused or stopped.
+    #[error(transparent)]
+    Integrate(#[from] hertzchain_integrate::Error),
+    /// A scene file could not be read or understood.
+    #[error("scene {path}: {message}")]
+    Scene {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, with line and column where known.
+        message: String,
+    },
+    /// An output file could not be written.
+    #[error("cannot write {path}: {message}")]
+    Output {
+        /// The file.
+        path: PathBuf,
+        /// The system's reason.
+        message: String,
+    },
+    /// A ratio was requested but nothing carries energy into the chain.
+    #[error(
+        "T_N and F_N are ratios to the input, but grain 1 is at rest (v0 = 0): \
+         give it a non-zero velocity"
+    )]
+    NoImpulse,
+    /// A ratio needs at least two grains.
+    #[error("T_N and F_N need at least 2 grains; this chain has {grains}")]
+    TooFewForRatios {
+        /// Grains in the chain.
+        grains: usize,
+    },
+    /// A setting is outside its allowed range.
+    #[error("{name} = {value} is not allowed: {allowed}")]
+    InvalidSetting {
+        /// Setting.
+        name: String,
+        /// Rejected value.
+        value: String,
+        /// What is allowed.
+        allowed: String,
+    },
+}

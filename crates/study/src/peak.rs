@@ -1,0 +1,243 @@
+//! Locating first peaks between samples.
+//!
+//! A signal y(t) is sampled with its derivative ẏ(t) at every step. Between
+//! two samples the cubic Hermite interpolant through (y, ẏ) at both ends is
+//! fourth-order accurate, so a peak is located at the root of the
+//! interpolant's derivative, never at "the largest sample".
+
+/// One sample of a signal: time (µs), value and time derivative.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample {
+    /// Time, µs.
+    pub t: f64,
+    /// Value.
+    pub y: f64,
+    /// Time derivative dy/dt.
+    pub dy: f64,
+}
+
+/// A located maximum.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Peak {
+    /// Time of the maximum, µs.
+    pub t_us: f64,
+    /// Value of the signal at the maximum.
+    pub value: f64,
+}
+
+/// The cubic Hermite interpolant between samples `a` and `b`.
+#[derive(Clone, Copy, Debug)]
+pub struct Hermite {
+    t0: f64,
+    h: f64,
+    c: [f64; 4],
+}
+
+impl Hermite {
+    /// The interpolant on [a.t, b.t].
+    pub fn new(a: Sample, b: Sample) -> Self {
+        let h = b.t - a.t;
+        let c2 = 3.0 * (b.y - a.y) - h * (2.0 * a.dy + b.dy);
+        let c3 = 2.0 * (a.y - b.y) + h * (a.dy + b.dy);
+        Hermite {
+            t0: a.t,
+            h,
+            c: [a.y, h * a.dy, c2, c3],
+        }
+    }
+    /// Value at s ∈ [0, 1] (t = t0 + s h).
+    pub fn value(&self, s: f64) -> f64 {
+        let c = &self.c;
+        c[0] + s * (c[1] + s * (c[2] + s * c[3]))
+    }
+    /// d/ds of the interpolant.
+    pub fn slope(&self, s: f64) -> f64 {
+        let c = &self.c;
+        c[1] + s * (2.0 * c[2] + s * 3.0 * c[3])
+    }
+    /// Time at s.
+    pub fn time(&self, s: f64) -> f64 {
+        self.t0 + s * self.h
+    }
+    /// The first s in [0, 1] where the slope falls from > 0 to ≤ 0, given
+    /// slope(0) > 0 ≥ slope(1).
+    pub fn first_maximum(&self) -> f64 {
+        let (a, b, c) = (3.0 * self.c[3], 2.0 * self.c[2], self.c[1]);
+        let scale = a.abs() + b.abs() + c.abs();
+        let mut best = None;
+        if a.abs() <= 1e-12 * scale {
+            if b != 0.0 {
+                best = Some(-c / b);
+            }
+        } else {
+            let disc = b * b - 4.0 * a * c;
+            if disc >= 0.0 {
+                let q = -0.5 * (b + b.signum() * disc.sqrt());
+                let r1 = q / a;
+                let r2 = if q != 0.0 { c / q } else { r1 };
+                for r in [r1, r2] {
+                    if (-1e-12..=1.0 + 1e-12).contains(&r) && best.is_none_or(|x: f64| r < x) {
+                        best = Some(r);
+                    }
+                }
+            }
+        }
+        match best {
+            Some(s) if (-1e-12..=1.0 + 1e-12).contains(&s) => s.clamp(0.0, 1.0),
+            _ => self.bisect(),
+        }
+    }
+    fn bisect(&self) -> f64 {
+        let (mut lo, mut hi) = (0.0, 1.0);
+        for _ in 0..80 {
+            let mid = 0.5 * (lo + hi);
+            if self.slope(mid) > 0.0 {
+                lo = mid
+            } else {
+                hi = mid
+            }
+        }
+        0.5 * (lo + hi)
+    }
+}
+
+/// Finds the first local maximum of a sampled signal whose value reaches
+/// `threshold` (smaller maxima are numerical noise ahead of the pulse).
+#[derive(Clone, Debug)]
+pub struct FirstMax {
+    threshold: f64,
+    prev: Option<Sample>,
+    found: Option<Peak>,
+}
+
+impl FirstMax {
+    /// A finder that ignores maxima below `threshold`.
+    pub fn new(threshold: f64) -> Self {
+        FirstMax {
+            threshold,
+            prev: None,
+            found: None,
+        }
+    }
+    /// The peak, once found.
+    pub fn peak(&self) -> Option<Peak> {
+        self.found
+    }
+    /// Whether the peak has been found.
+    pub fn done(&self) -> bool {
+        self.found.is_some()
+    }
+    /// Feeds one sample; returns the peak when it is found by this sample.
+    pub fn push(&mut self, s: Sample) -> Option<Peak> {
+        if self.found.is_some() {
+            return None;
+        }
+        if let Some(p) = self.prev
+            && p.dy > 0.0
+            && s.dy <= 0.0
+        {
+            let h = Hermite::new(p, s);
+            let x = h.first_maximum();
+            let value = h.value(x).max(p.y).max(s.y);
+            if value >= self.threshold {
+                // The interpolant's maximum cannot lie below either sample.
+                let peak = Peak {
+                    t_us: h.time(x),
+                    value,
+                };
+                self.found = Some(peak);
+                self.prev = Some(s);
+                return Some(peak);
+            }
+        }
+        self.prev = Some(s);
+        None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn check(
+        f: impl Fn(f64) -> (f64, f64),
+        dt: f64,
+        t_peak: f64,
+        y_peak: f64,
+        tol_t: f64,
+        tol_y: f64,
+    ) {
+        let mut m = FirstMax::new(1e-12);
+        let mut t = 0.0;
+        let p = loop {
+            let (y, dy) = f(t);
+            if let Some(p) = m.push(Sample { t, y, dy }) {
+                break p;
+            }
+            t += dt;
+            assert!(t < 100.0, "no peak");
+        };
+        assert!(
+            (p.t_us - t_peak).abs() < tol_t,
+            "t {} vs {}",
+            p.t_us,
+            t_peak
+        );
+        assert!(
+            (p.value - y_peak).abs() < tol_y,
+            "y {} vs {}",
+            p.value,
+            y_peak
+        );
+    }
+
+    #[test]
+    fn locates_peaks_between_samples() {
+        // sin peaks at π/2 with value 1; a step of 0.1 puts no sample there.
+        check(
+            |t| (t.sin(), t.cos()),
+            0.05,
+            std::f64::consts::FRAC_PI_2,
+            1.0,
+            1e-5,
+            1e-7,
+        );
+        // A cubic is reproduced exactly: y = 3t² − t³ peaks at t = 2, y = 4.
+        check(
+            |t| (3.0 * t * t - t.powi(3), 6.0 * t - 3.0 * t * t),
+            0.37,
+            2.0,
+            4.0,
+            1e-12,
+            1e-12,
+        );
+        // The first of several peaks: sin(3t) peaks first at π/6.
+        check(
+            |t| ((3.0 * t).sin(), 3.0 * (3.0 * t).cos()),
+            0.05,
+            std::f64::consts::PI / 6.0,
+            1.0,
+            1e-5,
+            2e-6,
+        );
+    }
+
+    #[test]
+    fn ignores_noise_below_threshold() {
+        // A tiny bump (1e-15) before the real peak at t = 5.
+        let f = |t: f64| {
+            let bump = 1e-15 * (-(t - 1.0) * (t - 1.0)).exp();
+            let dbump = -2.0 * (t - 1.0) * bump;
+            let main = (-(t - 5.0) * (t - 5.0)).exp();
+            (bump + main, dbump - 2.0 * (t - 5.0) * main)
+        };
+        let mut m = FirstMax::new(1e-9);
+        let mut t = 0.0;
+        while !m.done() {
+            let (y, dy) = f(t);
+            m.push(Sample { t, y, dy });
+            t += 0.01;
+        }
+        assert!((m.peak().unwrap().t_us - 5.0).abs() < 1e-6);
+    }
+}

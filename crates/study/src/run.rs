@@ -1,0 +1,210 @@
+use std::path::PathBuf;
+
+use hertzchain_contact::ContactTable;
+use hertzchain_core::{ChainSpec, units};
+use hertzchain_integrate::{Flow, Observer, StepView, StopReason, TimeScales, Verlet};
+use serde::{Deserialize, Serialize};
+
+use crate::{EnergyProbe, RatioProbe, Result, SeriesRecorder};
+
+/// When a run stops.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Until {
+    /// At the first peaks when only ratios are requested; at `t_end` when a
+    /// time series is requested.
+    #[default]
+    Auto,
+    /// As soon as T_out, F_in and F_out are known.
+    FirstPeaks,
+    /// At `t_end`.
+    TEnd,
+}
+
+/// A time series to write.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SeriesSpec {
+    /// CSV file to write.
+    pub path: PathBuf,
+    /// Write every K-th step (K ≥ 1).
+    pub every: u64,
+    /// Grains to record, numbered from 1.
+    pub grains: Vec<usize>,
+}
+
+/// How to run a scene and what to measure.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunConfig {
+    /// Verlet step, µs; default [`TimeScales::default_dt_us`]
+    /// (the shortest binary Hertz contact time / 400).
+    pub dt_us: Option<f64>,
+    /// End time, µs; default 1000 µs (the paper's 1 ms).
+    pub t_end_us: f64,
+    /// When to stop.
+    pub until: Until,
+    /// Measure T_N and F_N.
+    pub ratios: bool,
+    /// Keep energy bookkeeping.
+    pub energy: bool,
+    /// Write a time series.
+    pub series: Option<SeriesSpec>,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        RunConfig {
+            dt_us: None,
+            t_end_us: units::PAPER_T_END_US,
+            until: Until::Auto,
+            ratios: true,
+            energy: false,
+            series: None,
+        }
+    }
+}
+
+/// Energies at the start and end of a run.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EnergyReport {
+    /// Total energy at t = 0, J.
+    pub energy_initial_j: f64,
+    /// Kinetic plus stored energy at the end, J.
+    pub energy_final_j: f64,
+    /// Energy given up to restitutive loss, J (E₀ − E_final).
+    pub dissipated_j: f64,
+    /// Largest |E(t) − E₀| over the run, J (the integrator's error at ω = 0).
+    pub energy_max_deviation_j: f64,
+}
+
+/// The result of one run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunOutcome {
+    /// T_N = T_out / T_in.
+    pub t_n: Option<f64>,
+    /// F_N = F_out / F_in.
+    pub f_n: Option<f64>,
+    /// Input kinetic energy, J.
+    pub t_in_j: f64,
+    /// First peak of the last grain's kinetic energy, J.
+    pub t_out_j: Option<f64>,
+    /// Time of that peak, µs.
+    pub t_out_time_us: Option<f64>,
+    /// First peak of the contact force between grains 1 and 2, kN.
+    pub f_in_kn: Option<f64>,
+    /// First peak of the contact force between grains N−1 and N, kN.
+    pub f_out_kn: Option<f64>,
+    /// Time of F_in, µs.
+    pub f_in_time_us: Option<f64>,
+    /// Time of F_out, µs.
+    pub f_out_time_us: Option<f64>,
+    /// Step, µs.
+    pub dt_us: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// Integrator name.
+    pub integrator: String,
+    /// Time of the last state, µs.
+    pub stopped_at_us: f64,
+    /// "first-peaks" or "t-end".
+    pub stop_reason: String,
+    /// Number of grains.
+    pub grains: usize,
+    /// Energy bookkeeping, when requested.
+    #[serde(flatten, default, skip_serializing_if = "Option::is_none")]
+    pub energy: Option<EnergyReport>,
+}
+
+struct Probes {
+    ratios: Option<RatioProbe>,
+    energy: Option<EnergyProbe>,
+    series: Option<SeriesRecorder>,
+    stop_when_known: bool,
+}
+
+impl Observer for Probes {
+    fn observe(&mut self, s: &StepView<'_>) -> Flow {
+        if let Some(r) = &mut self.ratios {
+            r.observe(s);
+        }
+        if let Some(e) = &mut self.energy {
+            e.observe(s);
+        }
+        if let Some(w) = &mut self.series {
+            w.observe(s);
+        }
+        let known = self.ratios.as_ref().is_none_or(|r| r.done());
+        if self.stop_when_known && known {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
+    }
+}
+
+/// Runs one scene with velocity Verlet and measures what `cfg` asks for.
+pub fn run(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
+    let chain = spec.build()?;
+    let table = ContactTable::new(&chain);
+    let dt_us = match cfg.dt_us {
+        Some(dt) => dt,
+        None => TimeScales::new(&chain, &table)?.default_dt_us(),
+    };
+    let mut stepper = Verlet::new(&chain, &table, dt_us)?;
+    let ratios = if cfg.ratios {
+        Some(RatioProbe::new(&chain, &table)?)
+    } else {
+        None
+    };
+    let series = match &cfg.series {
+        Some(s) => Some(SeriesRecorder::create(
+            &s.path, s.every, &s.grains, &chain, cfg.energy,
+        )?),
+        None => None,
+    };
+    let stop_when_known = match cfg.until {
+        Until::Auto => series.is_none() && ratios.is_some(),
+        Until::FirstPeaks => true,
+        Until::TEnd => false,
+    };
+    let mut probes = Probes {
+        ratios,
+        energy: cfg.energy.then(|| EnergyProbe::new(&chain)),
+        series,
+        stop_when_known,
+    };
+    let stats = stepper.run(cfg.t_end_us, &mut probes)?;
+    if let Some(w) = probes.series.take() {
+        w.finish()?;
+    }
+    let r = probes.ratios.as_ref();
+    let t_out = r.and_then(|r| r.t_out());
+    let f_in = r.and_then(|r| r.f_in());
+    let f_out = r.and_then(|r| r.f_out());
+    Ok(RunOutcome {
+        t_n: r.and_then(|r| r.t_n()),
+        f_n: r.and_then(|r| r.f_n()),
+        t_in_j: chain.initial_kinetic_energy_j(),
+        t_out_j: t_out.map(|p| p.value),
+        t_out_time_us: t_out.map(|p| p.t_us),
+        f_in_kn: f_in.map(|p| p.value),
+        f_out_kn: f_out.map(|p| p.value),
+        f_in_time_us: f_in.map(|p| p.t_us),
+        f_out_time_us: f_out.map(|p| p.t_us),
+        dt_us: stats.dt_us,
+        steps: stats.steps,
+        integrator: "verlet".to_string(),
+        stopped_at_us: stats.stopped_at_us,
+        stop_reason: match stats.reason {
+            StopReason::ObserverDone => "first-peaks",
+            _ => "t-end",
+        }
+        .to_string(),
+        grains: chain.len(),
+        energy: probes.energy.map(|e| EnergyReport {
+            energy_initial_j: e.initial_j,
+            energy_final_j: e.current_j,
+            dissipated_j: e.initial_j - e.current_j,
+            energy_max_deviation_j: e.max_deviation_j,
+        }),
+    })
+}

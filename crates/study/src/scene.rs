@@ -1,0 +1,385 @@
+//! Scene files (TOML): everything a chain and a run can be told.
+//!
+//! ```toml
+//! omega = 0.05                    # restitutive loss ω (Eq. 5), default 0
+//!
+//! [chain]                         # kind = tapered | inverse | monodisperse | explicit
+//! kind = "tapered"
+//! grains = 20
+//! taper = 0.1
+//! radius_mm = 5.0                 # grain 1, default 5 mm
+//!
+//! [material]                      # grain material, default SiC
+//! density_mg_per_mm3 = 3.2
+//! d_coef_mm2_per_kn = 0.003266    # or youngs_modulus_gpa + poisson_ratio
+//!
+//! [materials.steel]               # named materials for explicit chains and walls
+//! density_mg_per_mm3 = 7.8
+//! youngs_modulus_gpa = 200.0
+//! poisson_ratio = 0.3
+//!
+//! [left]                          # kind = wall | free; default a wall of the grain material
+//! kind = "wall"
+//! material = "steel"
+//!
+//! [right]
+//! kind = "free"
+//!
+//! [impulse]                       # velocity_mm_per_us (grain 1) or velocities_mm_per_us (all)
+//! velocity_mm_per_us = 0.01
+//!
+//! [run]
+//! dt_us = 0.001
+//! t_end_us = 1000.0
+//! until = "first-peaks"           # auto | first-peaks | t-end
+//! ```
+//!
+//! An explicit chain lists `radii_mm`, optionally `materials` (names, one per
+//! grain; "sic" is predefined) and `gaps_mm` (one per contact that exists,
+//! wall contacts included, from the left). Unknown keys are errors.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use hertzchain_core::{ChainSpec, End, Initial, Material, Shape, units};
+use serde::Deserialize;
+
+use crate::{Error, Result, Until};
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SceneFile {
+    #[serde(default)]
+    omega: f64,
+    chain: ChainDef,
+    material: Option<MaterialDef>,
+    #[serde(default)]
+    materials: BTreeMap<String, MaterialDef>,
+    left: Option<EndDef>,
+    right: Option<EndDef>,
+    impulse: Option<ImpulseDef>,
+    run: Option<RunDef>,
+}
+
+fn paper_radius() -> f64 {
+    units::PAPER_RADIUS_MM
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+enum ChainDef {
+    Tapered {
+        grains: usize,
+        taper: f64,
+        #[serde(default = "paper_radius")]
+        radius_mm: f64,
+    },
+    Inverse {
+        grains: usize,
+        taper: f64,
+        #[serde(default = "paper_radius")]
+        radius_mm: f64,
+    },
+    Monodisperse {
+        grains: usize,
+        #[serde(default = "paper_radius")]
+        radius_mm: f64,
+    },
+    Explicit {
+        radii_mm: Vec<f64>,
+        materials: Option<Vec<String>>,
+        gaps_mm: Option<Vec<f64>>,
+    },
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MaterialDef {
+    density_mg_per_mm3: f64,
+    d_coef_mm2_per_kn: Option<f64>,
+    youngs_modulus_gpa: Option<f64>,
+    poisson_ratio: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+enum EndKind {
+    Wall,
+    Free,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct EndDef {
+    kind: EndKind,
+    material: Option<String>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ImpulseDef {
+    velocity_mm_per_us: Option<f64>,
+    velocities_mm_per_us: Option<Vec<f64>>,
+}
+
+/// Run settings a scene file may carry; command-line flags override them.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunDef {
+    /// Verlet step, µs.
+    pub dt_us: Option<f64>,
+    /// End time, µs.
+    pub t_end_us: Option<f64>,
+    /// When to stop.
+    pub until: Option<Until>,
+}
+
+/// A parsed scene: the chain and the run settings it names.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scene {
+    /// The chain.
+    pub chain: ChainSpec,
+    /// Run settings from the file's `[run]` table.
+    pub run: RunDef,
+}
+
+impl Scene {
+    /// Reads and parses a scene file.
+    pub fn load(path: &Path) -> Result<Scene> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::Scene {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        Scene::parse(&text).map_err(|message| Error::Scene {
+            path: path.to_path_buf(),
+            message,
+        })
+    }
+
+    /// Parses scene text; the error names the key, line and column.
+    pub fn parse(text: &str) -> std::result::Result<Scene, String> {
+        let file: SceneFile =
+            toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())?;
+        file.resolve()
+    }
+}
+
+impl MaterialDef {
+    fn resolve(&self, name: &str) -> std::result::Result<Material, String> {
+        let m = match (
+            self.d_coef_mm2_per_kn,
+            self.youngs_modulus_gpa,
+            self.poisson_ratio,
+        ) {
+            (Some(d), None, None) => Material::new(self.density_mg_per_mm3, d),
+            (None, Some(e), Some(s)) => Material::from_moduli(self.density_mg_per_mm3, e, s),
+            _ => {
+                return Err(format!(
+                    "material `{name}`: give either d_coef_mm2_per_kn, or youngs_modulus_gpa \
+                     together with poisson_ratio (not both, not neither)"
+                ));
+            }
+        };
+        m.map_err(|e| format!("material `{name}`: {e}"))
+    }
+}
+
+impl SceneFile {
+    fn resolve(self) -> std::result::Result<Scene, String> {
+        let material = match &self.material {
+            Some(m) => m.resolve("material")?,
+            None => Material::silicon_carbide(),
+        };
+        let mut named = BTreeMap::new();
+        named.insert("sic".to_string(), Material::silicon_carbide());
+        for (name, def) in &self.materials {
+            named.insert(name.clone(), def.resolve(name)?);
+        }
+        let lookup = |name: &str| {
+            named.get(name).copied().ok_or_else(|| {
+                format!(
+                    "unknown material `{name}`: define it under [materials.{name}] (known: {})",
+                    named.keys().cloned().collect::<Vec<_>>().join(", ")
+                )
+            })
+        };
+        let mut grain_materials = None;
+        let mut gaps = None;
+        let shape = match self.chain {
+            ChainDef::Tapered {
+                grains,
+                taper,
+                radius_mm,
+            } => Shape::Tapered {
+                grains,
+                taper,
+                radius_mm,
+            },
+            ChainDef::Inverse {
+                grains,
+                taper,
+                radius_mm,
+            } => Shape::Inverse {
+                grains,
+                taper,
+                radius_mm,
+            },
+            ChainDef::Monodisperse { grains, radius_mm } => {
+                Shape::Monodisperse { grains, radius_mm }
+            }
+            ChainDef::Explicit {
+                radii_mm,
+                materials,
+                gaps_mm,
+            } => {
+                if let Some(names) = materials {
+                    grain_materials = Some(
+                        names
+                            .iter()
+                            .map(|n| lookup(n))
+                            .collect::<std::result::Result<Vec<_>, _>>()?,
+                    );
+                }
+                gaps = gaps_mm;
+                Shape::Explicit { radii_mm }
+            }
+        };
+        let first = grain_materials
+            .as_ref()
+            .map_or(material, |m: &Vec<Material>| m[0]);
+        let last = grain_materials
+            .as_ref()
+            .map_or(material, |m: &Vec<Material>| m[m.len() - 1]);
+        let end = |def: &Option<EndDef>, default: Material| -> std::result::Result<End, String> {
+            match def {
+                None => Ok(End::Wall { material: default }),
+                Some(EndDef {
+                    kind: EndKind::Free,
+                    material: Some(_),
+                }) => Err("a free end has no material".to_string()),
+                Some(EndDef {
+                    kind: EndKind::Free,
+                    ..
+                }) => Ok(End::Free),
+                Some(EndDef {
+                    kind: EndKind::Wall,
+                    material,
+                }) => Ok(End::Wall {
+                    material: match material {
+                        Some(n) => lookup(n)?,
+                        None => default,
+                    },
+                }),
+            }
+        };
+        let left = end(&self.left, first)?;
+        let right = end(&self.right, last)?;
+        let initial = match self.impulse {
+            None => Initial::Struck {
+                velocity_mm_per_us: units::PAPER_VELOCITY_MM_PER_US,
+            },
+            Some(ImpulseDef {
+                velocity_mm_per_us: Some(v),
+                velocities_mm_per_us: None,
+            }) => Initial::Struck {
+                velocity_mm_per_us: v,
+            },
+            Some(ImpulseDef {
+                velocity_mm_per_us: None,
+                velocities_mm_per_us: Some(v),
+            }) => Initial::Velocities {
+                velocities_mm_per_us: v,
+            },
+            Some(_) => {
+                return Err(
+                    "[impulse]: give exactly one of velocity_mm_per_us (grain 1) \
+                            or velocities_mm_per_us (one per grain)"
+                        .to_string(),
+                );
+            }
+        };
+        Ok(Scene {
+            chain: ChainSpec {
+                shape,
+                material,
+                grain_materials,
+                left,
+                right,
+                omega: self.omega,
+                initial,
+                gaps_mm: gaps,
+            },
+            run: self.run.unwrap_or_default(),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn minimal_scene_is_the_paper_chain() {
+        let s = Scene::parse("[chain]\nkind = \"tapered\"\ngrains = 20\ntaper = 0.1\n").unwrap();
+        assert_eq!(s.chain, ChainSpec::doney_sen_tapered(20, 0.1, 0.0));
+    }
+
+    #[test]
+    fn explicit_scene_with_materials() {
+        let s = Scene::parse(
+            r#"
+omega = 0.02
+[chain]
+kind = "explicit"
+radii_mm = [5.0, 4.0, 3.0]
+materials = ["sic", "steel", "sic"]
+gaps_mm = [0.0, 0.1, 0.0]
+[materials.steel]
+density_mg_per_mm3 = 7.8
+youngs_modulus_gpa = 200.0
+poisson_ratio = 0.3
+[left]
+kind = "wall"
+material = "steel"
+[right]
+kind = "free"
+[impulse]
+velocities_mm_per_us = [0.01, 0.0, -0.01]
+[run]
+dt_us = 0.002
+until = "t-end"
+"#,
+        )
+        .unwrap();
+        let chain = s.chain.build().unwrap();
+        assert_eq!(chain.len(), 3);
+        assert_eq!(chain.right(), End::Free);
+        assert!((chain.material()[1].density_mg_per_mm3 - 7.8).abs() < 1e-15);
+        assert_eq!(chain.gap_mm(), &[0.0, 0.1, 0.0, 0.0]);
+        assert_eq!(s.run.until, Some(Until::TEnd));
+    }
+
+    fn err(text: &str) -> String {
+        Scene::parse(text).unwrap_err()
+    }
+
+    #[test]
+    fn errors_name_the_problem() {
+        let e = err("omgea = 0.1\n[chain]\nkind = \"tapered\"\ngrains = 3\ntaper = 0.1\n");
+        assert!(e.contains("omgea") && e.contains("line 1"), "{e}");
+        let e = err("[chain]\nkind = \"tapered\"\ngrains = 3\ntaper = 0.1\nradius = 2\n");
+        assert!(e.contains("radius"), "{e}");
+        let e = err("[chain]\nkind = \"tapered\"\ngrains = = 3\n");
+        assert!(e.contains("line 3"), "{e}");
+        let e = err("[chain]\nkind = \"conical\"\ngrains = 3\n");
+        assert!(e.contains("conical"), "{e}");
+        let e = err(
+            "[chain]\nkind = \"monodisperse\"\ngrains = 3\n[left]\nkind = \"wall\"\nmaterial = \"gold\"\n",
+        );
+        assert!(e.contains("gold"), "{e}");
+        let e = err(
+            "[chain]\nkind = \"monodisperse\"\ngrains = 3\n[material]\ndensity_mg_per_mm3 = 3.0\n",
+        );
+        assert!(e.contains("d_coef_mm2_per_kn"), "{e}");
+    }
+}

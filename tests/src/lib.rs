@@ -1,0 +1,1 @@
+//! Shared reference problems for hertzchain tests.
