@@ -1,1 +1,290 @@
-fn main() {}
+//! `hertzchain`: simulate impulses in chains of elastic spheres.
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use clap::{ArgGroup, Parser, Subcommand, ValueEnum};
+use hertzchain_core::{ChainSpec, End, Initial, Material, Shape, units};
+use hertzchain_study::scene::Scene;
+use hertzchain_study::{RunConfig, RunOutcome, SeriesSpec, Until, run};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "hertzchain",
+    version,
+    about = "Impulses through chains of elastic (Hertz) spheres: T_N, F_N, time series",
+    long_about = "Simulates an impulse travelling through a chain of elastic spheres between \
+                  rigid walls (Hertz contacts F = k δ^{3/2}, restitutive loss ω of Doney & Sen \
+                  2005, Eq. 5) and reports the transmitted kinetic-energy and force ratios. \
+                  Units: mm, µs, mg, kN, J."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run one chain and report T_N, F_N and their peak times.
+    Run(RunArgs),
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum Format {
+    Table,
+    Json,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum UntilArg {
+    /// First peaks if only ratios are asked for, t-end with --series.
+    Auto,
+    /// Stop as soon as T_out, F_in and F_out are known.
+    FirstPeaks,
+    /// Run to --t-end.
+    TEnd,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum EndArg {
+    Wall,
+    Free,
+}
+
+#[derive(clap::Args, Debug)]
+#[command(group(ArgGroup::new("chain_flags").multiple(true)
+    .args(["grains", "taper", "omega", "inverse", "radius", "density", "d_coef",
+           "youngs_modulus", "poisson", "velocity", "left", "right"])))]
+struct RunArgs {
+    /// Number of grains N [default: 20].
+    #[arg(long, value_name = "N")]
+    grains: Option<usize>,
+    /// Tapering q: r_{i+1} = (1 − q) r_i (with --inverse, (1 + q) r_i) [default: 0.1].
+    #[arg(long, value_name = "Q", allow_negative_numbers = true)]
+    taper: Option<f64>,
+    /// Restitutive loss ω: unloading force = (1 − ω) × loading force [default: 0.05].
+    #[arg(long, value_name = "W", allow_negative_numbers = true)]
+    omega: Option<f64>,
+    /// Inverse chain: the impulse enters the small end, r_{i+1} = (1 + q) r_i.
+    #[arg(long)]
+    inverse: bool,
+    /// Radius of grain 1 (the struck grain), mm [default: 5].
+    #[arg(long, value_name = "MM", allow_negative_numbers = true)]
+    radius: Option<f64>,
+    /// Density, mg/mm³ [default: 3.2, SiC].
+    #[arg(long, value_name = "MG_PER_MM3", allow_negative_numbers = true)]
+    density: Option<f64>,
+    /// Elastic constant D = (3/2)(1 − σ²)/E, mm²/kN [default: 0.003266, SiC].
+    #[arg(long, value_name = "MM2_PER_KN", allow_negative_numbers = true, conflicts_with_all = ["youngs_modulus", "poisson"])]
+    d_coef: Option<f64>,
+    /// Young's modulus E, GPa (with --poisson, instead of --d-coef).
+    #[arg(long, value_name = "GPA", requires = "poisson", allow_negative_numbers = true)]
+    youngs_modulus: Option<f64>,
+    /// Poisson ratio σ, −1 < σ < 0.5 (with --youngs-modulus).
+    #[arg(long, value_name = "SIGMA", requires = "youngs_modulus", allow_negative_numbers = true)]
+    poisson: Option<f64>,
+    /// Velocity of grain 1 into the chain, mm/µs [default: 0.01 = 10 m/s].
+    #[arg(long, value_name = "MM_PER_US", allow_negative_numbers = true)]
+    velocity: Option<f64>,
+    /// What bounds the chain before grain 1 [default: wall].
+    #[arg(long, value_enum)]
+    left: Option<EndArg>,
+    /// What bounds the chain after grain N [default: wall].
+    #[arg(long, value_enum)]
+    right: Option<EndArg>,
+    /// A TOML scene file describing the chain (instead of the chain flags).
+    #[arg(long, value_name = "FILE", conflicts_with = "chain_flags")]
+    scene: Option<PathBuf>,
+
+    /// Verlet time step, µs [default: shortest binary Hertz contact time / 1000].
+    #[arg(long, value_name = "US", allow_negative_numbers = true)]
+    dt: Option<f64>,
+    /// End time, µs [default: 1000].
+    #[arg(long, value_name = "US", allow_negative_numbers = true)]
+    t_end: Option<f64>,
+    /// When to stop [default: auto].
+    #[arg(long, value_enum)]
+    until: Option<UntilArg>,
+    /// Also report total energy and the energy dissipated.
+    #[arg(long)]
+    energy: bool,
+    /// Write a time series CSV of the --grains-out grains.
+    #[arg(long, value_name = "FILE.csv")]
+    series: Option<PathBuf>,
+    /// Write every K-th step to the series.
+    #[arg(long, value_name = "K", default_value_t = 100, requires = "series")]
+    every: u64,
+    /// Grains in the series, numbered from 1; `N` means the last grain.
+    #[arg(long, value_name = "LIST", default_value = "1,N", requires = "series")]
+    grains_out: String,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    format: Format,
+}
+
+fn chain_from_flags(a: &RunArgs) -> Result<ChainSpec> {
+    let grains = a.grains.unwrap_or(20);
+    let taper = a.taper.unwrap_or(0.1);
+    let radius_mm = a.radius.unwrap_or(units::PAPER_RADIUS_MM);
+    let density = a.density.unwrap_or(units::SIC_DENSITY_MG_PER_MM3);
+    let material = match (a.d_coef, a.youngs_modulus, a.poisson) {
+        (_, Some(e), Some(s)) => Material::from_moduli(density, e, s)?,
+        (d, _, _) => Material::new(density, d.unwrap_or(units::SIC_D_COEF_MM2_PER_KN))?,
+    };
+    let shape = if a.inverse {
+        Shape::Inverse {
+            grains,
+            taper,
+            radius_mm,
+        }
+    } else {
+        Shape::Tapered {
+            grains,
+            taper,
+            radius_mm,
+        }
+    };
+    let end = |e: Option<EndArg>| match e {
+        None | Some(EndArg::Wall) => End::Wall { material },
+        Some(EndArg::Free) => End::Free,
+    };
+    Ok(ChainSpec {
+        shape,
+        material,
+        grain_materials: None,
+        left: end(a.left),
+        right: end(a.right),
+        omega: a.omega.unwrap_or(0.05),
+        initial: Initial::Struck {
+            velocity_mm_per_us: a.velocity.unwrap_or(units::PAPER_VELOCITY_MM_PER_US),
+        },
+        gaps_mm: None,
+    })
+}
+
+fn parse_grains_out(list: &str, n: usize) -> Result<Vec<usize>> {
+    list.split(',')
+        .map(|s| {
+            let s = s.trim();
+            if s.eq_ignore_ascii_case("n") || s == "last" {
+                return Ok(n);
+            }
+            s.parse::<usize>()
+                .with_context(|| format!("--grains-out: `{s}` is not a grain number (use 1…{n} or N)"))
+        })
+        .collect()
+}
+
+fn run_command(a: &RunArgs) -> Result<()> {
+    let (spec, file_run) = match &a.scene {
+        Some(path) => {
+            let s = Scene::load(path)?;
+            (s.chain, s.run)
+        }
+        None => (chain_from_flags(a)?, Default::default()),
+    };
+    let n = spec.grains();
+    let series = match &a.series {
+        Some(path) => Some(SeriesSpec {
+            path: path.clone(),
+            every: a.every,
+            grains: parse_grains_out(&a.grains_out, n)?,
+        }),
+        None => None,
+    };
+    let until = match a.until {
+        Some(UntilArg::Auto) => Until::Auto,
+        Some(UntilArg::FirstPeaks) => Until::FirstPeaks,
+        Some(UntilArg::TEnd) => Until::TEnd,
+        None => file_run.until.unwrap_or_default(),
+    };
+    let cfg = RunConfig {
+        dt_us: a.dt.or(file_run.dt_us),
+        t_end_us: a.t_end.or(file_run.t_end_us).unwrap_or(units::PAPER_T_END_US),
+        until,
+        ratios: true,
+        energy: a.energy,
+        series,
+    };
+    let out = run(&spec, &cfg)?;
+    let missing = [
+        (out.t_out_j.is_none(), "the last grain's kinetic energy"),
+        (out.f_in_kn.is_none(), "the contact force between grains 1 and 2"),
+        (out.f_out_kn.is_none(), "the contact force between grains N−1 and N"),
+    ];
+    if let Some((_, what)) = missing.iter().find(|(m, _)| *m) {
+        bail!(
+            "{what} had no first peak (above 1e-9 of the input scale) before t_end = {} µs; \
+             raise --t-end",
+            cfg.t_end_us
+        );
+    }
+    match a.format {
+        Format::Json => println!("{}", serde_json::to_string_pretty(&out)?),
+        Format::Table => print_table(&spec, &out),
+    }
+    Ok(())
+}
+
+fn describe(spec: &ChainSpec) -> String {
+    let shape = match &spec.shape {
+        Shape::Tapered {
+            grains,
+            taper,
+            radius_mm,
+        } => format!("tapered, N = {grains}, q = {taper}, R1 = {radius_mm} mm"),
+        Shape::Inverse {
+            grains,
+            taper,
+            radius_mm,
+        } => format!("inverse, N = {grains}, q = {taper}, R1 = {radius_mm} mm"),
+        Shape::Monodisperse { grains, radius_mm } => format!("monodisperse, N = {grains}, R = {radius_mm} mm"),
+        Shape::Explicit { radii_mm } => format!("explicit, N = {}", radii_mm.len()),
+    };
+    format!("{shape}, ω = {}", spec.omega)
+}
+
+fn print_table(spec: &ChainSpec, o: &RunOutcome) {
+    let f = |x: Option<f64>| x.map_or("—".to_string(), |x| format!("{x:.9}"));
+    let t = |x: Option<f64>| x.map_or("—".to_string(), |x| format!("{x:.4}"));
+    println!("chain          {}", describe(spec));
+    println!(
+        "T_N            {}   (T_out = {} J at {} µs; T_in = {:.9} J)",
+        f(o.t_n),
+        f(o.t_out_j),
+        t(o.t_out_time_us),
+        o.t_in_j
+    );
+    println!(
+        "F_N            {}   (F_out = {} kN at {} µs; F_in = {} kN at {} µs)",
+        f(o.f_n),
+        f(o.f_out_kn),
+        t(o.f_out_time_us),
+        f(o.f_in_kn),
+        t(o.f_in_time_us)
+    );
+    println!(
+        "integrator     {}, dt = {:.6e} µs, {} steps, stopped at {:.4} µs ({})",
+        o.integrator, o.dt_us, o.steps, o.stopped_at_us, o.stop_reason
+    );
+    if let Some(e) = &o.energy {
+        println!(
+            "energy         E0 = {:.9} J, E_final = {:.9} J, dissipated = {:.9} J, max |E − E0| = {:.3e} J",
+            e.energy_initial_j, e.energy_final_j, e.dissipated_j, e.energy_max_deviation_j
+        );
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Run(a) => run_command(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -59,6 +59,29 @@ pub fn contact_force(k: f64, keep: f64, delta_mm: f64, rate: f64) -> f64 {
     if rate < 0.0 { keep * f } else { f }
 }
 
+/// The loss branch of Eq. (5) averaged over a step: the Hertz force times
+/// `keep + (1 − keep) φ`, where φ ∈ [0, 1] is the fraction of the step the
+/// contact spends loading (dδ/dt ≥ 0).
+///
+/// A fixed-step integrator that applies the branch of one instant to a whole
+/// step makes an O(dt) impulse error at every loading→unloading switch; with
+/// φ from the zero of dδ/dt inside the step the error is O(dt²).
+#[inline(always)]
+pub fn contact_force_blended(k: f64, keep: f64, delta_mm: f64, loading_fraction: f64) -> f64 {
+    hertz_force(k, delta_mm) * (keep + (1.0 - keep) * loading_fraction)
+}
+
+/// Fraction of the interval s ∈ [0, 1] on which the linear rate
+/// `rate + slope · s` is ≥ 0 (`slope` = change of dδ/dt over the interval).
+#[inline(always)]
+pub fn loading_fraction(rate: f64, slope: f64) -> f64 {
+    if slope == 0.0 {
+        return if rate >= 0.0 { 1.0 } else { 0.0 };
+    }
+    let s0 = (-rate / slope).clamp(0.0, 1.0);
+    if slope < 0.0 { s0 } else { 1.0 - s0 }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -81,6 +104,21 @@ mod tests {
         assert_eq!(hertz_force(1.0, -1e-3), 0.0);
         assert_eq!(hertz_potential(1.0, -1.0), 0.0);
         assert_eq!(contact_force(1.0, 0.5, -1.0, -1.0), 0.0);
+    }
+
+    #[test]
+    fn loading_fraction_cases() {
+        assert_eq!(loading_fraction(1.0, 0.0), 1.0);
+        assert_eq!(loading_fraction(-1.0, 0.0), 0.0);
+        // Rate falls from 1 to −1 over the step: loading for the first half.
+        assert_eq!(loading_fraction(1.0, -2.0), 0.5);
+        // Rate rises from −1 to 3: loading for the last three quarters.
+        assert_eq!(loading_fraction(-1.0, 4.0), 0.75);
+        // No zero inside the step.
+        assert_eq!(loading_fraction(2.0, -1.0), 1.0);
+        assert_eq!(loading_fraction(-2.0, 1.0), 0.0);
+        let f = hertz_force(3.0, 0.02);
+        assert!((contact_force_blended(3.0, 0.8, 0.02, 0.5) - 0.9 * f).abs() < 1e-15);
     }
 
     #[test]

@@ -1,6 +1,6 @@
 use hertzchain_core::{Chain, ContactEnds, End, pair_d_coef};
 
-use crate::{BinaryCollision, contact_force, hertz_potential};
+use crate::{BinaryCollision, contact_force, contact_force_blended, hertz_potential, loading_fraction};
 
 /// Per-contact constants of a chain, computed once.
 ///
@@ -115,6 +115,30 @@ impl ContactTable {
                 let d = u0[c] - u1[c] - gap[c];
                 f[c] = if d > 0.0 { k[c] * d * d.sqrt() } else { 0.0 };
             }
+        }
+    }
+
+    /// Contact forces with the loss branch averaged over the coming step
+    /// (see [`contact_force_blended`]): `v` holds padded half-step
+    /// velocities v_{n+1/2}, `rate_prev` the overlap rates of the previous
+    /// half step (updated in place). The rate is extrapolated linearly over
+    /// the kick interval [t_{n+1/2}, t_{n+3/2}] and φ is the part of it on the
+    /// loading branch. Keeps velocity Verlet second order at ω > 0.
+    #[inline]
+    pub fn forces_blended(&self, u: &[f64], v: &[f64], rate_prev: &mut [f64], f: &mut [f64]) {
+        let n = self.k.len();
+        let (k, keep, gap) = (&self.k[..n], &self.keep[..n], &self.gap_mm[..n]);
+        let (u0, u1, v0, v1) = (&u[..n], &u[1..n + 1], &v[..n], &v[1..n + 1]);
+        let (f, rp) = (&mut f[..n], &mut rate_prev[..n]);
+        for c in 0..n {
+            let d = u0[c] - u1[c] - gap[c];
+            let r = v0[c] - v1[c];
+            f[c] = if d > 0.0 {
+                contact_force_blended(k[c], keep[c], d, loading_fraction(r, r - rp[c]))
+            } else {
+                0.0
+            };
+            rp[c] = r;
         }
     }
 

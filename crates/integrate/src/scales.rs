@@ -25,10 +25,11 @@ pub struct TimeScales {
 impl TimeScales {
     /// Steps per shortest contact time used by the default Verlet step.
     ///
-    /// Chosen from measurement: with dt = t_c,min / 400, T_N and F_N of the
-    /// paper's chains at ω = 0 are within 1e-6 relative of the converged
-    /// values (README, "Accuracy").
-    pub const STEPS_PER_CONTACT_TIME: f64 = 400.0;
+    /// Chosen from measurement: at dt = t_c,min / 400 the largest relative
+    /// error of T_N or F_N over the paper's chains (ω = 0 and ω > 0) was
+    /// 3.3e-6 and falls as dt², so t_c,min / 1000 keeps it near 5e-7
+    /// (README, "Accuracy").
+    pub const STEPS_PER_CONTACT_TIME: f64 = 1000.0;
 
     /// The time scales of `chain`.
     pub fn new(chain: &Chain, table: &ContactTable) -> Result<Self> {

@@ -20,10 +20,15 @@ pub struct VerletSettings {
 /// v ← v + (dt/2) a;  u ← u + dt v;  a ← F(u, v)/m;  v ← v + (dt/2) a
 /// ```
 ///
-/// The loss branch of each contact (Eq. 5) is decided by the sign of dδ/dt
-/// at the half step, i.e. whether δ grew over the step. A plain step over the
-/// loading→unloading switch is first order in dt; at ω = 0 the method is
-/// second order and symplectic.
+/// At ω = 0 the method is second order and symplectic. At ω > 0 the loss
+/// branch of Eq. (5) switches where dδ/dt changes sign; a plain step that
+/// applies one branch to the whole step is first order there. Here each
+/// contact's force is the branch averaged over its kick interval
+/// ([`ContactTable::forces_blended`]: the half-step rates, extrapolated
+/// linearly, locate the switch inside the step), which keeps the method
+/// second order at ω > 0 and, where a contact is held at dδ/dt ≈ 0 by its
+/// neighbours, settles on the force between (1 − ω)F and F that holds it
+/// there (the sliding limit of the loss law).
 ///
 /// The state arrays are padded with one fixed wall entry at each end so the
 /// hot loop has no special cases; nothing is allocated per step.
@@ -36,6 +41,7 @@ pub struct Verlet<'c> {
     v: Vec<f64>,
     a: Vec<f64>,
     f: Vec<f64>,
+    rate_prev: Vec<f64>,
     dt_us: f64,
     step: u64,
     e0_j: f64,
@@ -78,12 +84,16 @@ impl<'c> Verlet<'c> {
             v: pad(chain.velocity0()),
             a: vec![0.0; n + 2],
             f: vec![0.0; n + 1],
+            rate_prev: vec![0.0; n + 1],
             dt_us,
             step: 0,
             e0_j: chain.initial_kinetic_energy_j(),
             scales,
         };
         s.update_forces();
+        for c in 0..=n {
+            s.rate_prev[c] = s.v[c] - s.v[c + 1];
+        }
         Ok(s)
     }
 
@@ -159,7 +169,11 @@ impl<'c> Verlet<'c> {
                     u[i] += dt * v[i];
                 }
             }
-            self.table.forces::<LOSSY>(&self.u, &self.v, &mut self.f);
+            if LOSSY {
+                self.table.forces_blended(&self.u, &self.v, &mut self.rate_prev, &mut self.f);
+            } else {
+                self.table.forces::<false>(&self.u, &self.v, &mut self.f);
+            }
             {
                 let (v, a, im) = (
                     &mut self.v[1..=n],

@@ -36,7 +36,7 @@ pub struct SeriesSpec {
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunConfig {
     /// Verlet step, µs; default [`TimeScales::default_dt_us`]
-    /// (the shortest binary Hertz contact time / 400).
+    /// (the shortest binary Hertz contact time / 1000).
     pub dt_us: Option<f64>,
     /// End time, µs; default 1000 µs (the paper's 1 ms).
     pub t_end_us: f64,
