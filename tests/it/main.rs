@@ -1,1 +1,5 @@
+//! Cross-crate checks of hertzchain: exact oracles, the paper's numbers,
+//! scale invariance and the integrator's order. One test binary.
 
+mod oracles;
+mod paper;

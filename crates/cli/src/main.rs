@@ -78,10 +78,20 @@ struct RunArgs {
     #[arg(long, value_name = "MM2_PER_KN", allow_negative_numbers = true, conflicts_with_all = ["youngs_modulus", "poisson"])]
     d_coef: Option<f64>,
     /// Young's modulus E, GPa (with --poisson, instead of --d-coef).
-    #[arg(long, value_name = "GPA", requires = "poisson", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "GPA",
+        requires = "poisson",
+        allow_negative_numbers = true
+    )]
     youngs_modulus: Option<f64>,
     /// Poisson ratio σ, −1 < σ < 0.5 (with --youngs-modulus).
-    #[arg(long, value_name = "SIGMA", requires = "youngs_modulus", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "SIGMA",
+        requires = "youngs_modulus",
+        allow_negative_numbers = true
+    )]
     poisson: Option<f64>,
     /// Velocity of grain 1 into the chain, mm/µs [default: 0.01 = 10 m/s].
     #[arg(long, value_name = "MM_PER_US", allow_negative_numbers = true)]
@@ -169,8 +179,9 @@ fn parse_grains_out(list: &str, n: usize) -> Result<Vec<usize>> {
             if s.eq_ignore_ascii_case("n") || s == "last" {
                 return Ok(n);
             }
-            s.parse::<usize>()
-                .with_context(|| format!("--grains-out: `{s}` is not a grain number (use 1…{n} or N)"))
+            s.parse::<usize>().with_context(|| {
+                format!("--grains-out: `{s}` is not a grain number (use 1…{n} or N)")
+            })
         })
         .collect()
 }
@@ -200,7 +211,10 @@ fn run_command(a: &RunArgs) -> Result<()> {
     };
     let cfg = RunConfig {
         dt_us: a.dt.or(file_run.dt_us),
-        t_end_us: a.t_end.or(file_run.t_end_us).unwrap_or(units::PAPER_T_END_US),
+        t_end_us: a
+            .t_end
+            .or(file_run.t_end_us)
+            .unwrap_or(units::PAPER_T_END_US),
         until,
         ratios: true,
         energy: a.energy,
@@ -209,8 +223,14 @@ fn run_command(a: &RunArgs) -> Result<()> {
     let out = run(&spec, &cfg)?;
     let missing = [
         (out.t_out_j.is_none(), "the last grain's kinetic energy"),
-        (out.f_in_kn.is_none(), "the contact force between grains 1 and 2"),
-        (out.f_out_kn.is_none(), "the contact force between grains N−1 and N"),
+        (
+            out.f_in_kn.is_none(),
+            "the contact force between grains 1 and 2",
+        ),
+        (
+            out.f_out_kn.is_none(),
+            "the contact force between grains N−1 and N",
+        ),
     ];
     if let Some((_, what)) = missing.iter().find(|(m, _)| *m) {
         bail!(
@@ -238,7 +258,9 @@ fn describe(spec: &ChainSpec) -> String {
             taper,
             radius_mm,
         } => format!("inverse, N = {grains}, q = {taper}, R1 = {radius_mm} mm"),
-        Shape::Monodisperse { grains, radius_mm } => format!("monodisperse, N = {grains}, R = {radius_mm} mm"),
+        Shape::Monodisperse { grains, radius_mm } => {
+            format!("monodisperse, N = {grains}, R = {radius_mm} mm")
+        }
         Shape::Explicit { radii_mm } => format!("explicit, N = {}", radii_mm.len()),
     };
     format!("{shape}, ω = {}", spec.omega)

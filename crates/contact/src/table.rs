@@ -1,6 +1,8 @@
 use hertzchain_core::{Chain, ContactEnds, End, pair_d_coef};
 
-use crate::{BinaryCollision, contact_force, contact_force_blended, hertz_potential, loading_fraction};
+use crate::{
+    BinaryCollision, contact_force, contact_force_blended, hertz_potential, loading_fraction,
+};
 
 /// Per-contact constants of a chain, computed once.
 ///

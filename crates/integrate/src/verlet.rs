@@ -170,7 +170,8 @@ impl<'c> Verlet<'c> {
                 }
             }
             if LOSSY {
-                self.table.forces_blended(&self.u, &self.v, &mut self.rate_prev, &mut self.f);
+                self.table
+                    .forces_blended(&self.u, &self.v, &mut self.rate_prev, &mut self.f);
             } else {
                 self.table.forces::<false>(&self.u, &self.v, &mut self.f);
             }

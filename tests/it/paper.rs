@@ -1,0 +1,111 @@
+//! Doney & Sen (2005)'s stated numbers, at the paper's stated precision.
+
+use hertzchain_contact::ContactTable;
+use hertzchain_core::ChainSpec;
+use hertzchain_integrate::{Flow, Observer, StepView, TimeScales, Verlet};
+use hertzchain_study::peak::{FirstMax, Sample};
+use hertzchain_study::{RunConfig, run};
+
+fn ratios(n: usize, q: f64, omega: f64) -> hertzchain_study::RunOutcome {
+    run(
+        &ChainSpec::doney_sen_tapered(n, q, omega),
+        &RunConfig::default(),
+    )
+    .unwrap()
+}
+
+#[test]
+fn monodisperse_t_n_is_eq17_a() {
+    // Eq. (17): A = 0.35544 = T_N(N = 20, q = ω = 0); Sec. II.B: "≈ 0.35".
+    let t = ratios(20, 0.0, 0.0).t_n.unwrap();
+    assert!((t - 0.35544).abs() < 5e-4, "T_N = {t}");
+}
+
+#[test]
+fn eighty_percent_of_the_force_absorbed() {
+    // Sec. II.B: "~80% of the input force can be absorbed by a TC with
+    // N = 20, q = 0.10 and ω = 0.04".
+    let f = ratios(20, 0.1, 0.04).f_n.unwrap();
+    assert!((f - 0.2).abs() < 0.02, "F_N = {f}");
+}
+
+#[test]
+fn first_arrival_at_35_us() {
+    // Appendix: for N = 20, q = 0.1 (Fig. 3, ω = 0.05) the initial arrival
+    // at the last grain is at about 35 µs.
+    let t = ratios(20, 0.1, 0.05).t_out_time_us.unwrap();
+    assert!((t - 35.0).abs() < 1.0, "first arrival at {t} µs");
+}
+
+/// First kinetic-energy peak of one grain and the largest total stored
+/// energy inside a time window.
+struct GrainWatch {
+    grain: usize,
+    mass: f64,
+    ke: FirstMax,
+    window_us: (f64, f64),
+    pe_max: (f64, f64),
+}
+
+impl Observer for GrainWatch {
+    fn observe(&mut self, s: &StepView<'_>) -> Flow {
+        let v = s.velocity_mm_per_us(self.grain);
+        let a = s.acceleration(self.grain);
+        self.ke.push(Sample {
+            t: s.t_us,
+            y: v.abs(),
+            dy: if v < 0.0 { -a } else { a },
+        });
+        if s.t_us >= self.window_us.0 && s.t_us <= self.window_us.1 {
+            // The step (~0.009 µs) resolves the maximum's time far below 1 µs.
+            let pe = s.potential_energy_j();
+            if pe > self.pe_max.1 {
+                self.pe_max = (s.t_us, pe);
+            }
+        }
+        if self.ke.done() && s.t_us > self.window_us.1 {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
+    }
+}
+
+#[test]
+fn monodisperse_wave_timing_fig4() {
+    // Sec. II.A, Fig. 4(a)–(c): N = 15, q = 0, ω = 0.05; grain 13's kinetic
+    // energy peaks at 62.5 µs, and at ≈ 77 µs nearly all the energy is
+    // briefly stored as elastic potential energy.
+    let chain = ChainSpec::doney_sen_tapered(15, 0.0, 0.05).build().unwrap();
+    let table = ContactTable::new(&chain);
+    let dt = TimeScales::new(&chain, &table).unwrap().default_dt_us();
+    let t_in = chain.initial_kinetic_energy_j();
+    let mut w = GrainWatch {
+        grain: 12,
+        mass: chain.mass_mg()[12],
+        ke: FirstMax::new((2e-9 * t_in / chain.mass_mg()[12]).sqrt()),
+        window_us: (40.0, 120.0),
+        pe_max: (0.0, 0.0),
+    };
+    Verlet::new(&chain, &table, dt)
+        .unwrap()
+        .run(200.0, &mut w)
+        .unwrap();
+    let ke = w.ke.peak().unwrap();
+    assert!(
+        (ke.t_us - 62.5).abs() < 1.0,
+        "grain 13 peaks at {} µs",
+        ke.t_us
+    );
+    assert!(0.5 * w.mass * ke.value * ke.value > 0.3 * t_in);
+    let (t_pe, pe) = w.pe_max;
+    assert!(
+        (t_pe - 77.0).abs() < 2.0,
+        "stored energy peaks at {t_pe} µs"
+    );
+    // "Nearly all the energy": with ω = 0.05 some has been lost on the way.
+    assert!(
+        pe > 0.5 * t_in,
+        "stored energy at its peak: {pe} of {t_in} J"
+    );
+}
