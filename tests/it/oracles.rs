@@ -22,11 +22,7 @@ fn check_collision(spec: ChainSpec) {
         m.delta_max_mm,
         exact.delta_max_mm()
     );
-    assert!(
-        rel(m.restitution, e) < 1e-5,
-        "e {} vs {e} (ω = {omega})",
-        m.restitution
-    );
+    assert!(rel(m.restitution, e) < 1e-5, "e {} vs {e} (ω = {omega})", m.restitution);
 }
 
 #[test]
@@ -55,16 +51,8 @@ fn published_binary_numbers() {
     // grain–wall t_c ≈ 11.6 µs, measured from the simulation.
     let (g, _) = simulate_collision(&binary_pair(5.0, 0.01, 0.0), 5000.0);
     let (w, _) = simulate_collision(&grain_on_wall(5.0, 0.01, 0.0), 5000.0);
-    assert!(
-        (g.contact_time_us - 10.1).abs() < 0.05,
-        "{}",
-        g.contact_time_us
-    );
-    assert!(
-        (w.contact_time_us - 11.6).abs() < 0.05,
-        "{}",
-        w.contact_time_us
-    );
+    assert!((g.contact_time_us - 10.1).abs() < 0.05, "{}", g.contact_time_us);
+    assert!((w.contact_time_us - 11.6).abs() < 0.05, "{}", w.contact_time_us);
 }
 
 fn ratios(spec: &ChainSpec, dt: Option<f64>) -> RunOutcome {
@@ -123,9 +111,7 @@ fn scaled(n: usize, q: f64, omega: f64, r1: f64, v0: f64) -> ChainSpec {
         taper: q,
         radius_mm: r1,
     };
-    s.initial = Initial::Struck {
-        velocity_mm_per_us: v0,
-    };
+    s.initial = Initial::Struck { velocity_mm_per_us: v0 };
     s
 }
 
@@ -143,18 +129,9 @@ fn t_n_and_f_n_are_scale_invariant() {
                 "T_N {t} vs {:?} at R1 = {r1}, v0 = {v0}",
                 base.t_n
             );
-            assert!(
-                rel(f, base.f_n.unwrap()) < 1e-9,
-                "F_N {f} vs {:?}",
-                base.f_n
-            );
+            assert!(rel(f, base.f_n.unwrap()) < 1e-9, "F_N {f} vs {:?}", base.f_n);
             let scale_t = (r1 / 5.0) * (v0 / 0.01f64).powf(-0.2);
-            assert!(
-                rel(
-                    o.t_out_time_us.unwrap(),
-                    scale_t * base.t_out_time_us.unwrap()
-                ) < 1e-9
-            );
+            assert!(rel(o.t_out_time_us.unwrap(), scale_t * base.t_out_time_us.unwrap()) < 1e-9);
         }
         // With one fixed step for all, they agree to the integrator's error.
         let dt = 1e-3;
@@ -162,18 +139,8 @@ fn t_n_and_f_n_are_scale_invariant() {
         let b = ratios(&scaled(n, q, omega, 10.0, 0.01), Some(dt));
         let c = ratios(&scaled(n, q, omega, 5.0, 0.1), Some(dt));
         for o in [b, c] {
-            assert!(
-                rel(o.t_n.unwrap(), a.t_n.unwrap()) < 1e-5,
-                "{:?} vs {:?}",
-                o.t_n,
-                a.t_n
-            );
-            assert!(
-                rel(o.f_n.unwrap(), a.f_n.unwrap()) < 1e-5,
-                "{:?} vs {:?}",
-                o.f_n,
-                a.f_n
-            );
+            assert!(rel(o.t_n.unwrap(), a.t_n.unwrap()) < 1e-5, "{:?} vs {:?}", o.t_n, a.t_n);
+            assert!(rel(o.f_n.unwrap(), a.f_n.unwrap()) < 1e-5, "{:?} vs {:?}", o.f_n, a.f_n);
         }
     }
 }

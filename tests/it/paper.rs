@@ -7,11 +7,7 @@ use hertzchain_study::peak::{FirstMax, Sample};
 use hertzchain_study::{RunConfig, run};
 
 fn ratios(n: usize, q: f64, omega: f64) -> hertzchain_study::RunOutcome {
-    run(
-        &ChainSpec::doney_sen_tapered(n, q, omega),
-        &RunConfig::default(),
-    )
-    .unwrap()
+    run(&ChainSpec::doney_sen_tapered(n, q, omega), &RunConfig::default()).unwrap()
 }
 
 #[test]
@@ -87,25 +83,12 @@ fn monodisperse_wave_timing_fig4() {
         window_us: (40.0, 120.0),
         pe_max: (0.0, 0.0),
     };
-    Verlet::new(&chain, &table, dt)
-        .unwrap()
-        .run(200.0, &mut w)
-        .unwrap();
+    Verlet::new(&chain, &table, dt).unwrap().run(200.0, &mut w).unwrap();
     let ke = w.ke.peak().unwrap();
-    assert!(
-        (ke.t_us - 62.5).abs() < 1.0,
-        "grain 13 peaks at {} µs",
-        ke.t_us
-    );
+    assert!((ke.t_us - 62.5).abs() < 1.0, "grain 13 peaks at {} µs", ke.t_us);
     assert!(0.5 * w.mass * ke.value * ke.value > 0.3 * t_in);
     let (t_pe, pe) = w.pe_max;
-    assert!(
-        (t_pe - 77.0).abs() < 2.0,
-        "stored energy peaks at {t_pe} µs"
-    );
+    assert!((t_pe - 77.0).abs() < 2.0, "stored energy peaks at {t_pe} µs");
     // "Nearly all the energy": with ω = 0.05 some has been lost on the way.
-    assert!(
-        pe > 0.5 * t_in,
-        "stored energy at its peak: {pe} of {t_in} J"
-    );
+    assert!(pe > 0.5 * t_in, "stored energy at its peak: {pe} of {t_in} J");
 }

@@ -20,9 +20,7 @@ pub fn binary_pair(r_mm: f64, v: f64, omega: f64) -> ChainSpec {
         left: End::Free,
         right: End::Free,
         omega,
-        initial: Initial::Struck {
-            velocity_mm_per_us: v,
-        },
+        initial: Initial::Struck { velocity_mm_per_us: v },
         gaps_mm: None,
     }
 }
@@ -30,17 +28,13 @@ pub fn binary_pair(r_mm: f64, v: f64, omega: f64) -> ChainSpec {
 /// One SiC grain of radius `r_mm` moving at `v` into a SiC wall on its right.
 pub fn grain_on_wall(r_mm: f64, v: f64, omega: f64) -> ChainSpec {
     ChainSpec {
-        shape: Shape::Explicit {
-            radii_mm: vec![r_mm],
-        },
+        shape: Shape::Explicit { radii_mm: vec![r_mm] },
         material: Material::silicon_carbide(),
         grain_materials: None,
         left: End::Free,
         right: End::sic_wall(),
         omega,
-        initial: Initial::Struck {
-            velocity_mm_per_us: v,
-        },
+        initial: Initial::Struck { velocity_mm_per_us: v },
         gaps_mm: None,
     }
 }
@@ -83,11 +77,7 @@ impl Observer for CollisionWatch {
             let (mut lo, mut hi) = (0.0, 1.0);
             for _ in 0..100 {
                 let mid = 0.5 * (lo + hi);
-                if h.value(mid) > 0.0 {
-                    lo = mid
-                } else {
-                    hi = mid
-                }
+                if h.value(mid) > 0.0 { lo = mid } else { hi = mid }
             }
             self.opened_at = Some(h.time(0.5 * (lo + hi)));
         }
@@ -104,10 +94,7 @@ impl Observer for CollisionWatch {
 /// Simulates an isolated collision (`binary_pair` or `grain_on_wall`) with
 /// velocity Verlet at `steps_per_contact` steps per exact contact time, and
 /// returns what it measured beside the exact closed form.
-pub fn simulate_collision(
-    spec: &ChainSpec,
-    steps_per_contact: f64,
-) -> (MeasuredCollision, BinaryCollision) {
+pub fn simulate_collision(spec: &ChainSpec, steps_per_contact: f64) -> (MeasuredCollision, BinaryCollision) {
     let chain = spec.build().expect("valid collision scene");
     let table = ContactTable::new(&chain);
     // Grain 1 – grain 2 in a pair; grain 1 – right wall for a single grain.
@@ -125,10 +112,7 @@ pub fn simulate_collision(
     };
     let mut stepper = Verlet::new(&chain, &table, dt).expect("stable step");
     stepper
-        .run(
-            10.0 * exact.contact_time_lossy_us(chain.omega()),
-            &mut watch,
-        )
+        .run(10.0 * exact.contact_time_lossy_us(chain.omega()), &mut watch)
         .expect("run");
     let m = MeasuredCollision {
         contact_time_us: watch.opened_at.expect("contact opened"),

@@ -60,41 +60,31 @@ struct RunArgs {
     #[arg(long, value_name = "N")]
     grains: Option<usize>,
     /// Tapering q: r_{i+1} = (1 − q) r_i (with --inverse, (1 + q) r_i) [default: 0.1].
-    #[arg(long, value_name = "Q", allow_negative_numbers = true)]
+    #[arg(long, value_name = "Q", allow_hyphen_values = true)]
     taper: Option<f64>,
     /// Restitutive loss ω: unloading force = (1 − ω) × loading force [default: 0.05].
-    #[arg(long, value_name = "W", allow_negative_numbers = true)]
+    #[arg(long, value_name = "W", allow_hyphen_values = true)]
     omega: Option<f64>,
     /// Inverse chain: the impulse enters the small end, r_{i+1} = (1 + q) r_i.
     #[arg(long)]
     inverse: bool,
     /// Radius of grain 1 (the struck grain), mm [default: 5].
-    #[arg(long, value_name = "MM", allow_negative_numbers = true)]
+    #[arg(long, value_name = "MM", allow_hyphen_values = true)]
     radius: Option<f64>,
     /// Density, mg/mm³ [default: 3.2, SiC].
-    #[arg(long, value_name = "MG_PER_MM3", allow_negative_numbers = true)]
+    #[arg(long, value_name = "MG_PER_MM3", allow_hyphen_values = true)]
     density: Option<f64>,
     /// Elastic constant D = (3/2)(1 − σ²)/E, mm²/kN [default: 0.003266, SiC].
-    #[arg(long, value_name = "MM2_PER_KN", allow_negative_numbers = true, conflicts_with_all = ["youngs_modulus", "poisson"])]
+    #[arg(long, value_name = "MM2_PER_KN", allow_hyphen_values = true, conflicts_with_all = ["youngs_modulus", "poisson"])]
     d_coef: Option<f64>,
     /// Young's modulus E, GPa (with --poisson, instead of --d-coef).
-    #[arg(
-        long,
-        value_name = "GPA",
-        requires = "poisson",
-        allow_negative_numbers = true
-    )]
+    #[arg(long, value_name = "GPA", requires = "poisson", allow_hyphen_values = true)]
     youngs_modulus: Option<f64>,
     /// Poisson ratio σ, −1 < σ < 0.5 (with --youngs-modulus).
-    #[arg(
-        long,
-        value_name = "SIGMA",
-        requires = "youngs_modulus",
-        allow_negative_numbers = true
-    )]
+    #[arg(long, value_name = "SIGMA", requires = "youngs_modulus", allow_hyphen_values = true)]
     poisson: Option<f64>,
     /// Velocity of grain 1 into the chain, mm/µs [default: 0.01 = 10 m/s].
-    #[arg(long, value_name = "MM_PER_US", allow_negative_numbers = true)]
+    #[arg(long, value_name = "MM_PER_US", allow_hyphen_values = true)]
     velocity: Option<f64>,
     /// What bounds the chain before grain 1 [default: wall].
     #[arg(long, value_enum)]
@@ -107,10 +97,10 @@ struct RunArgs {
     scene: Option<PathBuf>,
 
     /// Verlet time step, µs [default: shortest binary Hertz contact time / 1000].
-    #[arg(long, value_name = "US", allow_negative_numbers = true)]
+    #[arg(long, value_name = "US", allow_hyphen_values = true)]
     dt: Option<f64>,
     /// End time, µs [default: 1000].
-    #[arg(long, value_name = "US", allow_negative_numbers = true)]
+    #[arg(long, value_name = "US", allow_hyphen_values = true)]
     t_end: Option<f64>,
     /// When to stop [default: auto].
     #[arg(long, value_enum)]
@@ -179,9 +169,8 @@ fn parse_grains_out(list: &str, n: usize) -> Result<Vec<usize>> {
             if s.eq_ignore_ascii_case("n") || s == "last" {
                 return Ok(n);
             }
-            s.parse::<usize>().with_context(|| {
-                format!("--grains-out: `{s}` is not a grain number (use 1…{n} or N)")
-            })
+            s.parse::<usize>()
+                .with_context(|| format!("--grains-out: `{s}` is not a grain number (use 1…{n} or N)"))
         })
         .collect()
 }
@@ -211,10 +200,7 @@ fn run_command(a: &RunArgs) -> Result<()> {
     };
     let cfg = RunConfig {
         dt_us: a.dt.or(file_run.dt_us),
-        t_end_us: a
-            .t_end
-            .or(file_run.t_end_us)
-            .unwrap_or(units::PAPER_T_END_US),
+        t_end_us: a.t_end.or(file_run.t_end_us).unwrap_or(units::PAPER_T_END_US),
         until,
         ratios: true,
         energy: a.energy,
@@ -223,14 +209,8 @@ fn run_command(a: &RunArgs) -> Result<()> {
     let out = run(&spec, &cfg)?;
     let missing = [
         (out.t_out_j.is_none(), "the last grain's kinetic energy"),
-        (
-            out.f_in_kn.is_none(),
-            "the contact force between grains 1 and 2",
-        ),
-        (
-            out.f_out_kn.is_none(),
-            "the contact force between grains N−1 and N",
-        ),
+        (out.f_in_kn.is_none(), "the contact force between grains 1 and 2"),
+        (out.f_out_kn.is_none(), "the contact force between grains N−1 and N"),
     ];
     if let Some((_, what)) = missing.iter().find(|(m, _)| *m) {
         bail!(

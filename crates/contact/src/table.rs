@@ -1,8 +1,6 @@
 use hertzchain_core::{Chain, ContactEnds, End, pair_d_coef};
 
-use crate::{
-    BinaryCollision, contact_force, contact_force_blended, hertz_potential, loading_fraction,
-};
+use crate::{BinaryCollision, contact_force, contact_force_blended, hertz_potential, loading_fraction};
 
 /// Per-contact constants of a chain, computed once.
 ///
@@ -150,11 +148,7 @@ impl ContactTable {
         (0..self.k.len())
             .map(|c| {
                 let e = hertz_potential(self.k[c], self.overlap_mm(c, u));
-                if v[c] - v[c + 1] < 0.0 {
-                    self.keep[c] * e
-                } else {
-                    e
-                }
+                if v[c] - v[c + 1] < 0.0 { self.keep[c] * e } else { e }
             })
             .sum()
     }

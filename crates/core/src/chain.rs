@@ -95,9 +95,7 @@ impl Chain {
                 v[0] = *velocity_mm_per_us;
                 v
             }
-            Initial::Velocities {
-                velocities_mm_per_us,
-            } => {
+            Initial::Velocities { velocities_mm_per_us } => {
                 if velocities_mm_per_us.len() != n {
                     return Err(Error::LengthMismatch {
                         name: "velocities_mm_per_us".into(),
@@ -293,10 +291,7 @@ mod tests {
         assert!(matches!(e, Error::InitialOverlap { .. }), "{e}");
         assert!(e.to_string().contains("grain 1 – grain 2"), "{e}");
         let e = explicit(Some(vec![0.0, 0.0])).build().unwrap_err();
-        assert!(
-            matches!(e, Error::LengthMismatch { expected: 3, .. }),
-            "{e}"
-        );
+        assert!(matches!(e, Error::LengthMismatch { expected: 3, .. }), "{e}");
     }
 
     #[test]

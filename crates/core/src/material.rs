@@ -44,11 +44,7 @@ impl Material {
     /// ratio σ, with D = (3/2)(1 − σ²)/E (Eq. 3).
     ///
     /// Allowed: E finite and > 0, −1 < σ < 0.5.
-    pub fn from_moduli(
-        density_mg_per_mm3: f64,
-        youngs_modulus_gpa: f64,
-        poisson_ratio: f64,
-    ) -> Result<Self> {
+    pub fn from_moduli(density_mg_per_mm3: f64, youngs_modulus_gpa: f64, poisson_ratio: f64) -> Result<Self> {
         if !(youngs_modulus_gpa.is_finite() && youngs_modulus_gpa > 0.0) {
             return Err(Error::invalid(
                 "youngs_modulus_gpa",

@@ -172,9 +172,9 @@ impl ChainSpec {
     /// Number of grains the shape describes (before validation).
     pub fn grains(&self) -> usize {
         match &self.shape {
-            Shape::Tapered { grains, .. }
-            | Shape::Inverse { grains, .. }
-            | Shape::Monodisperse { grains, .. } => *grains,
+            Shape::Tapered { grains, .. } | Shape::Inverse { grains, .. } | Shape::Monodisperse { grains, .. } => {
+                *grains
+            }
             Shape::Explicit { radii_mm } => radii_mm.len(),
         }
     }
@@ -192,11 +192,7 @@ impl ChainSpec {
             if r.is_finite() && r > 0.0 {
                 Ok(())
             } else {
-                Err(Error::invalid(
-                    "radius_mm",
-                    r,
-                    "a radius must be finite and > 0 (mm)",
-                ))
+                Err(Error::invalid("radius_mm", r, "a radius must be finite and > 0 (mm)"))
             }
         };
         let radii: Vec<f64> = match &self.shape {
@@ -286,9 +282,7 @@ mod tests {
     #[test]
     fn fig4_radii() {
         // Doney & Sen, Fig. 4: N = 15, q = 0.1, grains 11–15.
-        let r = ChainSpec::doney_sen_tapered(15, 0.1, 0.0)
-            .radii_mm()
-            .unwrap();
+        let r = ChainSpec::doney_sen_tapered(15, 0.1, 0.0).radii_mm().unwrap();
         for (got, want) in r[10..].iter().zip([1.74, 1.57, 1.41, 1.27, 1.14]) {
             assert!((got - want).abs() < 0.005, "{got} vs {want}");
         }
@@ -296,9 +290,7 @@ mod tests {
 
     #[test]
     fn inverse_grows() {
-        let r = ChainSpec::doney_sen_inverse(3, 0.1, 0.0)
-            .radii_mm()
-            .unwrap();
+        let r = ChainSpec::doney_sen_inverse(3, 0.1, 0.0).radii_mm().unwrap();
         assert_eq!(r[0], 5.0);
         assert!((r[2] - 5.0 * 1.21).abs() < 1e-12);
     }

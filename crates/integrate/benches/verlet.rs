@@ -11,31 +11,19 @@ struct Steps(u64, f64);
 impl Observer for Steps {
     fn observe(&mut self, v: &StepView<'_>) -> Flow {
         self.1 += v.velocity_mm_per_us(0);
-        if v.step >= self.0 {
-            Flow::Stop
-        } else {
-            Flow::Continue
-        }
+        if v.step >= self.0 { Flow::Stop } else { Flow::Continue }
     }
 }
 
 fn verlet_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("verlet_step");
     const STEPS: u64 = 2000;
-    for &(n, omega) in &[
-        (10usize, 0.0),
-        (20, 0.0),
-        (20, 0.05),
-        (100, 0.0),
-        (1000, 0.0),
-    ] {
+    for &(n, omega) in &[(10usize, 0.0), (20, 0.0), (20, 0.05), (100, 0.0), (1000, 0.0)] {
         // A monodisperse chain with every contact already loaded, so the
         // timing covers the full force law, not only open contacts.
         let mut spec = ChainSpec::doney_sen_monodisperse(n, omega);
         spec.initial = hertzchain_core::Initial::Velocities {
-            velocities_mm_per_us: (0..n)
-                .map(|i| if i % 2 == 0 { 0.01 } else { -0.01 })
-                .collect(),
+            velocities_mm_per_us: (0..n).map(|i| if i % 2 == 0 { 0.01 } else { -0.01 }).collect(),
         };
         let chain = spec.build().unwrap();
         let table = ContactTable::new(&chain);

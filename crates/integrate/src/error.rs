@@ -36,7 +36,7 @@ pub enum Error {
     },
     /// Nothing moves, so there is no time scale and nothing to simulate.
     #[error(
-        "no grain moves initially: give the struck grain a non-zero velocity \
+        "no grain moves initially (v0 = 0): give the struck grain a non-zero velocity \
          (--velocity or velocity_mm_per_us)"
     )]
     NothingMoves,

@@ -37,11 +37,7 @@ impl TimeScales {
         if !(e0 > 0.0) {
             return Err(Error::NothingMoves);
         }
-        let vmax: Vec<f64> = chain
-            .mass_mg()
-            .iter()
-            .map(|m| (2.0 * e0 / m).sqrt())
-            .collect();
+        let vmax: Vec<f64> = chain.mass_mg().iter().map(|m| (2.0 * e0 / m).sqrt()).collect();
         let n = chain.len();
         let mut tc_min = f64::INFINITY;
         let mut c_min = 0;
@@ -124,9 +120,7 @@ mod tests {
                 taper: 0.07,
                 radius_mm: r,
             };
-            spec.initial = hertzchain_core::Initial::Struck {
-                velocity_mm_per_us: v,
-            };
+            spec.initial = hertzchain_core::Initial::Struck { velocity_mm_per_us: v };
             let chain = spec.build().unwrap();
             TimeScales::new(&chain, &ContactTable::new(&chain)).unwrap()
         };

@@ -109,15 +109,7 @@ impl<'c> Verlet<'c> {
 
     /// A view of the current state.
     pub fn view(&self) -> StepView<'_> {
-        StepView::new(
-            self.t_us(),
-            self.step,
-            &self.u,
-            &self.v,
-            &self.a,
-            &self.f,
-            self.table,
-        )
+        StepView::new(self.t_us(), self.step, &self.u, &self.v, &self.a, &self.f, self.table)
     }
 
     fn update_forces(&mut self) {
@@ -153,11 +145,7 @@ impl<'c> Verlet<'c> {
         }
     }
 
-    fn run_loop<const LOSSY: bool, O: Observer>(
-        &mut self,
-        last: u64,
-        observer: &mut O,
-    ) -> Result<RunStats> {
+    fn run_loop<const LOSSY: bool, O: Observer>(&mut self, last: u64, observer: &mut O) -> Result<RunStats> {
         let n = self.u.len() - 2;
         let dt = self.dt_us;
         let h = 0.5 * dt;
@@ -176,11 +164,7 @@ impl<'c> Verlet<'c> {
                 self.table.forces::<false>(&self.u, &self.v, &mut self.f);
             }
             {
-                let (v, a, im) = (
-                    &mut self.v[1..=n],
-                    &mut self.a[1..=n],
-                    &self.inv_mass[1..=n],
-                );
+                let (v, a, im) = (&mut self.v[1..=n], &mut self.a[1..=n], &self.inv_mass[1..=n]);
                 let (fl, fr) = (&self.f[0..n], &self.f[1..=n]);
                 for i in 0..n {
                     a[i] = (fl[i] - fr[i]) * im[i];

@@ -105,11 +105,7 @@ impl<'a> StepView<'a> {
     }
     /// Kinetic energy Σ ½ m_i v_i², J.
     pub fn kinetic_energy_j(&self, mass_mg: &[f64]) -> f64 {
-        mass_mg
-            .iter()
-            .zip(&self.v[1..])
-            .map(|(m, v)| 0.5 * m * v * v)
-            .sum()
+        mass_mg.iter().zip(&self.v[1..]).map(|(m, v)| 0.5 * m * v * v).sum()
     }
     /// Stored elastic energy along each contact's current branch, J.
     pub fn potential_energy_j(&self) -> f64 {

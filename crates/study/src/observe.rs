@@ -42,10 +42,7 @@ impl RatioProbe {
             return Err(Error::NoImpulse);
         }
         let (c_in, c_out) = (1, n - 1);
-        let f_scale = table
-            .binary(c_in, v0)
-            .expect("grains 1–2 touch")
-            .peak_force_kn();
+        let f_scale = table.binary(c_in, v0).expect("grains 1–2 touch").peak_force_kn();
         let m_last = chain.mass_mg()[n - 1];
         // Thresholds in the units of each signal: |v| for energy, δ for force.
         let v_thr = (2.0 * NOISE_FRACTION * t_in / m_last).sqrt();
@@ -120,11 +117,7 @@ impl Observer for RatioProbe {
                 });
             }
         }
-        if self.done() {
-            Flow::Stop
-        } else {
-            Flow::Continue
-        }
+        if self.done() { Flow::Stop } else { Flow::Continue }
     }
 }
 
@@ -189,13 +182,7 @@ pub struct SeriesRecorder {
 
 impl SeriesRecorder {
     /// A recorder writing to `path` for 1-based `grains`.
-    pub fn create(
-        path: &Path,
-        every: u64,
-        grains: &[usize],
-        chain: &Chain,
-        energy: bool,
-    ) -> Result<Self> {
+    pub fn create(path: &Path, every: u64, grains: &[usize], chain: &Chain, energy: bool) -> Result<Self> {
         let n = chain.len();
         if every == 0 {
             return Err(Error::InvalidSetting {

@@ -91,11 +91,7 @@ impl Hermite {
         let (mut lo, mut hi) = (0.0, 1.0);
         for _ in 0..80 {
             let mid = 0.5 * (lo + hi);
-            if self.slope(mid) > 0.0 {
-                lo = mid
-            } else {
-                hi = mid
-            }
+            if self.slope(mid) > 0.0 { lo = mid } else { hi = mid }
         }
         0.5 * (lo + hi)
     }
@@ -141,10 +137,7 @@ impl FirstMax {
             let value = h.value(x).max(p.y).max(s.y);
             if value >= self.threshold {
                 // The interpolant's maximum cannot lie below either sample.
-                let peak = Peak {
-                    t_us: h.time(x),
-                    value,
-                };
+                let peak = Peak { t_us: h.time(x), value };
                 self.found = Some(peak);
                 self.prev = Some(s);
                 return Some(peak);
@@ -159,14 +152,7 @@ impl FirstMax {
 mod tests {
     use super::*;
 
-    fn check(
-        f: impl Fn(f64) -> (f64, f64),
-        dt: f64,
-        t_peak: f64,
-        y_peak: f64,
-        tol_t: f64,
-        tol_y: f64,
-    ) {
+    fn check(f: impl Fn(f64) -> (f64, f64), dt: f64, t_peak: f64, y_peak: f64, tol_t: f64, tol_y: f64) {
         let mut m = FirstMax::new(1e-12);
         let mut t = 0.0;
         let p = loop {
@@ -177,18 +163,8 @@ mod tests {
             t += dt;
             assert!(t < 100.0, "no peak");
         };
-        assert!(
-            (p.t_us - t_peak).abs() < tol_t,
-            "t {} vs {}",
-            p.t_us,
-            t_peak
-        );
-        assert!(
-            (p.value - y_peak).abs() < tol_y,
-            "y {} vs {}",
-            p.value,
-            y_peak
-        );
+        assert!((p.t_us - t_peak).abs() < tol_t, "t {} vs {}", p.t_us, t_peak);
+        assert!((p.value - y_peak).abs() < tol_y, "y {} vs {}", p.value, y_peak);
     }
 
     #[test]

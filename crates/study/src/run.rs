@@ -145,20 +145,18 @@ impl Observer for Probes {
 pub fn run(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
     let chain = spec.build()?;
     let table = ContactTable::new(&chain);
-    let dt_us = match cfg.dt_us {
-        Some(dt) => dt,
-        None => TimeScales::new(&chain, &table)?.default_dt_us(),
-    };
-    let mut stepper = Verlet::new(&chain, &table, dt_us)?;
     let ratios = if cfg.ratios {
         Some(RatioProbe::new(&chain, &table)?)
     } else {
         None
     };
+    let dt_us = match cfg.dt_us {
+        Some(dt) => dt,
+        None => TimeScales::new(&chain, &table)?.default_dt_us(),
+    };
+    let mut stepper = Verlet::new(&chain, &table, dt_us)?;
     let series = match &cfg.series {
-        Some(s) => Some(SeriesRecorder::create(
-            &s.path, s.every, &s.grains, &chain, cfg.energy,
-        )?),
+        Some(s) => Some(SeriesRecorder::create(&s.path, s.every, &s.grains, &chain, cfg.energy)?),
         None => None,
     };
     let stop_when_known = match cfg.until {

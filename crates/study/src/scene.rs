@@ -158,19 +158,14 @@ impl Scene {
 
     /// Parses scene text; the error names the key, line and column.
     pub fn parse(text: &str) -> std::result::Result<Scene, String> {
-        let file: SceneFile =
-            toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())?;
+        let file: SceneFile = toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())?;
         file.resolve()
     }
 }
 
 impl MaterialDef {
     fn resolve(&self, name: &str) -> std::result::Result<Material, String> {
-        let m = match (
-            self.d_coef_mm2_per_kn,
-            self.youngs_modulus_gpa,
-            self.poisson_ratio,
-        ) {
+        let m = match (self.d_coef_mm2_per_kn, self.youngs_modulus_gpa, self.poisson_ratio) {
             (Some(d), None, None) => Material::new(self.density_mg_per_mm3, d),
             (None, Some(e), Some(s)) => Material::from_moduli(self.density_mg_per_mm3, e, s),
             _ => {
@@ -224,9 +219,7 @@ impl SceneFile {
                 taper,
                 radius_mm,
             },
-            ChainDef::Monodisperse { grains, radius_mm } => {
-                Shape::Monodisperse { grains, radius_mm }
-            }
+            ChainDef::Monodisperse { grains, radius_mm } => Shape::Monodisperse { grains, radius_mm },
             ChainDef::Explicit {
                 radii_mm,
                 materials,
@@ -244,9 +237,7 @@ impl SceneFile {
                 Shape::Explicit { radii_mm }
             }
         };
-        let first = grain_materials
-            .as_ref()
-            .map_or(material, |m: &Vec<Material>| m[0]);
+        let first = grain_materials.as_ref().map_or(material, |m: &Vec<Material>| m[0]);
         let last = grain_materials
             .as_ref()
             .map_or(material, |m: &Vec<Material>| m[m.len() - 1]);
@@ -258,8 +249,7 @@ impl SceneFile {
                     material: Some(_),
                 }) => Err("a free end has no material".to_string()),
                 Some(EndDef {
-                    kind: EndKind::Free,
-                    ..
+                    kind: EndKind::Free, ..
                 }) => Ok(End::Free),
                 Some(EndDef {
                     kind: EndKind::Wall,
@@ -281,9 +271,7 @@ impl SceneFile {
             Some(ImpulseDef {
                 velocity_mm_per_us: Some(v),
                 velocities_mm_per_us: None,
-            }) => Initial::Struck {
-                velocity_mm_per_us: v,
-            },
+            }) => Initial::Struck { velocity_mm_per_us: v },
             Some(ImpulseDef {
                 velocity_mm_per_us: None,
                 velocities_mm_per_us: Some(v),
@@ -291,11 +279,9 @@ impl SceneFile {
                 velocities_mm_per_us: v,
             },
             Some(_) => {
-                return Err(
-                    "[impulse]: give exactly one of velocity_mm_per_us (grain 1) \
+                return Err("[impulse]: give exactly one of velocity_mm_per_us (grain 1) \
                             or velocities_mm_per_us (one per grain)"
-                        .to_string(),
-                );
+                    .to_string());
             }
         };
         Ok(Scene {
@@ -373,13 +359,9 @@ until = "t-end"
         assert!(e.contains("line 3"), "{e}");
         let e = err("[chain]\nkind = \"conical\"\ngrains = 3\n");
         assert!(e.contains("conical"), "{e}");
-        let e = err(
-            "[chain]\nkind = \"monodisperse\"\ngrains = 3\n[left]\nkind = \"wall\"\nmaterial = \"gold\"\n",
-        );
+        let e = err("[chain]\nkind = \"monodisperse\"\ngrains = 3\n[left]\nkind = \"wall\"\nmaterial = \"gold\"\n");
         assert!(e.contains("gold"), "{e}");
-        let e = err(
-            "[chain]\nkind = \"monodisperse\"\ngrains = 3\n[material]\ndensity_mg_per_mm3 = 3.0\n",
-        );
+        let e = err("[chain]\nkind = \"monodisperse\"\ngrains = 3\n[material]\ndensity_mg_per_mm3 = 3.0\n");
         assert!(e.contains("d_coef_mm2_per_kn"), "{e}");
     }
 }

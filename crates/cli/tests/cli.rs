@@ -1,0 +1,184 @@
+//! The real `hertzchain` binary: output keys, files, and clear errors for
+//! bad input (stderr, non-zero exit, never a panic).
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn hertzchain(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hertzchain"))
+        .args(args)
+        .output()
+        .expect("run hertzchain")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("hertzchain-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn scene(name: &str, text: &str) -> String {
+    let p = tmp(name);
+    std::fs::write(&p, text).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+/// Fails with a message on stderr that contains every `needles` entry.
+fn check_error(args: &[&str], needles: &[&str]) {
+    let out = hertzchain(args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success(),
+        "{args:?} succeeded; stdout: {}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    assert!(out.stdout.is_empty(), "{args:?} wrote to stdout");
+    assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
+    for n in needles {
+        assert!(stderr.contains(n), "{args:?}: stderr lacks `{n}`:\n{stderr}");
+    }
+}
+
+#[test]
+fn bad_flags_get_clear_errors() {
+    check_error(&["run", "--grains", "1"], &["grains = 1", "at least 2"]);
+    check_error(&["run", "--taper", "1"], &["taper = 1", "0 ≤ q < 1"]);
+    check_error(&["run", "--taper", "-0.1"], &["taper = -0.1"]);
+    check_error(&["run", "--inverse", "--taper", "-0.2"], &["taper = -0.2", "q ≥ 0"]);
+    check_error(&["run", "--inverse", "--grains", "3000", "--taper", "1"], &["finite"]);
+    check_error(&["run", "--radius", "0"], &["radius_mm = 0"]);
+    check_error(&["run", "--radius", "NaN"], &["radius_mm = NaN"]);
+    check_error(&["run", "--density", "-3"], &["density_mg_per_mm3 = -3"]);
+    check_error(&["run", "--d-coef", "0"], &["d_coef_mm2_per_kn = 0"]);
+    check_error(
+        &["run", "--youngs-modulus", "400", "--poisson", "0.5"],
+        &["poisson_ratio = 0.5", "−1 < σ < 0.5"],
+    );
+    check_error(
+        &["run", "--youngs-modulus", "400", "--poisson", "-1.2"],
+        &["poisson_ratio = -1.2"],
+    );
+    check_error(&["run", "--omega", "1"], &["omega = 1", "0 ≤ ω < 1"]);
+    check_error(&["run", "--velocity", "0"], &["v0 = 0"]);
+    check_error(&["run", "--dt", "0"], &["dt = 0", "> 0"]);
+    check_error(&["run", "--dt", "-1e-3"], &["dt = -0.001"]);
+    check_error(&["run", "--dt", "0.5"], &["stability limit", "use dt ≤"]);
+    check_error(&["run", "--t-end", "-5"], &["t_end = -5"]);
+    check_error(&["run", "--t-end", "1"], &["no first peak", "raise --t-end"]);
+    check_error(&["run", "--grains", "abc"], &["invalid value 'abc'"]);
+    check_error(&["run", "--scene", "x.toml", "--grains", "5"], &["cannot be used with"]);
+    check_error(
+        &[
+            "run",
+            "--series",
+            &tmp("s.csv").to_string_lossy(),
+            "--grains-out",
+            "1,99",
+        ],
+        &["grains-out = 99", "1…20"],
+    );
+}
+
+#[test]
+fn bad_scenes_get_clear_errors() {
+    let chain = "[chain]\nkind = \"tapered\"\ngrains = 5\ntaper = 0.1\n";
+    let s = scene("unknown.toml", &format!("omgea = 0.1\n{chain}"));
+    check_error(&["run", "--scene", &s], &["unknown field `omgea`", "line 1"]);
+    let s = scene("unknown2.toml", &format!("{chain}[run]\ndt = 0.001\n"));
+    check_error(&["run", "--scene", &s], &["unknown field `dt`", "line 6"]);
+    let s = scene(
+        "malformed.toml",
+        "[chain]\nkind = \"tapered\"\ngrains = 5\ntaper = = 0.1\n",
+    );
+    check_error(&["run", "--scene", &s], &["line 4", "column"]);
+    let s = scene(
+        "overlap.toml",
+        "[chain]\nkind = \"explicit\"\nradii_mm = [5.0, 4.0, 3.0]\ngaps_mm = [0.0, -0.01, 0.0, 0.0]\n",
+    );
+    check_error(&["run", "--scene", &s], &["initial overlap", "grain 1 – grain 2"]);
+    let s = scene(
+        "gaps.toml",
+        "[chain]\nkind = \"explicit\"\nradii_mm = [5.0, 4.0]\ngaps_mm = [0.0]\n",
+    );
+    check_error(&["run", "--scene", &s], &["gaps_mm has 1 entries", "3"]);
+    check_error(
+        &["run", "--scene", "/nonexistent/scene.toml"],
+        &["/nonexistent/scene.toml"],
+    );
+}
+
+#[test]
+fn json_has_the_documented_keys() {
+    let out = hertzchain(&[
+        "run", "--grains", "10", "--taper", "0.05", "--omega", "0.02", "--energy", "--format", "json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    for key in [
+        "t_n",
+        "f_n",
+        "t_in_j",
+        "t_out_j",
+        "t_out_time_us",
+        "f_in_kn",
+        "f_out_kn",
+        "f_in_time_us",
+        "f_out_time_us",
+        "dt_us",
+        "steps",
+        "integrator",
+        "stopped_at_us",
+        "energy_initial_j",
+        "energy_final_j",
+        "dissipated_j",
+    ] {
+        assert!(v.get(key).is_some(), "missing `{key}` in {text}");
+    }
+    let t_n = v["t_n"].as_f64().unwrap();
+    assert!(t_n > 0.0 && t_n < 1.0);
+    assert!((v["t_out_j"].as_f64().unwrap() / v["t_in_j"].as_f64().unwrap() - t_n).abs() < 1e-12);
+    assert!(!text.contains("NaN"));
+    assert_eq!(v["integrator"], "verlet");
+}
+
+#[test]
+fn scene_file_and_flags_agree() {
+    let s = scene(
+        "paper.toml",
+        "omega = 0.05\n[chain]\nkind = \"tapered\"\ngrains = 12\ntaper = 0.08\n[run]\nuntil = \"first-peaks\"\n",
+    );
+    let a = hertzchain(&["run", "--scene", &s, "--format", "json"]);
+    let b = hertzchain(&[
+        "run", "--grains", "12", "--taper", "0.08", "--omega", "0.05", "--format", "json",
+    ]);
+    assert!(a.status.success() && b.status.success());
+    assert_eq!(a.stdout, b.stdout);
+}
+
+#[test]
+fn series_csv_has_units_in_its_columns() {
+    let path = tmp("series.csv");
+    let p = path.to_string_lossy();
+    let out = hertzchain(&[
+        "run", "--grains", "5", "--series", &p, "--every", "50", "--t-end", "200", "--energy",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap();
+    assert_eq!(
+        header,
+        "t_us,u_mm_g1,v_mm_per_us_g1,ke_j_g1,f_net_kn_g1,u_mm_g5,v_mm_per_us_g5,ke_j_g5,f_net_kn_g5,ke_total_j,pe_j,e_total_j"
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert!(rows.len() > 10);
+    // The first row is the initial state: grain 1 at v0, grain 5 at rest.
+    assert_eq!(rows[0][0], 0.0);
+    assert_eq!(rows[0][2], 0.01);
+    assert_eq!(rows[0][6], 0.0);
+    // A series runs to t_end by default.
+    assert!(rows.last().unwrap()[0] > 199.0);
+}
