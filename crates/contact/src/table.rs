@@ -111,9 +111,10 @@ impl ContactTable {
                 f[c] = contact_force(k[c], keep[c], d, v0[c] - v1[c]);
             }
         } else {
+            // Branch-free so the loop vectorises: an open contact has d = 0.
             for c in 0..n {
-                let d = u0[c] - u1[c] - gap[c];
-                f[c] = if d > 0.0 { k[c] * d * d.sqrt() } else { 0.0 };
+                let d = (u0[c] - u1[c] - gap[c]).max(0.0);
+                f[c] = k[c] * d * d.sqrt();
             }
         }
     }
