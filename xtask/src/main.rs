@@ -14,7 +14,10 @@ use hertzchain_core::ChainSpec;
 use hertzchain_study::{RunConfig, RunOutcome, run};
 
 fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("workspace root").to_path_buf()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("workspace root")
+        .to_path_buf()
 }
 
 fn main() -> Result<()> {
@@ -84,7 +87,9 @@ fn accuracy(check: bool) -> Result<()> {
         let f_ref = rich(a.f_n.unwrap(), b.f_n.unwrap());
         let et = (d.t_n.unwrap() / t_ref - 1.0).abs();
         let ef = (d.f_n.unwrap() / f_ref - 1.0).abs();
-        let spread = (b.t_n.unwrap() / t_ref - 1.0).abs().max((b.f_n.unwrap() / f_ref - 1.0).abs());
+        let spread = (b.t_n.unwrap() / t_ref - 1.0)
+            .abs()
+            .max((b.f_n.unwrap() / f_ref - 1.0).abs());
         worst = worst.max(et).max(ef);
         writeln!(
             md,
@@ -94,7 +99,14 @@ fn accuracy(check: bool) -> Result<()> {
             d.t_n.unwrap(),
             d.f_n.unwrap()
         )?;
-        writeln!(csv, "{name},{},{},{},{et},{},{ef},{spread}", d.dt_us, d.steps, d.t_n.unwrap(), d.f_n.unwrap())?;
+        writeln!(
+            csv,
+            "{name},{},{},{},{et},{},{ef},{spread}",
+            d.dt_us,
+            d.steps,
+            d.t_n.unwrap(),
+            d.f_n.unwrap()
+        )?;
         eprintln!("{name}: T_N err {et:.1e}, F_N err {ef:.1e}");
     }
     writeln!(md, "\nLargest relative error: {worst:.1e} (target {TARGET:.0e}).")?;
