@@ -27,6 +27,124 @@ struct Cli {
 enum Command {
     /// Run one chain and report T_N, F_N and their peak times.
     Run(RunArgs),
+    /// Hard-sphere T_N of Doney & Sen Eqs. (12) and (15) (and the inverse
+    /// chain) over a grid of N, q and E_L.
+    Hardsphere(HardsphereArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct HardsphereArgs {
+    /// Grains: `N`, `A..=B` or a list `3,5,10`.
+    #[arg(long, value_name = "N|A..=B|LIST", default_value = "20")]
+    grains: String,
+    /// Tapering q: `Q`, `START:STOP:STEP` (inclusive) or a list.
+    #[arg(
+        long,
+        value_name = "Q|START:STOP:STEP|LIST",
+        default_value = "0.1",
+        allow_hyphen_values = true
+    )]
+    taper: String,
+    /// Loss E_L of Eq. (15) (E_L = (1 ∓ q)³ (1 − e)): `E`, `START:STOP:STEP` or a list.
+    #[arg(
+        long,
+        value_name = "E_L|START:STOP:STEP|LIST",
+        default_value = "0",
+        allow_hyphen_values = true
+    )]
+    loss: String,
+    /// Inverse chain: the impulse enters the small end, r_{i+1} = (1 + q) r_i.
+    #[arg(long)]
+    inverse: bool,
+    /// Output format (one point: a JSON object; a grid: a JSON array).
+    #[arg(long, value_enum, default_value_t = GridFormat::Json)]
+    format: GridFormat,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum GridFormat {
+    Json,
+    Csv,
+}
+
+/// `N`, `A..=B` or `a,b,c` as grain counts.
+fn parse_grains(s: &str) -> Result<Vec<usize>> {
+    let num = |x: &str| {
+        x.trim()
+            .parse::<usize>()
+            .with_context(|| format!("--grains: `{x}` is not a whole number of grains"))
+    };
+    if let Some((a, b)) = s.split_once("..=") {
+        let (a, b) = (num(a)?, num(b)?);
+        if b < a {
+            bail!("--grains {s}: the range is empty (end {b} < start {a})");
+        }
+        return Ok((a..=b).collect());
+    }
+    s.split(',').map(num).collect()
+}
+
+/// `x`, `START:STOP:STEP` (inclusive) or `a,b,c` as numbers.
+fn parse_axis(name: &str, s: &str) -> Result<Vec<f64>> {
+    let num = |x: &str| {
+        x.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .with_context(|| format!("--{name}: `{x}` is not a finite number"))
+    };
+    let parts: Vec<&str> = s.split(':').collect();
+    match parts.as_slice() {
+        [a, b, step] => {
+            let (a, b, step) = (num(a)?, num(b)?, num(step)?);
+            if !(step > 0.0) {
+                bail!("--{name} {s}: the step must be > 0");
+            }
+            if b < a {
+                bail!("--{name} {s}: the range is empty (stop {b} < start {a})");
+            }
+            let n = ((b - a) / step + 1e-9).floor() as usize;
+            Ok((0..=n).map(|k| a + k as f64 * step).collect())
+        }
+        [_] => s.split(',').map(num).collect(),
+        _ => bail!("--{name} {s}: use a number, START:STOP:STEP or a comma-separated list"),
+    }
+}
+
+fn hardsphere_command(a: &HardsphereArgs) -> Result<()> {
+    let grains = parse_grains(&a.grains)?;
+    let tapers = parse_axis("taper", &a.taper)?;
+    let losses = parse_axis("loss", &a.loss)?;
+    let mut rows = Vec::new();
+    for &n in &grains {
+        for &q in &tapers {
+            for &e_l in &losses {
+                let t_n = if a.inverse {
+                    hertzchain_hardsphere::inverse(n, q, e_l)?
+                } else {
+                    hertzchain_hardsphere::eq15(n, q, e_l)?
+                };
+                rows.push(serde_json::json!({
+                    "grains": n, "taper": q, "loss": e_l, "inverse": a.inverse, "t_n": t_n,
+                    "model": if e_l == 0.0 { "eq12" } else { "eq15" },
+                }));
+            }
+        }
+    }
+    match a.format {
+        GridFormat::Json if rows.len() == 1 => println!("{}", serde_json::to_string_pretty(&rows[0])?),
+        GridFormat::Json => println!("{}", serde_json::to_string_pretty(&rows)?),
+        GridFormat::Csv => {
+            println!("grains,taper,loss,inverse,t_n");
+            for r in &rows {
+                println!(
+                    "{},{},{},{},{}",
+                    r["grains"], r["taper"], r["loss"], r["inverse"], r["t_n"]
+                );
+            }
+        }
+    }
+    Ok(())
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -281,6 +399,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Run(a) => run_command(a),
+        Command::Hardsphere(a) => hardsphere_command(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -182,3 +182,30 @@ fn series_csv_has_units_in_its_columns() {
     // A series runs to t_end by default.
     assert!(rows.last().unwrap()[0] > 199.0);
 }
+
+#[test]
+fn hardsphere_closed_forms() {
+    let out = hertzchain(&["hardsphere", "--grains", "11", "--taper", "0.1"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let want = (4.0 * 0.729 / (1.729f64 * 1.729)).powi(10);
+    assert!((v["t_n"].as_f64().unwrap() - want).abs() < 1e-14);
+    assert_eq!(v["grains"], 11);
+    let out = hertzchain(&[
+        "hardsphere",
+        "--grains",
+        "3..=25",
+        "--taper",
+        "0:0.2:0.01",
+        "--format",
+        "csv",
+    ]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(text.lines().count(), 1 + 23 * 21);
+    check_error(&["hardsphere", "--taper", "1"], &["taper = 1"]);
+    check_error(&["hardsphere", "--grains", "1"], &["grains = 1"]);
+    check_error(&["hardsphere", "--loss", "-0.1"], &["E_L = -0.1"]);
+    check_error(&["hardsphere", "--taper", "0.2:0.1:0.01"], &["range is empty"]);
+    check_error(&["hardsphere", "--taper", "0:0.1:0"], &["step must be > 0"]);
+}

@@ -172,7 +172,7 @@ impl<'c> Verlet<'c> {
                 }
             }
             self.step += 1;
-            if self.step % CHECK_EVERY == 0 {
+            if self.step.is_multiple_of(CHECK_EVERY) {
                 self.check()?;
             }
             if observer.observe(&self.view()) == Flow::Stop {
