@@ -92,3 +92,69 @@ fn monodisperse_wave_timing_fig4() {
     // "Nearly all the energy": with ω = 0.05 some has been lost on the way.
     assert!(pe > 0.5 * t_in, "stored energy at its peak: {pe} of {t_in} J");
 }
+
+/// Hertz T_N (ω = 0) over a grid, beside Eq. (12).
+fn hertz_and_hard_sphere(ns: &[usize], qs: &[f64]) -> Vec<(usize, f64, f64, f64)> {
+    let mut rows = Vec::new();
+    for &n in ns {
+        for &q in qs {
+            let hertz = ratios(n, q, 0.0).t_n.unwrap();
+            let hard = hertzchain_hardsphere::eq12(n, q).unwrap();
+            rows.push((n, q, hertz, hard));
+        }
+    }
+    rows
+}
+
+#[test]
+fn hard_sphere_estimate_against_hertz_dynamics() {
+    // Sec. III and V: the hard-sphere estimate describes the Hertz T_N "apart
+    // from a normalization constant", and the differences grow with q and N.
+    let (ns, qs) = ([5, 10, 15, 20], [0.0, 0.02, 0.04, 0.06, 0.08, 0.1]);
+    let rows = hertz_and_hard_sphere(&ns, &qs);
+    let ratio = |n: usize, q: f64| {
+        let r = rows.iter().find(|r| r.0 == n && r.1 == q).unwrap();
+        r.2 / r.3
+    };
+    // The constant at q = 0 is the monodisperse Hertz T_N, ≈ 0.355 for N ≥ 10.
+    for n in [10, 15, 20] {
+        assert!((ratio(n, 0.0) - 0.3555).abs() < 0.002, "N = {n}: {}", ratio(n, 0.0));
+    }
+    // It is not one constant: the ratio falls with q at every N, and with N
+    // at every q ≥ 0.04 (compressive effects the hard spheres leave out).
+    for n in ns {
+        for w in qs.windows(2) {
+            assert!(ratio(n, w[1]) < ratio(n, w[0]), "N = {n}, q = {} → {}", w[0], w[1]);
+        }
+    }
+    for q in [0.04, 0.06, 0.08, 0.1] {
+        for w in ns.windows(2) {
+            assert!(ratio(w[1], q) < ratio(w[0], q), "q = {q}, N = {} → {}", w[0], w[1]);
+        }
+    }
+    // At N = 20, q = 0.1 the Hertz chain passes on 3.5× less than the scaled
+    // hard-sphere estimate (measured 0.103 vs 0.355).
+    assert!(ratio(20, 0.1) < 0.5 * ratio(20, 0.0));
+
+    // Both share the paper's qualitative laws. Gaussian in q: at N = 20,
+    // ln(T_N(q)/T_N(0)) / q² is constant to ±15 % over 0.04 ≤ q ≤ 0.1.
+    let t = |n: usize, q: f64| rows.iter().find(|r| r.0 == n && r.1 == q).unwrap().2;
+    let curv: Vec<f64> = [0.04, 0.06, 0.08, 0.1]
+        .iter()
+        .map(|&q| (t(20, q) / t(20, 0.0)).ln() / (q * q))
+        .collect();
+    let mean = curv.iter().sum::<f64>() / curv.len() as f64;
+    assert!(mean < 0.0);
+    for c in &curv {
+        assert!((c / mean - 1.0).abs() < 0.15, "ln T_N / q² = {curv:?}");
+    }
+    // Exponential in N: at q = 0.1, ln T_N falls by similar steps per 5 grains.
+    let steps: Vec<f64> = ns.windows(2).map(|w| (t(w[1], 0.1) / t(w[0], 0.1)).ln()).collect();
+    for s in &steps {
+        assert!(*s < 0.0);
+    }
+    let (lo, hi) = steps
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), &s| (a.min(-s), b.max(-s)));
+    assert!(hi / lo < 1.5, "log-decrements per 5 grains: {steps:?}");
+}
