@@ -59,7 +59,7 @@ fn ratios(spec: &ChainSpec, dt: Option<f64>) -> RunOutcome {
     run(
         spec,
         &RunConfig {
-            dt_us: dt,
+            method: hertzchain_integrate::Method::Verlet { dt_us: dt },
             ..RunConfig::default()
         },
     )

@@ -46,7 +46,7 @@ fn ratios(spec: &ChainSpec, dt: Option<f64>) -> Result<RunOutcome> {
     let out = run(
         spec,
         &RunConfig {
-            dt_us: dt,
+            method: hertzchain_integrate::Method::Verlet { dt_us: dt },
             ..RunConfig::default()
         },
     )?;

@@ -5,6 +5,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result, bail};
 use clap::{ArgGroup, Parser, Subcommand, ValueEnum};
 use hertzchain_core::{ChainSpec, End, Initial, Material, Shape, units};
+use hertzchain_integrate::{Method, Rk45Settings};
 use hertzchain_study::scene::Scene;
 use hertzchain_study::{RunConfig, RunOutcome, SeriesSpec, Until, run};
 
@@ -163,6 +164,12 @@ enum UntilArg {
     TEnd,
 }
 
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+enum IntegratorArg {
+    Verlet,
+    Rk45,
+}
+
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum EndArg {
     Wall,
@@ -214,6 +221,17 @@ struct RunArgs {
     #[arg(long, value_name = "FILE", conflicts_with = "chain_flags")]
     scene: Option<PathBuf>,
 
+    /// Integrator: fixed-step velocity Verlet, or the adaptive RK45 reference
+    /// with event location [default: verlet].
+    #[arg(long, value_enum)]
+    integrator: Option<IntegratorArg>,
+    /// RK45 relative tolerance, 1e-14…1e-2 [default: 1e-10].
+    #[arg(long, value_name = "R", allow_hyphen_values = true)]
+    rtol: Option<f64>,
+    /// RK45 absolute tolerance, relative to the scene's displacement and
+    /// velocity scales [default: rtol].
+    #[arg(long, value_name = "A", allow_hyphen_values = true)]
+    atol: Option<f64>,
     /// Verlet time step, µs [default: shortest binary Hertz contact time / 1000].
     #[arg(long, value_name = "US", allow_hyphen_values = true)]
     dt: Option<f64>,
@@ -316,8 +334,35 @@ fn run_command(a: &RunArgs) -> Result<()> {
         Some(UntilArg::TEnd) => Until::TEnd,
         None => file_run.until.unwrap_or_default(),
     };
+    let integrator = match (a.integrator, file_run.integrator.as_deref()) {
+        (Some(i), _) => i,
+        (None, None | Some("verlet")) => IntegratorArg::Verlet,
+        (None, Some("rk45")) => IntegratorArg::Rk45,
+        (None, Some(other)) => bail!("scene [run]: integrator = \"{other}\" is unknown (use \"verlet\" or \"rk45\")"),
+    };
+    let dt = a.dt.or(file_run.dt_us);
+    let rtol = a.rtol.or(file_run.rtol);
+    let atol = a.atol.or(file_run.atol);
+    let method = match integrator {
+        IntegratorArg::Verlet => {
+            if rtol.is_some() || atol.is_some() {
+                bail!("--rtol and --atol set the RK45 tolerances; add --integrator rk45 (Verlet takes --dt)");
+            }
+            Method::Verlet { dt_us: dt }
+        }
+        IntegratorArg::Rk45 => {
+            if dt.is_some() {
+                bail!("--dt sets the Verlet step; the RK45 integrator adapts its step to --rtol/--atol");
+            }
+            let rtol = rtol.unwrap_or(1e-10);
+            Method::Rk45(Rk45Settings {
+                rtol,
+                atol: atol.unwrap_or(rtol),
+            })
+        }
+    };
     let cfg = RunConfig {
-        dt_us: a.dt.or(file_run.dt_us),
+        method,
         t_end_us: a.t_end.or(file_run.t_end_us).unwrap_or(units::PAPER_T_END_US),
         until,
         ratios: true,
@@ -387,6 +432,12 @@ fn print_table(spec: &ChainSpec, o: &RunOutcome) {
         "integrator     {}, dt = {:.6e} µs, {} steps, stopped at {:.4} µs ({})",
         o.integrator, o.dt_us, o.steps, o.stopped_at_us, o.stop_reason
     );
+    if let (Some(ev), Some(rej)) = (o.events, o.rejected_steps) {
+        println!(
+            "events         {ev} located ({} sliding-mode entries), {rej} rejected steps",
+            o.slide_events.unwrap_or(0)
+        );
+    }
     if let Some(e) = &o.energy {
         println!(
             "energy         E0 = {:.9} J, E_final = {:.9} J, dissipated = {:.9} J, max |E − E0| = {:.3e} J",

@@ -40,6 +40,27 @@ pub enum Error {
          (--velocity or velocity_mm_per_us)"
     )]
     NothingMoves,
+    /// A tolerance is outside its allowed range.
+    #[error("{name} = {value} is not allowed: {allowed}")]
+    InvalidTolerance {
+        /// Setting.
+        name: &'static str,
+        /// Rejected value.
+        value: f64,
+        /// What is allowed.
+        allowed: &'static str,
+    },
+    /// The adaptive step collapsed.
+    #[error(
+        "the RK45 step size fell to {h_us:e} µs at t = {t_us} µs without meeting the tolerance \
+         (or events pile up at one instant); loosen rtol/atol"
+    )]
+    StepSizeTooSmall {
+        /// Time, µs.
+        t_us: f64,
+        /// Step, µs.
+        h_us: f64,
+    },
     /// The state became non-finite or gained energy: the step is too large.
     #[error(
         "the run became unstable at t = {t_us:.6} µs (step {step}): {what} at grain {grain}; \

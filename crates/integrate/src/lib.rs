@@ -12,17 +12,79 @@
 //! This crate knows nothing about which observables a study wants.
 
 mod error;
+mod rk45;
 mod scales;
 mod verlet;
 mod view;
 
 pub use error::Error;
+pub use rk45::{Rk45, Rk45Counts, Rk45Settings};
 pub use scales::TimeScales;
 pub use verlet::{Verlet, VerletSettings};
 pub use view::{Flow, Observer, StepView};
 
 /// Result type of this crate.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// The integrators, selectable by name (`--integrator verlet|rk45`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum Method {
+    /// Fixed-step velocity Verlet; `None` uses [`TimeScales::default_dt_us`].
+    Verlet {
+        /// Step, µs.
+        dt_us: Option<f64>,
+    },
+    /// Adaptive Dormand–Prince 5(4) with event location.
+    Rk45(Rk45Settings),
+}
+
+impl Method {
+    /// The method's name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Verlet { .. } => "verlet",
+            Method::Rk45(_) => "rk45",
+        }
+    }
+}
+
+/// What a run of any method reports.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MethodStats {
+    /// Steps, stop time, last step size, stop reason.
+    pub run: RunStats,
+    /// Event and step counts of the RK45 reference (None for Verlet).
+    pub rk45: Option<Rk45Counts>,
+}
+
+/// Runs `chain` with `method` until `t_end_us` or until `observer` stops it.
+pub fn run_method<O: Observer>(
+    chain: &hertzchain_core::Chain,
+    table: &hertzchain_contact::ContactTable,
+    method: Method,
+    t_end_us: f64,
+    observer: &mut O,
+) -> Result<MethodStats> {
+    match method {
+        Method::Verlet { dt_us } => {
+            let dt = match dt_us {
+                Some(dt) => dt,
+                None => TimeScales::new(chain, table)?.default_dt_us(),
+            };
+            let run = Verlet::new(chain, table, dt)?.run(t_end_us, observer)?;
+            Ok(MethodStats { run, rk45: None })
+        }
+        Method::Rk45(settings) => {
+            let mut s = Rk45::new(chain, table, settings)?;
+            let run = s.run(t_end_us, observer)?;
+            Ok(MethodStats {
+                run,
+                rk45: Some(s.counts()),
+            })
+        }
+    }
+}
 
 /// Why a run stopped.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -97,12 +97,23 @@ impl Hermite {
     }
 }
 
+/// A maximum counts once the signal has fallen this fraction below it.
+///
+/// A contact held at dδ/dt = 0 (the sliding limit of the loss law) has a
+/// plateau on which numerical noise makes tiny local maxima; a plateau after
+/// which the overlap grows again is not a peak. Requiring the signal to fall
+/// 1e-6 (relative) below a maximum before the maximum counts, and dropping
+/// the candidate if the signal rises above it first, removes them.
+pub const PROMINENCE: f64 = 1e-6;
+
 /// Finds the first local maximum of a sampled signal whose value reaches
-/// `threshold` (smaller maxima are numerical noise ahead of the pulse).
+/// `threshold` (smaller maxima are numerical noise ahead of the pulse) and
+/// from which the signal then falls by [`PROMINENCE`] (relative).
 #[derive(Clone, Debug)]
 pub struct FirstMax {
     threshold: f64,
     prev: Option<Sample>,
+    candidate: Option<Peak>,
     found: Option<Peak>,
 }
 
@@ -112,18 +123,20 @@ impl FirstMax {
         FirstMax {
             threshold,
             prev: None,
+            candidate: None,
             found: None,
         }
     }
-    /// The peak, once found.
+    /// The peak, once confirmed; at the end of a run an unconfirmed maximum
+    /// (the signal had not yet fallen from it) is returned too.
     pub fn peak(&self) -> Option<Peak> {
-        self.found
+        self.found.or(self.candidate)
     }
-    /// Whether the peak has been found.
+    /// Whether the peak has been confirmed.
     pub fn done(&self) -> bool {
         self.found.is_some()
     }
-    /// Feeds one sample; returns the peak when it is found by this sample.
+    /// Feeds one sample; returns the peak when this sample confirms it.
     pub fn push(&mut self, s: Sample) -> Option<Peak> {
         if self.found.is_some() {
             return None;
@@ -134,16 +147,21 @@ impl FirstMax {
         {
             let h = Hermite::new(p, s);
             let x = h.first_maximum();
+            // The interpolant's maximum cannot lie below either sample.
             let value = h.value(x).max(p.y).max(s.y);
-            if value >= self.threshold {
-                // The interpolant's maximum cannot lie below either sample.
-                let peak = Peak { t_us: h.time(x), value };
-                self.found = Some(peak);
-                self.prev = Some(s);
-                return Some(peak);
+            if value >= self.threshold && self.candidate.is_none_or(|c| value > c.value) {
+                self.candidate = Some(Peak { t_us: h.time(x), value });
             }
         }
         self.prev = Some(s);
+        if let Some(c) = self.candidate {
+            if s.y > c.value {
+                self.candidate = None;
+            } else if s.y < c.value * (1.0 - PROMINENCE) {
+                self.found = Some(c);
+                return Some(c);
+            }
+        }
         None
     }
 }
@@ -196,6 +214,32 @@ mod tests {
             1e-5,
             2e-6,
         );
+    }
+
+    #[test]
+    fn a_plateau_that_rises_again_is_not_a_peak() {
+        // y rises to 1, wiggles by 1e-9 on a plateau, then rises to 2 and falls.
+        let f = |t: f64| -> (f64, f64) {
+            if t < 1.0 {
+                (t, 1.0)
+            } else if t < 2.0 {
+                let w = 1e-9 * (40.0 * t).sin();
+                (1.0 + w, 40e-9 * (40.0 * t).cos())
+            } else {
+                let x = t - 2.0;
+                (1.0 + 2.0 * x - x * x, 2.0 - 2.0 * x)
+            }
+        };
+        let mut m = FirstMax::new(1e-9);
+        let mut t = 0.0;
+        while !m.done() {
+            let (y, dy) = f(t);
+            m.push(Sample { t, y, dy });
+            t += 0.01;
+            assert!(t < 10.0);
+        }
+        let p = m.peak().unwrap();
+        assert!((p.t_us - 3.0).abs() < 1e-6 && (p.value - 2.0).abs() < 1e-9, "{p:?}");
     }
 
     #[test]

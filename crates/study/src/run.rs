@@ -2,7 +2,7 @@ use std::path::PathBuf;
 
 use hertzchain_contact::ContactTable;
 use hertzchain_core::{ChainSpec, units};
-use hertzchain_integrate::{Flow, Observer, StepView, StopReason, TimeScales, Verlet};
+use hertzchain_integrate::{Flow, Method, Observer, StepView, StopReason, run_method};
 use serde::{Deserialize, Serialize};
 
 use crate::{EnergyProbe, RatioProbe, Result, SeriesRecorder};
@@ -35,9 +35,10 @@ pub struct SeriesSpec {
 /// How to run a scene and what to measure.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunConfig {
-    /// Verlet step, µs; default [`TimeScales::default_dt_us`]
-    /// (the shortest binary Hertz contact time / 1000).
-    pub dt_us: Option<f64>,
+    /// The integrator; default velocity Verlet at
+    /// `hertzchain_integrate::TimeScales::default_dt_us` (the shortest binary
+    /// Hertz contact time / 1000).
+    pub method: Method,
     /// End time, µs; default 1000 µs (the paper's 1 ms).
     pub t_end_us: f64,
     /// When to stop.
@@ -53,7 +54,7 @@ pub struct RunConfig {
 impl Default for RunConfig {
     fn default() -> Self {
         RunConfig {
-            dt_us: None,
+            method: Method::Verlet { dt_us: None },
             t_end_us: units::PAPER_T_END_US,
             until: Until::Auto,
             ratios: true,
@@ -97,7 +98,7 @@ pub struct RunOutcome {
     pub f_in_time_us: Option<f64>,
     /// Time of F_out, µs.
     pub f_out_time_us: Option<f64>,
-    /// Step, µs.
+    /// Step, µs (for RK45: the last step size).
     pub dt_us: f64,
     /// Steps taken.
     pub steps: u64,
@@ -105,6 +106,16 @@ pub struct RunOutcome {
     pub integrator: String,
     /// Time of the last state, µs.
     pub stopped_at_us: f64,
+    /// Events located (RK45 only: contacts opening/closing, loading ↔
+    /// unloading switches, sliding entries and exits).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub events: Option<u64>,
+    /// Rejected steps (RK45 only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rejected_steps: Option<u64>,
+    /// Sliding-mode entries (RK45 only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub slide_events: Option<u64>,
     /// "first-peaks" or "t-end".
     pub stop_reason: String,
     /// Number of grains.
@@ -141,7 +152,7 @@ impl Observer for Probes {
     }
 }
 
-/// Runs one scene with velocity Verlet and measures what `cfg` asks for.
+/// Runs one scene with the configured integrator and measures what `cfg` asks for.
 pub fn run(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
     let chain = spec.build()?;
     let table = ContactTable::new(&chain);
@@ -150,11 +161,6 @@ pub fn run(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
     } else {
         None
     };
-    let dt_us = match cfg.dt_us {
-        Some(dt) => dt,
-        None => TimeScales::new(&chain, &table)?.default_dt_us(),
-    };
-    let mut stepper = Verlet::new(&chain, &table, dt_us)?;
     let series = match &cfg.series {
         Some(s) => Some(SeriesRecorder::create(&s.path, s.every, &s.grains, &chain, cfg.energy)?),
         None => None,
@@ -170,7 +176,8 @@ pub fn run(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
         series,
         stop_when_known,
     };
-    let stats = stepper.run(cfg.t_end_us, &mut probes)?;
+    let ms = run_method(&chain, &table, cfg.method, cfg.t_end_us, &mut probes)?;
+    let stats = ms.run;
     if let Some(w) = probes.series.take() {
         w.finish()?;
     }
@@ -190,8 +197,11 @@ pub fn run(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
         f_out_time_us: f_out.map(|p| p.t_us),
         dt_us: stats.dt_us,
         steps: stats.steps,
-        integrator: "verlet".to_string(),
+        integrator: cfg.method.name().to_string(),
         stopped_at_us: stats.stopped_at_us,
+        events: ms.rk45.map(|c| c.events()),
+        rejected_steps: ms.rk45.map(|c| c.rejected),
+        slide_events: ms.rk45.map(|c| c.slide_events),
         stop_reason: match stats.reason {
             StopReason::ObserverDone => "first-peaks",
             _ => "t-end",

@@ -29,6 +29,7 @@
 //! velocity_mm_per_us = 0.01
 //!
 //! [run]
+//! integrator = "verlet"           # verlet | rk45 (then rtol, atol)
 //! dt_us = 0.001
 //! t_end_us = 1000.0
 //! until = "first-peaks"           # auto | first-peaks | t-end
@@ -126,8 +127,14 @@ struct ImpulseDef {
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RunDef {
+    /// Integrator name: "verlet" or "rk45".
+    pub integrator: Option<String>,
     /// Verlet step, µs.
     pub dt_us: Option<f64>,
+    /// RK45 relative tolerance.
+    pub rtol: Option<f64>,
+    /// RK45 absolute tolerance (relative to the scene's scales).
+    pub atol: Option<f64>,
     /// End time, µs.
     pub t_end_us: Option<f64>,
     /// When to stop.

@@ -1,0 +1,784 @@
+use hertzchain_contact::{ContactTable, hertz_force};
+use hertzchain_core::Chain;
+use nalgebra::DVector;
+
+use crate::{Error, Flow, Observer, Result, RunStats, StepView, StopReason, TimeScales};
+
+/// Settings of the adaptive Dormand–Prince 5(4) reference integrator.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rk45Settings {
+    /// Relative tolerance; finite, 1e-14 ≤ rtol ≤ 1e-2. Default 1e-10.
+    pub rtol: f64,
+    /// Absolute tolerance, relative to the scene's scales (the struck
+    /// contact's binary δ_max for displacements, the fastest initial speed
+    /// for velocities); finite and > 0. Default: equal to `rtol`.
+    pub atol: f64,
+}
+
+impl Rk45Settings {
+    /// rtol with atol = rtol.
+    pub fn with_rtol(rtol: f64) -> Self {
+        Rk45Settings { rtol, atol: rtol }
+    }
+}
+
+/// The force law branch a contact is on (Doney & Sen, Eq. 5).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Branch {
+    /// dδ/dt ≥ 0: F = k δ^{3/2} (also open contacts that approach or rest).
+    Loading,
+    /// dδ/dt < 0: F = (1 − ω) k δ^{3/2}.
+    Unloading,
+    /// Held at dδ/dt = 0 by its neighbours: the force between (1 − ω)F and F
+    /// that keeps dδ/dt = 0 (Filippov sliding mode).
+    Sliding,
+}
+
+/// Counts of what the reference integrator did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Rk45Counts {
+    /// Accepted steps (event-truncated steps included).
+    pub accepted: u64,
+    /// Rejected steps.
+    pub rejected: u64,
+    /// Right-hand-side evaluations.
+    pub rhs_evaluations: u64,
+    /// Contacts opening or closing (δ = 0).
+    pub open_close_events: u64,
+    /// Loading → unloading switches (maximum compression).
+    pub unload_events: u64,
+    /// Unloading → loading switches (reloading).
+    pub reload_events: u64,
+    /// Entries into the sliding mode.
+    pub slide_events: u64,
+    /// Exits from the sliding mode.
+    pub slide_exit_events: u64,
+}
+
+impl Rk45Counts {
+    /// All located events.
+    pub fn events(&self) -> u64 {
+        self.open_close_events + self.unload_events + self.reload_events + self.slide_events + self.slide_exit_events
+    }
+}
+
+// Dormand & Prince (1980) 5(4) tableau, as in Hairer, Nørsett & Wanner,
+// Solving ODEs I, Table II.5.2, and their dopri5.f.
+// The chain's equations are autonomous, so the nodes c_i are not needed.
+const A: [[f64; 6]; 7] = [
+    [0.0; 6],
+    [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+    [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+    [
+        19372.0 / 6561.0,
+        -25360.0 / 2187.0,
+        64448.0 / 6561.0,
+        -212.0 / 729.0,
+        0.0,
+        0.0,
+    ],
+    [
+        9017.0 / 3168.0,
+        -355.0 / 33.0,
+        46732.0 / 5247.0,
+        49.0 / 176.0,
+        -5103.0 / 18656.0,
+        0.0,
+    ],
+    [
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+    ],
+];
+/// b − b̂ (fifth minus fourth order weights).
+const E: [f64; 7] = [
+    71.0 / 57600.0,
+    0.0,
+    -71.0 / 16695.0,
+    71.0 / 1920.0,
+    -17253.0 / 339200.0,
+    22.0 / 525.0,
+    -1.0 / 40.0,
+];
+/// Dense output coefficients of dopri5.f.
+const D: [f64; 7] = [
+    -12715105075.0 / 11282082432.0,
+    0.0,
+    87487479700.0 / 32700410799.0,
+    -10690763975.0 / 1880347072.0,
+    701980252875.0 / 199316789632.0,
+    -1453857185.0 / 822651844.0,
+    69997945.0 / 29380423.0,
+];
+
+/// Adaptive Dormand–Prince 5(4) with event location: the reference
+/// integrator.
+///
+/// FSAL, PI step-size control on `rtol`/`atol` (Hairer's dopri5 constants),
+/// and the method's fourth-order continuous extension. The force law is
+/// non-smooth where a contact opens or closes (δ = 0) and where it switches
+/// between loading and unloading (dδ/dt = 0); each such point is located on
+/// the dense output by bisection, the step is redone to end exactly there,
+/// the branch is switched and the integration restarts, so no step straddles
+/// a non-smooth point. A contact that cannot unload under the reduced force
+/// (its relative acceleration with (1 − ω)F would be ≥ 0) slides: its force
+/// is solved from dδ/dt = 0 (a tridiagonal system over runs of sliding
+/// contacts) until that force leaves [(1 − ω)F, F].
+///
+/// # References
+///
+/// J. R. Dormand and P. J. Prince, J. Comput. Appl. Math. 6, 19 (1980);
+/// E. Hairer, S. P. Nørsett and G. Wanner, *Solving Ordinary Differential
+/// Equations I*, §II.4–II.6; A. F. Filippov, *Differential Equations with
+/// Discontinuous Righthand Sides* (1988).
+#[derive(Debug)]
+pub struct Rk45<'c> {
+    table: &'c ContactTable,
+    settings: Rk45Settings,
+    n: usize,
+    inv_mass_p: Vec<f64>,
+    branch: Vec<Branch>,
+    active: Vec<bool>,
+    /// Contacts whose loss branch matters (k > 0 and ω > 0).
+    lossy: Vec<bool>,
+    /// Sign the overlap has after the last open/close event of each contact
+    /// (+1 closed, −1 open): a step that starts on the event does not find
+    /// it again in the rounding of δ ≈ 0.
+    side: Vec<f64>,
+    scale: DVector<f64>,
+    /// Overlaps below this are treated as no contact for event purposes, mm.
+    d_tiny: f64,
+    t: f64,
+    h: f64,
+    h_max: f64,
+    y: DVector<f64>,
+    k: [DVector<f64>; 7],
+    y_new: DVector<f64>,
+    y_stage: DVector<f64>,
+    err: DVector<f64>,
+    rcont: [DVector<f64>; 5],
+    y_dense: DVector<f64>,
+    // Padded views for observers and force scratch.
+    u_p: Vec<f64>,
+    v_p: Vec<f64>,
+    a_p: Vec<f64>,
+    f: Vec<f64>,
+    f_scratch: Vec<f64>,
+    tri: std::cell::RefCell<(Vec<f64>, Vec<f64>)>,
+    facold: f64,
+    counts: Rk45Counts,
+    e0_j: f64,
+    mass_mg: Vec<f64>,
+    scales: TimeScales,
+}
+
+impl<'c> Rk45<'c> {
+    /// Prepares a run; validates the tolerances.
+    pub fn new(chain: &Chain, table: &'c ContactTable, settings: Rk45Settings) -> Result<Self> {
+        if !(settings.rtol.is_finite() && (1e-14..=1e-2).contains(&settings.rtol)) {
+            return Err(Error::InvalidTolerance {
+                name: "rtol",
+                value: settings.rtol,
+                allowed: "1e-14 ≤ rtol ≤ 1e-2",
+            });
+        }
+        if !(settings.atol.is_finite() && settings.atol > 0.0) {
+            return Err(Error::InvalidTolerance {
+                name: "atol",
+                value: settings.atol,
+                allowed: "atol > 0 (relative to the scene's displacement and velocity scales)",
+            });
+        }
+        let scales = TimeScales::new(chain, table)?;
+        let n = chain.len();
+        let mut inv_mass_p = vec![0.0; n + 2];
+        inv_mass_p[1..=n].copy_from_slice(chain.inv_mass());
+        let v0 = chain.velocity0().iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let d_scale = (0..table.len())
+            .filter_map(|c| table.binary(c, v0))
+            .map(|b| b.delta_max_mm())
+            .fold(0.0f64, f64::max)
+            .max(f64::MIN_POSITIVE);
+        let mut scale = DVector::from_element(2 * n, v0);
+        scale.rows_mut(0, n).fill(d_scale);
+        let mut y = DVector::zeros(2 * n);
+        y.rows_mut(n, n).copy_from_slice(chain.velocity0());
+        let zeros = || DVector::zeros(2 * n);
+        let h_max = if scales.contact_time_min_us.is_finite() {
+            scales.contact_time_min_us
+        } else {
+            1e3
+        };
+        let mut s = Rk45 {
+            table,
+            settings,
+            n,
+            inv_mass_p,
+            branch: vec![Branch::Loading; n + 1],
+            active: table.k.iter().map(|&k| k > 0.0).collect(),
+            side: vec![0.0; n + 1],
+            lossy: table
+                .keep
+                .iter()
+                .zip(&table.k)
+                .map(|(&keep, &k)| k > 0.0 && keep < 1.0)
+                .collect(),
+            scale,
+            d_tiny: 1e-10 * d_scale,
+            t: 0.0,
+            h: h_max * 1e-3,
+            h_max,
+            y,
+            k: std::array::from_fn(|_| zeros()),
+            y_new: zeros(),
+            y_stage: zeros(),
+            err: zeros(),
+            rcont: std::array::from_fn(|_| zeros()),
+            y_dense: zeros(),
+            u_p: vec![0.0; n + 2],
+            v_p: vec![0.0; n + 2],
+            a_p: vec![0.0; n + 2],
+            f: vec![0.0; n + 1],
+            f_scratch: vec![0.0; n + 1],
+            tri: std::cell::RefCell::new((vec![0.0; n + 1], vec![0.0; n + 1])),
+            facold: 1e-4,
+            counts: Rk45Counts::default(),
+            e0_j: chain.initial_kinetic_energy_j(),
+            mass_mg: chain.mass_mg().to_vec(),
+            scales,
+        };
+        // Initial branches: a contact whose overlap shrinks is unloading.
+        for c in 0..=n {
+            if s.rate_of(&s.y, c) < 0.0 {
+                s.branch[c] = Branch::Unloading;
+            }
+        }
+        Ok(s)
+    }
+
+    /// What the integrator did so far.
+    pub fn counts(&self) -> Rk45Counts {
+        self.counts
+    }
+
+    /// The scene's time scales.
+    pub fn scales(&self) -> &TimeScales {
+        &self.scales
+    }
+
+    #[inline]
+    fn u_of(&self, y: &DVector<f64>, p: usize) -> f64 {
+        if p == 0 || p == self.n + 1 { 0.0 } else { y[p - 1] }
+    }
+    #[inline]
+    fn v_of(&self, y: &DVector<f64>, p: usize) -> f64 {
+        if p == 0 || p == self.n + 1 {
+            0.0
+        } else {
+            y[self.n + p - 1]
+        }
+    }
+    #[inline]
+    fn overlap_of(&self, y: &DVector<f64>, c: usize) -> f64 {
+        self.u_of(y, c) - self.u_of(y, c + 1) - self.table.gap_mm[c]
+    }
+    #[inline]
+    fn rate_of(&self, y: &DVector<f64>, c: usize) -> f64 {
+        self.v_of(y, c) - self.v_of(y, c + 1)
+    }
+
+    /// Contact forces for `branch` at state `y` into `f`.
+    fn forces(&self, y: &DVector<f64>, branch: &[Branch], f: &mut [f64]) {
+        let n = self.n;
+        for c in 0..=n {
+            let fl = hertz_force(self.table.k[c], self.overlap_of(y, c));
+            f[c] = match branch[c] {
+                Branch::Loading | Branch::Sliding => fl,
+                Branch::Unloading => self.table.keep[c] * fl,
+            };
+        }
+        // Sliding contacts: im_c F_{c−1} − (im_c + im_{c+1}) F_c + im_{c+1} F_{c+1} = 0
+        // (padded bodies c and c + 1 keep equal accelerations), solved by the
+        // Thomas algorithm over each run of consecutive sliding contacts.
+        let im = &self.inv_mass_p;
+        let mut c = 0;
+        while c <= n {
+            if branch[c] != Branch::Sliding {
+                c += 1;
+                continue;
+            }
+            let start = c;
+            while c <= n && branch[c] == Branch::Sliding {
+                c += 1;
+            }
+            let end = c; // exclusive
+            let len = end - start;
+            // Forward sweep (Thomas algorithm) in preallocated buffers.
+            let mut tri = self.tri.borrow_mut();
+            let (cp, dp) = &mut *tri;
+            for (j, cc) in (start..end).enumerate() {
+                let sub = im[cc];
+                let diag = -(im[cc] + im[cc + 1]);
+                let sup = im[cc + 1];
+                let mut rhs = 0.0;
+                if j == 0 && cc > 0 {
+                    rhs -= sub * f[cc - 1];
+                }
+                if j == len - 1 && cc < n {
+                    rhs -= sup * f[cc + 1];
+                }
+                if j == 0 {
+                    cp[j] = sup / diag;
+                    dp[j] = rhs / diag;
+                } else {
+                    let m = diag - sub * cp[j - 1];
+                    cp[j] = sup / m;
+                    dp[j] = (rhs - sub * dp[j - 1]) / m;
+                }
+            }
+            for j in (0..len).rev() {
+                let val = if j == len - 1 {
+                    dp[j]
+                } else {
+                    dp[j] - cp[j] * f[start + j + 1]
+                };
+                f[start + j] = val;
+            }
+        }
+    }
+
+    /// dy/dt at `y` for `branch`; also leaves the contact forces in `f`.
+    fn rhs(&mut self, y_is_stage: bool, out: usize) {
+        let n = self.n;
+        let mut f = std::mem::take(&mut self.f);
+        {
+            let y = if y_is_stage { &self.y_stage } else { &self.y };
+            self.forces(y, &self.branch, &mut f);
+        }
+        let y = if y_is_stage { &self.y_stage } else { &self.y };
+        let mut k = std::mem::replace(&mut self.k[out], DVector::zeros(0));
+        for i in 0..n {
+            k[i] = y[n + i];
+            k[n + i] = (f[i] - f[i + 1]) * self.inv_mass_p[i + 1];
+        }
+        self.k[out] = k;
+        self.f = f;
+        self.counts.rhs_evaluations += 1;
+    }
+
+    fn fill_view(&mut self) {
+        let n = self.n;
+        for i in 0..n {
+            self.u_p[i + 1] = self.y[i];
+            self.v_p[i + 1] = self.y[n + i];
+            self.a_p[i + 1] = self.k[0][n + i];
+        }
+    }
+
+    fn view(&self) -> StepView<'_> {
+        StepView::new(
+            self.t,
+            self.counts.accepted,
+            &self.u_p,
+            &self.v_p,
+            &self.a_p,
+            &self.f,
+            self.table,
+        )
+    }
+
+    /// One trial step of size h from (t, y) with k[0] = f(y); fills y_new, k[1..7], err.
+    fn trial(&mut self, h: f64) -> f64 {
+        let dim = 2 * self.n;
+        for s in 1..7 {
+            for i in 0..dim {
+                let mut acc = self.y[i];
+                for (j, a) in A[s].iter().enumerate().take(s) {
+                    if *a != 0.0 {
+                        acc += h * a * self.k[j][i];
+                    }
+                }
+                self.y_stage[i] = acc;
+            }
+            self.rhs(true, s);
+            if s == 6 {
+                self.y_new.copy_from(&self.y_stage);
+            }
+        }
+        // Error estimate.
+        let mut sum = 0.0;
+        for i in 0..dim {
+            let mut e = 0.0;
+            for (j, ej) in E.iter().enumerate() {
+                if *ej != 0.0 {
+                    e += ej * self.k[j][i];
+                }
+            }
+            e *= h;
+            self.err[i] = e;
+            let sk = self.settings.atol * self.scale[i] + self.settings.rtol * self.y[i].abs().max(self.y_new[i].abs());
+            sum += (e / sk) * (e / sk);
+        }
+        (sum / dim as f64).sqrt()
+    }
+
+    fn prepare_dense(&mut self, h: f64) {
+        let dim = 2 * self.n;
+        for i in 0..dim {
+            let y0 = self.y[i];
+            let y1 = self.y_new[i];
+            let dy = y1 - y0;
+            let bspl = h * self.k[0][i] - dy;
+            self.rcont[0][i] = y0;
+            self.rcont[1][i] = dy;
+            self.rcont[2][i] = bspl;
+            self.rcont[3][i] = dy - h * self.k[6][i] - bspl;
+            let mut d = 0.0;
+            for (j, dj) in D.iter().enumerate() {
+                if *dj != 0.0 {
+                    d += dj * self.k[j][i];
+                }
+            }
+            self.rcont[4][i] = h * d;
+        }
+    }
+
+    #[inline]
+    fn dense(&self, i: usize, th: f64) -> f64 {
+        let r = &self.rcont;
+        let th1 = 1.0 - th;
+        r[0][i] + th * (r[1][i] + th1 * (r[2][i] + th * (r[3][i] + th1 * r[4][i])))
+    }
+
+    fn dense_state(&mut self, th: f64) {
+        for i in 0..2 * self.n {
+            self.y_dense[i] = self.dense(i, th);
+        }
+    }
+
+    /// Event functions of contact c at state y: (g_open, g_switch, g_switch2).
+    /// Switch functions are arranged so that the event is a + → − crossing.
+    fn events_at(&self, y: &DVector<f64>, f: &[f64], c: usize) -> [f64; 3] {
+        let d = self.overlap_of(y, c);
+        let r = self.rate_of(y, c);
+        match self.branch[c] {
+            Branch::Loading => [d, r, f64::NAN],
+            Branch::Unloading => [d, -r, f64::NAN],
+            Branch::Sliding => {
+                let fl = hertz_force(self.table.k[c], d);
+                [d, fl - f[c], f[c] - self.table.keep[c] * fl]
+            }
+        }
+    }
+
+    fn any_sliding(&self) -> bool {
+        self.branch.contains(&Branch::Sliding)
+    }
+
+    /// Finds the earliest event in the accepted trial step (dense output
+    /// prepared). Returns (θ, contact, which function).
+    fn locate(&mut self) -> Option<(f64, usize, usize)> {
+        const PROBES: [f64; 4] = [0.25, 0.5, 0.75, 1.0];
+        let n = self.n;
+        let sliding = self.any_sliding();
+        let mut f_buf = std::mem::take(&mut self.f_scratch);
+        if sliding {
+            self.forces(&self.y, &self.branch, &mut f_buf);
+        }
+        let mut prev: Vec<[f64; 3]> = (0..=n).map(|c| self.events_at(&self.y, &f_buf, c)).collect();
+        for (c, p) in prev.iter_mut().enumerate() {
+            if self.side[c] != 0.0 && p[0].abs() < self.d_tiny {
+                p[0] = self.side[c] * self.d_tiny * 1e-3;
+            }
+        }
+        let mut prev_th = 0.0;
+        let mut found: Option<(f64, usize, usize)> = None;
+        for &th in &PROBES {
+            self.dense_state(th);
+            if sliding {
+                self.forces(&self.y_dense, &self.branch, &mut f_buf);
+            }
+            for c in 0..=n {
+                if !self.active[c] {
+                    continue;
+                }
+                let g = self.events_at(&self.y_dense, &f_buf, c);
+                // Overlaps that never exceed d_tiny (the doubly exponential
+                // precursor ahead of the pulse) carry no force worth an event.
+                let touching = prev[c][0].max(g[0]) > self.d_tiny;
+                for w in 0..3 {
+                    let (a, b) = (prev[c][w], g[w]);
+                    if a.is_nan() || b.is_nan() || !touching || (w > 0 && !self.lossy[c]) {
+                        continue;
+                    }
+                    let crossed = if w == 0 { a * b < 0.0 } else { a > 0.0 && b <= 0.0 };
+                    if crossed {
+                        let root = self.bisect(prev_th, th, c, w, a, &mut f_buf);
+                        if found.is_none_or(|(t0, _, _)| root < t0) {
+                            found = Some((root, c, w));
+                        }
+                    }
+                }
+                prev[c] = g;
+            }
+            if found.is_some() {
+                break;
+            }
+            prev_th = th;
+        }
+        self.f_scratch = f_buf;
+        found
+    }
+
+    /// The first root of event function `w` of contact `c` on the dense
+    /// output in (lo, hi], where g(lo) = `g_lo` and the crossing is known:
+    /// Illinois (modified regula falsi), falling back to bisection, to a
+    /// bracket of 1e-14 of the step.
+    fn bisect(&mut self, mut lo: f64, mut hi: f64, c: usize, w: usize, g_lo: f64, f_buf: &mut [f64]) -> f64 {
+        let sliding = self.any_sliding();
+        let eval = |s: &mut Self, th: f64, f_buf: &mut [f64]| {
+            s.dense_state(th);
+            if sliding {
+                s.forces(&s.y_dense, &s.branch, f_buf);
+            }
+            s.events_at(&s.y_dense, f_buf, c)[w]
+        };
+        // For switch functions the crossing is + → ≤ 0; map g so that the
+        // "before" side is positive in both cases.
+        let sign = if w == 0 && g_lo < 0.0 { -1.0 } else { 1.0 };
+        let mut ga = sign * g_lo;
+        let mut gb = sign * eval(self, hi, f_buf);
+        let mut side = 0i8;
+        for it in 0..200 {
+            if hi - lo < 1e-14 {
+                break;
+            }
+            let mid = if it % 4 == 3 || !(ga > 0.0 && gb <= 0.0) || ga == gb {
+                0.5 * (lo + hi)
+            } else {
+                (lo * gb - hi * ga) / (gb - ga)
+            };
+            let mid = mid.clamp(lo + 0.01 * (hi - lo), hi - 0.01 * (hi - lo));
+            let g = sign * eval(self, mid, f_buf);
+            if g > 0.0 {
+                lo = mid;
+                ga = g;
+                if side == -1 {
+                    gb *= 0.5;
+                }
+                side = -1;
+            } else {
+                hi = mid;
+                gb = g;
+                if side == 1 {
+                    ga *= 0.5;
+                }
+                side = 1;
+            }
+        }
+        hi
+    }
+
+    /// Relative acceleration of contact c at the current state if it were
+    /// on `trial` (others unchanged).
+    fn relative_accel(&mut self, c: usize, trial: Branch) -> f64 {
+        let saved = self.branch[c];
+        self.branch[c] = trial;
+        let mut f = std::mem::take(&mut self.f_scratch);
+        self.forces(&self.y, &self.branch, &mut f);
+        self.branch[c] = saved;
+        let im = &self.inv_mass_p;
+        let a = |p: usize| {
+            if p == 0 || p == self.n + 1 {
+                0.0
+            } else {
+                (f[p - 1] - f[p]) * im[p]
+            }
+        };
+        let r = a(c) - a(c + 1);
+        self.f_scratch = f;
+        r
+    }
+
+    fn switch(&mut self, c: usize, w: usize) {
+        if w == 0 {
+            self.counts.open_close_events += 1;
+            // A contact that closes is loading; one that opens carries no
+            // force, and its branch is settled when it closes again.
+            let r = self.rate_of(&self.y, c);
+            self.branch[c] = if r >= 0.0 { Branch::Loading } else { Branch::Unloading };
+            self.side[c] = if r >= 0.0 { 1.0 } else { -1.0 };
+            return;
+        }
+        let d = self.overlap_of(&self.y, c);
+        let new = match (self.branch[c], w) {
+            (Branch::Loading, _) => {
+                self.counts.unload_events += 1;
+                if d > 0.0 && self.relative_accel(c, Branch::Unloading) >= 0.0 {
+                    self.counts.slide_events += 1;
+                    Branch::Sliding
+                } else {
+                    Branch::Unloading
+                }
+            }
+            (Branch::Unloading, _) => {
+                self.counts.reload_events += 1;
+                if d > 0.0 && self.relative_accel(c, Branch::Loading) <= 0.0 {
+                    self.counts.slide_events += 1;
+                    Branch::Sliding
+                } else {
+                    Branch::Loading
+                }
+            }
+            (Branch::Sliding, 1) => {
+                self.counts.slide_exit_events += 1;
+                Branch::Loading
+            }
+            (Branch::Sliding, _) => {
+                self.counts.slide_exit_events += 1;
+                Branch::Unloading
+            }
+        };
+        self.branch[c] = new;
+    }
+
+    /// Runs until `t_end_us` or until the observer stops it.
+    pub fn run<O: Observer>(&mut self, t_end_us: f64, observer: &mut O) -> Result<RunStats> {
+        if !(t_end_us.is_finite() && t_end_us >= 0.0) {
+            return Err(Error::InvalidEndTime { t_end_us });
+        }
+        self.rhs(false, 0);
+        self.fill_view();
+        if observer.observe(&self.view()) == Flow::Stop {
+            return Ok(self.stats(StopReason::ObserverDone));
+        }
+        let mut last_reject = false;
+        let mut tiny = 0u32;
+        let mut crowded = 0u32;
+        let h_min = 1e-14 * self.h_max;
+        while self.t < t_end_us {
+            let h_full = self.h.min(self.h_max).min(t_end_us - self.t);
+            let mut h = h_full;
+            let err = self.trial(h);
+            if !err.is_finite() {
+                return Err(self.unstable("a non-finite state in a trial step"));
+            }
+            if err > 1.0 {
+                self.counts.rejected += 1;
+                let fac11 = err.powf(0.2 - 0.04 * 0.75);
+                self.h = h / (1.0f64 / 0.2).min(fac11 / 0.9);
+                if self.h < h_min {
+                    return Err(Error::StepSizeTooSmall {
+                        t_us: self.t,
+                        h_us: self.h,
+                    });
+                }
+                last_reject = true;
+                continue;
+            }
+            // Accepted: look for events inside it.
+            self.prepare_dense(h);
+            let event = self.locate();
+            if let Some((th, _, _)) = event {
+                // Redo the step to end exactly at the event.
+                h *= th.max(1e-12);
+                self.trial(h);
+                if th < 1e-6 {
+                    crowded += 1;
+                    if crowded > 10_000 {
+                        return Err(Error::StepSizeTooSmall { t_us: self.t, h_us: h });
+                    }
+                } else {
+                    crowded = 0;
+                }
+            } else {
+                crowded = 0;
+            }
+            // Step size proposal (PI control, dopri5 constants).
+            let fac11 = err.max(1e-300).powf(0.2 - 0.04 * 0.75);
+            let mut fac = fac11 / self.facold.powf(0.04);
+            fac = (1.0f64 / 10.0).max((1.0f64 / 0.2).min(fac / 0.9));
+            let mut h_new = h_full / fac;
+            if last_reject {
+                h_new = h_new.min(h);
+            }
+            self.facold = err.max(1e-4);
+            last_reject = false;
+            // Advance.
+            std::mem::swap(&mut self.y, &mut self.y_new);
+            self.t += h;
+            self.counts.accepted += 1;
+            let k6 = std::mem::replace(&mut self.k[6], DVector::zeros(0));
+            self.k[0].copy_from(&k6);
+            self.k[6] = k6;
+            // Forces at the new state on the old branches, for the observer.
+            let mut f = std::mem::take(&mut self.f);
+            self.forces(&self.y, &self.branch, &mut f);
+            self.f = f;
+            self.fill_view();
+            let mut flow = observer.observe(&self.view());
+            if let Some((_, c, w)) = event {
+                self.switch(c, w);
+                if w != 0 {
+                    // The right-hand side changed: restart (no FSAL) and let
+                    // observers see the post-switch accelerations.
+                    self.rhs(false, 0);
+                    self.fill_view();
+                    if observer.observe(&self.view()) == Flow::Stop {
+                        flow = Flow::Stop;
+                    }
+                }
+            }
+            self.h = h_new;
+            if h < h_min {
+                tiny += 1;
+                if tiny > 10_000 {
+                    return Err(Error::StepSizeTooSmall { t_us: self.t, h_us: h });
+                }
+            } else {
+                tiny = 0;
+            }
+            self.check()?;
+            if flow == Flow::Stop {
+                return Ok(self.stats(StopReason::ObserverDone));
+            }
+        }
+        Ok(self.stats(StopReason::TimeReached))
+    }
+
+    fn check(&self) -> Result<()> {
+        let n = self.n;
+        let ke: f64 = (0..n)
+            .map(|i| 0.5 * self.mass_mg[i] * self.y[n + i] * self.y[n + i])
+            .sum();
+        if !ke.is_finite() || ke > self.e0_j * 1.05 {
+            return Err(self.unstable("the kinetic energy exceeds the initial energy"));
+        }
+        Ok(())
+    }
+
+    fn unstable(&self, what: &str) -> Error {
+        Error::Unstable {
+            t_us: self.t,
+            step: self.counts.accepted,
+            grain: 0,
+            what: what.to_string(),
+            dt_us: self.h,
+            suggest_us: self.h * 0.1,
+        }
+    }
+
+    fn stats(&self, reason: StopReason) -> RunStats {
+        RunStats {
+            steps: self.counts.accepted,
+            stopped_at_us: self.t,
+            dt_us: self.h,
+            reason,
+        }
+    }
+}
