@@ -4,7 +4,7 @@
 
 use hertzchain_contact::{BinaryCollision, ContactTable};
 use hertzchain_core::{ChainSpec, End, Initial, Material, Shape};
-use hertzchain_integrate::{Flow, Observer, StepView, Verlet};
+use hertzchain_integrate::{Flow, Method, Observer, Rk45Counts, StepView, run_method};
 use hertzchain_study::peak::{FirstMax, Hermite, Sample};
 
 /// Two SiC grains of radius `r_mm` without walls, grain 1 moving at `v`
@@ -95,13 +95,25 @@ impl Observer for CollisionWatch {
 /// velocity Verlet at `steps_per_contact` steps per exact contact time, and
 /// returns what it measured beside the exact closed form.
 pub fn simulate_collision(spec: &ChainSpec, steps_per_contact: f64) -> (MeasuredCollision, BinaryCollision) {
+    let (m, exact, _) = simulate_collision_with(spec, |tc| Method::Verlet {
+        dt_us: Some(tc / steps_per_contact),
+    });
+    (m, exact)
+}
+
+/// As [`simulate_collision`] with any method (given the exact contact time,
+/// µs); also returns the RK45 counts when that method ran.
+pub fn simulate_collision_with(
+    spec: &ChainSpec,
+    method: impl Fn(f64) -> Method,
+) -> (MeasuredCollision, BinaryCollision, Option<Rk45Counts>) {
     let chain = spec.build().expect("valid collision scene");
     let table = ContactTable::new(&chain);
     // Grain 1 – grain 2 in a pair; grain 1 – right wall for a single grain.
     let contact = 1;
     let approach = chain.velocity0()[0];
     let exact = table.binary(contact, approach).expect("contact exists");
-    let dt = exact.contact_time_lossy_us(chain.omega()) / steps_per_contact;
+    let tc = exact.contact_time_lossy_us(chain.omega());
     let mut watch = CollisionWatch {
         contact,
         approach,
@@ -110,16 +122,13 @@ pub fn simulate_collision(spec: &ChainSpec, steps_per_contact: f64) -> (Measured
         opened_at: None,
         separation: 0.0,
     };
-    let mut stepper = Verlet::new(&chain, &table, dt).expect("stable step");
-    stepper
-        .run(10.0 * exact.contact_time_lossy_us(chain.omega()), &mut watch)
-        .expect("run");
+    let stats = run_method(&chain, &table, method(tc), 10.0 * tc, &mut watch).expect("run");
     let m = MeasuredCollision {
         contact_time_us: watch.opened_at.expect("contact opened"),
         delta_max_mm: watch.max.peak().expect("overlap peaked").value,
         restitution: watch.separation / watch.approach,
     };
-    (m, exact)
+    (m, exact, stats.rk45)
 }
 
 /// Relative difference |a/b − 1|.

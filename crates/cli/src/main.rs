@@ -27,7 +27,7 @@ struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Run one chain and report T_N, F_N and their peak times.
-    Run(RunArgs),
+    Run(Box<RunArgs>),
     /// Hard-sphere T_N of Doney & Sen Eqs. (12) and (15) (and the inverse
     /// chain) over a grid of N, q and E_L.
     Hardsphere(HardsphereArgs),
