@@ -91,3 +91,36 @@ fn sliding_mode_scene_runs_and_converges() {
         b.t_n
     );
 }
+
+#[test]
+fn error_estimates_bracket_the_true_error() {
+    use hertzchain_study::run_with_error_estimate;
+    for spec in [
+        ChainSpec::doney_sen_tapered(20, 0.1, 0.0),
+        ChainSpec::doney_sen_tapered(20, 0.1, 0.05),
+    ] {
+        let truth = outcome(&spec, rk45(1e-13));
+        for method in [
+            Method::Verlet { dt_us: None },
+            Method::Verlet { dt_us: Some(4e-3) },
+            rk45(1e-8),
+        ] {
+            let o = run_with_error_estimate(
+                &spec,
+                &RunConfig {
+                    method,
+                    ..RunConfig::default()
+                },
+            )
+            .unwrap();
+            for (x, err, t) in [(o.t_n, o.t_n_err, truth.t_n), (o.f_n, o.f_n_err, truth.f_n)] {
+                let true_err = (x.unwrap() - t.unwrap()).abs();
+                let est = err.unwrap();
+                assert!(
+                    est >= 0.5 * true_err && est <= 2.0 * true_err + 1e-10 * t.unwrap(),
+                    "{method:?}: estimate {est:e} vs true error {true_err:e}"
+                );
+            }
+        }
+    }
+}

@@ -7,7 +7,7 @@ use clap::{ArgGroup, Parser, Subcommand, ValueEnum};
 use hertzchain_core::{ChainSpec, End, Initial, Material, Shape, units};
 use hertzchain_integrate::{Method, Rk45Settings};
 use hertzchain_study::scene::Scene;
-use hertzchain_study::{RunConfig, RunOutcome, SeriesSpec, Until, run};
+use hertzchain_study::{RunConfig, RunOutcome, SeriesSpec, Until, run, run_with_error_estimate};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -241,6 +241,10 @@ struct RunArgs {
     /// When to stop [default: auto].
     #[arg(long, value_enum)]
     until: Option<UntilArg>,
+    /// Rerun at half the step (Verlet) or a 100× tighter tolerance (RK45) and
+    /// report the estimated error of T_N and F_N (`t_n_err`, `f_n_err`).
+    #[arg(long)]
+    estimate_error: bool,
     /// Also report total energy and the energy dissipated.
     #[arg(long)]
     energy: bool,
@@ -369,7 +373,11 @@ fn run_command(a: &RunArgs) -> Result<()> {
         energy: a.energy,
         series,
     };
-    let out = run(&spec, &cfg)?;
+    let out = if a.estimate_error {
+        run_with_error_estimate(&spec, &cfg)?
+    } else {
+        run(&spec, &cfg)?
+    };
     let missing = [
         (out.t_out_j.is_none(), "the last grain's kinetic energy"),
         (out.f_in_kn.is_none(), "the contact force between grains 1 and 2"),
@@ -428,6 +436,9 @@ fn print_table(spec: &ChainSpec, o: &RunOutcome) {
         f(o.f_in_kn),
         t(o.f_in_time_us)
     );
+    if let (Some(te), Some(fe)) = (o.t_n_err, o.f_n_err) {
+        println!("error est.     T_N ± {te:.2e}, F_N ± {fe:.2e} (from a refined rerun)");
+    }
     println!(
         "integrator     {}, dt = {:.6e} µs, {} steps, stopped at {:.4} µs ({})",
         o.integrator, o.dt_us, o.steps, o.stopped_at_us, o.stop_reason

@@ -209,3 +209,34 @@ fn hardsphere_closed_forms() {
     check_error(&["hardsphere", "--taper", "0.2:0.1:0.01"], &["range is empty"]);
     check_error(&["hardsphere", "--taper", "0:0.1:0"], &["step must be > 0"]);
 }
+
+#[test]
+fn rk45_and_error_estimate_from_the_command_line() {
+    let out = hertzchain(&[
+        "run",
+        "--grains",
+        "8",
+        "--integrator",
+        "rk45",
+        "--rtol",
+        "1e-9",
+        "--estimate-error",
+        "--format",
+        "json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["integrator"], "rk45");
+    for key in ["t_n_err", "f_n_err", "events", "rejected_steps"] {
+        assert!(v[key].is_number(), "missing `{key}`");
+    }
+    check_error(
+        &["run", "--integrator", "rk45", "--rtol", "0"],
+        &["rtol = 0", "1e-14 ≤ rtol ≤ 1e-2"],
+    );
+    check_error(
+        &["run", "--integrator", "rk45", "--dt", "0.001"],
+        &["--dt sets the Verlet step"],
+    );
+    check_error(&["run", "--rtol", "1e-8"], &["--integrator rk45"]);
+}

@@ -29,7 +29,7 @@ pub mod scene;
 
 pub use error::Error;
 pub use observe::{EnergyProbe, NOISE_FRACTION, RatioProbe, SeriesRecorder};
-pub use run::{EnergyReport, RunConfig, RunOutcome, SeriesSpec, Until, run};
+pub use run::{EnergyReport, RunConfig, RunOutcome, SeriesSpec, Until, run, run_with_error_estimate};
 
 /// Result type of this crate.
 pub type Result<T, E = Error> = std::result::Result<T, E>;

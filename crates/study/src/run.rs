@@ -116,6 +116,12 @@ pub struct RunOutcome {
     /// Sliding-mode entries (RK45 only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub slide_events: Option<u64>,
+    /// Estimated absolute error of `t_n` (with `--estimate-error`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub t_n_err: Option<f64>,
+    /// Estimated absolute error of `f_n` (with `--estimate-error`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f_n_err: Option<f64>,
     /// "first-peaks" or "t-end".
     pub stop_reason: String,
     /// Number of grains.
@@ -199,6 +205,8 @@ pub fn run(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
         steps: stats.steps,
         integrator: cfg.method.name().to_string(),
         stopped_at_us: stats.stopped_at_us,
+        t_n_err: None,
+        f_n_err: None,
         events: ms.rk45.map(|c| c.events()),
         rejected_steps: ms.rk45.map(|c| c.rejected),
         slide_events: ms.rk45.map(|c| c.slide_events),
@@ -215,4 +223,42 @@ pub fn run(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
             energy_max_deviation_j: e.max_deviation_j,
         }),
     })
+}
+
+/// Runs `spec` and estimates the error of T_N and F_N by a second run with a
+/// refined method: Verlet at half the step (the error of a second-order
+/// method is then (4/3)|X(dt) − X(dt/2)|), RK45 with a 100× tighter rtol and
+/// atol (the error is then ≈ |X(rtol) − X(rtol/100)|). The refined run writes
+/// no series and keeps no energy bookkeeping.
+pub fn run_with_error_estimate(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
+    let mut out = run(spec, cfg)?;
+    let (refined, factor) = match cfg.method {
+        Method::Verlet { .. } => (
+            Method::Verlet {
+                dt_us: Some(0.5 * out.dt_us),
+            },
+            4.0 / 3.0,
+        ),
+        Method::Rk45(s) => (
+            Method::Rk45(hertzchain_integrate::Rk45Settings {
+                rtol: (s.rtol * 1e-2).max(1e-14),
+                atol: (s.atol * 1e-2).max(1e-16),
+            }),
+            1.0,
+        ),
+        _ => return Ok(out),
+    };
+    let fine = run(
+        spec,
+        &RunConfig {
+            method: refined,
+            energy: false,
+            series: None,
+            ..cfg.clone()
+        },
+    )?;
+    let est = |a: Option<f64>, b: Option<f64>| Some(factor * (a? - b?).abs());
+    out.t_n_err = est(out.t_n, fine.t_n);
+    out.f_n_err = est(out.f_n, fine.f_n);
+    Ok(out)
 }
