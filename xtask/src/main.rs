@@ -7,6 +7,8 @@
 //! - `hardsphere`: Hertz T_N (ω = 0) against the hard-sphere Eq. (12) over
 //!   N = 3…20, q = 0…0.1, with one scale factor fitted by least squares in
 //!   log T_N; writes `data/reproduced/hardsphere_vs_hertz.{md,csv}`.
+//! - `bench [--quick]`: the work–precision benchmark of the integrators
+//!   (`hertzchain bench`), written to `data/bench/work_precision.{csv,md,png}`.
 //! - `ci`: runs `.ci/run`.
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -28,6 +30,29 @@ fn main() -> Result<()> {
     match args.first().map(String::as_str) {
         Some("accuracy") => accuracy(args.iter().any(|a| a == "--check")),
         Some("hardsphere") => hardsphere_vs_hertz(),
+        Some("bench") => {
+            // The work–precision benchmark needs optimised code: run the
+            // release binary.
+            let mut cmd = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
+            cmd.current_dir(root()).args([
+                "run",
+                "--release",
+                "-q",
+                "-p",
+                "hertzchain-cli",
+                "--",
+                "bench",
+                "--out",
+                "data/bench",
+            ]);
+            if args.iter().any(|a| a == "--quick") {
+                cmd.arg("--quick");
+            }
+            if !cmd.status()?.success() {
+                bail!("hertzchain bench failed");
+            }
+            Ok(())
+        }
         Some("ci") => {
             let status = Command::new("bash").arg(root().join(".ci/run")).status()?;
             if !status.success() {
@@ -36,7 +61,7 @@ fn main() -> Result<()> {
             Ok(())
         }
         _ => {
-            eprintln!("usage: cargo xtask <accuracy [--check] | hardsphere | ci>");
+            eprintln!("usage: cargo xtask <accuracy [--check] | bench [--quick] | hardsphere | ci>");
             std::process::exit(2);
         }
     }
