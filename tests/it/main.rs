@@ -4,3 +4,4 @@
 mod oracles;
 mod paper;
 mod reference;
+mod stress;

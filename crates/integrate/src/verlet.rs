@@ -231,3 +231,34 @@ impl<'c> Verlet<'c> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hertzchain_core::ChainSpec;
+
+    struct Never;
+    impl Observer for Never {
+        fn observe(&mut self, _: &StepView<'_>) -> Flow {
+            Flow::Continue
+        }
+    }
+
+    #[test]
+    fn blow_up_stops_with_time_and_grain() {
+        let chain = ChainSpec::doney_sen_tapered(10, 0.1, 0.0).build().unwrap();
+        let table = ContactTable::new(&chain);
+        let mut s = Verlet::new(&chain, &table, 1e-3).unwrap();
+        // Bypass the stability check: 20× the estimated limit.
+        s.dt_us = 20.0 * s.scales.stability_limit_us;
+        let err = s.run(2000.0, &mut Never).unwrap_err();
+        match &err {
+            Error::Unstable { t_us, grain, .. } => {
+                assert!(*t_us > 0.0 && *grain >= 1 && *grain <= 10, "{err}");
+            }
+            other => panic!("expected an instability, got {other}"),
+        }
+        let msg = err.to_string();
+        assert!(msg.contains("unstable at t =") && msg.contains("try dt ≤"), "{msg}");
+    }
+}
