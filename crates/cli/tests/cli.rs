@@ -240,3 +240,19 @@ fn rk45_and_error_estimate_from_the_command_line() {
     );
     check_error(&["run", "--rtol", "1e-8"], &["--integrator rk45"]);
 }
+
+#[test]
+fn quick_work_precision_benchmark_writes_its_files() {
+    let dir = tmp("bench");
+    let out = hertzchain(&["bench", "--quick", "--out", &dir.to_string_lossy()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(dir.join("work_precision.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert!(lines.next().unwrap().starts_with("scene,integrator,setting,parameter,wall_s,steps,t_n_rel_err"));
+    // 5 scenes × (default + 3 Verlet steps + 3 RK45 tolerances).
+    assert_eq!(lines.count(), 5 * 7);
+    let md = std::fs::read_to_string(dir.join("work_precision.md")).unwrap();
+    assert!(md.contains("Cheapest Verlet setting") || md.contains("No Verlet setting"));
+    let png = std::fs::read(dir.join("work_precision.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+}
