@@ -248,7 +248,12 @@ fn quick_work_precision_benchmark_writes_its_files() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let csv = std::fs::read_to_string(dir.join("work_precision.csv")).unwrap();
     let mut lines = csv.lines();
-    assert!(lines.next().unwrap().starts_with("scene,integrator,setting,parameter,wall_s,steps,t_n_rel_err"));
+    assert!(
+        lines
+            .next()
+            .unwrap()
+            .starts_with("scene,integrator,setting,parameter,wall_s,steps,t_n_rel_err")
+    );
     // 5 scenes × (default + 3 Verlet steps + 3 RK45 tolerances).
     assert_eq!(lines.count(), 5 * 7);
     let md = std::fs::read_to_string(dir.join("work_precision.md")).unwrap();

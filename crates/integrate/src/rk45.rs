@@ -64,6 +64,9 @@ impl Rk45Counts {
 
 // Dormand & Prince (1980) 5(4) tableau, as in Hairer, Nørsett & Wanner,
 // Solving ODEs I, Table II.5.2, and their dopri5.f.
+/// Observers see each step at this many equal parts (dense output).
+const SUBSTEPS: usize = 4;
+
 // The chain's equations are autonomous, so the nodes c_i are not needed.
 const A: [[f64; 6]; 7] = [
     [0.0; 6],
@@ -709,6 +712,29 @@ impl<'c> Rk45<'c> {
             }
             self.facold = err.max(1e-4);
             last_reject = false;
+            // Observers see the dense output inside the step too, so peaks
+            // are located on a fine grid however long the step.
+            self.prepare_dense(h);
+            let mut flow = Flow::Continue;
+            for j in 1..SUBSTEPS {
+                let th = j as f64 / SUBSTEPS as f64;
+                self.dense_state(th);
+                let mut f = std::mem::take(&mut self.f);
+                self.forces(&self.y_dense, &self.branch, &mut f);
+                self.f = f;
+                let n = self.n;
+                for i in 0..n {
+                    self.u_p[i + 1] = self.y_dense[i];
+                    self.v_p[i + 1] = self.y_dense[n + i];
+                    self.a_p[i + 1] = (self.f[i] - self.f[i + 1]) * self.inv_mass_p[i + 1];
+                }
+                let mut view = self.view();
+                view.t_us = self.t + th * h;
+                view.substep = true;
+                if observer.observe(&view) == Flow::Stop {
+                    flow = Flow::Stop;
+                }
+            }
             // Advance.
             std::mem::swap(&mut self.y, &mut self.y_new);
             self.t += h;
@@ -721,7 +747,9 @@ impl<'c> Rk45<'c> {
             self.forces(&self.y, &self.branch, &mut f);
             self.f = f;
             self.fill_view();
-            let mut flow = observer.observe(&self.view());
+            if observer.observe(&self.view()) == Flow::Stop {
+                flow = Flow::Stop;
+            }
             if let Some((_, c, w)) = event {
                 self.switch(c, w);
                 if w != 0 {

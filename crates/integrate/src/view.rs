@@ -25,6 +25,9 @@ pub struct StepView<'a> {
     pub t_us: f64,
     /// Steps taken so far.
     pub step: u64,
+    /// Whether this state lies inside a step (an integrator's dense output)
+    /// rather than at its end.
+    pub substep: bool,
     pub(crate) u: &'a [f64],
     pub(crate) v: &'a [f64],
     pub(crate) a: &'a [f64],
@@ -48,6 +51,7 @@ impl<'a> StepView<'a> {
         StepView {
             t_us,
             step,
+            substep: false,
             u,
             v,
             a,

@@ -248,7 +248,7 @@ impl SeriesRecorder {
 
 impl Observer for SeriesRecorder {
     fn observe(&mut self, s: &StepView<'_>) -> Flow {
-        if !s.step.is_multiple_of(self.every) || self.error.is_some() {
+        if s.substep || !s.step.is_multiple_of(self.every) || self.error.is_some() {
             return Flow::Stop;
         }
         self.row.clear();
