@@ -1,17 +1,21 @@
-//! Throughput of the velocity Verlet step: ns per contact update.
+//! Throughput of the integrators' steps: ns per contact update.
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use hertzchain_contact::ContactTable;
 use hertzchain_core::ChainSpec;
-use hertzchain_integrate::{Flow, Observer, StepView, Verlet};
+use hertzchain_integrate::{Flow, Observer, Rk45, Rk45Settings, StepView, Verlet};
 
 /// Stops after a fixed number of steps and keeps one value alive.
 struct Steps(u64, f64);
 impl Observer for Steps {
     fn observe(&mut self, v: &StepView<'_>) -> Flow {
         self.1 += v.velocity_mm_per_us(0);
-        if v.step >= self.0 { Flow::Stop } else { Flow::Continue }
+        if v.step >= self.0 && !v.substep {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
     }
 }
 
@@ -43,9 +47,34 @@ fn verlet_step(c: &mut Criterion) {
     g.finish();
 }
 
+/// RK45 at rtol = 1e-9 on the same loaded chains: per accepted step (six
+/// right-hand sides, event search and dense output to the observer).
+fn rk45_step(c: &mut Criterion) {
+    let mut g = c.benchmark_group("rk45_step");
+    const STEPS: u64 = 200;
+    for &(n, omega) in &[(10usize, 0.0), (20, 0.0), (20, 0.05), (100, 0.0), (1000, 0.0)] {
+        let mut spec = ChainSpec::doney_sen_monodisperse(n, omega);
+        spec.initial = hertzchain_core::Initial::Velocities {
+            velocities_mm_per_us: (0..n).map(|i| if i % 2 == 0 { 0.01 } else { -0.01 }).collect(),
+        };
+        let chain = spec.build().unwrap();
+        let table = ContactTable::new(&chain);
+        g.throughput(Throughput::Elements(STEPS * (n as u64 + 1)));
+        g.bench_with_input(BenchmarkId::new(format!("omega{omega}"), n), &n, |b, _| {
+            b.iter(|| {
+                let mut s = Rk45::new(&chain, &table, Rk45Settings::with_rtol(1e-9)).unwrap();
+                let mut obs = Steps(STEPS, 0.0);
+                s.run(1e9, &mut obs).unwrap();
+                black_box(obs.1)
+            })
+        });
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(2));
-    targets = verlet_step
+    targets = verlet_step, rk45_step
 }
 criterion_main!(benches);
