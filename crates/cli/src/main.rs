@@ -37,6 +37,75 @@ enum Command {
     /// Work–precision benchmark of the integrators: CSV, Markdown table and
     /// a PNG diagram in --out.
     Bench(BenchArgs),
+    /// Sweep a grid of (N, q, ω) in parallel into a folder: results.csv,
+    /// metadata.json and a checkpoint; resumable (--resume) and shardable.
+    Sweep(Box<SweepArgs>),
+    /// Join the folders of a sharded sweep into one.
+    Merge(MergeArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct SweepArgs {
+    /// Grains: `N`, `A..=B` or a list.
+    #[arg(long, value_name = "N|A..=B|LIST")]
+    grains: String,
+    /// Tapering q: `Q`, `START:STOP:STEP` (inclusive) or a list.
+    #[arg(long, value_name = "Q|START:STOP:STEP|LIST", allow_hyphen_values = true)]
+    taper: String,
+    /// Restitutive loss ω: `W`, `START:STOP:STEP` or a list [default: 0].
+    #[arg(
+        long,
+        value_name = "W|START:STOP:STEP|LIST",
+        default_value = "0",
+        allow_hyphen_values = true
+    )]
+    omega: String,
+    /// Inverse chains: the impulse enters the small end.
+    #[arg(long)]
+    inverse: bool,
+    /// Integrator [default: verlet].
+    #[arg(long, value_enum)]
+    integrator: Option<IntegratorArg>,
+    /// Verlet step, µs [default: the scene's default].
+    #[arg(long, value_name = "US", allow_hyphen_values = true)]
+    dt: Option<f64>,
+    /// RK45 relative tolerance [default: 1e-10].
+    #[arg(long, value_name = "R", allow_hyphen_values = true)]
+    rtol: Option<f64>,
+    /// RK45 absolute tolerance [default: rtol].
+    #[arg(long, value_name = "A", allow_hyphen_values = true)]
+    atol: Option<f64>,
+    /// End time of each run, µs [default: 1000].
+    #[arg(long, value_name = "US", default_value_t = 1000.0, allow_hyphen_values = true)]
+    t_end: f64,
+    /// Output folder.
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Continue the same sweep found in --out, computing only missing points.
+    #[arg(long)]
+    resume: bool,
+    /// Start over even if --out holds a sweep.
+    #[arg(long, conflicts_with = "resume")]
+    force: bool,
+    /// Run only shard K of M (points with index mod M = K), 0 ≤ K < M.
+    #[arg(long, value_name = "K/M")]
+    shard: Option<String>,
+    /// Worker threads [default: all cores].
+    #[arg(long, value_name = "N")]
+    threads: Option<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(clap::Args, Debug)]
+struct MergeArgs {
+    /// Shard folders of one sweep.
+    #[arg(required = true, value_name = "DIR")]
+    dirs: Vec<PathBuf>,
+    /// Output folder.
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
 }
 
 #[derive(clap::Args, Debug)]
@@ -479,6 +548,8 @@ fn main() -> ExitCode {
         Command::Run(a) => run_command(a),
         Command::Hardsphere(a) => hardsphere_command(a),
         Command::Bench(a) => bench_command(a),
+        Command::Sweep(a) => sweep_command(a),
+        Command::Merge(a) => merge_command(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -544,5 +615,99 @@ fn bench_command(a: &BenchArgs) -> Result<()> {
     std::fs::write(a.out.join("work_precision.md"), md)?;
     plot::work_precision(&points, &a.out.join("work_precision.png"))?;
     println!("wrote {}/work_precision.{{csv,md,png}}", a.out.display());
+    Ok(())
+}
+
+/// Build facts for metadata.json.
+fn build_info() -> serde_json::Value {
+    let git = std::process::Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
+    serde_json::json!({
+        "hertzchain_version": env!("CARGO_PKG_VERSION"),
+        "rustc": env!("HERTZCHAIN_RUSTC_VERSION"),
+        "git_commit": git,
+    })
+}
+
+fn sweep_command(a: &SweepArgs) -> Result<()> {
+    use hertzchain_study::sweep::{Shard, SweepConfig, SweepMethod, SweepOptions, run_sweep};
+    let method = match a.integrator.unwrap_or(IntegratorArg::Verlet) {
+        IntegratorArg::Verlet => {
+            if a.rtol.is_some() || a.atol.is_some() {
+                bail!("--rtol and --atol set the RK45 tolerances; add --integrator rk45");
+            }
+            SweepMethod::Verlet { dt_us: a.dt }
+        }
+        IntegratorArg::Rk45 => {
+            if a.dt.is_some() {
+                bail!("--dt sets the Verlet step; the RK45 integrator adapts its step to --rtol/--atol");
+            }
+            let rtol = a.rtol.unwrap_or(1e-10);
+            SweepMethod::Rk45 {
+                rtol,
+                atol: a.atol.unwrap_or(rtol),
+            }
+        }
+    };
+    let config = SweepConfig {
+        grains: parse_grains(&a.grains)?,
+        taper: parse_axis("taper", &a.taper)?,
+        omega: parse_axis("omega", &a.omega)?,
+        inverse: a.inverse,
+        method,
+        t_end_us: a.t_end,
+    };
+    let shard = match &a.shard {
+        Some(s) => Shard::parse(s)?,
+        None => Shard::ALL,
+    };
+    if let Some(t) = a.threads {
+        if t == 0 {
+            bail!("--threads 0: give at least one thread");
+        }
+        rayon::ThreadPoolBuilder::new().num_threads(t).build_global()?;
+    }
+    let opts = SweepOptions {
+        out: a.out.clone(),
+        resume: a.resume,
+        force: a.force,
+        shard,
+        checkpoint_every: std::time::Duration::from_millis(200),
+    };
+    let bar = if a.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let b = indicatif::ProgressBar::new(0);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} points  {per_sec}  ETA {eta}")
+                .expect("valid template"),
+        );
+        b
+    };
+    let s = run_sweep(&config, &opts, build_info(), |done, total| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    })?;
+    bar.finish_and_clear();
+    if !a.quiet {
+        eprintln!(
+            "{} points computed, {} reused from the checkpoint, {} failed, {:.2} s; wrote {}",
+            s.computed,
+            s.reused,
+            s.failed,
+            s.wall_s,
+            a.out.join("results.csv").display()
+        );
+    }
+    Ok(())
+}
+
+fn merge_command(a: &MergeArgs) -> Result<()> {
+    let n = hertzchain_study::sweep::merge(&a.dirs, &a.out, build_info())?;
+    eprintln!("merged {} folders, {n} points, into {}", a.dirs.len(), a.out.display());
     Ok(())
 }

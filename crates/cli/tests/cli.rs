@@ -261,3 +261,161 @@ fn quick_work_precision_benchmark_writes_its_files() {
     let png = std::fs::read(dir.join("work_precision.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
 }
+
+const GRID: [&str; 6] = ["--grains", "3..=12", "--taper", "0:0.1:0.02", "--omega", "0:0.05:0.01"];
+
+fn sweep(extra: &[&str]) -> Output {
+    let mut args = vec!["sweep", "--quiet"];
+    args.extend(GRID);
+    args.extend(extra);
+    hertzchain(&args)
+}
+
+#[test]
+fn sweep_is_deterministic_shardable_and_survives_sigkill() {
+    let base = tmp("sweep-base");
+    let _ = std::fs::remove_dir_all(&base);
+    let out = sweep(&["--out", &base.to_string_lossy()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let reference = std::fs::read(base.join("results.csv")).unwrap();
+    assert_eq!(String::from_utf8_lossy(&reference).lines().count(), 1 + 10 * 6 * 6);
+    let meta: serde_json::Value = serde_json::from_slice(&std::fs::read(base.join("metadata.json")).unwrap()).unwrap();
+    for key in ["config", "threads", "started", "finished", "wall_s", "build"] {
+        assert!(meta.get(key).is_some(), "metadata lacks {key}");
+    }
+
+    // One thread gives the same bytes.
+    let one = tmp("sweep-one");
+    let _ = std::fs::remove_dir_all(&one);
+    assert!(
+        sweep(&["--out", &one.to_string_lossy(), "--threads", "1"])
+            .status
+            .success()
+    );
+    assert_eq!(std::fs::read(one.join("results.csv")).unwrap(), reference);
+
+    // Three shards merged give the same bytes.
+    let mut dirs = Vec::new();
+    for k in 0..3 {
+        let d = tmp(&format!("sweep-shard{k}"));
+        let _ = std::fs::remove_dir_all(&d);
+        assert!(
+            sweep(&["--out", &d.to_string_lossy(), "--shard", &format!("{k}/3")])
+                .status
+                .success()
+        );
+        dirs.push(d.to_string_lossy().into_owned());
+    }
+    let merged = tmp("sweep-merged");
+    let mut args = vec!["merge".to_string()];
+    args.extend(dirs.iter().cloned());
+    args.extend(["--out".to_string(), merged.to_string_lossy().into_owned()]);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let out = hertzchain(&args);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(std::fs::read(merged.join("results.csv")).unwrap(), reference);
+    check_error(
+        &["merge", &dirs[0], &dirs[1], "--out", &merged.to_string_lossy()],
+        &["points are missing"],
+    );
+    check_error(
+        &[
+            "merge",
+            &dirs[0],
+            &base.to_string_lossy(),
+            "--out",
+            &merged.to_string_lossy(),
+        ],
+        &["different sweep"],
+    );
+
+    // SIGKILL in the middle of a longer sweep, then --resume.
+    const LONG: [&str; 6] = ["--grains", "3..=30", "--taper", "0:0.1:0.01", "--omega", "0:0.1:0.01"];
+    let full = tmp("sweep-long");
+    let _ = std::fs::remove_dir_all(&full);
+    let mut args = vec!["sweep", "--quiet", "--out"];
+    let fs_ = full.to_string_lossy().into_owned();
+    args.push(&fs_);
+    args.extend(LONG);
+    assert!(hertzchain(&args).status.success());
+    let reference = std::fs::read(full.join("results.csv")).unwrap();
+    let killed = tmp("sweep-killed");
+    let _ = std::fs::remove_dir_all(&killed);
+    let k = killed.to_string_lossy().into_owned();
+    let mut args = vec!["sweep", "--quiet", "--threads", "1", "--out", &k];
+    args.extend(LONG);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hertzchain"))
+        .args(&args)
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while !killed.join("checkpoint.bin").exists() && t0.elapsed().as_secs() < 30 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(400));
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    assert!(
+        !killed.join("results.csv").exists(),
+        "the sweep finished before it was killed"
+    );
+    let mut again = vec!["sweep", "--out", &k];
+    again.extend(LONG);
+    check_error(&again, &["--resume"]);
+    let mut resume = vec!["sweep", "--quiet", "--resume", "--out", &k];
+    resume.extend(LONG);
+    let out = hertzchain(&resume);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(std::fs::read(killed.join("results.csv")).unwrap(), reference);
+}
+
+#[test]
+fn bad_sweeps_get_clear_errors() {
+    let d = tmp("sweep-bad");
+    let _ = std::fs::remove_dir_all(&d);
+    let ds = d.to_string_lossy().into_owned();
+    check_error(
+        &["sweep", "--grains", "10..=3", "--taper", "0", "--out", &ds],
+        &["range is empty"],
+    );
+    check_error(
+        &["sweep", "--grains", "3", "--taper", "0.1:0:0.01", "--out", &ds],
+        &["range is empty"],
+    );
+    check_error(
+        &["sweep", "--grains", "3", "--taper", "0:0.1:0", "--out", &ds],
+        &["step must be > 0"],
+    );
+    check_error(
+        &["sweep", "--grains", "3", "--taper", "0", "--shard", "3/3", "--out", &ds],
+        &["0 ≤ K < M"],
+    );
+    // A corrupt checkpoint is reported, never reused.
+    std::fs::create_dir_all(&d).unwrap();
+    std::fs::write(d.join("checkpoint.bin"), b"not a checkpoint").unwrap();
+    check_error(
+        &["sweep", "--grains", "3", "--taper", "0", "--out", &ds, "--resume"],
+        &["corrupt or truncated", "--force"],
+    );
+    let out = hertzchain(&[
+        "sweep", "--quiet", "--grains", "3", "--taper", "0", "--out", &ds, "--force",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // A point that fails is recorded and does not stop the others.
+    let f = tmp("sweep-fail");
+    let _ = std::fs::remove_dir_all(&f);
+    let out = hertzchain(&[
+        "sweep",
+        "--quiet",
+        "--grains",
+        "1,3",
+        "--taper",
+        "0",
+        "--out",
+        &f.to_string_lossy(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(f.join("results.csv")).unwrap();
+    assert!(csv.lines().nth(1).unwrap().contains("error: grains = 1"), "{csv}");
+    assert!(csv.lines().nth(2).unwrap().ends_with(",ok"), "{csv}");
+}

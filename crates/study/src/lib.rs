@@ -27,6 +27,7 @@ mod observe;
 pub mod peak;
 mod run;
 pub mod scene;
+pub mod sweep;
 
 pub use error::Error;
 pub use observe::{EnergyProbe, NOISE_FRACTION, RatioProbe, SeriesRecorder};

@@ -1,0 +1,604 @@
+//! Sweeps: a grid over (N, q, ω) run in parallel, checkpointed atomically,
+//! resumable, shardable and mergeable.
+//!
+//! Grid points are numbered in a fixed order (grains outermost, then taper,
+//! then ω), so results never depend on the thread count or on the order in
+//! which points finish; `results.csv` is written from the full, ordered
+//! result table and is byte-identical however the sweep was run (in one go,
+//! killed and resumed, or in shards merged afterwards).
+
+use std::fs;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::time::{Duration, Instant, SystemTime};
+
+use hertzchain_core::{ChainSpec, Shape};
+use hertzchain_integrate::Method;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::{Error, Result, RunConfig, run};
+
+/// File names inside a sweep folder.
+pub const RESULTS: &str = "results.csv";
+/// Metadata file.
+pub const METADATA: &str = "metadata.json";
+/// Checkpoint file (bincode).
+pub const CHECKPOINT: &str = "checkpoint.bin";
+
+/// The integrator of a sweep, serialisable (externally tagged: the bincode
+/// checkpoint cannot hold self-describing formats).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SweepMethod {
+    /// Velocity Verlet; `None` uses the scene's default step.
+    Verlet {
+        /// Step, µs.
+        dt_us: Option<f64>,
+    },
+    /// RK45 reference.
+    Rk45 {
+        /// Relative tolerance.
+        rtol: f64,
+        /// Absolute tolerance.
+        atol: f64,
+    },
+}
+
+impl SweepMethod {
+    fn method(self) -> Method {
+        match self {
+            SweepMethod::Verlet { dt_us } => Method::Verlet { dt_us },
+            SweepMethod::Rk45 { rtol, atol } => Method::Rk45(hertzchain_integrate::Rk45Settings { rtol, atol }),
+        }
+    }
+}
+
+/// What a sweep is: the axes, the chain kind and the run settings. Two
+/// folders belong to the same sweep exactly when their configs are equal.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SweepConfig {
+    /// Values of N.
+    pub grains: Vec<usize>,
+    /// Values of q.
+    pub taper: Vec<f64>,
+    /// Values of ω.
+    pub omega: Vec<f64>,
+    /// Inverse chains (impulse at the small end).
+    pub inverse: bool,
+    /// The integrator.
+    pub method: SweepMethod,
+    /// End time of each run, µs.
+    pub t_end_us: f64,
+}
+
+/// One grid point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Point {
+    /// Index in the grid order.
+    pub index: usize,
+    /// N.
+    pub grains: usize,
+    /// q.
+    pub taper: f64,
+    /// ω.
+    pub omega: f64,
+}
+
+impl SweepConfig {
+    /// Checks the axes are non-empty and finite.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |name: &str, why: &str| Error::InvalidSetting {
+            name: name.into(),
+            value: "(axis)".into(),
+            allowed: why.into(),
+        };
+        if self.grains.is_empty() || self.taper.is_empty() || self.omega.is_empty() {
+            return Err(bad("axes", "every axis needs at least one value"));
+        }
+        if self.taper.iter().chain(&self.omega).any(|x| !x.is_finite()) {
+            return Err(bad("taper/omega", "axis values must be finite"));
+        }
+        if !(self.t_end_us.is_finite() && self.t_end_us > 0.0) {
+            return Err(bad("t_end", "the end time must be finite and > 0 µs"));
+        }
+        Ok(())
+    }
+    /// Number of grid points.
+    pub fn len(&self) -> usize {
+        self.grains.len() * self.taper.len() * self.omega.len()
+    }
+    /// Whether the grid is empty.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// The point with `index`.
+    pub fn point(&self, index: usize) -> Point {
+        let (nt, no) = (self.taper.len(), self.omega.len());
+        Point {
+            index,
+            grains: self.grains[index / (nt * no)],
+            taper: self.taper[(index / no) % nt],
+            omega: self.omega[index % no],
+        }
+    }
+    /// The chain of a point.
+    pub fn spec(&self, p: &Point) -> ChainSpec {
+        let mut s = ChainSpec::doney_sen_tapered(p.grains, p.taper, p.omega);
+        if self.inverse {
+            s.shape = Shape::Inverse {
+                grains: p.grains,
+                taper: p.taper,
+                radius_mm: hertzchain_core::units::PAPER_RADIUS_MM,
+            };
+        }
+        s
+    }
+}
+
+/// The result of one grid point.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PointResult {
+    /// Index in the grid order.
+    pub index: usize,
+    /// T_N, if found.
+    pub t_n: Option<f64>,
+    /// F_N, if found.
+    pub f_n: Option<f64>,
+    /// Time of T_out, µs.
+    pub t_out_time_us: Option<f64>,
+    /// Time of F_in, µs.
+    pub f_in_time_us: Option<f64>,
+    /// Time of F_out, µs.
+    pub f_out_time_us: Option<f64>,
+    /// Steps taken.
+    pub steps: u64,
+    /// Step (last step for RK45), µs.
+    pub dt_us: f64,
+    /// "ok", or the error that stopped this point.
+    pub status: String,
+}
+
+/// Which part of the grid this process runs: points with
+/// `index % count == shard`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    /// This shard, 0 ≤ shard < count.
+    pub shard: usize,
+    /// Number of shards.
+    pub count: usize,
+}
+
+impl Shard {
+    /// The whole grid.
+    pub const ALL: Shard = Shard { shard: 0, count: 1 };
+    /// Parses "K/M" with 0 ≤ K < M.
+    pub fn parse(s: &str) -> Result<Shard> {
+        let err = |why: &str| Error::InvalidSetting {
+            name: "shard".into(),
+            value: s.into(),
+            allowed: why.into(),
+        };
+        let (k, m) = s.split_once('/').ok_or_else(|| err("write K/M, e.g. 0/4"))?;
+        let k: usize = k.trim().parse().map_err(|_| err("K and M are whole numbers"))?;
+        let m: usize = m.trim().parse().map_err(|_| err("K and M are whole numbers"))?;
+        if m == 0 || k >= m {
+            return Err(err("0 ≤ K < M (shards are numbered from 0)"));
+        }
+        Ok(Shard { shard: k, count: m })
+    }
+    /// Whether this shard runs `index`.
+    pub fn owns(&self, index: usize) -> bool {
+        index % self.count == self.shard
+    }
+}
+
+/// The checkpoint: the config, the shard and every finished point.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Checkpoint {
+    /// Format version.
+    pub version: u32,
+    /// The sweep.
+    pub config: SweepConfig,
+    /// The part of the grid this folder holds.
+    pub shard: Shard,
+    /// Results by grid index (None: not yet computed or not in this shard).
+    pub results: Vec<Option<PointResult>>,
+}
+
+const CHECKPOINT_VERSION: u32 = 1;
+
+fn io_err(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Output {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same folder,
+/// synced, then renamed over `path`.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    {
+        let mut f = fs::File::create(&tmp).map_err(|e| io_err(&tmp, e))?;
+        f.write_all(bytes).map_err(|e| io_err(&tmp, e))?;
+        f.sync_all().map_err(|e| io_err(&tmp, e))?;
+    }
+    fs::rename(&tmp, path).map_err(|e| io_err(path, e))
+}
+
+impl Checkpoint {
+    fn new(config: SweepConfig, shard: Shard) -> Self {
+        let n = config.len();
+        Checkpoint {
+            version: CHECKPOINT_VERSION,
+            config,
+            shard,
+            results: vec![None; n],
+        }
+    }
+
+    /// Saves atomically.
+    pub fn save(&self, dir: &Path) -> Result<()> {
+        let bytes = bincode::serde::encode_to_vec(self, bincode::config::standard())
+            .map_err(|e| io_err(&dir.join(CHECKPOINT), e))?;
+        write_atomic(&dir.join(CHECKPOINT), &bytes)
+    }
+
+    /// Loads the checkpoint of a sweep folder, if there is one.
+    pub fn load(dir: &Path) -> Result<Option<Checkpoint>> {
+        let path = dir.join(CHECKPOINT);
+        let bytes = match fs::read(&path) {
+            Ok(b) => b,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(e) => return Err(io_err(&path, e)),
+        };
+        let corrupt = |why: String| Error::InvalidSetting {
+            name: "checkpoint".into(),
+            value: path.display().to_string(),
+            allowed: format!(
+                "the checkpoint is corrupt or truncated ({why}); it was not used. Delete it, or run \
+                 again with --force to start the sweep over"
+            ),
+        };
+        let (c, used): (Checkpoint, usize) = bincode::serde::decode_from_slice(&bytes, bincode::config::standard())
+            .map_err(|e| corrupt(e.to_string()))?;
+        if used != bytes.len() || c.version != CHECKPOINT_VERSION || c.results.len() != c.config.len() {
+            return Err(corrupt("unexpected length or version".into()));
+        }
+        Ok(Some(c))
+    }
+
+    /// Indices this folder should hold that are still missing.
+    pub fn missing(&self) -> Vec<usize> {
+        (0..self.results.len())
+            .filter(|&i| self.shard.owns(i) && self.results[i].is_none())
+            .collect()
+    }
+}
+
+/// How to run a sweep.
+#[derive(Clone, Debug)]
+pub struct SweepOptions {
+    /// Output folder.
+    pub out: PathBuf,
+    /// Continue a matching sweep found in `out`.
+    pub resume: bool,
+    /// Start over even if `out` holds another sweep.
+    pub force: bool,
+    /// The part of the grid to run.
+    pub shard: Shard,
+    /// Minimum time between checkpoints.
+    pub checkpoint_every: Duration,
+}
+
+/// What a finished sweep reports.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SweepSummary {
+    /// Points computed by this call.
+    pub computed: usize,
+    /// Points already in the checkpoint.
+    pub reused: usize,
+    /// Points that failed (recorded with their error).
+    pub failed: usize,
+    /// Wall time of this call, s.
+    pub wall_s: f64,
+}
+
+fn compute(config: &SweepConfig, index: usize) -> PointResult {
+    let p = config.point(index);
+    let cfg = RunConfig {
+        method: config.method.method(),
+        t_end_us: config.t_end_us,
+        ..RunConfig::default()
+    };
+    match run(&config.spec(&p), &cfg) {
+        Ok(o) => {
+            let status = if o.t_n.is_some() && o.f_n.is_some() {
+                "ok".to_string()
+            } else {
+                format!("no first peak before t_end = {} µs", config.t_end_us)
+            };
+            PointResult {
+                index,
+                t_n: o.t_n,
+                f_n: o.f_n,
+                t_out_time_us: o.t_out_time_us,
+                f_in_time_us: o.f_in_time_us,
+                f_out_time_us: o.f_out_time_us,
+                steps: o.steps,
+                dt_us: o.dt_us,
+                status,
+            }
+        }
+        Err(e) => PointResult {
+            index,
+            t_n: None,
+            f_n: None,
+            t_out_time_us: None,
+            f_in_time_us: None,
+            f_out_time_us: None,
+            steps: 0,
+            dt_us: 0.0,
+            status: format!("error: {e}"),
+        },
+    }
+}
+
+/// Runs (or resumes) a sweep into `opts.out`. `progress(done, total)` is
+/// called as points finish.
+pub fn run_sweep(
+    config: &SweepConfig,
+    opts: &SweepOptions,
+    metadata_extra: serde_json::Value,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<SweepSummary> {
+    config.validate()?;
+    let start = Instant::now();
+    let started = SystemTime::now();
+    fs::create_dir_all(&opts.out).map_err(|e| io_err(&opts.out, e))?;
+    let existing = if opts.force { None } else { Checkpoint::load(&opts.out)? };
+    let mut ckpt = match existing {
+        Some(c) if c.config == *config && c.shard == opts.shard => {
+            if !opts.resume {
+                return Err(Error::InvalidSetting {
+                    name: "out".into(),
+                    value: opts.out.display().to_string(),
+                    allowed: "this folder already holds this sweep: add --resume to continue it, or \
+                              --force to start over"
+                        .into(),
+                });
+            }
+            c
+        }
+        Some(_) => {
+            return Err(Error::InvalidSetting {
+                name: "out".into(),
+                value: opts.out.display().to_string(),
+                allowed: "this folder holds a different sweep (other axes, settings or shard); use \
+                          another folder, or --force to overwrite it"
+                    .into(),
+            });
+        }
+        None => Checkpoint::new(config.clone(), opts.shard),
+    };
+    let pending = ckpt.missing();
+    let owned = (0..config.len()).filter(|&i| opts.shard.owns(i)).count();
+    let reused = owned - pending.len();
+    ckpt.save(&opts.out)?;
+    let (tx, rx) = mpsc::channel::<PointResult>();
+    let mut done = reused;
+    progress(done, owned);
+    let mut last_save = Instant::now();
+    let mut save_error = None;
+    std::thread::scope(|scope| {
+        let cfg = config.clone();
+        let pend = pending.clone();
+        scope.spawn(move || {
+            pend.par_iter().for_each_with(tx, |tx, &i| {
+                let _ = tx.send(compute(&cfg, i));
+            });
+        });
+        for r in rx {
+            let i = r.index;
+            ckpt.results[i] = Some(r);
+            done += 1;
+            progress(done, owned);
+            if last_save.elapsed() >= opts.checkpoint_every {
+                if let Err(e) = ckpt.save(&opts.out) {
+                    save_error.get_or_insert(e);
+                }
+                last_save = Instant::now();
+            }
+        }
+    });
+    if let Some(e) = save_error {
+        return Err(e);
+    }
+    ckpt.save(&opts.out)?;
+    write_results(&ckpt, &opts.out)?;
+    let failed = ckpt.results.iter().flatten().filter(|r| r.status != "ok").count();
+    let wall_s = start.elapsed().as_secs_f64();
+    write_metadata(&ckpt, &opts.out, started, wall_s, metadata_extra)?;
+    Ok(SweepSummary {
+        computed: pending.len(),
+        reused,
+        failed,
+        wall_s,
+    })
+}
+
+fn fmt_opt(x: Option<f64>) -> String {
+    x.map_or(String::new(), |v| v.to_string())
+}
+
+/// Writes `results.csv` for the points the checkpoint holds, in grid order.
+pub fn write_results(ckpt: &Checkpoint, dir: &Path) -> Result<()> {
+    let path = dir.join(RESULTS);
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let header = [
+        "grains",
+        "taper",
+        "omega",
+        "t_n",
+        "f_n",
+        "t_out_time_us",
+        "f_in_time_us",
+        "f_out_time_us",
+        "steps",
+        "dt_us",
+        "status",
+    ];
+    w.write_record(header).map_err(|e| io_err(&path, e))?;
+    for r in ckpt.results.iter().flatten() {
+        let p = ckpt.config.point(r.index);
+        w.write_record([
+            p.grains.to_string(),
+            p.taper.to_string(),
+            p.omega.to_string(),
+            fmt_opt(r.t_n),
+            fmt_opt(r.f_n),
+            fmt_opt(r.t_out_time_us),
+            fmt_opt(r.f_in_time_us),
+            fmt_opt(r.f_out_time_us),
+            r.steps.to_string(),
+            r.dt_us.to_string(),
+            r.status.clone(),
+        ])
+        .map_err(|e| io_err(&path, e))?;
+    }
+    let bytes = w.into_inner().map_err(|e| io_err(&path, e))?;
+    write_atomic(&path, &bytes)
+}
+
+fn write_metadata(
+    ckpt: &Checkpoint,
+    dir: &Path,
+    started: SystemTime,
+    wall_s: f64,
+    extra: serde_json::Value,
+) -> Result<()> {
+    let meta = serde_json::json!({
+        "config": ckpt.config,
+        "shard": ckpt.shard,
+        "points": ckpt.config.len(),
+        "points_in_folder": ckpt.results.iter().flatten().count(),
+        "threads": rayon::current_num_threads(),
+        "started": humantime::format_rfc3339_seconds(started).to_string(),
+        "finished": humantime::format_rfc3339_seconds(SystemTime::now()).to_string(),
+        "wall_s": wall_s,
+        "build": extra,
+    });
+    let path = dir.join(METADATA);
+    let text = serde_json::to_string_pretty(&meta).map_err(|e| io_err(&path, e))?;
+    write_atomic(&path, text.as_bytes())
+}
+
+/// Joins shard folders into `out`: they must hold the same sweep, distinct
+/// shards of one count, and together every point.
+pub fn merge(dirs: &[PathBuf], out: &Path, extra: serde_json::Value) -> Result<usize> {
+    let bad = |why: String| Error::InvalidSetting {
+        name: "merge".into(),
+        value: dirs
+            .iter()
+            .map(|d| d.display().to_string())
+            .collect::<Vec<_>>()
+            .join(" "),
+        allowed: why,
+    };
+    let mut merged: Option<Checkpoint> = None;
+    let mut seen = Vec::new();
+    for d in dirs {
+        let c = Checkpoint::load(d)?.ok_or_else(|| bad(format!("{} holds no sweep checkpoint", d.display())))?;
+        if let Some(m) = &merged
+            && (m.config != c.config || m.shard.count != c.shard.count)
+        {
+            return Err(bad(format!(
+                "{} holds a different sweep (axes, settings or shard count differ); \
+                 only shards of one sweep can be merged",
+                d.display()
+            )));
+        }
+        if seen.contains(&c.shard.shard) {
+            return Err(bad(format!("shard {}/{} is given twice", c.shard.shard, c.shard.count)));
+        }
+        seen.push(c.shard.shard);
+        match &mut merged {
+            None => merged = Some(c),
+            Some(m) => {
+                for (slot, r) in m.results.iter_mut().zip(c.results) {
+                    if slot.is_none() {
+                        *slot = r;
+                    }
+                }
+            }
+        }
+    }
+    let mut m = merged.ok_or_else(|| bad("give at least one folder".into()))?;
+    let missing = m.results.iter().filter(|r| r.is_none()).count();
+    if missing > 0 {
+        return Err(bad(format!(
+            "{missing} of {} points are missing (unfinished or absent shards); finish them with --resume",
+            m.results.len()
+        )));
+    }
+    m.shard = Shard::ALL;
+    fs::create_dir_all(out).map_err(|e| io_err(out, e))?;
+    m.save(out)?;
+    write_results(&m, out)?;
+    write_metadata(&m, out, SystemTime::now(), 0.0, extra)?;
+    Ok(m.results.len())
+}
+
+/// Reads a sweep folder's checkpoint (for plotting and fitting).
+pub fn load_results(dir: &Path) -> Result<Checkpoint> {
+    Checkpoint::load(dir)?.ok_or_else(|| Error::InvalidSetting {
+        name: "input".into(),
+        value: dir.display().to_string(),
+        allowed: "a folder written by `hertzchain sweep` (it holds checkpoint.bin)".into(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn config() -> SweepConfig {
+        SweepConfig {
+            grains: vec![3, 4, 5],
+            taper: vec![0.0, 0.05],
+            omega: vec![0.0, 0.02],
+            inverse: false,
+            method: SweepMethod::Verlet { dt_us: None },
+            t_end_us: 1000.0,
+        }
+    }
+
+    #[test]
+    fn grid_order_and_shards() {
+        let c = config();
+        assert_eq!(c.len(), 12);
+        let p = c.point(7);
+        assert_eq!((p.grains, p.taper, p.omega), (4, 0.05, 0.02));
+        let s = Shard::parse("1/3").unwrap();
+        assert_eq!((0..12).filter(|&i| s.owns(i)).collect::<Vec<_>>(), vec![1, 4, 7, 10]);
+        for bad in ["3/3", "0/0", "a/2", "2"] {
+            assert!(Shard::parse(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn checkpoint_round_trip_and_corruption() {
+        let dir = std::env::temp_dir().join(format!("hertzchain-ckpt-{}", std::process::id()));
+        fs::create_dir_all(&dir).unwrap();
+        let mut c = Checkpoint::new(config(), Shard::ALL);
+        c.results[3] = Some(compute(&c.config, 3));
+        c.save(&dir).unwrap();
+        assert_eq!(Checkpoint::load(&dir).unwrap().unwrap(), c);
+        let bytes = fs::read(dir.join(CHECKPOINT)).unwrap();
+        fs::write(dir.join(CHECKPOINT), &bytes[..bytes.len() / 2]).unwrap();
+        let e = Checkpoint::load(&dir).unwrap_err().to_string();
+        assert!(e.contains("corrupt or truncated") && e.contains("--force"), "{e}");
+    }
+}
