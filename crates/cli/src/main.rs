@@ -42,6 +42,22 @@ enum Command {
     Sweep(Box<SweepArgs>),
     /// Join the folders of a sharded sweep into one.
     Merge(MergeArgs),
+    /// Draw figures.
+    #[command(subcommand)]
+    Plot(PlotCommand),
+}
+
+#[derive(Subcommand, Debug)]
+enum PlotCommand {
+    /// T_N(N, q) and F_N(N, q) heatmaps of a sweep, one row per ω (Figs. 6–7).
+    Phase {
+        /// A sweep folder.
+        #[arg(long, value_name = "DIR")]
+        input: PathBuf,
+        /// PNG to write.
+        #[arg(long, value_name = "FILE.png")]
+        out: PathBuf,
+    },
 }
 
 #[derive(clap::Args, Debug)]
@@ -550,6 +566,9 @@ fn main() -> ExitCode {
         Command::Bench(a) => bench_command(a),
         Command::Sweep(a) => sweep_command(a),
         Command::Merge(a) => merge_command(a),
+        Command::Plot(PlotCommand::Phase { input, out }) => hertzchain_study::sweep::load_results(input)
+            .map_err(anyhow::Error::from)
+            .and_then(|c| plot::phase(&c, out)),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -314,6 +314,28 @@ fn sweep_is_deterministic_shardable_and_survives_sigkill() {
     let out = hertzchain(&args);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert_eq!(std::fs::read(merged.join("results.csv")).unwrap(), reference);
+    let png = tmp("phase.png");
+    let out = hertzchain(&[
+        "plot",
+        "phase",
+        "--input",
+        &merged.to_string_lossy(),
+        "--out",
+        &png.to_string_lossy(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
+    check_error(
+        &[
+            "plot",
+            "phase",
+            "--input",
+            "/nonexistent",
+            "--out",
+            &png.to_string_lossy(),
+        ],
+        &["hertzchain sweep"],
+    );
     check_error(
         &["merge", &dirs[0], &dirs[1], "--out", &merged.to_string_lossy()],
         &["points are missing"],
