@@ -58,6 +58,18 @@ enum PlotCommand {
         #[arg(long, value_name = "FILE.png")]
         out: PathBuf,
     },
+    /// A `run --series` CSV against time, one panel per column (Figs. 2–5).
+    Series {
+        /// The series CSV.
+        #[arg(long, value_name = "FILE.csv")]
+        input: PathBuf,
+        /// Columns to draw [default: every kinetic-energy column].
+        #[arg(long, value_name = "LIST")]
+        columns: Option<String>,
+        /// PNG to write.
+        #[arg(long, value_name = "FILE.png")]
+        out: PathBuf,
+    },
 }
 
 #[derive(clap::Args, Debug)]
@@ -569,6 +581,7 @@ fn main() -> ExitCode {
         Command::Plot(PlotCommand::Phase { input, out }) => hertzchain_study::sweep::load_results(input)
             .map_err(anyhow::Error::from)
             .and_then(|c| plot::phase(&c, out)),
+        Command::Plot(PlotCommand::Series { input, columns, out }) => plot::series(input, columns.as_deref(), out),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

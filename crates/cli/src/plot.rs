@@ -235,3 +235,76 @@ pub fn phase(ckpt: &hertzchain_study::sweep::Checkpoint, out: &Path) -> Result<(
     root.present().with_context(|| format!("write {}", out.display()))?;
     Ok(())
 }
+
+/// Time series of a `hertzchain run --series` CSV (the analogue of Figs.
+/// 2–5): one panel per chosen column against `t_us`.
+pub fn series(input: &Path, columns: Option<&str>, out: &Path) -> Result<()> {
+    register_fonts();
+    let mut rd = csv::Reader::from_path(input).with_context(|| format!("read {}", input.display()))?;
+    let header: Vec<String> = rd.headers()?.iter().map(String::from).collect();
+    if header.first().map(String::as_str) != Some("t_us") {
+        anyhow::bail!(
+            "{}: not a hertzchain series (the first column must be t_us)",
+            input.display()
+        );
+    }
+    let wanted: Vec<usize> = match columns {
+        Some(list) => list
+            .split(',')
+            .map(|c| {
+                header.iter().position(|h| h == c.trim()).with_context(|| {
+                    format!(
+                        "--columns: `{c}` is not a column of {} (columns: {})",
+                        input.display(),
+                        header[1..].join(", ")
+                    )
+                })
+            })
+            .collect::<Result<_>>()?,
+        None => (1..header.len()).filter(|&i| header[i].starts_with("ke_j_g")).collect(),
+    };
+    if wanted.is_empty() {
+        anyhow::bail!("no columns to draw: pass --columns");
+    }
+    let mut data: Vec<Vec<(f64, f64)>> = vec![Vec::new(); wanted.len()];
+    for rec in rd.records() {
+        let rec = rec?;
+        let t: f64 = rec[0].parse().with_context(|| format!("bad time `{}`", &rec[0]))?;
+        for (k, &i) in wanted.iter().enumerate() {
+            let y: f64 = rec[i].parse().with_context(|| format!("bad value `{}`", &rec[i]))?;
+            data[k].push((t, y));
+        }
+    }
+    let root = BitMapBackend::new(out, (1200, 60 + 300 * wanted.len() as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    let panels = root.split_evenly((wanted.len(), 1));
+    for ((panel, &i), pts) in panels.iter().zip(&wanted).zip(&data) {
+        let (t0, t1) = pts
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.0), b.max(p.0)));
+        let (y0, y1) = pts
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.1), b.max(p.1)));
+        let pad = ((y1 - y0) * 0.05).max(1e-300);
+        let mut chart = ChartBuilder::on(panel)
+            .caption(&header[i], ("sans-serif", 20))
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(90)
+            .build_cartesian_2d(t0..t1.max(t0 + 1e-12), y0 - pad..y1 + pad)
+            .map_err(|e| anyhow!("{e}"))?;
+        chart
+            .configure_mesh()
+            .x_desc("t (µs)")
+            .y_desc(header[i].as_str())
+            .y_label_formatter(&|y| format!("{y:.3e}"))
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+        chart
+            .draw_series(LineSeries::new(pts.iter().copied(), BLUE.stroke_width(2)))
+            .map_err(|e| anyhow!("{e}"))?;
+    }
+    root.present().with_context(|| format!("write {}", out.display()))?;
+    Ok(())
+}

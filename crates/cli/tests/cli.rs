@@ -181,6 +181,32 @@ fn series_csv_has_units_in_its_columns() {
     assert_eq!(rows[0][6], 0.0);
     // A series runs to t_end by default.
     assert!(rows.last().unwrap()[0] > 199.0);
+    let png = tmp("series.png");
+    let out = hertzchain(&[
+        "plot",
+        "series",
+        "--input",
+        &p,
+        "--out",
+        &png.to_string_lossy(),
+        "--columns",
+        "ke_j_g5,f_net_kn_g1",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
+    check_error(
+        &[
+            "plot",
+            "series",
+            "--input",
+            &p,
+            "--out",
+            &png.to_string_lossy(),
+            "--columns",
+            "nope",
+        ],
+        &["`nope` is not a column"],
+    );
 }
 
 #[test]
