@@ -12,6 +12,9 @@
 //! - `stress`: the long stress runs (1e8 Verlet steps of energy drift, a
 //!   strong taper with both integrators, N = 10 000 to 1 ms), written to
 //!   `data/bench/stress.md`.
+//! - `slurm`: brings up a one-node Slurm cluster, runs a 4-shard sweep as a
+//!   job array (`xtask/slurm/sweep.sbatch`), merges it, checks it equals the
+//!   single-process sweep, takes the cluster down (`xtask/slurm/selftest.sh`).
 //! - `ci`: runs `.ci/run`.
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -34,6 +37,15 @@ fn main() -> Result<()> {
         Some("accuracy") => accuracy(args.iter().any(|a| a == "--check")),
         Some("hardsphere") => hardsphere_vs_hertz(),
         Some("stress") => stress(),
+        Some("slurm") => {
+            let status = Command::new("bash")
+                .arg(root().join("xtask/slurm/selftest.sh"))
+                .status()?;
+            if !status.success() {
+                bail!("the Slurm selftest failed");
+            }
+            Ok(())
+        }
         Some("bench") => {
             // The work–precision benchmark needs optimised code: run the
             // release binary.
@@ -65,7 +77,7 @@ fn main() -> Result<()> {
             Ok(())
         }
         _ => {
-            eprintln!("usage: cargo xtask <accuracy [--check] | bench [--quick] | stress | hardsphere | ci>");
+            eprintln!("usage: cargo xtask <accuracy [--check] | bench [--quick] | stress | slurm | hardsphere | ci>");
             std::process::exit(2);
         }
     }
