@@ -91,13 +91,13 @@ struct SweepArgs {
     /// Inverse chains: the impulse enters the small end.
     #[arg(long)]
     inverse: bool,
-    /// Integrator [default: verlet].
+    /// Integrator [default: rk45; verlet with --dt].
     #[arg(long, value_enum)]
     integrator: Option<IntegratorArg>,
     /// Verlet step, µs [default: the scene's default].
     #[arg(long, value_name = "US", allow_hyphen_values = true)]
     dt: Option<f64>,
-    /// RK45 relative tolerance [default: 1e-10].
+    /// RK45 relative tolerance [default: 1e-9].
     #[arg(long, value_name = "R", allow_hyphen_values = true)]
     rtol: Option<f64>,
     /// RK45 absolute tolerance [default: rtol].
@@ -277,6 +277,11 @@ enum UntilArg {
     TEnd,
 }
 
+/// Default RK45 tolerance: the cheapest that met 1e-6 on T_N and F_N in the
+/// work–precision diagram (rtol 1e-8) with a decade of margin; over the
+/// paper's 2178-chain grid it keeps T_N within 6.3e-8 of rtol 1e-12.
+const DEFAULT_RTOL: f64 = 1e-9;
+
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
 enum IntegratorArg {
     Verlet,
@@ -334,11 +339,11 @@ struct RunArgs {
     #[arg(long, value_name = "FILE", conflicts_with = "chain_flags")]
     scene: Option<PathBuf>,
 
-    /// Integrator: fixed-step velocity Verlet, or the adaptive RK45 reference
-    /// with event location [default: verlet].
+    /// Integrator: the adaptive RK45 reference with event location, or
+    /// fixed-step velocity Verlet [default: rk45; verlet with --series or --dt].
     #[arg(long, value_enum)]
     integrator: Option<IntegratorArg>,
-    /// RK45 relative tolerance, 1e-14…1e-2 [default: 1e-10].
+    /// RK45 relative tolerance, 1e-14…1e-2 [default: 1e-9].
     #[arg(long, value_name = "R", allow_hyphen_values = true)]
     rtol: Option<f64>,
     /// RK45 absolute tolerance, relative to the scene's displacement and
@@ -451,9 +456,18 @@ fn run_command(a: &RunArgs) -> Result<()> {
         Some(UntilArg::TEnd) => Until::TEnd,
         None => file_run.until.unwrap_or_default(),
     };
+    // Default: RK45 at rtol 1e-9 (the cheapest setting meeting 1e-6 in the
+    // work–precision diagram and over the paper's grid); Verlet when a time
+    // series is written (uniform samples) or a step is given.
+    let default_integrator = if a.series.is_some() || a.dt.is_some() || file_run.dt_us.is_some() {
+        IntegratorArg::Verlet
+    } else {
+        IntegratorArg::Rk45
+    };
     let integrator = match (a.integrator, file_run.integrator.as_deref()) {
         (Some(i), _) => i,
-        (None, None | Some("verlet")) => IntegratorArg::Verlet,
+        (None, None) => default_integrator,
+        (None, Some("verlet")) => IntegratorArg::Verlet,
         (None, Some("rk45")) => IntegratorArg::Rk45,
         (None, Some(other)) => bail!("scene [run]: integrator = \"{other}\" is unknown (use \"verlet\" or \"rk45\")"),
     };
@@ -471,7 +485,7 @@ fn run_command(a: &RunArgs) -> Result<()> {
             if dt.is_some() {
                 bail!("--dt sets the Verlet step; the RK45 integrator adapts its step to --rtol/--atol");
             }
-            let rtol = rtol.unwrap_or(1e-10);
+            let rtol = rtol.unwrap_or(DEFAULT_RTOL);
             Method::Rk45(Rk45Settings {
                 rtol,
                 atol: atol.unwrap_or(rtol),
@@ -667,7 +681,12 @@ fn build_info() -> serde_json::Value {
 
 fn sweep_command(a: &SweepArgs) -> Result<()> {
     use hertzchain_study::sweep::{Shard, SweepConfig, SweepMethod, SweepOptions, run_sweep};
-    let method = match a.integrator.unwrap_or(IntegratorArg::Verlet) {
+    let default_integrator = if a.dt.is_some() {
+        IntegratorArg::Verlet
+    } else {
+        IntegratorArg::Rk45
+    };
+    let method = match a.integrator.unwrap_or(default_integrator) {
         IntegratorArg::Verlet => {
             if a.rtol.is_some() || a.atol.is_some() {
                 bail!("--rtol and --atol set the RK45 tolerances; add --integrator rk45");
@@ -678,7 +697,7 @@ fn sweep_command(a: &SweepArgs) -> Result<()> {
             if a.dt.is_some() {
                 bail!("--dt sets the Verlet step; the RK45 integrator adapts its step to --rtol/--atol");
             }
-            let rtol = a.rtol.unwrap_or(1e-10);
+            let rtol = a.rtol.unwrap_or(DEFAULT_RTOL);
             SweepMethod::Rk45 {
                 rtol,
                 atol: a.atol.unwrap_or(rtol),

@@ -139,7 +139,8 @@ fn json_has_the_documented_keys() {
     assert!(t_n > 0.0 && t_n < 1.0);
     assert!((v["t_out_j"].as_f64().unwrap() / v["t_in_j"].as_f64().unwrap() - t_n).abs() < 1e-12);
     assert!(!text.contains("NaN"));
-    assert_eq!(v["integrator"], "verlet");
+    // The default integrator is the RK45 reference at rtol 1e-9.
+    assert_eq!(v["integrator"], "rk45");
 }
 
 #[test]
@@ -264,7 +265,10 @@ fn rk45_and_error_estimate_from_the_command_line() {
         &["run", "--integrator", "rk45", "--dt", "0.001"],
         &["--dt sets the Verlet step"],
     );
-    check_error(&["run", "--rtol", "1e-8"], &["--integrator rk45"]);
+    check_error(
+        &["run", "--integrator", "verlet", "--rtol", "1e-8"],
+        &["--integrator rk45"],
+    );
 }
 
 #[test]

@@ -102,9 +102,11 @@ impl Hermite {
 /// A contact held at dδ/dt = 0 (the sliding limit of the loss law) has a
 /// plateau on which numerical noise makes tiny local maxima; a plateau after
 /// which the overlap grows again is not a peak. Requiring the signal to fall
-/// 1e-6 (relative) below a maximum before the maximum counts, and dropping
-/// the candidate if the signal rises above it first, removes them.
-pub const PROMINENCE: f64 = 1e-6;
+/// 1e-4 (relative) below a maximum before the maximum counts, and dropping
+/// the candidate if the signal rises above it first, removes them (1e-6 was
+/// too little for the Verlet step's drift on such plateaus: over the paper's
+/// grid it let 14 F_N values take a spurious early peak, up to 53 % off).
+pub const PROMINENCE: f64 = 1e-4;
 
 /// Finds the first local maximum of a sampled signal whose value reaches
 /// `threshold` (smaller maxima are numerical noise ahead of the pulse) and
