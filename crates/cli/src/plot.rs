@@ -86,7 +86,7 @@ pub fn work_precision(points: &[BenchPoint], out: &Path) -> Result<()> {
                 .map_err(|e| anyhow!("{e}"))?;
         }
         for (setting, color, label) in [
-            ("default", GREEN, "default step"),
+            ("default", GREEN, "Verlet default step"),
             ("paper protocol", BLACK, "paper: dt = 10 ps to 1 ms"),
         ] {
             if let Some(p) = pts.iter().find(|p| p.setting == setting) {
