@@ -45,6 +45,34 @@ enum Command {
     /// Draw figures.
     #[command(subcommand)]
     Plot(PlotCommand),
+    /// Fit the Weibull law of Eqs. (16)–(17) to a sweep at one N.
+    Fit(FitArgs),
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum FitForm {
+    /// Eq. (17): B and D quartic in q (percent), C = 3/2, E = 1.
+    Paper,
+    /// Eq. (16) with constant B, D, C = 3/2, E = 1.
+    Weibull,
+    /// Eq. (16) with C and E fitted too.
+    Free,
+}
+
+#[derive(clap::Args, Debug)]
+struct FitArgs {
+    /// A sweep folder.
+    #[arg(long, value_name = "DIR")]
+    input: PathBuf,
+    /// The N to fit.
+    #[arg(long, value_name = "N", default_value_t = 20)]
+    grains: usize,
+    /// The form.
+    #[arg(long, value_enum, default_value_t = FitForm::Paper)]
+    form: FitForm,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Table)]
+    format: Format,
 }
 
 #[derive(Subcommand, Debug)]
@@ -596,6 +624,7 @@ fn main() -> ExitCode {
             .map_err(anyhow::Error::from)
             .and_then(|c| plot::phase(&c, out)),
         Command::Plot(PlotCommand::Series { input, columns, out }) => plot::series(input, columns.as_deref(), out),
+        Command::Fit(a) => fit_command(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -760,5 +789,95 @@ fn sweep_command(a: &SweepArgs) -> Result<()> {
 fn merge_command(a: &MergeArgs) -> Result<()> {
     let n = hertzchain_study::sweep::merge(&a.dirs, &a.out, build_info())?;
     eprintln!("merged {} folders, {n} points, into {}", a.dirs.len(), a.out.display());
+    Ok(())
+}
+
+fn fit_command(a: &FitArgs) -> Result<()> {
+    use hertzchain_fit::{Fit, Form, Point, fit};
+    let ckpt = hertzchain_study::sweep::load_results(&a.input)?;
+    let mut points = Vec::new();
+    let mut failed = 0;
+    for r in ckpt.results.iter().flatten() {
+        let p = ckpt.config.point(r.index);
+        if p.grains != a.grains {
+            continue;
+        }
+        match r.t_n {
+            Some(t_n) => points.push(Point {
+                taper: p.taper,
+                omega: p.omega,
+                t_n,
+            }),
+            None => failed += 1,
+        }
+    }
+    if points.is_empty() {
+        bail!(
+            "{} holds no points with N = {} (grains in the sweep: {:?})",
+            a.input.display(),
+            a.grains,
+            ckpt.config.grains
+        );
+    }
+    if failed > 0 {
+        bail!(
+            "{failed} points with N = {} have no T_N (see status in results.csv); the fit needs all",
+            a.grains
+        );
+    }
+    let form = match a.form {
+        FitForm::Paper => Form::Paper,
+        FitForm::Weibull => Form::Weibull,
+        FitForm::Free => Form::Free,
+    };
+    let ours = fit(&points, form)?;
+    let mut published = Fit::published_eq17();
+    published.score(&points);
+    match a.format {
+        Format::Json => {
+            let v = serde_json::json!({
+                "grains": a.grains,
+                "form": ours.form,
+                "a": ours.a,
+                "b": ours.b,
+                "d": ours.d,
+                "c_exponent": ours.c_exponent,
+                "e_exponent": ours.e_exponent,
+                "rank": ours.rank,
+                "condition_number": ours.condition,
+                "points": ours.points,
+                "rms_log_residual": ours.rms_log_residual,
+                "max_log_residual": ours.max_log_residual,
+                "rms_abs_residual": ours.rms_abs_residual,
+                "max_abs_residual": ours.max_abs_residual,
+                "published_eq17": {
+                    "a": published.a, "b": published.b, "d": published.d,
+                    "rms_log_residual": published.rms_log_residual,
+                    "max_abs_residual": published.max_abs_residual,
+                },
+            });
+            println!("{}", serde_json::to_string_pretty(&v)?);
+        }
+        Format::Table => {
+            let list = |c: &[f64]| c.iter().map(|x| format!("{x:+.5e}")).collect::<Vec<_>>().join(" ");
+            println!(
+                "fit            {:?} form, N = {}, {} points, rank {}, condition {:.3e}",
+                ours.form, a.grains, ours.points, ours.rank, ours.condition
+            );
+            println!("A              {:.6}   (Eq. 17: {:.5})", ours.a, published.a);
+            println!("B (s^0…)       {}", list(&ours.b));
+            println!("  Eq. 17       {}", list(&published.b));
+            println!("D (s^0…)       {}", list(&ours.d));
+            println!("  Eq. 17       {}", list(&published.d));
+            println!(
+                "C, E           {:.6}, {:.6}   (s = 100 q, q in percent)",
+                ours.c_exponent, ours.e_exponent
+            );
+            println!(
+                "residuals      ours: RMS ln {:.3e}, max |ΔT_N| {:.3e};  Eq. 17 on this data: RMS ln {:.3e}, max |ΔT_N| {:.3e}",
+                ours.rms_log_residual, ours.max_abs_residual, published.rms_log_residual, published.max_abs_residual
+            );
+        }
+    }
     Ok(())
 }

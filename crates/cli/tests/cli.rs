@@ -471,3 +471,66 @@ fn bad_sweeps_get_clear_errors() {
     assert!(csv.lines().nth(1).unwrap().contains("error: grains = 1"), "{csv}");
     assert!(csv.lines().nth(2).unwrap().ends_with(",ok"), "{csv}");
 }
+
+#[test]
+fn fit_reads_a_sweep() {
+    let d = tmp("sweep-fit");
+    let _ = std::fs::remove_dir_all(&d);
+    let ds = d.to_string_lossy().into_owned();
+    let out = hertzchain(&[
+        "sweep",
+        "--quiet",
+        "--grains",
+        "10",
+        "--taper",
+        "0:0.1:0.02",
+        "--omega",
+        "0:0.1:0.02",
+        "--out",
+        &ds,
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = hertzchain(&[
+        "fit", "--input", &ds, "--grains", "10", "--form", "weibull", "--format", "json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "a",
+        "b",
+        "d",
+        "c_exponent",
+        "e_exponent",
+        "rms_log_residual",
+        "max_abs_residual",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    let a = v["a"].as_f64().unwrap();
+    assert!(a > 0.2 && a < 0.6, "A = {a}");
+    check_error(&["fit", "--input", &ds, "--grains", "7"], &["no points with N = 7"]);
+    // One q value cannot determine B: a clear error, not garbage.
+    let one = tmp("sweep-fit-one");
+    let _ = std::fs::remove_dir_all(&one);
+    let os = one.to_string_lossy().into_owned();
+    assert!(
+        hertzchain(&[
+            "sweep",
+            "--quiet",
+            "--grains",
+            "10",
+            "--taper",
+            "0.05",
+            "--omega",
+            "0:0.1:0.02",
+            "--out",
+            &os
+        ])
+        .status
+        .success()
+    );
+    check_error(
+        &["fit", "--input", &os, "--grains", "10", "--form", "weibull"],
+        &["coefficients but the data determine only"],
+    );
+}
