@@ -70,6 +70,10 @@ struct FitArgs {
     /// The form.
     #[arg(long, value_enum, default_value_t = FitForm::Paper)]
     form: FitForm,
+    /// Instead: one law over every N in the sweep (Eq. 16 with ln A, B, D
+    /// polynomials in N of this degree), compared with per-N Weibull fits.
+    #[arg(long, value_name = "DEGREE")]
+    over_n: Option<usize>,
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     format: Format,
@@ -795,6 +799,9 @@ fn merge_command(a: &MergeArgs) -> Result<()> {
 fn fit_command(a: &FitArgs) -> Result<()> {
     use hertzchain_fit::{Fit, Form, Point, fit};
     let ckpt = hertzchain_study::sweep::load_results(&a.input)?;
+    if let Some(degree) = a.over_n {
+        return fit_over_n_command(&ckpt, degree, a.format);
+    }
     let mut points = Vec::new();
     let mut failed = 0;
     for r in ckpt.results.iter().flatten() {
@@ -877,6 +884,69 @@ fn fit_command(a: &FitArgs) -> Result<()> {
                 "residuals      ours: RMS ln {:.3e}, max |ΔT_N| {:.3e};  Eq. 17 on this data: RMS ln {:.3e}, max |ΔT_N| {:.3e}",
                 ours.rms_log_residual, ours.max_abs_residual, published.rms_log_residual, published.max_abs_residual
             );
+        }
+    }
+    Ok(())
+}
+
+fn fit_over_n_command(ckpt: &hertzchain_study::sweep::Checkpoint, degree: usize, format: Format) -> Result<()> {
+    use hertzchain_fit::{Form, Point, PointN, fit, fit_over_n};
+    let mut all = Vec::new();
+    for r in ckpt.results.iter().flatten() {
+        let p = ckpt.config.point(r.index);
+        let t_n = r.t_n.with_context(|| {
+            format!(
+                "N = {}, q = {}, ω = {} has no T_N ({})",
+                p.grains, p.taper, p.omega, r.status
+            )
+        })?;
+        all.push(PointN {
+            grains: p.grains,
+            taper: p.taper,
+            omega: p.omega,
+            t_n,
+        });
+    }
+    let joint = fit_over_n(&all, degree)?;
+    let mut per_n = Vec::new();
+    for &n in &ckpt.config.grains {
+        let pts: Vec<Point> = all
+            .iter()
+            .filter(|p| p.grains == n)
+            .map(|p| Point {
+                taper: p.taper,
+                omega: p.omega,
+                t_n: p.t_n,
+            })
+            .collect();
+        let f = fit(&pts, Form::Weibull)?;
+        let joint_rms = (pts
+            .iter()
+            .map(|p| (p.t_n.ln() - joint.eval(n, p.taper, p.omega).ln()).powi(2))
+            .sum::<f64>()
+            / pts.len() as f64)
+            .sqrt();
+        per_n.push((n, f.rms_log_residual, joint_rms));
+    }
+    match format {
+        Format::Json => println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "degree": degree, "ln_a": joint.ln_a, "b": joint.b, "d": joint.d,
+                "rank": joint.rank, "condition_number": joint.condition, "points": joint.points,
+                "rms_log_residual": joint.rms_log_residual, "max_abs_residual": joint.max_abs_residual,
+                "per_n": per_n.iter().map(|(n, own, j)| serde_json::json!({"grains": n, "weibull_rms_log": own, "joint_rms_log": j})).collect::<Vec<_>>(),
+            }))?
+        ),
+        Format::Table => {
+            println!(
+                "one law over N = {:?} (ln A, B, D of degree {degree} in N/10): {} points, RMS ln {:.3e}, max |ΔT_N| {:.3e}",
+                ckpt.config.grains, joint.points, joint.rms_log_residual, joint.max_abs_residual
+            );
+            println!("  N   per-N Weibull RMS ln   joint-law RMS ln");
+            for (n, own, j) in &per_n {
+                println!("{n:>3}   {own:>20.3e}   {j:>16.3e}");
+            }
         }
     }
     Ok(())

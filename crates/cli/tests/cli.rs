@@ -509,6 +509,11 @@ fn fit_reads_a_sweep() {
     let a = v["a"].as_f64().unwrap();
     assert!(a > 0.2 && a < 0.6, "A = {a}");
     check_error(&["fit", "--input", &ds, "--grains", "7"], &["no points with N = 7"]);
+    // One N cannot determine an N-dependence.
+    check_error(
+        &["fit", "--input", &ds, "--over-n", "1"],
+        &["coefficients but the data determine only"],
+    );
     // One q value cannot determine B: a clear error, not garbage.
     let one = tmp("sweep-fit-one");
     let _ = std::fs::remove_dir_all(&one);

@@ -373,6 +373,94 @@ fn fit_free(points: &[Point], start: Fit) -> Result<Fit> {
     })
 }
 
+/// One simulated point with its N.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PointN {
+    /// N.
+    pub grains: usize,
+    /// q (a fraction).
+    pub taper: f64,
+    /// ω.
+    pub omega: f64,
+    /// T_N.
+    pub t_n: f64,
+}
+
+/// One law over several N: Eq. (16) with C = 3/2, E = 1 and ln A, B, D
+/// polynomials in x = N/10 — the paper's "B and D would be written as
+/// functions of N".
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FitN {
+    /// Coefficients of ln A in x = N/10, constant first.
+    pub ln_a: Vec<f64>,
+    /// Coefficients of B in x.
+    pub b: Vec<f64>,
+    /// Coefficients of D in x.
+    pub d: Vec<f64>,
+    /// Numerical rank.
+    pub rank: usize,
+    /// Condition number.
+    pub condition: f64,
+    /// RMS of ln T_N − ln fit over all points.
+    pub rms_log_residual: f64,
+    /// Largest |T_N − fit|.
+    pub max_abs_residual: f64,
+    /// Points used.
+    pub points: usize,
+}
+
+impl FitN {
+    /// The fitted T_N.
+    pub fn eval(&self, grains: usize, taper: f64, omega: f64) -> f64 {
+        let x = grains as f64 / 10.0;
+        let s = 100.0 * taper;
+        (poly(&self.ln_a, x) + poly(&self.b, x) * s.powf(1.5) + poly(&self.d, x) * omega).exp()
+    }
+}
+
+/// Fits one law over all N of `points` with coefficients of `degree` in N.
+pub fn fit_over_n(points: &[PointN], degree: usize) -> Result<FitN> {
+    let flat: Vec<Point> = points
+        .iter()
+        .map(|p| Point {
+            taper: p.taper,
+            omega: p.omega,
+            t_n: p.t_n,
+        })
+        .collect();
+    check_positive(&flat)?;
+    let k = degree + 1;
+    let m = points.len();
+    let design = Mat::<f64>::from_fn(m, 3 * k, |i, j| {
+        let p = &points[i];
+        let x = p.grains as f64 / 10.0;
+        let s = 100.0 * p.taper;
+        let basis = [1.0, s.powf(1.5), p.omega][j / k];
+        basis * x.powi((j % k) as i32)
+    });
+    let rhs = Mat::<f64>::from_fn(m, 1, |i, _| points[i].t_n.ln());
+    let (c, rank, condition) = lstsq(&design, &rhs, Form::Weibull)?;
+    let mut f = FitN {
+        ln_a: c[..k].to_vec(),
+        b: c[k..2 * k].to_vec(),
+        d: c[2 * k..].to_vec(),
+        rank,
+        condition,
+        rms_log_residual: 0.0,
+        max_abs_residual: 0.0,
+        points: m,
+    };
+    let (mut sl, mut ma) = (0.0f64, 0.0f64);
+    for p in points {
+        let v = f.eval(p.grains, p.taper, p.omega);
+        sl += (p.t_n.ln() - v.ln()).powi(2);
+        ma = ma.max((p.t_n - v).abs());
+    }
+    f.rms_log_residual = (sl / m as f64).sqrt();
+    f.max_abs_residual = ma;
+    Ok(f)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -438,6 +526,47 @@ mod tests {
         // N = 20, q = 10 %, ω = 0: the simulation gives 0.0640 (README).
         let t = Fit::published_eq17().eval(0.1, 0.0);
         assert!((t - 0.0636).abs() < 5e-4, "{t}");
+    }
+
+    #[test]
+    fn n_dependent_law_is_recovered() {
+        let truth = FitN {
+            ln_a: vec![-0.9, -0.1, 0.01],
+            b: vec![-0.03, -0.01, 0.001],
+            d: vec![-5.0, -2.0, 0.1],
+            rank: 0,
+            condition: 0.0,
+            rms_log_residual: 0.0,
+            max_abs_residual: 0.0,
+            points: 0,
+        };
+        let mut pts = Vec::new();
+        for n in [10, 12, 15, 18, 20] {
+            for i in 0..=5 {
+                for j in 0..=5 {
+                    let (q, w) = (0.02 * i as f64, 0.02 * j as f64);
+                    pts.push(PointN {
+                        grains: n,
+                        taper: q,
+                        omega: w,
+                        t_n: truth.eval(n, q, w),
+                    });
+                }
+            }
+        }
+        let f = fit_over_n(&pts, 2).unwrap();
+        for (x, y) in f
+            .ln_a
+            .iter()
+            .chain(&f.b)
+            .chain(&f.d)
+            .zip(truth.ln_a.iter().chain(&truth.b).chain(&truth.d))
+        {
+            assert!((x - y).abs() < 1e-8, "{x} vs {y}");
+        }
+        // A single N cannot determine an N-dependence.
+        let one: Vec<PointN> = pts.iter().copied().filter(|p| p.grains == 10).collect();
+        assert!(matches!(fit_over_n(&one, 2), Err(Error::RankDeficient { .. })));
     }
 
     #[test]
