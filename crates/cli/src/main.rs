@@ -74,6 +74,9 @@ struct FitArgs {
     /// polynomials in N of this degree), compared with per-N Weibull fits.
     #[arg(long, value_name = "DEGREE")]
     over_n: Option<usize>,
+    /// Also draw the simulation, the fit and their difference (Fig. 10).
+    #[arg(long, value_name = "FILE.png")]
+    plot: Option<PathBuf>,
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     format: Format,
@@ -840,6 +843,9 @@ fn fit_command(a: &FitArgs) -> Result<()> {
     let ours = fit(&points, form)?;
     let mut published = Fit::published_eq17();
     published.score(&points);
+    if let Some(png) = &a.plot {
+        plot::fit(&points, &ours, a.grains, png)?;
+    }
     match a.format {
         Format::Json => {
             let v = serde_json::json!({

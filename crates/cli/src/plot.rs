@@ -114,10 +114,119 @@ pub fn work_precision(points: &[BenchPoint], out: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Smallest positive spacing of a set of axis values (0.01 if there is one value).
+fn spacing(v: &[f64]) -> f64 {
+    let mut s: Vec<f64> = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let d = s
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|d| *d > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    if d.is_finite() { d } else { 0.01 }
+}
+
+/// A heatmap with a colour bar: `cells` are (x, y, value), drawn as boxes
+/// of size dx × dy; missing values are grey.
+#[allow(clippy::too_many_arguments)]
+fn heatmap<DB: DrawingBackend>(
+    panel: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    x_desc: &str,
+    y_desc: &str,
+    cells: &[(f64, f64, Option<f64>)],
+    dx: f64,
+    dy: f64,
+    integer_y: bool,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    use plotters::style::colors::colormaps::ViridisRGB;
+    let width = panel.dim_in_pixel().0;
+    let (area, bar) = panel.split_horizontally(width - 120);
+    let (x0, x1) = cells
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), c| (a.min(c.0), b.max(c.0)));
+    let (y0, y1) = cells
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), c| (a.min(c.1), b.max(c.1)));
+    let (vmin, vmax) = cells
+        .iter()
+        .filter_map(|c| c.2)
+        .fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(v), b.max(v)));
+    let (vmin, vmax) = if vmin <= vmax {
+        (vmin, vmax.max(vmin + 1e-12))
+    } else {
+        (0.0, 1.0)
+    };
+    let mut chart = ChartBuilder::on(&area)
+        .caption(title, ("sans-serif", 20))
+        .margin(10)
+        .x_label_area_size(45)
+        .y_label_area_size(55)
+        .build_cartesian_2d(x0 - dx / 2.0..x1 + dx / 2.0, y0 - dy / 2.0..y1 + dy / 2.0)
+        .map_err(|e| anyhow!("{e}"))?;
+    let yfmt = |y: &f64| {
+        if integer_y {
+            format!("{y:.0}")
+        } else {
+            format!("{y:.2}")
+        }
+    };
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .x_labels(6)
+        .y_label_formatter(&yfmt)
+        .label_style(("sans-serif", 15))
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
+    chart
+        .draw_series(cells.iter().map(|&(x, y, v)| {
+            let color = match v {
+                Some(v) => ViridisRGB::get_color_normalized(v, vmin, vmax),
+                None => RGBColor(200, 200, 200),
+            };
+            Rectangle::new(
+                [(x - dx / 2.0, y - dy / 2.0), (x + dx / 2.0, y + dy / 2.0)],
+                color.filled(),
+            )
+        }))
+        .map_err(|e| anyhow!("{e}"))?;
+    let mut cb = ChartBuilder::on(&bar)
+        .margin_top(40)
+        .margin_bottom(55)
+        .margin_right(10)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..1.0, vmin..vmax)
+        .map_err(|e| anyhow!("{e}"))?;
+    cb.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_labels(6)
+        .y_label_formatter(&|y| format!("{y:.3}"))
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
+    let k = 100;
+    cb.draw_series((0..k).map(|i| {
+        let lo = vmin + (vmax - vmin) * i as f64 / k as f64;
+        let hi = vmin + (vmax - vmin) * (i + 1) as f64 / k as f64;
+        Rectangle::new(
+            [(0.0, lo), (1.0, hi)],
+            ViridisRGB::get_color_normalized(lo, vmin, vmax).filled(),
+        )
+    }))
+    .map_err(|e| anyhow!("{e}"))?;
+    Ok(())
+}
+
 /// Phase diagrams of a sweep (the analogue of Doney & Sen Figs. 6 and 7):
 /// T_N(N, q) and F_N(N, q) as heatmaps with colour bars, one row per ω.
 pub fn phase(ckpt: &hertzchain_study::sweep::Checkpoint, out: &Path) -> Result<()> {
-    use plotters::style::colors::colormaps::ViridisRGB;
     register_fonts();
     let cfg = &ckpt.config;
     let rows = cfg.omega.len();
@@ -135,103 +244,71 @@ pub fn phase(ckpt: &hertzchain_study::sweep::Checkpoint, out: &Path) -> Result<(
         )
         .map_err(|e| anyhow!("{e}"))?;
     let panels = root.split_evenly((rows, 2));
-    let step = |v: &[f64]| {
-        let mut s: Vec<f64> = v.to_vec();
-        s.sort_by(f64::total_cmp);
-        s.windows(2)
-            .map(|w| w[1] - w[0])
-            .filter(|d| *d > 0.0)
-            .fold(f64::INFINITY, f64::min)
-    };
-    let dq = step(&cfg.taper);
-    let dq = if dq.is_finite() { dq } else { 0.01 };
-    let (qmin, qmax) = cfg
-        .taper
-        .iter()
-        .fold((f64::MAX, f64::MIN), |(a, b), &q| (a.min(q), b.max(q)));
-    let (nmin, nmax) = cfg
-        .grains
-        .iter()
-        .fold((usize::MAX, 0), |(a, b), &n| (a.min(n), b.max(n)));
+    let dq = spacing(&cfg.taper);
     for (r, &omega) in cfg.omega.iter().enumerate() {
         for (c, which) in ["T_N", "F_N"].into_iter().enumerate() {
-            let panel = &panels[r * 2 + c];
-            let width = panel.dim_in_pixel().0;
-            let (area, bar) = panel.split_horizontally(width - 120);
-            let cells: Vec<(f64, usize, Option<f64>)> = ckpt
+            let cells: Vec<(f64, f64, Option<f64>)> = ckpt
                 .results
                 .iter()
                 .flatten()
                 .filter_map(|res| {
                     let p = cfg.point(res.index);
-                    (p.omega == omega).then_some((p.taper, p.grains, if c == 0 { res.t_n } else { res.f_n }))
+                    (p.omega == omega).then_some((p.taper, p.grains as f64, if c == 0 { res.t_n } else { res.f_n }))
                 })
                 .collect();
-            let (vmin, vmax) = cells
-                .iter()
-                .filter_map(|x| x.2)
-                .fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(v), b.max(v)));
-            let (vmin, vmax) = if vmin <= vmax {
-                (vmin, vmax.max(vmin + 1e-12))
-            } else {
-                (0.0, 1.0)
-            };
-            let mut chart = ChartBuilder::on(&area)
-                .caption(format!("{which}(N, q) at ω = {omega}"), ("sans-serif", 20))
-                .margin(10)
-                .x_label_area_size(45)
-                .y_label_area_size(55)
-                .build_cartesian_2d(qmin - dq / 2.0..qmax + dq / 2.0, nmin as f64 - 0.5..nmax as f64 + 0.5)
-                .map_err(|e| anyhow!("{e}"))?;
-            chart
-                .configure_mesh()
-                .disable_mesh()
-                .x_desc("taper q")
-                .y_desc("grains N")
-                .y_label_formatter(&|y| format!("{y:.0}"))
-                .label_style(("sans-serif", 15))
-                .draw()
-                .map_err(|e| anyhow!("{e}"))?;
-            chart
-                .draw_series(cells.iter().map(|&(q, n, v)| {
-                    let color = match v {
-                        Some(v) => ViridisRGB::get_color_normalized(v, vmin, vmax),
-                        None => RGBColor(200, 200, 200),
-                    };
-                    Rectangle::new(
-                        [(q - dq / 2.0, n as f64 - 0.5), (q + dq / 2.0, n as f64 + 0.5)],
-                        color.filled(),
-                    )
-                }))
-                .map_err(|e| anyhow!("{e}"))?;
-            // Colour bar.
-            let mut cb = ChartBuilder::on(&bar)
-                .margin_top(40)
-                .margin_bottom(55)
-                .margin_right(10)
-                .y_label_area_size(65)
-                .build_cartesian_2d(0.0..1.0, vmin..vmax)
-                .map_err(|e| anyhow!("{e}"))?;
-            cb.configure_mesh()
-                .disable_mesh()
-                .disable_x_axis()
-                .y_labels(6)
-                .y_label_formatter(&|y| format!("{y:.3}"))
-                .label_style(("sans-serif", 14))
-                .draw()
-                .map_err(|e| anyhow!("{e}"))?;
-            let k = 100;
-            cb.draw_series((0..k).map(|i| {
-                let lo = vmin + (vmax - vmin) * i as f64 / k as f64;
-                let hi = vmin + (vmax - vmin) * (i + 1) as f64 / k as f64;
-                Rectangle::new(
-                    [(0.0, lo), (1.0, hi)],
-                    ViridisRGB::get_color_normalized(lo, vmin, vmax).filled(),
-                )
-            }))
-            .map_err(|e| anyhow!("{e}"))?;
+            heatmap(
+                &panels[r * 2 + c],
+                &format!("{which}(N, q) at ω = {omega}"),
+                "taper q",
+                "grains N",
+                &cells,
+                dq,
+                1.0,
+                true,
+            )?;
         }
     }
+    root.present().with_context(|| format!("write {}", out.display()))?;
+    Ok(())
+}
+
+/// The analogue of Fig. 10: simulated T_N(q, ω), the fit, and their
+/// difference at one N.
+pub fn fit(points: &[hertzchain_fit::Point], law: &hertzchain_fit::Fit, grains: usize, out: &Path) -> Result<()> {
+    register_fonts();
+    let root = BitMapBackend::new(out, (1500, 480)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    let root = root
+        .titled(
+            &format!("T_N at N = {grains}: simulation, {:?} fit and difference", law.form),
+            ("sans-serif", 26),
+        )
+        .map_err(|e| anyhow!("{e}"))?;
+    let panels = root.split_evenly((1, 3));
+    let qs: Vec<f64> = points.iter().map(|p| p.taper).collect();
+    let ws: Vec<f64> = points.iter().map(|p| p.omega).collect();
+    let (dq, dw) = (spacing(&qs), spacing(&ws));
+    let sim: Vec<_> = points.iter().map(|p| (p.taper, p.omega, Some(p.t_n))).collect();
+    let fitted: Vec<_> = points
+        .iter()
+        .map(|p| (p.taper, p.omega, Some(law.eval(p.taper, p.omega))))
+        .collect();
+    let diff: Vec<_> = points
+        .iter()
+        .map(|p| (p.taper, p.omega, Some(p.t_n - law.eval(p.taper, p.omega))))
+        .collect();
+    heatmap(&panels[0], "simulation", "taper q", "loss ω", &sim, dq, dw, false)?;
+    heatmap(&panels[1], "fit", "taper q", "loss ω", &fitted, dq, dw, false)?;
+    heatmap(
+        &panels[2],
+        "simulation − fit",
+        "taper q",
+        "loss ω",
+        &diff,
+        dq,
+        dw,
+        false,
+    )?;
     root.present().with_context(|| format!("write {}", out.display()))?;
     Ok(())
 }

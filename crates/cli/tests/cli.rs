@@ -508,6 +508,7 @@ fn fit_reads_a_sweep() {
     }
     let a = v["a"].as_f64().unwrap();
     assert!(a > 0.2 && a < 0.6, "A = {a}");
+    assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
     check_error(&["fit", "--input", &ds, "--grains", "7"], &["no points with N = 7"]);
     // One N cannot determine an N-dependence.
     check_error(
