@@ -490,8 +490,10 @@ fn fit_reads_a_sweep() {
         &ds,
     ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let png = tmp("fig10.png");
+    let ps = png.to_string_lossy().into_owned();
     let out = hertzchain(&[
-        "fit", "--input", &ds, "--grains", "10", "--form", "weibull", "--format", "json",
+        "fit", "--input", &ds, "--grains", "10", "--form", "weibull", "--format", "json", "--plot", &ps,
     ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
