@@ -455,6 +455,29 @@ fn chain_from_flags(a: &RunArgs) -> Result<ChainSpec> {
     })
 }
 
+/// The integrator from `--integrator`, `--dt`, `--rtol`, `--atol`; a flag
+/// that belongs to the other integrator is an error.
+fn choose_method(integrator: IntegratorArg, dt: Option<f64>, rtol: Option<f64>, atol: Option<f64>) -> Result<Method> {
+    Ok(match integrator {
+        IntegratorArg::Verlet => {
+            if rtol.is_some() || atol.is_some() {
+                bail!("--rtol and --atol set the RK45 tolerances; add --integrator rk45 (Verlet takes --dt)");
+            }
+            Method::Verlet { dt_us: dt }
+        }
+        IntegratorArg::Rk45 => {
+            if dt.is_some() {
+                bail!("--dt sets the Verlet step; the RK45 integrator adapts its step to --rtol/--atol");
+            }
+            let rtol = rtol.unwrap_or(DEFAULT_RTOL);
+            Method::Rk45(Rk45Settings {
+                rtol,
+                atol: atol.unwrap_or(rtol),
+            })
+        }
+    })
+}
+
 fn parse_grains_out(list: &str, n: usize) -> Result<Vec<usize>> {
     list.split(',')
         .map(|s| {
@@ -509,24 +532,7 @@ fn run_command(a: &RunArgs) -> Result<()> {
     let dt = a.dt.or(file_run.dt_us);
     let rtol = a.rtol.or(file_run.rtol);
     let atol = a.atol.or(file_run.atol);
-    let method = match integrator {
-        IntegratorArg::Verlet => {
-            if rtol.is_some() || atol.is_some() {
-                bail!("--rtol and --atol set the RK45 tolerances; add --integrator rk45 (Verlet takes --dt)");
-            }
-            Method::Verlet { dt_us: dt }
-        }
-        IntegratorArg::Rk45 => {
-            if dt.is_some() {
-                bail!("--dt sets the Verlet step; the RK45 integrator adapts its step to --rtol/--atol");
-            }
-            let rtol = rtol.unwrap_or(DEFAULT_RTOL);
-            Method::Rk45(Rk45Settings {
-                rtol,
-                atol: atol.unwrap_or(rtol),
-            })
-        }
-    };
+    let method = choose_method(integrator, dt, rtol, atol)?;
     let cfg = RunConfig {
         method,
         t_end_us: a.t_end.or(file_run.t_end_us).unwrap_or(units::PAPER_T_END_US),
@@ -722,23 +728,12 @@ fn sweep_command(a: &SweepArgs) -> Result<()> {
     } else {
         IntegratorArg::Rk45
     };
-    let method = match a.integrator.unwrap_or(default_integrator) {
-        IntegratorArg::Verlet => {
-            if a.rtol.is_some() || a.atol.is_some() {
-                bail!("--rtol and --atol set the RK45 tolerances; add --integrator rk45");
-            }
-            SweepMethod::Verlet { dt_us: a.dt }
-        }
-        IntegratorArg::Rk45 => {
-            if a.dt.is_some() {
-                bail!("--dt sets the Verlet step; the RK45 integrator adapts its step to --rtol/--atol");
-            }
-            let rtol = a.rtol.unwrap_or(DEFAULT_RTOL);
-            SweepMethod::Rk45 {
-                rtol,
-                atol: a.atol.unwrap_or(rtol),
-            }
-        }
+    let method = match choose_method(a.integrator.unwrap_or(default_integrator), a.dt, a.rtol, a.atol)? {
+        Method::Rk45(s) => SweepMethod::Rk45 {
+            rtol: s.rtol,
+            atol: s.atol,
+        },
+        _ => SweepMethod::Verlet { dt_us: a.dt },
     };
     let config = SweepConfig {
         grains: parse_grains(&a.grains)?,
