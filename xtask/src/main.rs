@@ -1,5 +1,7 @@
 //! Project tasks: `cargo xtask <task>`.
 //!
+//! - `reproduce [--quick]`: the paper's numbers and figures under
+//!   `data/reproduced/` with `REPORT.md` (work in progress: see issue 7).
 //! - `accuracy [--check]`: measures the default step's error on T_N and F_N
 //!   for a fixed set of scenes against a Richardson-extrapolated reference
 //!   and writes `data/bench/accuracy.md` and `.csv`; with `--check`, fails
@@ -20,6 +22,8 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod reproduce;
+
 use anyhow::{Context, Result, bail};
 use hertzchain_core::ChainSpec;
 use hertzchain_study::{RunConfig, RunOutcome, run};
@@ -37,6 +41,7 @@ fn main() -> Result<()> {
         Some("accuracy") => accuracy(args.iter().any(|a| a == "--check")),
         Some("hardsphere") => hardsphere_vs_hertz(),
         Some("stress") => stress(),
+        Some("reproduce") => reproduce::reproduce(&root(), args.iter().any(|a| a == "--quick")),
         Some("slurm") => {
             let status = Command::new("bash")
                 .arg(root().join("xtask/slurm/selftest.sh"))
@@ -77,7 +82,9 @@ fn main() -> Result<()> {
             Ok(())
         }
         _ => {
-            eprintln!("usage: cargo xtask <accuracy [--check] | bench [--quick] | stress | slurm | hardsphere | ci>");
+            eprintln!(
+                "usage: cargo xtask <reproduce [--quick] | accuracy [--check] | bench [--quick] | stress | slurm | hardsphere | ci>"
+            );
             std::process::exit(2);
         }
     }
