@@ -363,7 +363,7 @@ pub fn reproduce(root: &Path, quick: bool) -> Result<()> {
     ] {
         writeln!(md, "### {caption}\n\n![{caption}]({name})\n")?;
     }
-    md.push_str("Figs. 8–9 (hard-sphere surfaces) are in `fig8_hardsphere.csv` and `fig9_inverse.csv`; the hard-sphere estimate against the Hertz dynamics is in `hardsphere_vs_hertz.md` (`cargo xtask hardsphere`).\n");
+    md.push_str("The data behind the figures are the CSVs beside them (regenerated, not committed); the hard-sphere estimate against the Hertz dynamics is in `hardsphere_vs_hertz.md` (`cargo xtask hardsphere`).\n");
     std::fs::write(out.join("REPORT.md"), md)?;
     let bad = claims.iter().filter(|c| !c.ok).count();
     println!(

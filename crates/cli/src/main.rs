@@ -93,6 +93,21 @@ enum PlotCommand {
         #[arg(long, value_name = "FILE.png")]
         out: PathBuf,
     },
+    /// The chain's grains between its walls (Fig. 1).
+    Chain {
+        /// Grains N.
+        #[arg(long, default_value_t = 10)]
+        grains: usize,
+        /// Tapering q.
+        #[arg(long, default_value_t = 0.08, allow_hyphen_values = true)]
+        taper: f64,
+        /// Inverse chain.
+        #[arg(long)]
+        inverse: bool,
+        /// PNG to write.
+        #[arg(long, value_name = "FILE.png")]
+        out: PathBuf,
+    },
     /// A `run --series` CSV against time, one panel per column (Figs. 2–5).
     Series {
         /// The series CSV.
@@ -208,6 +223,9 @@ struct HardsphereArgs {
     /// Output format (one point: a JSON object; a grid: a JSON array).
     #[arg(long, value_enum, default_value_t = GridFormat::Json)]
     format: GridFormat,
+    /// Also draw T_N(N, q) heatmaps, one per E_L (Figs. 8–9).
+    #[arg(long, value_name = "FILE.png")]
+    plot: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -265,6 +283,7 @@ fn hardsphere_command(a: &HardsphereArgs) -> Result<()> {
     let tapers = parse_axis("taper", &a.taper)?;
     let losses = parse_axis("loss", &a.loss)?;
     let mut rows = Vec::new();
+    let mut plain = Vec::new();
     for &n in &grains {
         for &q in &tapers {
             for &e_l in &losses {
@@ -273,12 +292,16 @@ fn hardsphere_command(a: &HardsphereArgs) -> Result<()> {
                 } else {
                     hertzchain_hardsphere::eq15(n, q, e_l)?
                 };
+                plain.push((n, q, e_l, t_n));
                 rows.push(serde_json::json!({
                     "grains": n, "taper": q, "loss": e_l, "inverse": a.inverse, "t_n": t_n,
                     "model": if e_l == 0.0 { "eq12" } else { "eq15" },
                 }));
             }
         }
+    }
+    if let Some(png) = &a.plot {
+        plot::hardsphere(&plain, a.inverse, png)?;
     }
     match a.format {
         GridFormat::Json if rows.len() == 1 => println!("{}", serde_json::to_string_pretty(&rows[0])?),
@@ -638,6 +661,21 @@ fn main() -> ExitCode {
             .and_then(|c| plot::phase(&c, out)),
         Command::Plot(PlotCommand::Series { input, columns, out }) => plot::series(input, columns.as_deref(), out),
         Command::Fit(a) => fit_command(a),
+        Command::Plot(PlotCommand::Chain {
+            grains,
+            taper,
+            inverse,
+            out,
+        }) => {
+            let spec = if *inverse {
+                ChainSpec::doney_sen_inverse(*grains, *taper, 0.0)
+            } else {
+                ChainSpec::doney_sen_tapered(*grains, *taper, 0.0)
+            };
+            spec.radii_mm()
+                .map_err(anyhow::Error::from)
+                .and_then(|r| plot::chain(&r, out))
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

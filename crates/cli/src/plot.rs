@@ -385,3 +385,107 @@ pub fn series(input: &Path, columns: Option<&str>, out: &Path) -> Result<()> {
     root.present().with_context(|| format!("write {}", out.display()))?;
     Ok(())
 }
+
+/// Hard-sphere T_N(N, q) heatmaps, one panel per loss E_L (Figs. 8–9).
+pub fn hardsphere(rows: &[(usize, f64, f64, f64)], inverse: bool, out: &Path) -> Result<()> {
+    register_fonts();
+    let mut losses: Vec<f64> = rows.iter().map(|r| r.2).collect();
+    losses.sort_by(f64::total_cmp);
+    losses.dedup();
+    let n = losses.len();
+    let root = BitMapBackend::new(out, (700 * n.min(3) as u32, 60 + 450 * n.div_ceil(3) as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    let kind = if inverse {
+        "inverse chain, impulse at the small end"
+    } else {
+        "tapered chain"
+    };
+    let root = root
+        .titled(&format!("Hard-sphere T_N(N, q), {kind}"), ("sans-serif", 26))
+        .map_err(|e| anyhow!("{e}"))?;
+    let panels = root.split_evenly((n.div_ceil(3), n.min(3)));
+    let qs: Vec<f64> = rows.iter().map(|r| r.1).collect();
+    let dq = spacing(&qs);
+    for (panel, &e_l) in panels.iter().zip(&losses) {
+        let cells: Vec<(f64, f64, Option<f64>)> = rows
+            .iter()
+            .filter(|r| r.2 == e_l)
+            .map(|r| (r.1, r.0 as f64, Some(r.3)))
+            .collect();
+        heatmap(
+            panel,
+            &format!("E_L = {e_l}"),
+            "taper q",
+            "grains N",
+            &cells,
+            dq,
+            1.0,
+            true,
+        )?;
+    }
+    root.present().with_context(|| format!("write {}", out.display()))?;
+    Ok(())
+}
+
+/// The chain itself (Fig. 1): grains as circles between two walls.
+pub fn chain(radii: &[f64], out: &Path) -> Result<()> {
+    register_fonts();
+    let length: f64 = radii.iter().map(|r| 2.0 * r).sum();
+    let rmax = radii.iter().copied().fold(0.0f64, f64::max);
+    let root = BitMapBackend::new(out, (1400, 420)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    let pad = 0.08 * length;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!(
+                "N = {}, L = {length:.1} mm, R1 = {:.2} mm, R_N = {:.2} mm",
+                radii.len(),
+                radii[0],
+                radii[radii.len() - 1]
+            ),
+            ("sans-serif", 24),
+        )
+        .margin(20)
+        .x_label_area_size(45)
+        .build_cartesian_2d(-pad..length + pad, -1.6 * rmax..1.6 * rmax)
+        .map_err(|e| anyhow!("{e}"))?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .disable_y_axis()
+        .x_desc("z (mm)")
+        .label_style(("sans-serif", 15))
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
+    let scale = {
+        // Pixels per mm on the x axis, so circles keep their aspect.
+        let (w, _) = chart.plotting_area().dim_in_pixel();
+        w as f64 / (length + 2.0 * pad)
+    };
+    let mut z = 0.0;
+    for (i, &r) in radii.iter().enumerate() {
+        let c = z + r;
+        let color = if i == 0 { RED } else { BLUE };
+        chart
+            .draw_series(std::iter::once(Circle::new(
+                (c, 0.0),
+                (r * scale) as i32,
+                color.stroke_width(2),
+            )))
+            .map_err(|e| anyhow!("{e}"))?;
+        z += 2.0 * r;
+    }
+    for x in [0.0, length] {
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [
+                    (x - 0.01 * length * if x == 0.0 { 1.0 } else { -1.0 }, -1.4 * rmax),
+                    (x, 1.4 * rmax),
+                ],
+                BLACK.filled(),
+            )))
+            .map_err(|e| anyhow!("{e}"))?;
+    }
+    root.present().with_context(|| format!("write {}", out.display()))?;
+    Ok(())
+}

@@ -230,6 +230,31 @@ fn hardsphere_closed_forms() {
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
     assert_eq!(text.lines().count(), 1 + 23 * 21);
+    let png = tmp("fig8.png");
+    let out = hertzchain(&[
+        "hardsphere",
+        "--grains",
+        "3..=6",
+        "--taper",
+        "0:0.1:0.05",
+        "--loss",
+        "0,0.05",
+        "--plot",
+        &png.to_string_lossy(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
+    let fig1 = tmp("fig1.png");
+    assert!(
+        hertzchain(&["plot", "chain", "--out", &fig1.to_string_lossy()])
+            .status
+            .success()
+    );
+    assert_eq!(&std::fs::read(&fig1).unwrap()[1..4], b"PNG");
+    check_error(
+        &["plot", "chain", "--grains", "1", "--out", &fig1.to_string_lossy()],
+        &["grains = 1"],
+    );
     check_error(&["hardsphere", "--taper", "1"], &["taper = 1"]);
     check_error(&["hardsphere", "--grains", "1"], &["grains = 1"]);
     check_error(&["hardsphere", "--loss", "-0.1"], &["E_L = -0.1"]);
