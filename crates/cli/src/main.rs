@@ -342,7 +342,12 @@ const DEFAULT_RTOL: f64 = 1e-9;
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
 enum IntegratorArg {
+    /// Velocity Verlet, second order at ω > 0 (blended loss switch).
     Verlet,
+    /// Velocity Verlet with one loss branch per step: the paper's scheme,
+    /// first order at ω > 0 (for comparison).
+    VerletPlain,
+    /// Adaptive Dormand–Prince 5(4) with event location.
     Rk45,
 }
 
@@ -488,6 +493,12 @@ fn choose_method(integrator: IntegratorArg, dt: Option<f64>, rtol: Option<f64>, 
             }
             Method::Verlet { dt_us: dt }
         }
+        IntegratorArg::VerletPlain => {
+            if rtol.is_some() || atol.is_some() {
+                bail!("--rtol and --atol set the RK45 tolerances; add --integrator rk45 (Verlet takes --dt)");
+            }
+            Method::VerletPlain { dt_us: dt }
+        }
         IntegratorArg::Rk45 => {
             if dt.is_some() {
                 bail!("--dt sets the Verlet step; the RK45 integrator adapts its step to --rtol/--atol");
@@ -549,8 +560,11 @@ fn run_command(a: &RunArgs) -> Result<()> {
         (Some(i), _) => i,
         (None, None) => default_integrator,
         (None, Some("verlet")) => IntegratorArg::Verlet,
+        (None, Some("verlet-plain")) => IntegratorArg::VerletPlain,
         (None, Some("rk45")) => IntegratorArg::Rk45,
-        (None, Some(other)) => bail!("scene [run]: integrator = \"{other}\" is unknown (use \"verlet\" or \"rk45\")"),
+        (None, Some(other)) => {
+            bail!("scene [run]: integrator = \"{other}\" is unknown (use \"verlet\", \"verlet-plain\" or \"rk45\")")
+        }
     };
     let dt = a.dt.or(file_run.dt_us);
     let rtol = a.rtol.or(file_run.rtol);
@@ -771,6 +785,9 @@ fn sweep_command(a: &SweepArgs) -> Result<()> {
             rtol: s.rtol,
             atol: s.atol,
         },
+        Method::VerletPlain { .. } => {
+            bail!("--integrator verlet-plain is for single runs and comparisons; sweeps use verlet or rk45")
+        }
         _ => SweepMethod::Verlet { dt_us: a.dt },
     };
     let config = SweepConfig {

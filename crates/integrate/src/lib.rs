@@ -35,6 +35,13 @@ pub enum Method {
         /// Step, µs.
         dt_us: Option<f64>,
     },
+    /// Fixed-step velocity Verlet with one loss branch per step
+    /// ([`Verlet::with_plain_loss_switch`]): the paper's scheme, first order
+    /// at ω > 0; for comparison only.
+    VerletPlain {
+        /// Step, µs.
+        dt_us: Option<f64>,
+    },
     /// Adaptive Dormand–Prince 5(4) with event location.
     Rk45(Rk45Settings),
 }
@@ -44,6 +51,7 @@ impl Method {
     pub fn name(&self) -> &'static str {
         match self {
             Method::Verlet { .. } => "verlet",
+            Method::VerletPlain { .. } => "verlet-plain",
             Method::Rk45(_) => "rk45",
         }
     }
@@ -67,12 +75,16 @@ pub fn run_method<O: Observer>(
     observer: &mut O,
 ) -> Result<MethodStats> {
     match method {
-        Method::Verlet { dt_us } => {
+        Method::Verlet { dt_us } | Method::VerletPlain { dt_us } => {
             let dt = match dt_us {
                 Some(dt) => dt,
                 None => TimeScales::new(chain, table)?.default_dt_us(),
             };
-            let run = Verlet::new(chain, table, dt)?.run(t_end_us, observer)?;
+            let mut verlet = Verlet::new(chain, table, dt)?;
+            if matches!(method, Method::VerletPlain { .. }) {
+                verlet = verlet.with_plain_loss_switch();
+            }
+            let run = verlet.run(t_end_us, observer)?;
             Ok(MethodStats { run, rk45: None })
         }
         Method::Rk45(settings) => {

@@ -53,6 +53,11 @@ pub struct Rk45Counts {
     pub slide_events: u64,
     /// Exits from the sliding mode.
     pub slide_exit_events: u64,
+    /// Branch changes made at a step's end because a contact's branch had
+    /// become inconsistent there without a located crossing (two contacts
+    /// switching at the same instant, or a sliding force pushed out of
+    /// [(1 − ω)F, F] by a neighbour's switch).
+    pub settled: u64,
 }
 
 impl Rk45Counts {
@@ -64,6 +69,10 @@ impl Rk45Counts {
 
 // Dormand & Prince (1980) 5(4) tableau, as in Hairer, Nørsett & Wanner,
 // Solving ODEs I, Table II.5.2, and their dopri5.f.
+/// Relative margin below which a branch is not called inconsistent at a
+/// step's end ([`Rk45::settle`]).
+const SETTLE_MARGIN: f64 = 1e-9;
+
 /// Observers see each step at this many equal parts (dense output).
 const SUBSTEPS: usize = 4;
 
@@ -650,6 +659,79 @@ impl<'c> Rk45<'c> {
         self.branch[c] = new;
     }
 
+    /// Makes every contact's branch consistent with the state after a step:
+    /// a sliding contact whose force left [(1 − ω)F, F] exits, a loading
+    /// contact that is separating and decelerating under F unloads (or
+    /// slides), an unloading one that is closing and accelerating under
+    /// (1 − ω)F reloads (or slides). Returns whether anything changed.
+    fn settle(&mut self) -> bool {
+        let n = self.n;
+        let mut changed = false;
+        for _round in 0..=2 * (n + 1) {
+            let mut f = std::mem::take(&mut self.f_scratch);
+            self.forces(&self.y, &self.branch, &mut f);
+            let mut fix: Option<(usize, usize)> = None;
+            for c in 0..=n {
+                if !self.lossy[c] || !self.active[c] {
+                    continue;
+                }
+                let d = self.overlap_of(&self.y, c);
+                if d <= self.d_tiny {
+                    continue;
+                }
+                let fl = hertz_force(self.table.k[c], d);
+                // Rounding-level violations at a switch point are not
+                // inconsistencies; these margins are far below rtol.
+                let tol = SETTLE_MARGIN * fl;
+                match self.branch[c] {
+                    Branch::Sliding => {
+                        if f[c] > fl + tol {
+                            fix = Some((c, 1));
+                        } else if f[c] < self.table.keep[c] * fl - tol {
+                            fix = Some((c, 2));
+                        }
+                    }
+                    Branch::Loading | Branch::Unloading => {
+                        let r = self.rate_of(&self.y, c);
+                        let im = &self.inv_mass_p;
+                        let acc = |p: usize| {
+                            if p == 0 || p == n + 1 {
+                                0.0
+                            } else {
+                                (f[p - 1] - f[p]) * im[p]
+                            }
+                        };
+                        let ra = acc(c) - acc(c + 1);
+                        // Margins on the scale of the terms that make up the
+                        // rate and the relative acceleration, not of their
+                        // (possibly cancelling) sums.
+                        let fc = |k: usize| if k <= n { f[k].abs() } else { 0.0 };
+                        let eps_a =
+                            SETTLE_MARGIN * ((fc(c.wrapping_sub(1)) + fc(c)) * im[c] + (fc(c) + fc(c + 1)) * im[c + 1]);
+                        let eps_r = SETTLE_MARGIN * self.scale[n];
+                        let s = if self.branch[c] == Branch::Loading { 1.0 } else { -1.0 };
+                        // Loading needs dδ/dt ≥ 0, unloading ≤ 0; at dδ/dt ≈ 0
+                        // the relative acceleration decides.
+                        if s * r < -eps_r || (s * r < 0.0 && s * ra < -eps_a) {
+                            fix = Some((c, 1));
+                        }
+                    }
+                }
+                if fix.is_some() {
+                    break;
+                }
+            }
+            self.f_scratch = f;
+            let Some((c, w)) = fix else {
+                return changed;
+            };
+            self.counts.settled += 1;
+            self.switch(c, w);
+            changed = true;
+        }
+        changed
+    }
+
     /// Runs until `t_end_us` or until the observer stops it.
     pub fn run<O: Observer>(&mut self, t_end_us: f64, observer: &mut O) -> Result<RunStats> {
         if !(t_end_us.is_finite() && t_end_us >= 0.0) {
@@ -750,9 +832,16 @@ impl<'c> Rk45<'c> {
             if observer.observe(&self.view()) == Flow::Stop {
                 flow = Flow::Stop;
             }
+            let mut switched = false;
             if let Some((_, c, w)) = event {
                 self.switch(c, w);
-                if w != 0 {
+                switched = w != 0;
+            }
+            if self.table.lossy && self.settle() {
+                switched = true;
+            }
+            {
+                if switched {
                     // The right-hand side changed: restart (no FSAL) and let
                     // observers see the post-switch accelerations.
                     self.rhs(false, 0);

@@ -46,6 +46,7 @@ pub struct Verlet<'c> {
     step: u64,
     e0_j: f64,
     scales: TimeScales,
+    plain_switch: bool,
 }
 
 /// Steps between the cheap energy checks that catch instability.
@@ -89,12 +90,22 @@ impl<'c> Verlet<'c> {
             step: 0,
             e0_j: chain.initial_kinetic_energy_j(),
             scales,
+            plain_switch: false,
         };
         s.update_forces();
         for c in 0..=n {
             s.rate_prev[c] = s.v[c] - s.v[c + 1];
         }
         Ok(s)
+    }
+
+    /// Applies one loss branch per step, chosen by the sign of dδ/dt at the
+    /// half-step velocities, instead of the blended force: the textbook
+    /// scheme (and the paper's protocol), first order at ω > 0. Kept as the
+    /// baseline the blended step is measured against.
+    pub fn with_plain_loss_switch(mut self) -> Self {
+        self.plain_switch = true;
+        self
     }
 
     /// The scene's time scales.
@@ -157,11 +168,11 @@ impl<'c> Verlet<'c> {
                     u[i] += dt * v[i];
                 }
             }
-            if LOSSY {
+            if LOSSY && !self.plain_switch {
                 self.table
                     .forces_blended(&self.u, &self.v, &mut self.rate_prev, &mut self.f);
             } else {
-                self.table.forces::<false>(&self.u, &self.v, &mut self.f);
+                self.table.forces::<LOSSY>(&self.u, &self.v, &mut self.f);
             }
             {
                 let (v, a, im) = (&mut self.v[1..=n], &mut self.a[1..=n], &self.inv_mass[1..=n]);

@@ -239,6 +239,13 @@ pub fn run_with_error_estimate(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunO
             },
             4.0 / 3.0,
         ),
+        // First order at ω > 0: the error is about |X(dt) − X(dt/2)|.
+        Method::VerletPlain { .. } => (
+            Method::VerletPlain {
+                dt_us: Some(0.5 * out.dt_us),
+            },
+            1.0,
+        ),
         Method::Rk45(s) => (
             Method::Rk45(hertzchain_integrate::Rk45Settings {
                 rtol: (s.rtol * 1e-2).max(1e-14),
