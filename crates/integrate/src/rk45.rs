@@ -70,7 +70,8 @@ impl Rk45Counts {
 // Dormand & Prince (1980) 5(4) tableau, as in Hairer, Nørsett & Wanner,
 // Solving ODEs I, Table II.5.2, and their dopri5.f.
 /// Relative margin below which a branch is not called inconsistent at a
-/// step's end ([`Rk45::settle`]).
+/// step's end ([`Rk45::settle`]); at loose tolerances the margin is
+/// 100 × max(rtol, atol), the accuracy to which switches are located.
 const SETTLE_MARGIN: f64 = 1e-9;
 
 /// Observers see each step at this many equal parts (dense output).
@@ -667,6 +668,7 @@ impl<'c> Rk45<'c> {
     fn settle(&mut self) -> bool {
         let n = self.n;
         let mut changed = false;
+        let margin = SETTLE_MARGIN.max(100.0 * self.settings.rtol.max(self.settings.atol));
         for _round in 0..=2 * (n + 1) {
             let mut f = std::mem::take(&mut self.f_scratch);
             self.forces(&self.y, &self.branch, &mut f);
@@ -682,7 +684,7 @@ impl<'c> Rk45<'c> {
                 let fl = hertz_force(self.table.k[c], d);
                 // Rounding-level violations at a switch point are not
                 // inconsistencies; these margins are far below rtol.
-                let tol = SETTLE_MARGIN * fl;
+                let tol = margin * fl;
                 match self.branch[c] {
                     Branch::Sliding => {
                         if f[c] > fl + tol {
@@ -708,7 +710,10 @@ impl<'c> Rk45<'c> {
                         let fc = |k: usize| if k <= n { f[k].abs() } else { 0.0 };
                         let eps_a =
                             SETTLE_MARGIN * ((fc(c.wrapping_sub(1)) + fc(c)) * im[c] + (fc(c) + fc(c + 1)) * im[c + 1]);
-                        let eps_r = SETTLE_MARGIN * self.scale[n];
+                        // Events are located to the dense output's accuracy, so
+                        // a rate that small is a located switch, not a missed one.
+                        let v_abs = self.v_of(&self.y, c).abs().max(self.v_of(&self.y, c + 1).abs());
+                        let eps_r = margin * (self.scale[n] + v_abs);
                         let s = if self.branch[c] == Branch::Loading { 1.0 } else { -1.0 };
                         // Loading needs dδ/dt ≥ 0, unloading ≤ 0; at dδ/dt ≈ 0
                         // the relative acceleration decides.
