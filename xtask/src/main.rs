@@ -1,7 +1,7 @@
 //! Project tasks: `cargo xtask <task>`.
 //!
-//! - `reproduce [--quick]`: the paper's numbers and figures under
-//!   `data/reproduced/` with `REPORT.md` (work in progress: see issue 7).
+//! - `reproduce [--quick] [--check]`: every claim of `data/paper/claims.toml`
+//!   and Figs. 1–10 under `data/reproduced/`, with `REPORT.md`.
 //! - `accuracy [--check]`: measures the default step's error on T_N and F_N
 //!   for a fixed set of scenes against a Richardson-extrapolated reference
 //!   and writes `data/bench/accuracy.md` and `.csv`; with `--check`, fails
@@ -41,7 +41,11 @@ fn main() -> Result<()> {
         Some("accuracy") => accuracy(args.iter().any(|a| a == "--check")),
         Some("hardsphere") => hardsphere_vs_hertz(),
         Some("stress") => stress(),
-        Some("reproduce") => reproduce::reproduce(&root(), args.iter().any(|a| a == "--quick")),
+        Some("reproduce") => reproduce::reproduce(
+            &root(),
+            args.iter().any(|a| a == "--quick"),
+            args.iter().any(|a| a == "--check"),
+        ),
         Some("slurm") => {
             let status = Command::new("bash")
                 .arg(root().join("xtask/slurm/selftest.sh"))
@@ -83,7 +87,7 @@ fn main() -> Result<()> {
         }
         _ => {
             eprintln!(
-                "usage: cargo xtask <reproduce [--quick] | accuracy [--check] | bench [--quick] | stress | slurm | hardsphere | ci>"
+                "usage: cargo xtask <reproduce [--quick] [--check] | accuracy [--check] | bench [--quick] | stress | slurm | hardsphere | ci>"
             );
             std::process::exit(2);
         }

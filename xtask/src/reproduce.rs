@@ -1,12 +1,15 @@
-//! `cargo xtask reproduce [--quick]`: regenerates the paper's figures and
-//! numbers under `data/reproduced/` with the release binary, and writes
-//! `REPORT.md` with each claim beside the paper's value.
+//! `cargo xtask reproduce [--quick] [--check]`: regenerates the paper's
+//! figures and numbers under `data/reproduced/` with the hertzchain binary,
+//! and writes `REPORT.md` with each claim of `data/paper/claims.toml` beside
+//! the paper's value. `--check` fails when a claim disagrees without an
+//! explanation in the claims file, or when a listed claim is not computed.
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
+use hertzchain_core::ChainSpec;
 use serde_json::Value;
 
 struct Bin {
@@ -37,117 +40,255 @@ impl Bin {
 
 struct Claim {
     id: &'static str,
-    what: String,
-    paper: String,
     ours: String,
     ok: bool,
+}
+
+/// One entry of `data/paper/claims.toml`.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ClaimDef {
+    id: String,
+    #[serde(rename = "where")]
+    location: String,
+    statement: String,
+    paper: String,
+    tolerance: String,
+    test: Option<String>,
+    explanation: Option<String>,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ClaimsFile {
+    claim: Vec<ClaimDef>,
+}
+
+/// A `run --series` CSV: header and rows.
+struct Series {
+    header: Vec<String>,
+    rows: Vec<Vec<f64>>,
+}
+
+impl Series {
+    fn read(path: &str) -> Result<Self> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("read {path}"))?;
+        let mut lines = text.lines();
+        let header = lines.next().context("empty series")?.split(',').map(String::from).collect();
+        let rows = lines
+            .map(|l| l.split(',').map(|x| x.parse::<f64>().map_err(Into::into)).collect::<Result<Vec<f64>>>())
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Series { header, rows })
+    }
+    fn col(&self, name: &str) -> Result<Vec<f64>> {
+        let k = self
+            .header
+            .iter()
+            .position(|h| h == name)
+            .with_context(|| format!("no column {name}"))?;
+        Ok(self.rows.iter().map(|r| r[k]).collect())
+    }
+}
+
+/// Index of the largest value.
+fn argmax(x: &[f64]) -> usize {
+    (0..x.len()).fold(0, |b, i| if x[i] > x[b] { i } else { b })
 }
 
 fn num(v: &Value, k: &str) -> Result<f64> {
     v[k].as_f64().with_context(|| format!("no `{k}` in {v}"))
 }
 
-pub fn reproduce(root: &Path, quick: bool) -> Result<()> {
+pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     let t0 = Instant::now();
+    let defs: ClaimsFile = toml::from_str(&std::fs::read_to_string(root.join("data/paper/claims.toml"))?)
+        .context("data/paper/claims.toml")?;
+    // Quick mode shares the test profile's build (dev, opt-level 3); the full
+    // reproduction builds in release.
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let st = Command::new(cargo)
+    let mut build = Command::new(cargo);
+    build
         .current_dir(root)
-        .args(["build", "--release", "-q", "-p", "hertzchain-cli"])
-        .status()?;
-    if !st.success() {
+        .args(["build", "-q", "-p", "hertzchain-cli"]);
+    if !quick {
+        build.arg("--release");
+    }
+    if !build.status()?.success() {
         bail!("building hertzchain failed");
     }
     let out = root.join("data/reproduced");
     std::fs::create_dir_all(&out)?;
     let b = Bin {
-        path: root.join("target/release/hertzchain"),
+        path: root.join(if quick { "target/debug/hertzchain" } else { "target/release/hertzchain" }),
         out: out.clone(),
     };
     let mut claims = Vec::new();
-    let mut claim = |id: &'static str, what: &str, paper: &str, ours: String, ok: bool| {
-        claims.push(Claim {
-            id,
-            what: what.into(),
-            paper: paper.into(),
-            ours,
-            ok,
-        })
-    };
+    let mut evidence = String::new();
+    let mut claim = |id: &'static str, ours: String, ok: bool| claims.push(Claim { id, ours, ok });
 
-    // Numbers.
+    // Geometry and input.
+    let len: f64 = ChainSpec::doney_sen_tapered(10, 0.08, 0.0).radii_mm()?.iter().map(|r| 2.0 * r).sum();
+    claim("fig1-length", format!("{len:.2} mm"), (len - 70.7).abs() < 0.05);
+    let radii = ChainSpec::doney_sen_tapered(15, 0.1, 0.05).radii_mm()?;
+    let paper_radii = [1.74, 1.57, 1.41, 1.27, 1.14];
+    claim(
+        "fig4-radii",
+        radii[10..].iter().map(|r| format!("{r:.3}")).collect::<Vec<_>>().join(", ") + " mm",
+        radii[10..].iter().zip(paper_radii).all(|(r, p)| (r - p).abs() < 0.005),
+    );
     let r = b.json(&["run", "--grains", "20", "--taper", "0", "--omega", "0"])?;
     let t = num(&r, "t_n")?;
-    claim(
-        "monodisperse-a",
-        "T_N(N=20, q=0, ω=0)",
-        "0.35544 (Eq. 17 A; \"≈ 0.35\")",
-        format!("{t:.5}"),
-        (t - 0.35544).abs() < 5e-4,
-    );
+    claim("monodisperse-a", format!("{t:.5}"), (t - 0.35544).abs() < 5e-4);
     let tin = num(&r, "t_in_j")?;
-    claim(
-        "t-in",
-        "T_in",
-        "0.0838 J",
-        format!("{tin:.6} J"),
-        (tin - 0.0838).abs() < 5e-5,
-    );
+    claim("t-in", format!("{tin:.6} J"), (tin - 0.0838).abs() < 5e-5);
     let r = b.json(&["run", "--grains", "20", "--taper", "0.1", "--omega", "0.04"])?;
     let f = num(&r, "f_n")?;
-    claim(
-        "force-80-percent",
-        "F_N(N=20, q=0.1, ω=0.04)",
-        "≈ 0.2 (\"~80 % absorbed\")",
-        format!("{f:.4}"),
-        (f - 0.2).abs() < 0.02,
-    );
+    claim("force-80-percent", format!("{f:.4}"), (f - 0.2).abs() < 0.02);
     let r = b.json(&["run", "--grains", "20", "--taper", "0.1", "--omega", "0.05"])?;
     let ta = num(&r, "t_out_time_us")?;
-    claim(
-        "first-arrival",
-        "first arrival at grain 20 (q=0.1, ω=0.05)",
-        "≈ 35 µs",
-        format!("{ta:.2} µs"),
-        (ta - 35.0).abs() < 1.0,
-    );
-    let len: f64 = (0..10).map(|i| 2.0 * 5.0 * 0.92f64.powi(i)).sum();
-    claim(
-        "fig1-length",
-        "length of N=10, q=8 % chain",
-        "70.7 mm",
-        format!("{len:.2} mm"),
-        (len - 70.7).abs() < 0.05,
-    );
+    claim("first-arrival", format!("{ta:.2} µs"), (ta - 35.0).abs() < 1.0);
     let hs = b.json(&["hardsphere", "--grains", "10", "--taper", "0", "--loss", "0"])?;
     let h = num(&hs, "t_n")?;
+    claim("eq12-eq15-limits", format!("{h}"), h == 1.0);
+
+    // The monodisperse wave (Sec. II.A): every grain and the energy split.
+    let all = b.p("n15_q0_all_grains.csv");
+    let grains: Vec<String> = (1..=15).map(|g| g.to_string()).collect();
+    b.run(&[
+        "run", "--grains", "15", "--taper", "0", "--omega", "0.05", "--series", &all, "--every", "5", "--grains-out",
+        &grains.join(","), "--t-end", "150", "--energy",
+    ])?;
+    let s = Series::read(&all)?;
+    let t = s.col("t_us")?;
+    let ke: Vec<Vec<f64>> = (1..=15).map(|g| s.col(&format!("ke_j_g{g}"))).collect::<Result<_>>()?;
+    let i13 = argmax(&ke[12]);
+    claim("grain13-peak", format!("{:.2} µs", t[i13]), (t[i13] - 62.5).abs() < 1.0);
+    let (pe, e) = (s.col("pe_j")?, s.col("e_total_j")?);
+    let window: Vec<usize> = (0..t.len()).filter(|&i| (40.0..=120.0).contains(&t[i])).collect();
+    let ipe = window.iter().copied().fold(window[0], |m, i| if pe[i] > pe[m] { i } else { m });
+    let share = pe[ipe] / e[ipe];
     claim(
-        "eq12-eq15-limits",
-        "Eq. 12 at q = E_L = 0",
-        "1",
-        format!("{h}"),
-        h == 1.0,
+        "potential-maximum",
+        format!("{:.2} µs, {:.1} % of the energy", t[ipe], 100.0 * share),
+        (t[ipe] - 77.0).abs() < 2.0 && share >= 0.95,
     );
+    let tail: Vec<f64> = (0..t.len()).map(|i| (10..15).map(|g| ke[g][i]).sum()).collect();
+    let on: Vec<f64> = (0..t.len()).filter(|&i| tail[i] > 1e-3 * tin).map(|i| t[i]).collect();
+    let (w0, w1) = (on[0], on[on.len() - 1]);
+    claim(
+        "window-40-120",
+        format!("{w0:.1}–{w1:.1} µs"),
+        w0 >= 35.0 && w1 <= 125.0 && (w0 - 40.0).abs() <= 10.0 && (w1 - 120.0).abs() <= 10.0,
+    );
+    // Width at an interior grain's peak (grain 8 of 15).
+    let i8 = argmax(&ke[7]);
+    let tot: f64 = ke.iter().map(|k| k[i8]).sum();
+    let frac: Vec<f64> = ke.iter().map(|k| k[i8] / tot).collect();
+    let three = frac[6] + frac[7] + frac[8];
+    // The next layer (grains 6 and 10) carries a measurable share; the grain
+    // beyond the front (11) essentially none.
+    let (behind, ahead, beyond) = (frac[5], frac[9], frac[10]);
+    claim(
+        "solitary-wave-width",
+        format!(
+            "at grain 8's peak ({:.1} µs): grains 7–9 hold {:.1} %; grains 6 and 10 {behind:.1e} and {ahead:.1e}; grain 11 {beyond:.0e}",
+            t[i8],
+            100.0 * three
+        ),
+        three >= 0.95 && behind.min(ahead) >= 1e-5 && beyond < 1e-8,
+    );
+
+    // The late spike (Appendix): last grain's kinetic energy to 300 µs.
+    let omegas: Vec<f64> = (0..=10).map(|k| k as f64 / 100.0).collect();
+    let spike_ns: &[usize] = if quick { &[15, 20] } else { &[15, 16, 17, 18, 19, 20] };
+    let mut spike_rows = String::new();
+    let mut largest = Vec::new();
+    let mut fig3_spike = None;
+    for &n in spike_ns {
+        let mut last_with = None;
+        for &w in &omegas {
+            let csv = b.p("late_spike.csv");
+            b.run(&[
+                "run", "--grains", &n.to_string(), "--taper", "0.1", "--omega", &w.to_string(), "--series", &csv,
+                "--every", "20", "--grains-out", "N", "--t-end", "300",
+            ])?;
+            let s = Series::read(&csv)?;
+            let (t, k) = (s.col("t_us")?, s.col(&format!("ke_j_g{n}"))?);
+            let first = b.json(&["run", "--grains", &n.to_string(), "--taper", "0.1", "--omega", &w.to_string()])?;
+            let (t_first, k_first) = (num(&first, "t_out_time_us")?, num(&first, "t_n")? * tin);
+            let late: Vec<usize> = (0..t.len()).filter(|&i| t[i] > t_first + 30.0).collect();
+            let il = late.iter().copied().fold(late[0], |m, i| if k[i] > k[m] { i } else { m });
+            let ratio = k[il] / k_first;
+            // "Much stronger": the later maximum exceeds the first by 10 %;
+            // the effect exists up to the first ω where it does not.
+            if ratio > 1.1 && last_with.is_none_or(|l: f64| (w - l - 0.01).abs() < 1e-9) {
+                last_with = Some(w);
+            }
+            if n == 20 && w == 0.05 {
+                fig3_spike = Some((t[il], ratio));
+            }
+            writeln!(spike_rows, "| {n} | {w:.2} | {t_first:.1} | {:.1} | {ratio:.2} |", t[il])?;
+        }
+        largest.push((n, last_with));
+    }
+    std::fs::remove_file(b.p("late_spike.csv")).ok();
+    let (ts, ratio) = fig3_spike.context("N = 20, ω = 0.05 was not run")?;
+    claim(
+        "late-spike",
+        format!("{ts:.1} µs, {ratio:.2} × the first arrival"),
+        (ts - 225.0).abs() <= 10.0 && ratio > 1.0,
+    );
+    claim(
+        "late-spike-omega",
+        largest
+            .iter()
+            .map(|(n, w)| format!("N = {n}: {}", w.map_or("none".into(), |w| format!("ω ≤ {w:.2}"))))
+            .collect::<Vec<_>>()
+            .join("; "),
+        largest.iter().all(|(_, w)| *w == Some(0.03)),
+    );
+    evidence.push_str(
+        "### The late spike and the first-peak rule\n\n\
+         T_N and F_N use the *first* maximum, as the paper's normalisation does. The table gives, for q = 0.1, \
+         the first arrival at the last grain and the largest later maximum of its kinetic energy (to 300 µs, \
+         from 30 µs after the first arrival), as a multiple of the first; above 1 the first-peak rule and \
+         the global maximum differ.\n\n\
+         | N | ω | first arrival (µs) | later maximum at (µs) | later / first |\n|---|---|---|---|---|\n",
+    );
+    evidence.push_str(&spike_rows);
+
+    // The paper's own integration error at ω > 0.
+    let reference = b.json(&[
+        "run", "--grains", "20", "--taper", "0.1", "--omega", "0.05", "--integrator", "rk45", "--rtol", "1e-12",
+    ])?;
+    let (t_ref, f_ref) = (num(&reference, "t_n")?, num(&reference, "f_n")?);
+    writeln!(
+        evidence,
+        "\n### The paper's step at ω > 0\n\n\
+         N = 20, q = 0.1, ω = 0.05, against RK45 at rtol = 1e-12 (T_N = {t_ref:.10}, F_N = {f_ref:.10}). \
+         The paper's scheme applies one loss branch per step (`--integrator verlet-plain`), which is first \
+         order at ω > 0; hertzchain's Verlet blends the branches over the step.\n\n\
+         | integrator | dt (µs) | rel. error T_N | rel. error F_N |\n|---|---|---|---|"
+    )?;
+    for (integ, dt) in [("verlet-plain", "1e-5"), ("verlet-plain", "1e-3"), ("verlet", "1e-3"), ("verlet", "1e-5")] {
+        let r = b.json(&[
+            "run", "--grains", "20", "--taper", "0.1", "--omega", "0.05", "--integrator", integ, "--dt", dt,
+        ])?;
+        writeln!(
+            evidence,
+            "| {integ} | {dt} | {:.2e} | {:.2e} |",
+            (num(&r, "t_n")? / t_ref - 1.0).abs(),
+            (num(&r, "f_n")? / f_ref - 1.0).abs()
+        )?;
+    }
 
     // Figures 2–5: time series.
     for (n, qs) in [(15, ["0", "0.05", "0.1"]), (20, ["0", "0.05", "0.1"])] {
         for q in qs {
             let csv = b.p(&format!("fig{}_n{n}_q{q}.csv", if n == 15 { 2 } else { 3 }));
             b.run(&[
-                "run",
-                "--grains",
-                &n.to_string(),
-                "--taper",
-                q,
-                "--omega",
-                "0.05",
-                "--series",
-                &csv,
-                "--every",
-                "20",
-                "--grains-out",
-                "N",
-                "--t-end",
-                "500",
+                "run", "--grains", &n.to_string(), "--taper", q, "--omega", "0.05", "--series", &csv, "--every", "20",
+                "--grains-out", "N", "--t-end", "500",
             ])?;
             let png = csv.replace(".csv", ".png");
             b.run(&["plot", "series", "--input", &csv, "--out", &png])?;
@@ -156,219 +297,264 @@ pub fn reproduce(root: &Path, quick: bool) -> Result<()> {
     for q in ["0", "0.1"] {
         let csv = b.p(&format!("fig4_q{q}.csv"));
         b.run(&[
-            "run",
-            "--grains",
-            "15",
-            "--taper",
-            q,
-            "--omega",
-            "0.05",
-            "--series",
-            &csv,
-            "--every",
-            "20",
-            "--grains-out",
-            "11,12,13,14,15",
-            "--t-end",
-            "150",
+            "run", "--grains", "15", "--taper", q, "--omega", "0.05", "--series", &csv, "--every", "20", "--grains-out",
+            "11,12,13,14,15", "--t-end", "150",
         ])?;
         b.run(&["plot", "series", "--input", &csv, "--out", &csv.replace(".csv", ".png")])?;
         let csv5 = b.p(&format!("fig5_q{q}.csv"));
         b.run(&[
-            "run",
-            "--grains",
-            "15",
-            "--taper",
-            q,
-            "--omega",
-            "0.05",
-            "--series",
-            &csv5,
-            "--every",
-            "20",
-            "--grains-out",
-            "1,N",
-            "--t-end",
-            "150",
+            "run", "--grains", "15", "--taper", q, "--omega", "0.05", "--series", &csv5, "--every", "20", "--grains-out",
+            "1,N", "--t-end", "150",
         ])?;
         b.run(&[
-            "plot",
-            "series",
-            "--input",
-            &csv5,
-            "--columns",
-            "f_net_kn_g1,f_net_kn_g15",
-            "--out",
+            "plot", "series", "--input", &csv5, "--columns", "f_net_kn_g1,f_net_kn_g15", "--out",
             &csv5.replace(".csv", ".png"),
         ])?;
     }
+    b.run(&["plot", "chain", "--grains", "10", "--taper", "0.08", "--out", &b.p("fig1_chain.png")])?;
 
-    // Figures 6–7: the phase diagrams.
+    // Figures 6–7: the phase diagrams, and the accuracy they are computed at.
     let sweep = b.p("sweep");
     let (taper, omega) = if quick {
         ("0:0.1:0.02", "0:0.1:0.05")
     } else {
         ("0:0.1:0.01", "0:0.1:0.01")
     };
-    b.run(&[
-        "sweep", "--quiet", "--force", "--grains", "3..=20", "--taper", taper, "--omega", omega, "--out", &sweep,
-    ])?;
+    let grid = ["--grains", "3..=20", "--taper", taper, "--omega", omega];
+    let t_sweep = Instant::now();
+    b.run(&[&["sweep", "--quiet", "--force"][..], &grid, &["--out", &sweep]].concat())?;
+    let sweep_wall = t_sweep.elapsed().as_secs_f64();
     b.run(&["plot", "phase", "--input", &sweep, "--out", &b.p("fig6_fig7_phase.png")])?;
+    let grid_rows = read_results(&out.join("sweep/results.csv"))?;
+    let tight = b.p("sweep_rtol1e-12");
+    b.run(
+        &[
+            &["sweep", "--quiet", "--force"][..],
+            &grid,
+            &["--integrator", "rk45", "--rtol", "1e-12", "--out", &tight],
+        ]
+        .concat(),
+    )?;
+    let tight_rows = read_results(&out.join("sweep_rtol1e-12/results.csv"))?;
+    let (mut dt_max, mut df_max, mut df_over) = (0.0f64, 0.0f64, 0usize);
+    for (k, (tn, fnn)) in &grid_rows {
+        let (tt, ft) = tight_rows.get(k).context("grids differ")?;
+        dt_max = dt_max.max((tn / tt - 1.0).abs());
+        let df = (fnn / ft - 1.0).abs();
+        df_max = df_max.max(df);
+        if df > 1e-6 {
+            df_over += 1;
+        }
+    }
+    let accuracy = format!(
+        "{} chains by RK45 at rtol = 1e-9 in {sweep_wall:.2} s; against rtol = 1e-12, the largest relative \
+         difference of T_N is {dt_max:.1e} and {df_over} F_N values differ by more than 1e-6 (largest {df_max:.1e})",
+        grid_rows.len()
+    );
     // "In general, the magnitude of F_N appears to be twice that of T_N."
-    let text = std::fs::read_to_string(out.join("sweep/results.csv"))?;
-    let mut ratios: Vec<f64> = text
-        .lines()
-        .skip(1)
-        .filter_map(|l| {
-            let c: Vec<&str> = l.split(',').collect();
-            Some(c.get(4)?.parse::<f64>().ok()? / c.get(3)?.parse::<f64>().ok()?)
-        })
-        .collect();
+    let mut ratios: Vec<f64> = grid_rows.values().map(|(t, f)| f / t).collect();
     ratios.sort_by(f64::total_cmp);
     let median = ratios[ratios.len() / 2];
     let (lo, hi) = (ratios[ratios.len() / 10], ratios[ratios.len() * 9 / 10]);
+    let at = |n: u32, q: f64, w: f64| -> Result<f64> {
+        let (t, f) = grid_rows.get(&key(n, q, w)).with_context(|| format!("no N={n} q={q} ω={w} in the grid"))?;
+        Ok(f / t)
+    };
     claim(
         "f-twice-t",
-        "F_N / T_N over the phase-diagram grid (median; 10–90 % range)",
-        "\"about twice\"",
-        format!("{median:.2} ({lo:.2}–{hi:.2})"),
+        format!(
+            "median {median:.2} (10–90 %: {lo:.2}–{hi:.2}); {:.2} at N = 20, q = 0, ω = 0; {:.2} at N = 20, q = 0.1, ω = 0",
+            at(20, 0.0, 0.0)?,
+            at(20, 0.1, 0.0)?
+        ),
         (1.5..=2.5).contains(&median),
     );
+    let tn = |n: u32, q: f64| -> Result<f64> {
+        Ok(grid_rows.get(&key(n, q, 0.0)).with_context(|| format!("no N={n} q={q} ω=0"))?.0)
+    };
+    let g: Vec<f64> = [0.04, 0.06, 0.08, 0.1]
+        .iter()
+        .map(|&q| Ok((tn(20, q)? / tn(20, 0.0)?).ln() / (q * q)))
+        .collect::<Result<_>>()?;
+    let (gmin, gmax) = (g.iter().copied().fold(f64::INFINITY, f64::min), g.iter().copied().fold(0.0f64, |a, x| a.max(x.abs())));
+    let spread = gmax / gmin.abs();
+    claim(
+        "gaussian-in-q",
+        format!(
+            "ln(T_N(q)/T_N(0))/q² = {} at q = 0.04, 0.06, 0.08, 0.1 (max/min {spread:.2})",
+            g.iter().map(|x| format!("{x:.1}")).collect::<Vec<_>>().join(", ")
+        ),
+        spread <= 1.3,
+    );
+    let dec: Vec<f64> = [5, 10, 15]
+        .iter()
+        .map(|&n| Ok((tn(n, 0.1)? / tn(n + 5, 0.1)?).ln()))
+        .collect::<Result<_>>()?;
+    let dspread = dec.iter().copied().fold(0.0f64, f64::max) / dec.iter().copied().fold(f64::INFINITY, f64::min);
+    claim(
+        "exponential-in-n",
+        format!(
+            "decrements {} (max/min {dspread:.2})",
+            dec.iter().map(|x| format!("{x:.3}")).collect::<Vec<_>>().join(", ")
+        ),
+        dspread <= 1.5,
+    );
+    let hs = |q: &str| -> Result<f64> {
+        num(&b.json(&["hardsphere", "--grains", "20", "--taper", q, "--loss", "0"])?, "t_n")
+    };
+    let (r0, r1) = (tn(20, 0.0)? / hs("0")?, tn(20, 0.1)? / hs("0.1")?);
+    claim(
+        "hard-sphere-normalization",
+        format!("Hertz / Eq. 12 = {r0:.3} at q = 0, {r1:.3} at q = 0.1"),
+        (r1 / r0 - 1.0).abs() <= 0.2,
+    );
 
-    // Figures 8–9: hard-sphere surfaces (CSV).
+    // Figures 8–9: hard-sphere surfaces.
     std::fs::write(
         out.join("fig8_hardsphere.csv"),
         b.run(&[
-            "hardsphere",
-            "--grains",
-            "3..=25",
-            "--taper",
-            "0:0.2:0.01",
-            "--loss",
-            "0,0.05,0.1",
-            "--format",
-            "csv",
+            "hardsphere", "--grains", "3..=25", "--taper", "0:0.2:0.01", "--loss", "0,0.05,0.1", "--format", "csv",
         ])?,
     )?;
+    b.run(&[
+        "hardsphere", "--grains", "3..=25", "--taper", "0:0.2:0.01", "--loss", "0,0.05,0.1", "--plot",
+        &b.p("fig8_hardsphere.png"),
+    ])?;
     std::fs::write(
         out.join("fig9_inverse.csv"),
-        b.run(&[
-            "hardsphere",
-            "--grains",
-            "3..=25",
-            "--taper",
-            "0:0.2:0.01",
-            "--inverse",
-            "--format",
-            "csv",
-        ])?,
+        b.run(&["hardsphere", "--grains", "3..=25", "--taper", "0:0.2:0.01", "--inverse", "--format", "csv"])?,
     )?;
+    b.run(&[
+        "hardsphere", "--grains", "3..=25", "--taper", "0:0.2:0.01", "--inverse", "--plot", &b.p("fig9_inverse.png"),
+    ])?;
 
     // Figure 10 and Eq. 17.
     let s20 = b.p("sweep_n20");
     b.run(&[
-        "sweep",
-        "--quiet",
-        "--force",
-        "--grains",
-        "20",
-        "--taper",
-        "0:0.1:0.01",
-        "--omega",
-        "0:0.1:0.01",
-        "--out",
-        &s20,
+        "sweep", "--quiet", "--force", "--grains", "20", "--taper", "0:0.1:0.01", "--omega", "0:0.1:0.01", "--out", &s20,
     ])?;
-    let fit = b.json(&[
-        "fit",
-        "--input",
-        &s20,
-        "--grains",
-        "20",
-        "--plot",
-        &b.p("fig10_fit.png"),
-    ])?;
+    let fit = b.json(&["fit", "--input", &s20, "--grains", "20", "--plot", &b.p("fig10_fit.png")])?;
     let a = num(&fit, "a")?;
-    claim(
-        "eq17",
-        "Eq. 17 refitted: A",
-        "0.35544",
-        format!("{a:.5}"),
-        (a - 0.35544).abs() < 5e-4,
-    );
-    let pr = fit["published_eq17"]["rms_log_residual"].as_f64().unwrap_or(f64::NAN);
-    claim(
-        "eq17",
-        "published Eq. 17 (q in percent) against our N=20 simulation: RMS of ln residual",
-        "\"practically indistinguishable\"",
-        format!("{pr:.2e}"),
-        pr < 0.02,
-    );
+    claim("eq17-a", format!("{a:.5}"), (a - 0.35544).abs() < 5e-4);
+    let pr = fit["published_eq17"]["rms_log_residual"]
+        .as_f64()
+        .context("no published_eq17.rms_log_residual")?;
+    claim("eq17-published", format!("{pr:.2e}"), pr < 0.02);
     let free = b.json(&["fit", "--input", &s20, "--grains", "20", "--form", "free"])?;
-    claim(
-        "eq17",
-        "free exponents C, E (paper fixes 3/2, 1)",
-        "C = 3/2, E = 1 (chosen)",
-        format!(
-            "C = {:.3}, E = {:.3}",
-            num(&free, "c_exponent")?,
-            num(&free, "e_exponent")?
-        ),
-        true,
-    );
+    let (c, e) = (num(&free, "c_exponent")?, num(&free, "e_exponent")?);
+    claim("eq17-exponents", format!("C = {c:.3}, E = {e:.3}"), c > 1.0 && e <= 1.05);
 
+    // The report.
     let wall = t0.elapsed().as_secs_f64();
+    let mut problems = Vec::new();
+    for c in &claims {
+        if !defs.claim.iter().any(|d| d.id == c.id) {
+            problems.push(format!("claim `{}` is computed but not listed in data/paper/claims.toml", c.id));
+        }
+    }
     let mut md = String::from("# Reproduction of Doney & Sen, Phys. Rev. E 72, 041304 (2005)\n\n");
     writeln!(
         md,
-        "Generated by `cargo xtask reproduce{}` in {wall:.1} s (default integrator: RK45 at rtol = 1e-9; T_N within 6.3e-8 of rtol = 1e-12 over the paper's grid).\n",
-        if quick { " --quick" } else { "" }
+        "Generated by `cargo xtask reproduce{}` in {wall:.1} s on {} threads. Ratios: {accuracy}. \
+         Time series: velocity Verlet at the default step (shortest binary contact time / 1000). \
+         Claims and tolerances: `data/paper/claims.toml`.\n",
+        if quick { " --quick" } else { "" },
+        std::thread::available_parallelism().map_or(1, |n| n.get())
     )?;
-    md.push_str("| claim | quantity | paper | hertzchain | verdict |\n|---|---|---|---|---|\n");
-    for c in &claims {
+    md.push_str("| claim | where | statement | paper | hertzchain | tolerance | verdict |\n|---|---|---|---|---|---|---|\n");
+    let mut disagree = 0;
+    for d in &defs.claim {
+        let Some(c) = claims.iter().find(|c| c.id == d.id) else {
+            problems.push(format!("claim `{}` of data/paper/claims.toml is not computed", d.id));
+            continue;
+        };
+        let verdict = match (c.ok, &d.explanation) {
+            (true, _) => "agrees".to_string(),
+            (false, Some(_)) => {
+                disagree += 1;
+                format!("**disagrees** (explained [below](#{}))", d.id)
+            }
+            (false, None) => {
+                disagree += 1;
+                problems.push(format!("claim `{}` disagrees ({}) and has no explanation", d.id, c.ours));
+                "**disagrees** (unexplained)".to_string()
+            }
+        };
+        let tested = d.test.as_deref().map(|t| format!(" Test: `{t}`.")).unwrap_or_default();
         writeln!(
             md,
-            "| {} | {} | {} | {} | {} |",
-            c.id,
-            c.what,
-            c.paper,
-            c.ours,
-            if c.ok { "agrees" } else { "**disagrees**" }
+            "| {} | {} | {}{tested} | {} | {} | {} | {verdict} |",
+            d.id, d.location, d.statement, d.paper, c.ours, d.tolerance
         )?;
     }
+    md.push_str("\n## Disagreements\n\n");
+    for d in defs.claim.iter().filter(|d| d.explanation.is_some()) {
+        if claims.iter().any(|c| c.id == d.id && !c.ok) {
+            writeln!(
+                md,
+                "### {}\n\n{}\n",
+                d.id,
+                d.explanation.as_deref().unwrap_or_default().trim()
+            )?;
+        }
+    }
+    md.push_str("## Evidence\n\n");
+    md.push_str(&evidence);
     md.push_str("\n## Figures\n\n");
     for (name, caption) in [
-        (
-            "fig2_n15_q0.1.png",
-            "Fig. 2 analogue: last-grain kinetic energy, N = 15, q = 0.1, ω = 0.05",
-        ),
-        (
-            "fig3_n20_q0.1.png",
-            "Fig. 3 analogue: last-grain kinetic energy, N = 20, q = 0.1, ω = 0.05",
-        ),
+        ("fig1_chain.png", "Fig. 1 analogue: the N = 10, q = 8 % chain"),
+        ("fig2_n15_q0.1.png", "Fig. 2 analogue: last-grain kinetic energy, N = 15, q = 0.1, ω = 0.05"),
+        ("fig3_n20_q0.1.png", "Fig. 3 analogue: last-grain kinetic energy, N = 20, q = 0.1, ω = 0.05"),
         ("fig4_q0.png", "Fig. 4(a)–(c) analogue: grains 11–15, N = 15, q = 0"),
         ("fig4_q0.1.png", "Fig. 4(d)–(f) analogue: grains 11–15, N = 15, q = 0.1"),
-        (
-            "fig5_q0.1.png",
-            "Fig. 5 analogue: head and tail forces, N = 15, q = 0.1",
-        ),
-        (
-            "fig6_fig7_phase.png",
-            "Figs. 6–7 analogue: T_N(N, q) and F_N(N, q) per ω",
-        ),
-        (
-            "fig10_fit.png",
-            "Fig. 10 analogue: simulation, Eq. 17 form refitted, difference (N = 20)",
-        ),
+        ("fig5_q0.png", "Fig. 5 analogue: head and tail forces, N = 15, q = 0"),
+        ("fig5_q0.1.png", "Fig. 5 analogue: head and tail forces, N = 15, q = 0.1"),
+        ("fig6_fig7_phase.png", "Figs. 6–7 analogue: T_N(N, q) and F_N(N, q) per ω"),
+        ("fig8_hardsphere.png", "Fig. 8 analogue: hard-sphere T_N (Eq. 15) of tapered chains"),
+        ("fig9_inverse.png", "Fig. 9 analogue: hard-sphere T_N of inverse chains"),
+        ("fig10_fit.png", "Fig. 10 analogue: simulation, Eq. 17 form refitted, difference (N = 20)"),
     ] {
         writeln!(md, "### {caption}\n\n![{caption}]({name})\n")?;
     }
-    md.push_str("The data behind the figures are the CSVs beside them (regenerated, not committed); the hard-sphere estimate against the Hertz dynamics is in `hardsphere_vs_hertz.md` (`cargo xtask hardsphere`).\n");
-    std::fs::write(out.join("REPORT.md"), md)?;
-    let bad = claims.iter().filter(|c| !c.ok).count();
-    println!(
-        "reproduced {} claims ({bad} disagree) and the figures in {wall:.1} s; wrote data/reproduced/REPORT.md",
-        claims.len()
+    md.push_str(
+        "The data behind the figures are the CSVs beside them (regenerated, not committed); the hard-sphere \
+         estimate against the Hertz dynamics is in `hardsphere_vs_hertz.md` (`cargo xtask hardsphere`).\n",
     );
+    std::fs::write(out.join("REPORT.md"), md)?;
+    println!(
+        "reproduced {} claims ({disagree} disagree, {} explained) and 10 figures in {wall:.1} s; wrote data/reproduced/REPORT.md",
+        claims.len(),
+        disagree - problems.iter().filter(|p| p.contains("no explanation")).count()
+    );
+    println!("accuracy: {accuracy}");
+    if check && !problems.is_empty() {
+        bail!("reproduce --check:\n  {}", problems.join("\n  "));
+    }
+    for p in &problems {
+        eprintln!("warning: {p}");
+    }
     Ok(())
+}
+
+/// Grid key with q and ω in hundredths.
+fn key(n: u32, q: f64, w: f64) -> (u32, i64, i64) {
+    (n, (q * 100.0).round() as i64, (w * 100.0).round() as i64)
+}
+
+/// (N, q, ω) → (T_N, F_N) from a sweep's results.csv.
+fn read_results(path: &Path) -> Result<std::collections::HashMap<(u32, i64, i64), (f64, f64)>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("read {}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().context("empty results")?.split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).with_context(|| format!("no column {n}"));
+    let (cn, cq, cw, ct, cf) = (col("grains")?, col("taper")?, col("omega")?, col("t_n")?, col("f_n")?);
+    let mut m = std::collections::HashMap::new();
+    for l in lines {
+        let c: Vec<&str> = l.split(',').collect();
+        let (Ok(t), Ok(f)) = (c[ct].parse::<f64>(), c[cf].parse::<f64>()) else {
+            continue;
+        };
+        m.insert(key(c[cn].parse()?, c[cq].parse()?, c[cw].parse()?), (t, f));
+    }
+    Ok(m)
 }
