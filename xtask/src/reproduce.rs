@@ -74,9 +74,18 @@ impl Series {
     fn read(path: &str) -> Result<Self> {
         let text = std::fs::read_to_string(path).with_context(|| format!("read {path}"))?;
         let mut lines = text.lines();
-        let header = lines.next().context("empty series")?.split(',').map(String::from).collect();
+        let header = lines
+            .next()
+            .context("empty series")?
+            .split(',')
+            .map(String::from)
+            .collect();
         let rows = lines
-            .map(|l| l.split(',').map(|x| x.parse::<f64>().map_err(Into::into)).collect::<Result<Vec<f64>>>())
+            .map(|l| {
+                l.split(',')
+                    .map(|x| x.parse::<f64>().map_err(Into::into))
+                    .collect::<Result<Vec<f64>>>()
+            })
             .collect::<Result<Vec<_>>>()?;
         Ok(Series { header, rows })
     }
@@ -107,9 +116,7 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     // reproduction builds in release.
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut build = Command::new(cargo);
-    build
-        .current_dir(root)
-        .args(["build", "-q", "-p", "hertzchain-cli"]);
+    build.current_dir(root).args(["build", "-q", "-p", "hertzchain-cli"]);
     if !quick {
         build.arg("--release");
     }
@@ -119,7 +126,11 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     let out = root.join("data/reproduced");
     std::fs::create_dir_all(&out)?;
     let b = Bin {
-        path: root.join(if quick { "target/debug/hertzchain" } else { "target/release/hertzchain" }),
+        path: root.join(if quick {
+            "target/debug/hertzchain"
+        } else {
+            "target/release/hertzchain"
+        }),
         out: out.clone(),
     };
     let mut claims = Vec::new();
@@ -127,13 +138,22 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     let mut claim = |id: &'static str, ours: String, ok: bool| claims.push(Claim { id, ours, ok });
 
     // Geometry and input.
-    let len: f64 = ChainSpec::doney_sen_tapered(10, 0.08, 0.0).radii_mm()?.iter().map(|r| 2.0 * r).sum();
+    let len: f64 = ChainSpec::doney_sen_tapered(10, 0.08, 0.0)
+        .radii_mm()?
+        .iter()
+        .map(|r| 2.0 * r)
+        .sum();
     claim("fig1-length", format!("{len:.2} mm"), (len - 70.7).abs() < 0.05);
     let radii = ChainSpec::doney_sen_tapered(15, 0.1, 0.05).radii_mm()?;
     let paper_radii = [1.74, 1.57, 1.41, 1.27, 1.14];
     claim(
         "fig4-radii",
-        radii[10..].iter().map(|r| format!("{r:.3}")).collect::<Vec<_>>().join(", ") + " mm",
+        radii[10..]
+            .iter()
+            .map(|r| format!("{r:.3}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+            + " mm",
         radii[10..].iter().zip(paper_radii).all(|(r, p)| (r - p).abs() < 0.005),
     );
     let r = b.json(&["run", "--grains", "20", "--taper", "0", "--omega", "0"])?;
@@ -155,8 +175,22 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     let all = b.p("n15_q0_all_grains.csv");
     let grains: Vec<String> = (1..=15).map(|g| g.to_string()).collect();
     b.run(&[
-        "run", "--grains", "15", "--taper", "0", "--omega", "0.05", "--series", &all, "--every", "5", "--grains-out",
-        &grains.join(","), "--t-end", "150", "--energy",
+        "run",
+        "--grains",
+        "15",
+        "--taper",
+        "0",
+        "--omega",
+        "0.05",
+        "--series",
+        &all,
+        "--every",
+        "5",
+        "--grains-out",
+        &grains.join(","),
+        "--t-end",
+        "150",
+        "--energy",
     ])?;
     let s = Series::read(&all)?;
     let t = s.col("t_us")?;
@@ -165,7 +199,10 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     claim("grain13-peak", format!("{:.2} µs", t[i13]), (t[i13] - 62.5).abs() < 1.0);
     let (pe, e) = (s.col("pe_j")?, s.col("e_total_j")?);
     let window: Vec<usize> = (0..t.len()).filter(|&i| (40.0..=120.0).contains(&t[i])).collect();
-    let ipe = window.iter().copied().fold(window[0], |m, i| if pe[i] > pe[m] { i } else { m });
+    let ipe = window
+        .iter()
+        .copied()
+        .fold(window[0], |m, i| if pe[i] > pe[m] { i } else { m });
     let share = pe[ipe] / e[ipe];
     claim(
         "potential-maximum",
@@ -209,15 +246,39 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
         for &w in &omegas {
             let csv = b.p("late_spike.csv");
             b.run(&[
-                "run", "--grains", &n.to_string(), "--taper", "0.1", "--omega", &w.to_string(), "--series", &csv,
-                "--every", "20", "--grains-out", "N", "--t-end", "300",
+                "run",
+                "--grains",
+                &n.to_string(),
+                "--taper",
+                "0.1",
+                "--omega",
+                &w.to_string(),
+                "--series",
+                &csv,
+                "--every",
+                "20",
+                "--grains-out",
+                "N",
+                "--t-end",
+                "300",
             ])?;
             let s = Series::read(&csv)?;
             let (t, k) = (s.col("t_us")?, s.col(&format!("ke_j_g{n}"))?);
-            let first = b.json(&["run", "--grains", &n.to_string(), "--taper", "0.1", "--omega", &w.to_string()])?;
+            let first = b.json(&[
+                "run",
+                "--grains",
+                &n.to_string(),
+                "--taper",
+                "0.1",
+                "--omega",
+                &w.to_string(),
+            ])?;
             let (t_first, k_first) = (num(&first, "t_out_time_us")?, num(&first, "t_n")? * tin);
             let late: Vec<usize> = (0..t.len()).filter(|&i| t[i] > t_first + 30.0).collect();
-            let il = late.iter().copied().fold(late[0], |m, i| if k[i] > k[m] { i } else { m });
+            let il = late
+                .iter()
+                .copied()
+                .fold(late[0], |m, i| if k[i] > k[m] { i } else { m });
             let ratio = k[il] / k_first;
             // "Much stronger": the later maximum exceeds the first by 10 %;
             // the effect exists up to the first ω where it does not.
@@ -227,7 +288,11 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
             if n == 20 && w == 0.05 {
                 fig3_spike = Some((t[il], ratio));
             }
-            writeln!(spike_rows, "| {n} | {w:.2} | {t_first:.1} | {:.1} | {ratio:.2} |", t[il])?;
+            writeln!(
+                spike_rows,
+                "| {n} | {w:.2} | {t_first:.1} | {:.1} | {ratio:.2} |",
+                t[il]
+            )?;
         }
         largest.push((n, last_with));
     }
@@ -259,7 +324,17 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
 
     // The paper's own integration error at ω > 0.
     let reference = b.json(&[
-        "run", "--grains", "20", "--taper", "0.1", "--omega", "0.05", "--integrator", "rk45", "--rtol", "1e-12",
+        "run",
+        "--grains",
+        "20",
+        "--taper",
+        "0.1",
+        "--omega",
+        "0.05",
+        "--integrator",
+        "rk45",
+        "--rtol",
+        "1e-12",
     ])?;
     let (t_ref, f_ref) = (num(&reference, "t_n")?, num(&reference, "f_n")?);
     writeln!(
@@ -270,9 +345,24 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
          order at ω > 0; hertzchain's Verlet blends the branches over the step.\n\n\
          | integrator | dt (µs) | rel. error T_N | rel. error F_N |\n|---|---|---|---|"
     )?;
-    for (integ, dt) in [("verlet-plain", "1e-5"), ("verlet-plain", "1e-3"), ("verlet", "1e-3"), ("verlet", "1e-5")] {
+    for (integ, dt) in [
+        ("verlet-plain", "1e-5"),
+        ("verlet-plain", "1e-3"),
+        ("verlet", "1e-3"),
+        ("verlet", "1e-5"),
+    ] {
         let r = b.json(&[
-            "run", "--grains", "20", "--taper", "0.1", "--omega", "0.05", "--integrator", integ, "--dt", dt,
+            "run",
+            "--grains",
+            "20",
+            "--taper",
+            "0.1",
+            "--omega",
+            "0.05",
+            "--integrator",
+            integ,
+            "--dt",
+            dt,
         ])?;
         writeln!(
             evidence,
@@ -287,8 +377,21 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
         for q in qs {
             let csv = b.p(&format!("fig{}_n{n}_q{q}.csv", if n == 15 { 2 } else { 3 }));
             b.run(&[
-                "run", "--grains", &n.to_string(), "--taper", q, "--omega", "0.05", "--series", &csv, "--every", "20",
-                "--grains-out", "N", "--t-end", "500",
+                "run",
+                "--grains",
+                &n.to_string(),
+                "--taper",
+                q,
+                "--omega",
+                "0.05",
+                "--series",
+                &csv,
+                "--every",
+                "20",
+                "--grains-out",
+                "N",
+                "--t-end",
+                "500",
             ])?;
             let png = csv.replace(".csv", ".png");
             b.run(&["plot", "series", "--input", &csv, "--out", &png])?;
@@ -297,21 +400,62 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     for q in ["0", "0.1"] {
         let csv = b.p(&format!("fig4_q{q}.csv"));
         b.run(&[
-            "run", "--grains", "15", "--taper", q, "--omega", "0.05", "--series", &csv, "--every", "20", "--grains-out",
-            "11,12,13,14,15", "--t-end", "150",
+            "run",
+            "--grains",
+            "15",
+            "--taper",
+            q,
+            "--omega",
+            "0.05",
+            "--series",
+            &csv,
+            "--every",
+            "20",
+            "--grains-out",
+            "11,12,13,14,15",
+            "--t-end",
+            "150",
         ])?;
         b.run(&["plot", "series", "--input", &csv, "--out", &csv.replace(".csv", ".png")])?;
         let csv5 = b.p(&format!("fig5_q{q}.csv"));
         b.run(&[
-            "run", "--grains", "15", "--taper", q, "--omega", "0.05", "--series", &csv5, "--every", "20", "--grains-out",
-            "1,N", "--t-end", "150",
+            "run",
+            "--grains",
+            "15",
+            "--taper",
+            q,
+            "--omega",
+            "0.05",
+            "--series",
+            &csv5,
+            "--every",
+            "20",
+            "--grains-out",
+            "1,N",
+            "--t-end",
+            "150",
         ])?;
         b.run(&[
-            "plot", "series", "--input", &csv5, "--columns", "f_net_kn_g1,f_net_kn_g15", "--out",
+            "plot",
+            "series",
+            "--input",
+            &csv5,
+            "--columns",
+            "f_net_kn_g1,f_net_kn_g15",
+            "--out",
             &csv5.replace(".csv", ".png"),
         ])?;
     }
-    b.run(&["plot", "chain", "--grains", "10", "--taper", "0.08", "--out", &b.p("fig1_chain.png")])?;
+    b.run(&[
+        "plot",
+        "chain",
+        "--grains",
+        "10",
+        "--taper",
+        "0.08",
+        "--out",
+        &b.p("fig1_chain.png"),
+    ])?;
 
     // Figures 6–7: the phase diagrams, and the accuracy they are computed at.
     let sweep = b.p("sweep");
@@ -357,7 +501,9 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     let median = ratios[ratios.len() / 2];
     let (lo, hi) = (ratios[ratios.len() / 10], ratios[ratios.len() * 9 / 10]);
     let at = |n: u32, q: f64, w: f64| -> Result<f64> {
-        let (t, f) = grid_rows.get(&key(n, q, w)).with_context(|| format!("no N={n} q={q} ω={w} in the grid"))?;
+        let (t, f) = grid_rows
+            .get(&key(n, q, w))
+            .with_context(|| format!("no N={n} q={q} ω={w} in the grid"))?;
         Ok(f / t)
     };
     claim(
@@ -370,13 +516,19 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
         (1.5..=2.5).contains(&median),
     );
     let tn = |n: u32, q: f64| -> Result<f64> {
-        Ok(grid_rows.get(&key(n, q, 0.0)).with_context(|| format!("no N={n} q={q} ω=0"))?.0)
+        Ok(grid_rows
+            .get(&key(n, q, 0.0))
+            .with_context(|| format!("no N={n} q={q} ω=0"))?
+            .0)
     };
     let g: Vec<f64> = [0.04, 0.06, 0.08, 0.1]
         .iter()
         .map(|&q| Ok((tn(20, q)? / tn(20, 0.0)?).ln() / (q * q)))
         .collect::<Result<_>>()?;
-    let (gmin, gmax) = (g.iter().copied().fold(f64::INFINITY, f64::min), g.iter().copied().fold(0.0f64, |a, x| a.max(x.abs())));
+    let (gmin, gmax) = (
+        g.iter().copied().fold(f64::INFINITY, f64::min),
+        g.iter().copied().fold(0.0f64, |a, x| a.max(x.abs())),
+    );
     let spread = gmax / gmin.abs();
     claim(
         "gaussian-in-q",
@@ -400,7 +552,10 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
         dspread <= 1.5,
     );
     let hs = |q: &str| -> Result<f64> {
-        num(&b.json(&["hardsphere", "--grains", "20", "--taper", q, "--loss", "0"])?, "t_n")
+        num(
+            &b.json(&["hardsphere", "--grains", "20", "--taper", q, "--loss", "0"])?,
+            "t_n",
+        )
     };
     let (r0, r1) = (tn(20, 0.0)? / hs("0")?, tn(20, 0.1)? / hs("0.1")?);
     claim(
@@ -413,27 +568,76 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     std::fs::write(
         out.join("fig8_hardsphere.csv"),
         b.run(&[
-            "hardsphere", "--grains", "3..=25", "--taper", "0:0.2:0.01", "--loss", "0,0.05,0.1", "--format", "csv",
+            "hardsphere",
+            "--grains",
+            "3..=25",
+            "--taper",
+            "0:0.2:0.01",
+            "--loss",
+            "0,0.05,0.1",
+            "--format",
+            "csv",
         ])?,
     )?;
     b.run(&[
-        "hardsphere", "--grains", "3..=25", "--taper", "0:0.2:0.01", "--loss", "0,0.05,0.1", "--plot",
+        "hardsphere",
+        "--grains",
+        "3..=25",
+        "--taper",
+        "0:0.2:0.01",
+        "--loss",
+        "0,0.05,0.1",
+        "--plot",
         &b.p("fig8_hardsphere.png"),
     ])?;
     std::fs::write(
         out.join("fig9_inverse.csv"),
-        b.run(&["hardsphere", "--grains", "3..=25", "--taper", "0:0.2:0.01", "--inverse", "--format", "csv"])?,
+        b.run(&[
+            "hardsphere",
+            "--grains",
+            "3..=25",
+            "--taper",
+            "0:0.2:0.01",
+            "--inverse",
+            "--format",
+            "csv",
+        ])?,
     )?;
     b.run(&[
-        "hardsphere", "--grains", "3..=25", "--taper", "0:0.2:0.01", "--inverse", "--plot", &b.p("fig9_inverse.png"),
+        "hardsphere",
+        "--grains",
+        "3..=25",
+        "--taper",
+        "0:0.2:0.01",
+        "--inverse",
+        "--plot",
+        &b.p("fig9_inverse.png"),
     ])?;
 
     // Figure 10 and Eq. 17.
     let s20 = b.p("sweep_n20");
     b.run(&[
-        "sweep", "--quiet", "--force", "--grains", "20", "--taper", "0:0.1:0.01", "--omega", "0:0.1:0.01", "--out", &s20,
+        "sweep",
+        "--quiet",
+        "--force",
+        "--grains",
+        "20",
+        "--taper",
+        "0:0.1:0.01",
+        "--omega",
+        "0:0.1:0.01",
+        "--out",
+        &s20,
     ])?;
-    let fit = b.json(&["fit", "--input", &s20, "--grains", "20", "--plot", &b.p("fig10_fit.png")])?;
+    let fit = b.json(&[
+        "fit",
+        "--input",
+        &s20,
+        "--grains",
+        "20",
+        "--plot",
+        &b.p("fig10_fit.png"),
+    ])?;
     let a = num(&fit, "a")?;
     claim("eq17-a", format!("{a:.5}"), (a - 0.35544).abs() < 5e-4);
     let pr = fit["published_eq17"]["rms_log_residual"]
@@ -442,14 +646,21 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     claim("eq17-published", format!("{pr:.2e}"), pr < 0.02);
     let free = b.json(&["fit", "--input", &s20, "--grains", "20", "--form", "free"])?;
     let (c, e) = (num(&free, "c_exponent")?, num(&free, "e_exponent")?);
-    claim("eq17-exponents", format!("C = {c:.3}, E = {e:.3}"), c > 1.0 && e <= 1.05);
+    claim(
+        "eq17-exponents",
+        format!("C = {c:.3}, E = {e:.3}"),
+        c > 1.0 && e <= 1.05,
+    );
 
     // The report.
     let wall = t0.elapsed().as_secs_f64();
     let mut problems = Vec::new();
     for c in &claims {
         if !defs.claim.iter().any(|d| d.id == c.id) {
-            problems.push(format!("claim `{}` is computed but not listed in data/paper/claims.toml", c.id));
+            problems.push(format!(
+                "claim `{}` is computed but not listed in data/paper/claims.toml",
+                c.id
+            ));
         }
     }
     let mut md = String::from("# Reproduction of Doney & Sen, Phys. Rev. E 72, 041304 (2005)\n\n");
@@ -461,7 +672,9 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
         if quick { " --quick" } else { "" },
         std::thread::available_parallelism().map_or(1, |n| n.get())
     )?;
-    md.push_str("| claim | where | statement | paper | hertzchain | tolerance | verdict |\n|---|---|---|---|---|---|---|\n");
+    md.push_str(
+        "| claim | where | statement | paper | hertzchain | tolerance | verdict |\n|---|---|---|---|---|---|---|\n",
+    );
     let mut disagree = 0;
     for d in &defs.claim {
         let Some(c) = claims.iter().find(|c| c.id == d.id) else {
@@ -476,7 +689,10 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
             }
             (false, None) => {
                 disagree += 1;
-                problems.push(format!("claim `{}` disagrees ({}) and has no explanation", d.id, c.ours));
+                problems.push(format!(
+                    "claim `{}` disagrees ({}) and has no explanation",
+                    d.id, c.ours
+                ));
                 "**disagrees** (unexplained)".to_string()
             }
         };
@@ -503,16 +719,34 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     md.push_str("\n## Figures\n\n");
     for (name, caption) in [
         ("fig1_chain.png", "Fig. 1 analogue: the N = 10, q = 8 % chain"),
-        ("fig2_n15_q0.1.png", "Fig. 2 analogue: last-grain kinetic energy, N = 15, q = 0.1, ω = 0.05"),
-        ("fig3_n20_q0.1.png", "Fig. 3 analogue: last-grain kinetic energy, N = 20, q = 0.1, ω = 0.05"),
+        (
+            "fig2_n15_q0.1.png",
+            "Fig. 2 analogue: last-grain kinetic energy, N = 15, q = 0.1, ω = 0.05",
+        ),
+        (
+            "fig3_n20_q0.1.png",
+            "Fig. 3 analogue: last-grain kinetic energy, N = 20, q = 0.1, ω = 0.05",
+        ),
         ("fig4_q0.png", "Fig. 4(a)–(c) analogue: grains 11–15, N = 15, q = 0"),
         ("fig4_q0.1.png", "Fig. 4(d)–(f) analogue: grains 11–15, N = 15, q = 0.1"),
         ("fig5_q0.png", "Fig. 5 analogue: head and tail forces, N = 15, q = 0"),
-        ("fig5_q0.1.png", "Fig. 5 analogue: head and tail forces, N = 15, q = 0.1"),
-        ("fig6_fig7_phase.png", "Figs. 6–7 analogue: T_N(N, q) and F_N(N, q) per ω"),
-        ("fig8_hardsphere.png", "Fig. 8 analogue: hard-sphere T_N (Eq. 15) of tapered chains"),
+        (
+            "fig5_q0.1.png",
+            "Fig. 5 analogue: head and tail forces, N = 15, q = 0.1",
+        ),
+        (
+            "fig6_fig7_phase.png",
+            "Figs. 6–7 analogue: T_N(N, q) and F_N(N, q) per ω",
+        ),
+        (
+            "fig8_hardsphere.png",
+            "Fig. 8 analogue: hard-sphere T_N (Eq. 15) of tapered chains",
+        ),
         ("fig9_inverse.png", "Fig. 9 analogue: hard-sphere T_N of inverse chains"),
-        ("fig10_fit.png", "Fig. 10 analogue: simulation, Eq. 17 form refitted, difference (N = 20)"),
+        (
+            "fig10_fit.png",
+            "Fig. 10 analogue: simulation, Eq. 17 form refitted, difference (N = 20)",
+        ),
     ] {
         writeln!(md, "### {caption}\n\n![{caption}]({name})\n")?;
     }
@@ -536,17 +770,25 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     Ok(())
 }
 
+/// (N, q, ω) in hundredths → (T_N, F_N).
+type Grid = std::collections::HashMap<(u32, i64, i64), (f64, f64)>;
+
 /// Grid key with q and ω in hundredths.
 fn key(n: u32, q: f64, w: f64) -> (u32, i64, i64) {
     (n, (q * 100.0).round() as i64, (w * 100.0).round() as i64)
 }
 
 /// (N, q, ω) → (T_N, F_N) from a sweep's results.csv.
-fn read_results(path: &Path) -> Result<std::collections::HashMap<(u32, i64, i64), (f64, f64)>> {
+fn read_results(path: &Path) -> Result<Grid> {
     let text = std::fs::read_to_string(path).with_context(|| format!("read {}", path.display()))?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().context("empty results")?.split(',').collect();
-    let col = |n: &str| header.iter().position(|h| *h == n).with_context(|| format!("no column {n}"));
+    let col = |n: &str| {
+        header
+            .iter()
+            .position(|h| *h == n)
+            .with_context(|| format!("no column {n}"))
+    };
     let (cn, cq, cw, ct, cf) = (col("grains")?, col("taper")?, col("omega")?, col("t_n")?, col("f_n")?);
     let mut m = std::collections::HashMap::new();
     for l in lines {
