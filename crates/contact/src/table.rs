@@ -100,7 +100,14 @@ impl ContactTable {
     /// `LOSSY` is false). `LOSSY = false` is exact only when ω = 0.
     #[inline]
     pub fn forces<const LOSSY: bool>(&self, u: &[f64], v: &[f64], f: &mut [f64]) {
-        let n = self.k.len();
+        self.forces_first::<LOSSY>(self.k.len(), u, v, f);
+    }
+
+    /// [`Self::forces`] for contacts 0…m−1 only (the active window of a
+    /// chain whose later grains are exactly at rest and untouched).
+    #[inline]
+    pub fn forces_first<const LOSSY: bool>(&self, m: usize, u: &[f64], v: &[f64], f: &mut [f64]) {
+        let n = m.min(self.k.len());
         let (k, keep, gap) = (&self.k[..n], &self.keep[..n], &self.gap_mm[..n]);
         let (u0, u1) = (&u[..n], &u[1..n + 1]);
         let f = &mut f[..n];
@@ -127,7 +134,13 @@ impl ContactTable {
     /// loading branch. Keeps velocity Verlet second order at ω > 0.
     #[inline]
     pub fn forces_blended(&self, u: &[f64], v: &[f64], rate_prev: &mut [f64], f: &mut [f64]) {
-        let n = self.k.len();
+        self.forces_blended_first(self.k.len(), u, v, rate_prev, f);
+    }
+
+    /// [`Self::forces_blended`] for contacts 0…m−1 only.
+    #[inline]
+    pub fn forces_blended_first(&self, m: usize, u: &[f64], v: &[f64], rate_prev: &mut [f64], f: &mut [f64]) {
+        let n = m.min(self.k.len());
         let (k, keep, gap) = (&self.k[..n], &self.keep[..n], &self.gap_mm[..n]);
         let (u0, u1, v0, v1) = (&u[..n], &u[1..n + 1], &v[..n], &v[1..n + 1]);
         let (f, rp) = (&mut f[..n], &mut rate_prev[..n]);

@@ -47,6 +47,7 @@ pub struct Verlet<'c> {
     e0_j: f64,
     scales: TimeScales,
     plain_switch: bool,
+    full_width: bool,
 }
 
 /// Steps between the cheap energy checks that catch instability.
@@ -91,6 +92,7 @@ impl<'c> Verlet<'c> {
             e0_j: chain.initial_kinetic_energy_j(),
             scales,
             plain_switch: false,
+            full_width: false,
         };
         s.update_forces();
         for c in 0..=n {
@@ -105,6 +107,14 @@ impl<'c> Verlet<'c> {
     /// baseline the blended step is measured against.
     pub fn with_plain_loss_switch(mut self) -> Self {
         self.plain_switch = true;
+        self
+    }
+
+    /// Steps every grain every step instead of only the active window (the
+    /// grains the pulse has reached); gives bit-identical results, slower.
+    /// For tests and benchmarks of the window.
+    pub fn with_full_width(mut self) -> Self {
+        self.full_width = true;
         self
     }
 
@@ -160,27 +170,36 @@ impl<'c> Verlet<'c> {
         let n = self.u.len() - 2;
         let dt = self.dt_us;
         let h = 0.5 * dt;
+        // Active window: grains after `front` are exactly at rest and
+        // untouched (no precompression), so the step skips them. Grain
+        // front + 1 can start moving this step and front + 2 feel it only at
+        // the next, so m = front + 2 grains and contacts 0…m are exact.
+        let mut front = if self.full_width { n } else { self.front() };
         while self.step < last {
+            let m = (front + 2).min(n);
             {
-                let (u, v, a) = (&mut self.u[1..=n], &mut self.v[1..=n], &self.a[1..=n]);
-                for i in 0..n {
+                let (u, v, a) = (&mut self.u[1..=m], &mut self.v[1..=m], &self.a[1..=m]);
+                for i in 0..m {
                     v[i] += h * a[i];
                     u[i] += dt * v[i];
                 }
             }
             if LOSSY && !self.plain_switch {
                 self.table
-                    .forces_blended(&self.u, &self.v, &mut self.rate_prev, &mut self.f);
+                    .forces_blended_first(m + 1, &self.u, &self.v, &mut self.rate_prev, &mut self.f);
             } else {
-                self.table.forces::<LOSSY>(&self.u, &self.v, &mut self.f);
+                self.table.forces_first::<LOSSY>(m + 1, &self.u, &self.v, &mut self.f);
             }
             {
-                let (v, a, im) = (&mut self.v[1..=n], &mut self.a[1..=n], &self.inv_mass[1..=n]);
-                let (fl, fr) = (&self.f[0..n], &self.f[1..=n]);
-                for i in 0..n {
+                let (v, a, im) = (&mut self.v[1..=m], &mut self.a[1..=m], &self.inv_mass[1..=m]);
+                let (fl, fr) = (&self.f[0..m], &self.f[1..=m]);
+                for i in 0..m {
                     a[i] = (fl[i] - fr[i]) * im[i];
                     v[i] += h * a[i];
                 }
+            }
+            while front < n && (self.v[front + 1] != 0.0 || self.u[front + 1] != 0.0) {
+                front += 1;
             }
             self.step += 1;
             if self.step.is_multiple_of(CHECK_EVERY) {
@@ -193,6 +212,15 @@ impl<'c> Verlet<'c> {
         }
         self.check()?;
         Ok(self.stats(StopReason::TimeReached))
+    }
+
+    /// The last grain (1-based) that moves or is displaced; 0 if none.
+    fn front(&self) -> usize {
+        let n = self.u.len() - 2;
+        (1..=n)
+            .rev()
+            .find(|&i| self.v[i] != 0.0 || self.u[i] != 0.0 || self.a[i] != 0.0)
+            .unwrap_or(0)
     }
 
     /// Stops the run if the state is non-finite or kinetic energy exceeds
@@ -252,6 +280,50 @@ mod tests {
     impl Observer for Never {
         fn observe(&mut self, _: &StepView<'_>) -> Flow {
             Flow::Continue
+        }
+    }
+
+    /// Records every step's full state bit for bit.
+    #[derive(Default)]
+    struct Trace(Vec<u64>);
+    impl Observer for Trace {
+        fn observe(&mut self, s: &StepView<'_>) -> Flow {
+            for i in 0..s.grains() {
+                self.0
+                    .push(s.displacement_mm(i).to_bits() ^ s.velocity_mm_per_us(i).to_bits().rotate_left(1));
+                self.0.push(s.acceleration(i).to_bits());
+            }
+            Flow::Continue
+        }
+    }
+
+    #[test]
+    fn active_window_is_bit_identical_to_full_width() {
+        use hertzchain_core::Initial;
+        let mut gapped = ChainSpec::doney_sen_tapered(12, 0.05, 0.05);
+        gapped.gaps_mm = Some((0..13).map(|c| if c % 3 == 1 { 1e-4 } else { 0.0 }).collect());
+        let mut middle = ChainSpec::doney_sen_monodisperse(15, 0.0);
+        middle.initial = Initial::Velocities {
+            velocities_mm_per_us: (0..15).map(|i| if i == 7 { 0.01 } else { 0.0 }).collect(),
+        };
+        for spec in [
+            ChainSpec::doney_sen_tapered(20, 0.1, 0.05),
+            ChainSpec::doney_sen_tapered(30, 0.0, 0.0),
+            gapped,
+            middle,
+        ] {
+            let chain = spec.build().unwrap();
+            let table = ContactTable::new(&chain);
+            let dt = TimeScales::new(&chain, &table).unwrap().default_dt_us();
+            let (mut a, mut b) = (Trace::default(), Trace::default());
+            let sa = Verlet::new(&chain, &table, dt).unwrap().run(60.0, &mut a).unwrap();
+            let sb = Verlet::new(&chain, &table, dt)
+                .unwrap()
+                .with_full_width()
+                .run(60.0, &mut b)
+                .unwrap();
+            assert_eq!(sa, sb);
+            assert!(a.0 == b.0, "active window changed the trajectory of {spec:?}");
         }
     }
 
