@@ -72,9 +72,37 @@ fn rk45_step(c: &mut Criterion) {
     g.finish();
 }
 
+/// The active window on a long chain struck at one end: the first 20 000
+/// steps (≈ 60 µs, the pulse crosses about a dozen of the 1000 grains),
+/// stepping only the grains the pulse has reached against every grain.
+fn active_window(c: &mut Criterion) {
+    let mut g = c.benchmark_group("active_window");
+    const STEPS: u64 = 20_000;
+    let chain = ChainSpec::doney_sen_monodisperse(1000, 0.05).build().unwrap();
+    let table = ContactTable::new(&chain);
+    let dt = hertzchain_integrate::TimeScales::new(&chain, &table)
+        .unwrap()
+        .default_dt_us();
+    g.throughput(Throughput::Elements(STEPS));
+    for full in [false, true] {
+        g.bench_function(if full { "full_width" } else { "window" }, |b| {
+            b.iter(|| {
+                let mut s = Verlet::new(&chain, &table, dt).unwrap();
+                if full {
+                    s = s.with_full_width();
+                }
+                let mut obs = Steps(STEPS, 0.0);
+                s.run(1e9, &mut obs).unwrap();
+                black_box(obs.1)
+            })
+        });
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(2));
-    targets = verlet_step, rk45_step
+    targets = verlet_step, rk45_step, active_window
 }
 criterion_main!(benches);
