@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result, bail};
 use clap::{ArgGroup, Parser, Subcommand, ValueEnum};
 use hertzchain_core::{ChainSpec, End, Initial, Material, Shape, units};
-use hertzchain_integrate::{Method, Rk45Settings};
+use hertzchain_integrate::{LaneKernel, Method, Rk45Settings};
 use hertzchain_study::scene::Scene;
 use hertzchain_study::{RunConfig, RunOutcome, SeriesSpec, Until, run, run_with_error_estimate};
 
@@ -171,6 +171,11 @@ struct SweepArgs {
     /// Worker threads [default: all cores].
     #[arg(long, value_name = "N")]
     threads: Option<usize>,
+    /// Verlet sweeps: step 8 chains at once in SIMD lanes on this kernel
+    /// (auto: the widest this CPU runs), or one chain at a time (scalar).
+    /// Results are identical either way.
+    #[arg(long, value_enum, default_value = "auto")]
+    kernel: KernelArg,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -349,6 +354,35 @@ enum IntegratorArg {
     VerletPlain,
     /// Adaptive Dormand–Prince 5(4) with event location.
     Rk45,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+enum KernelArg {
+    Auto,
+    Scalar,
+    Portable,
+    Avx2,
+    Avx512,
+}
+
+impl KernelArg {
+    fn lanes(self) -> Result<Option<LaneKernel>> {
+        let k = match self {
+            KernelArg::Auto => return Ok(Some(LaneKernel::detect())),
+            KernelArg::Scalar => return Ok(None),
+            KernelArg::Portable => LaneKernel::Portable,
+            KernelArg::Avx2 => LaneKernel::Avx2,
+            KernelArg::Avx512 => LaneKernel::Avx512,
+        };
+        if !k.available() {
+            bail!(
+                "--kernel {}: this CPU does not support it (the widest it runs is {}; use auto)",
+                k.name(),
+                LaneKernel::detect().name()
+            );
+        }
+        Ok(Some(k))
+    }
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -814,6 +848,12 @@ fn sweep_command(a: &SweepArgs) -> Result<()> {
         force: a.force,
         shard,
         checkpoint_every: std::time::Duration::from_millis(200),
+        lanes: a.kernel.lanes()?,
+    };
+    let mut info = build_info();
+    info["lane_kernel"] = match (opts.lanes, &config.method) {
+        (Some(k), SweepMethod::Verlet { .. }) => k.name().into(),
+        _ => "none".into(),
     };
     let bar = if a.quiet {
         indicatif::ProgressBar::hidden()
@@ -825,7 +865,7 @@ fn sweep_command(a: &SweepArgs) -> Result<()> {
         );
         b
     };
-    let s = run_sweep(&config, &opts, build_info(), |done, total| {
+    let s = run_sweep(&config, &opts, info, |done, total| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
     })?;

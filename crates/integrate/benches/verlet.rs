@@ -100,9 +100,66 @@ fn active_window(c: &mut Criterion) {
     g.finish();
 }
 
+/// Eight loaded chains: one at a time with the scalar Verlet, against one
+/// lane-batched step per kernel. Throughput: contact updates of all chains.
+fn lanes(c: &mut Criterion) {
+    use hertzchain_integrate::{LANES, LaneKernel, VerletLanes};
+    let mut g = c.benchmark_group("lanes");
+    const STEPS: u64 = 2000;
+    for &(n, omega) in &[(20usize, 0.0), (20, 0.05), (100, 0.05)] {
+        let chains: Vec<_> = (0..LANES)
+            .map(|j| {
+                let mut spec = ChainSpec::doney_sen_tapered(n, 0.01 * j as f64, omega);
+                spec.initial = hertzchain_core::Initial::Velocities {
+                    velocities_mm_per_us: (0..n).map(|i| if i % 2 == 0 { 0.01 } else { -0.01 }).collect(),
+                };
+                let chain = spec.build().unwrap();
+                let table = ContactTable::new(&chain);
+                let dt = hertzchain_integrate::TimeScales::new(&chain, &table)
+                    .unwrap()
+                    .default_dt_us();
+                (chain, table, dt)
+            })
+            .collect();
+        g.throughput(Throughput::Elements(STEPS * LANES as u64 * (n as u64 + 1)));
+        g.bench_function(BenchmarkId::new(format!("scalar_omega{omega}"), n), |b| {
+            b.iter(|| {
+                let mut acc = 0.0;
+                for (chain, table, dt) in &chains {
+                    let mut s = Verlet::new(chain, table, *dt).unwrap();
+                    let mut obs = Steps(STEPS, 0.0);
+                    s.run(1e9, &mut obs).unwrap();
+                    acc += obs.1;
+                }
+                black_box(acc)
+            })
+        });
+        for kernel in [LaneKernel::Portable, LaneKernel::Avx2, LaneKernel::Avx512] {
+            if !kernel.available() {
+                continue;
+            }
+            g.bench_function(BenchmarkId::new(format!("{}_omega{omega}", kernel.name()), n), |b| {
+                b.iter(|| {
+                    let mut l = VerletLanes::new(n, kernel);
+                    for (j, (chain, table, dt)) in chains.iter().enumerate() {
+                        l.load(j, chain, table, *dt).unwrap();
+                    }
+                    let mut acc = 0.0;
+                    for _ in 0..STEPS {
+                        l.step();
+                        acc += l.velocity(0, 0);
+                    }
+                    black_box(acc)
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(2));
-    targets = verlet_step, rk45_step, active_window
+    targets = verlet_step, rk45_step, active_window, lanes
 }
 criterion_main!(benches);

@@ -12,12 +12,14 @@
 //! This crate knows nothing about which observables a study wants.
 
 mod error;
+mod lanes;
 mod rk45;
 mod scales;
 mod verlet;
 mod view;
 
 pub use error::Error;
+pub use lanes::{LANES, LaneKernel, VerletLanes};
 pub use rk45::{Rk45, Rk45Counts, Rk45Settings};
 pub use scales::TimeScales;
 pub use verlet::{Verlet, VerletSettings};

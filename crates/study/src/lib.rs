@@ -21,6 +21,7 @@
 //!
 //! This crate knows no command-line syntax.
 
+pub mod batch;
 pub mod bench;
 mod error;
 mod observe;

@@ -96,28 +96,51 @@ fn force_peak(k: f64, p: Peak) -> Peak {
     }
 }
 
-impl Observer for RatioProbe {
-    fn observe(&mut self, s: &StepView<'_>) -> Flow {
-        let t = s.t_us;
+impl RatioProbe {
+    /// Feeds one state: time, the last grain's velocity and acceleration,
+    /// and the overlap and overlap rate of contacts 1 and N − 1 (what
+    /// [`Observer::observe`] reads from a [`StepView`]). Returns whether all
+    /// three peaks are known.
+    #[allow(clippy::too_many_arguments)]
+    pub fn push(&mut self, t: f64, v_last: f64, a_last: f64, d_in: f64, r_in: f64, d_out: f64, r_out: f64) -> bool {
         if !self.ke.done() {
-            let v = s.velocity_mm_per_us(self.last);
-            let a = s.acceleration(self.last);
             self.ke.push(Sample {
                 t,
-                y: v.abs(),
-                dy: if v < 0.0 { -a } else { a },
+                y: v_last.abs(),
+                dy: if v_last < 0.0 { -a_last } else { a_last },
             });
         }
-        for (finder, c) in [(&mut self.f_in, self.c_in), (&mut self.f_out, self.c_out)] {
+        for (finder, y, dy) in [(&mut self.f_in, d_in, r_in), (&mut self.f_out, d_out, r_out)] {
             if !finder.done() {
-                finder.push(Sample {
-                    t,
-                    y: s.overlap_mm(c),
-                    dy: s.overlap_rate(c),
-                });
+                finder.push(Sample { t, y, dy });
             }
         }
-        if self.done() { Flow::Stop } else { Flow::Continue }
+        self.done()
+    }
+
+    /// The contacts whose overlaps the probe follows: (1, N − 1).
+    pub fn contacts(&self) -> (usize, usize) {
+        (self.c_in, self.c_out)
+    }
+
+    /// The grain (from 0) whose kinetic energy the probe follows: N − 1.
+    pub fn last_grain(&self) -> usize {
+        self.last
+    }
+}
+
+impl Observer for RatioProbe {
+    fn observe(&mut self, s: &StepView<'_>) -> Flow {
+        let done = self.push(
+            s.t_us,
+            s.velocity_mm_per_us(self.last),
+            s.acceleration(self.last),
+            s.overlap_mm(self.c_in),
+            s.overlap_rate(self.c_in),
+            s.overlap_mm(self.c_out),
+            s.overlap_rate(self.c_out),
+        );
+        if done { Flow::Stop } else { Flow::Continue }
     }
 }
 

@@ -14,7 +14,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant, SystemTime};
 
 use hertzchain_core::{ChainSpec, Shape};
-use hertzchain_integrate::Method;
+use hertzchain_integrate::{LaneKernel, Method};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -291,6 +291,10 @@ pub struct SweepOptions {
     pub shard: Shard,
     /// Minimum time between checkpoints.
     pub checkpoint_every: Duration,
+    /// Verlet sweeps: step chains in SIMD lanes on this kernel
+    /// ([`crate::batch`], bit-identical results); `None` runs chains one
+    /// by one.
+    pub lanes: Option<LaneKernel>,
 }
 
 /// What a finished sweep reports.
@@ -313,7 +317,25 @@ fn compute(config: &SweepConfig, index: usize) -> PointResult {
         t_end_us: config.t_end_us,
         ..RunConfig::default()
     };
-    match run(&config.spec(&p), &cfg) {
+    point_result(config, index, run(&config.spec(&p), &cfg))
+}
+
+/// Chains per lane-batched task: enough to keep the lanes full, few enough
+/// to balance the threads.
+const BATCH_CHAINS: usize = 4 * hertzchain_integrate::LANES;
+
+fn compute_batch(config: &SweepConfig, indices: &[usize], kernel: LaneKernel, mut send: impl FnMut(PointResult)) {
+    let SweepMethod::Verlet { dt_us } = config.method else {
+        unreachable!("lane batches run Verlet sweeps only");
+    };
+    let specs: Vec<ChainSpec> = indices.iter().map(|&i| config.spec(&config.point(i))).collect();
+    crate::batch::run_verlet_batch(&specs, dt_us, config.t_end_us, kernel, |k, r| {
+        send(point_result(config, indices[k], r));
+    });
+}
+
+fn point_result(config: &SweepConfig, index: usize, r: Result<crate::RunOutcome>) -> PointResult {
+    match r {
         Ok(o) => {
             let status = if o.t_n.is_some() && o.f_n.is_some() {
                 "ok".to_string()
@@ -395,10 +417,16 @@ pub fn run_sweep(
     std::thread::scope(|scope| {
         let cfg = config.clone();
         let pend = pending.clone();
-        scope.spawn(move || {
-            pend.par_iter().for_each_with(tx, |tx, &i| {
+        let lanes = opts.lanes.filter(|_| matches!(cfg.method, SweepMethod::Verlet { .. }));
+        scope.spawn(move || match lanes {
+            Some(kernel) => pend.par_chunks(BATCH_CHAINS).for_each_with(tx, |tx, chunk| {
+                compute_batch(&cfg, chunk, kernel, |r| {
+                    let _ = tx.send(r);
+                });
+            }),
+            None => pend.par_iter().for_each_with(tx, |tx, &i| {
                 let _ = tx.send(compute(&cfg, i));
-            });
+            }),
         });
         for r in rx {
             let i = r.index;

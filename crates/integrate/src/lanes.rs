@@ -1,0 +1,450 @@
+//! Velocity Verlet on several independent chains at once, one chain per SIMD
+//! lane: the state is stored grain-major with the chains side by side
+//! (`u[grain][lane]`), so every arithmetic line of the step runs on all lanes
+//! in one vector instruction.
+//!
+//! Each lane performs exactly the floating-point operations of
+//! [`Verlet`](crate::Verlet) (blended loss switch, same order), so a lane's
+//! trajectory is bit-identical to the scalar run of the same chain and step;
+//! the tests check that. Chains of different N share a batch: a chain
+//! shorter than the batch continues into ghost grains of zero inverse mass,
+//! the first of which stands in for its right wall. A lane whose chain is
+//! done is refilled with the next chain by the driver (`hertzchain-study`),
+//! or left idle (dt = 0, nothing moves).
+//!
+//! The kernel is compiled for the baseline target and, on x86-64, also with
+//! AVX2 and AVX-512F enabled; [`LaneKernel::detect`] picks the widest the CPU
+//! supports at run time. All paths give identical results (no fused
+//! multiply–add is formed: Rust never contracts `a * b + c`).
+
+use hertzchain_contact::ContactTable;
+use hertzchain_core::Chain;
+
+use crate::{Error, Result, TimeScales};
+
+/// Chains per batch: 8 × f64 fills one AVX-512 register, two AVX2 ones.
+pub const LANES: usize = 8;
+
+type Lane = [f64; LANES];
+
+/// Which compiled kernel runs the step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LaneKernel {
+    /// The baseline target's instructions (SSE2 on x86-64).
+    Portable,
+    /// x86-64 with AVX2 (256-bit vectors).
+    Avx2,
+    /// x86-64 with AVX-512F (512-bit vectors).
+    Avx512,
+}
+
+impl LaneKernel {
+    /// The widest kernel this CPU runs.
+    pub fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return LaneKernel::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return LaneKernel::Avx2;
+            }
+        }
+        LaneKernel::Portable
+    }
+
+    /// Whether this CPU can run the kernel.
+    pub fn available(self) -> bool {
+        match self {
+            LaneKernel::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            LaneKernel::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            LaneKernel::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// Name for reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            LaneKernel::Portable => "portable",
+            LaneKernel::Avx2 => "avx2",
+            LaneKernel::Avx512 => "avx512",
+        }
+    }
+}
+
+/// Up to [`LANES`] chains stepped together with one velocity Verlet step
+/// each (each lane with its own dt).
+#[derive(Clone, Debug)]
+pub struct VerletLanes {
+    /// Grains per lane including ghosts.
+    n: usize,
+    kernel: LaneKernel,
+    u: Vec<Lane>,
+    v: Vec<Lane>,
+    a: Vec<Lane>,
+    f: Vec<Lane>,
+    rate_prev: Vec<Lane>,
+    k: Vec<Lane>,
+    keep: Vec<Lane>,
+    gap: Vec<Lane>,
+    inv_mass: Vec<Lane>,
+    mass: Vec<Lane>,
+    dt: Lane,
+    half: Lane,
+    /// dt and dt/2 of each lane repeated for every grain, so the kernel's
+    /// loops run over flat arrays.
+    dt_rows: Vec<Lane>,
+    half_rows: Vec<Lane>,
+    step: [u64; LANES],
+    grains: [usize; LANES],
+    front: [usize; LANES],
+    e0: Lane,
+    scales: [Option<TimeScales>; LANES],
+}
+
+/// Steps between the per-lane energy checks (as in [`Verlet`](crate::Verlet)).
+const CHECK_EVERY: u64 = 256;
+const ENERGY_SLACK: f64 = 0.05;
+
+impl VerletLanes {
+    /// An empty batch for chains of up to `max_grains` grains.
+    pub fn new(max_grains: usize, kernel: LaneKernel) -> Self {
+        let n = max_grains;
+        let z = || vec![[0.0; LANES]; n + 2];
+        VerletLanes {
+            n,
+            kernel: if kernel.available() {
+                kernel
+            } else {
+                LaneKernel::Portable
+            },
+            u: z(),
+            v: z(),
+            a: z(),
+            f: z(),
+            rate_prev: z(),
+            k: z(),
+            keep: vec![[1.0; LANES]; n + 2],
+            gap: z(),
+            inv_mass: z(),
+            mass: z(),
+            dt: [0.0; LANES],
+            half: [0.0; LANES],
+            dt_rows: z(),
+            half_rows: z(),
+            step: [0; LANES],
+            grains: [0; LANES],
+            front: [0; LANES],
+            e0: [0.0; LANES],
+            scales: [None; LANES],
+        }
+    }
+
+    /// The kernel in use.
+    pub fn kernel(&self) -> LaneKernel {
+        self.kernel
+    }
+
+    /// Largest chain the batch holds.
+    pub fn max_grains(&self) -> usize {
+        self.n
+    }
+
+    /// Puts `chain` into `lane` at t = 0 with step `dt_us` (validated as
+    /// [`Verlet::new`](crate::Verlet::new) does).
+    pub fn load(&mut self, lane: usize, chain: &Chain, table: &ContactTable, dt_us: f64) -> Result<()> {
+        let n = chain.len();
+        assert!(
+            n <= self.n && lane < LANES,
+            "chain of {n} grains in a batch of {}",
+            self.n
+        );
+        if !(dt_us.is_finite() && dt_us > 0.0) {
+            return Err(Error::InvalidStep { dt_us });
+        }
+        let scales = TimeScales::new(chain, table)?;
+        if dt_us > scales.stability_limit_us {
+            return Err(Error::AboveStabilityLimit {
+                dt_us,
+                limit_us: scales.stability_limit_us,
+                safe_us: scales.default_dt_us(),
+            });
+        }
+        self.clear(lane);
+        for i in 0..n {
+            self.inv_mass[i + 1][lane] = chain.inv_mass()[i];
+            self.mass[i + 1][lane] = chain.mass_mg()[i];
+            self.v[i + 1][lane] = chain.velocity0()[i];
+        }
+        for c in 0..=n {
+            self.k[c][lane] = table.k[c];
+            self.keep[c][lane] = table.keep[c];
+            self.gap[c][lane] = table.gap_mm[c];
+        }
+        // Initial forces and rates as the scalar integrator computes them.
+        for c in 0..=n {
+            let d = self.u[c][lane] - self.u[c + 1][lane] - self.gap[c][lane];
+            let r = self.v[c][lane] - self.v[c + 1][lane];
+            self.f[c][lane] = hertzchain_contact::contact_force(self.k[c][lane], self.keep[c][lane], d, r);
+            if !table.lossy {
+                self.f[c][lane] = hertzchain_contact::hertz_force(self.k[c][lane], d.max(0.0));
+            }
+            self.rate_prev[c][lane] = r;
+        }
+        for i in 1..=n {
+            self.a[i][lane] = (self.f[i - 1][lane] - self.f[i][lane]) * self.inv_mass[i][lane];
+        }
+        self.dt[lane] = dt_us;
+        self.half[lane] = 0.5 * dt_us;
+        for (d, h) in self.dt_rows.iter_mut().zip(&mut self.half_rows) {
+            d[lane] = dt_us;
+            h[lane] = 0.5 * dt_us;
+        }
+        self.grains[lane] = n;
+        self.e0[lane] = chain.initial_kinetic_energy_j();
+        self.scales[lane] = Some(scales);
+        self.front[lane] = (1..=n)
+            .rev()
+            .find(|&i| self.v[i][lane] != 0.0 || self.u[i][lane] != 0.0 || self.a[i][lane] != 0.0)
+            .unwrap_or(0);
+        Ok(())
+    }
+
+    /// Empties `lane`: dt = 0, so nothing in it moves.
+    pub fn clear(&mut self, lane: usize) {
+        for arr in [
+            &mut self.u,
+            &mut self.v,
+            &mut self.a,
+            &mut self.f,
+            &mut self.rate_prev,
+            &mut self.k,
+            &mut self.gap,
+            &mut self.inv_mass,
+            &mut self.mass,
+            &mut self.dt_rows,
+            &mut self.half_rows,
+        ] {
+            for x in arr.iter_mut() {
+                x[lane] = 0.0;
+            }
+        }
+        for x in &mut self.keep {
+            x[lane] = 1.0;
+        }
+        self.dt[lane] = 0.0;
+        self.half[lane] = 0.0;
+        self.step[lane] = 0;
+        self.grains[lane] = 0;
+        self.front[lane] = 0;
+        self.e0[lane] = 0.0;
+        self.scales[lane] = None;
+    }
+
+    /// Whether `lane` holds a chain.
+    pub fn occupied(&self, lane: usize) -> bool {
+        self.grains[lane] > 0
+    }
+
+    /// Grains of the chain in `lane`.
+    pub fn grains(&self, lane: usize) -> usize {
+        self.grains[lane]
+    }
+
+    /// Steps taken by `lane`.
+    pub fn steps(&self, lane: usize) -> u64 {
+        self.step[lane]
+    }
+
+    /// Step of `lane`, µs.
+    pub fn dt_us(&self, lane: usize) -> f64 {
+        self.dt[lane]
+    }
+
+    /// Time of `lane`, µs.
+    pub fn t_us(&self, lane: usize) -> f64 {
+        self.step[lane] as f64 * self.dt[lane]
+    }
+
+    /// Velocity of grain `i` (from 0) in `lane`, mm/µs.
+    #[inline]
+    pub fn velocity(&self, lane: usize, i: usize) -> f64 {
+        self.v[i + 1][lane]
+    }
+
+    /// Acceleration of grain `i` (from 0) in `lane`.
+    #[inline]
+    pub fn acceleration(&self, lane: usize, i: usize) -> f64 {
+        self.a[i + 1][lane]
+    }
+
+    /// Overlap of contact `c` in `lane`, mm.
+    #[inline]
+    pub fn overlap(&self, lane: usize, c: usize) -> f64 {
+        self.u[c][lane] - self.u[c + 1][lane] - self.gap[c][lane]
+    }
+
+    /// dδ/dt of contact `c` in `lane`.
+    #[inline]
+    pub fn overlap_rate(&self, lane: usize, c: usize) -> f64 {
+        self.v[c][lane] - self.v[c + 1][lane]
+    }
+
+    /// One step of every lane.
+    #[allow(unsafe_code)] // calling the target-feature kernels; see below
+    pub fn step(&mut self) {
+        let m = (0..LANES)
+            .filter(|&l| self.grains[l] > 0)
+            .map(|l| (self.front[l] + 2).min(self.n))
+            .max()
+            .unwrap_or(0);
+        if m == 0 {
+            return;
+        }
+        match self.kernel {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `kernel` is only Avx512 when the CPU has AVX-512F (checked in `new`).
+            LaneKernel::Avx512 => unsafe { step_avx512(self, m) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above, for AVX2.
+            LaneKernel::Avx2 => unsafe { step_avx2(self, m) },
+            _ => step_body(self, m),
+        }
+        for l in 0..LANES {
+            if self.grains[l] == 0 {
+                continue;
+            }
+            self.step[l] += 1;
+            let n = self.grains[l];
+            while self.front[l] < n && (self.v[self.front[l] + 1][l] != 0.0 || self.u[self.front[l] + 1][l] != 0.0) {
+                self.front[l] += 1;
+            }
+        }
+    }
+
+    /// The energy check of the scalar integrator for `lane`, due every
+    /// 256 steps and at the end: a non-finite state or kinetic energy above
+    /// the input energy stops the run.
+    pub fn check(&self, lane: usize) -> Result<()> {
+        let n = self.grains[lane];
+        let mut ke = 0.0;
+        let mut worst = (0usize, 0.0f64);
+        for i in 0..n {
+            let v = self.v[i + 1][lane];
+            let e = 0.5 * self.mass[i + 1][lane] * v * v;
+            if !(e.is_finite() && self.u[i + 1][lane].is_finite()) {
+                return Err(self.unstable(lane, i, "a non-finite velocity or displacement".to_string()));
+            }
+            ke += e;
+            if e > worst.1 {
+                worst = (i, e);
+            }
+        }
+        if ke > (1.0 + ENERGY_SLACK) * self.e0[lane] {
+            return Err(self.unstable(
+                lane,
+                worst.0,
+                format!(
+                    "kinetic energy {ke:.6e} J above the initial energy {:.6e} J",
+                    self.e0[lane]
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Whether `lane` is due for its periodic energy check.
+    pub fn check_due(&self, lane: usize) -> bool {
+        self.step[lane].is_multiple_of(CHECK_EVERY)
+    }
+
+    fn unstable(&self, lane: usize, grain: usize, what: String) -> Error {
+        let dt = self.dt[lane];
+        let safe = self.scales[lane].map_or(0.25 * dt, |s| s.default_dt_us());
+        Error::Unstable {
+            t_us: self.t_us(lane),
+            step: self.step[lane],
+            grain: grain + 1,
+            what,
+            dt_us: dt,
+            suggest_us: safe.min(0.25 * dt),
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn step_avx512(s: &mut VerletLanes, m: usize) {
+    step_body(s, m)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn step_avx2(s: &mut VerletLanes, m: usize) {
+    step_body(s, m)
+}
+
+/// Grains 1…m and contacts 0…m of every lane: the scalar step's operations
+/// on flat arrays (grain-major, lanes side by side), so the compiler's loop
+/// vectoriser turns each line into vector instructions.
+#[inline(always)]
+fn step_body(s: &mut VerletLanes, m: usize) {
+    const L: usize = LANES;
+    let grains = L..(m + 1) * L;
+    {
+        let u = &mut s.u.as_flattened_mut()[grains.clone()];
+        let v = &mut s.v.as_flattened_mut()[grains.clone()];
+        let a = &s.a.as_flattened()[grains.clone()];
+        let dt = &s.dt_rows.as_flattened()[grains.clone()];
+        let h = &s.half_rows.as_flattened()[grains.clone()];
+        for j in 0..u.len() {
+            v[j] += h[j] * a[j];
+            u[j] += dt[j] * v[j];
+        }
+    }
+    {
+        let len = (m + 1) * L;
+        let (uf, vf) = (s.u.as_flattened(), s.v.as_flattened());
+        let (u0, u1, v0, v1) = (&uf[..len], &uf[L..len + L], &vf[..len], &vf[L..len + L]);
+        let k = &s.k.as_flattened()[..len];
+        let keep = &s.keep.as_flattened()[..len];
+        let gap = &s.gap.as_flattened()[..len];
+        let f = &mut s.f.as_flattened_mut()[..len];
+        let rp = &mut s.rate_prev.as_flattened_mut()[..len];
+        for j in 0..len {
+            let d = u0[j] - u1[j] - gap[j];
+            let r = v0[j] - v1[j];
+            // contact_force_blended(k, keep, d, loading_fraction(r, r − rp))
+            // for d > 0, written with selects only so the loop vectorises;
+            // where d > 0 the operations are the same, bit for bit.
+            let slope = r - rp[j];
+            let s0 = (-r / slope).clamp(0.0, 1.0);
+            let phi = if slope < 0.0 { s0 } else { 1.0 - s0 };
+            let phi = if slope == 0.0 {
+                if r >= 0.0 { 1.0 } else { 0.0 }
+            } else {
+                phi
+            };
+            let dp = if d > 0.0 { d } else { 0.0 };
+            let val = k[j] * dp * dp.sqrt() * (keep[j] + (1.0 - keep[j]) * phi);
+            f[j] = if d > 0.0 { val } else { 0.0 };
+            rp[j] = r;
+        }
+    }
+    {
+        let ff = s.f.as_flattened();
+        let (fl, fr) = (&ff[..m * L], &ff[L..(m + 1) * L]);
+        let im = &s.inv_mass.as_flattened()[grains.clone()];
+        let h = &s.half_rows.as_flattened()[grains.clone()];
+        let v = &mut s.v.as_flattened_mut()[grains.clone()];
+        let a = &mut s.a.as_flattened_mut()[grains];
+        for j in 0..v.len() {
+            a[j] = (fl[j] - fr[j]) * im[j];
+            v[j] += h[j] * a[j];
+        }
+    }
+}

@@ -1,0 +1,278 @@
+//! T_N and F_N of many chains with the lane-batched Verlet
+//! ([`VerletLanes`]): up to [`LANES`] chains step together, each lane has its
+//! own [`RatioProbe`], and a lane whose peaks are known is refilled with the
+//! next chain at once. Results are bit-identical to [`run`](crate::run) with
+//! [`Method::Verlet`](hertzchain_integrate::Method::Verlet) and
+//! [`Until::FirstPeaks`](crate::Until::FirstPeaks).
+
+use hertzchain_contact::ContactTable;
+use hertzchain_core::{Chain, ChainSpec};
+use hertzchain_integrate::{LANES, LaneKernel, TimeScales, VerletLanes};
+
+use crate::{Error, RatioProbe, Result, RunOutcome};
+
+/// One chain in flight in a lane.
+struct InFlight {
+    job: usize,
+    probe: RatioProbe,
+    last_step: u64,
+    chain_len: usize,
+    t_in_j: f64,
+}
+
+/// Runs every chain of `specs` to its first peaks (or `t_end_us`) with
+/// velocity Verlet at step `dt_us` (None: each chain's default step), in
+/// batches of [`LANES`] on `kernel`. `done(i, result)` is called for chain
+/// `i` as soon as it finishes, in completion order.
+pub fn run_verlet_batch(
+    specs: &[ChainSpec],
+    dt_us: Option<f64>,
+    t_end_us: f64,
+    kernel: LaneKernel,
+    mut done: impl FnMut(usize, Result<RunOutcome>),
+) {
+    if !(t_end_us.is_finite() && t_end_us >= 0.0) {
+        for i in 0..specs.len() {
+            done(i, Err(hertzchain_integrate::Error::InvalidEndTime { t_end_us }.into()));
+        }
+        return;
+    }
+    let built: Vec<Option<(Chain, ContactTable)>> = specs
+        .iter()
+        .enumerate()
+        .map(|(i, s)| match s.build() {
+            Ok(c) => {
+                let t = ContactTable::new(&c);
+                Some((c, t))
+            }
+            Err(e) => {
+                done(i, Err(e.into()));
+                None
+            }
+        })
+        .collect();
+    let max_n = built.iter().flatten().map(|(c, _)| c.len()).max().unwrap_or(0);
+    if max_n == 0 {
+        return;
+    }
+    let mut lanes = VerletLanes::new(max_n, kernel);
+    let mut flight: [Option<InFlight>; LANES] = Default::default();
+    let mut next = 0usize;
+
+    // Loads the next runnable chain into `lane`; reports chains that cannot start.
+    let mut refill = |lane: usize,
+                      lanes: &mut VerletLanes,
+                      flight: &mut [Option<InFlight>; LANES],
+                      done: &mut dyn FnMut(usize, Result<RunOutcome>)| {
+        while next < built.len() {
+            let job = next;
+            next += 1;
+            let Some((chain, table)) = &built[job] else {
+                continue;
+            };
+            let mut start = || -> Result<InFlight> {
+                let probe = RatioProbe::new(chain, table)?;
+                let dt = match dt_us {
+                    Some(dt) => dt,
+                    None => TimeScales::new(chain, table)?.default_dt_us(),
+                };
+                lanes.load(lane, chain, table, dt)?;
+                let steps_f = (t_end_us / dt).ceil();
+                if steps_f > 1e12 {
+                    return Err(hertzchain_integrate::Error::TooManySteps { steps: steps_f }.into());
+                }
+                Ok(InFlight {
+                    job,
+                    probe,
+                    last_step: steps_f as u64,
+                    chain_len: chain.len(),
+                    t_in_j: chain.initial_kinetic_energy_j(),
+                })
+            };
+            match start() {
+                Ok(mut f) => {
+                    // The scalar run shows the probe t = 0 first.
+                    if observe(&lanes, lane, &mut f.probe) {
+                        done(job, Ok(outcome(&lanes, lane, &f, "first-peaks")));
+                        lanes.clear(lane);
+                        continue;
+                    }
+                    if f.last_step == 0 {
+                        done(job, Ok(outcome(&lanes, lane, &f, "t-end")));
+                        lanes.clear(lane);
+                        continue;
+                    }
+                    flight[lane] = Some(f);
+                    return;
+                }
+                Err(e) => {
+                    lanes.clear(lane);
+                    done(job, Err(e));
+                }
+            }
+        }
+        lanes.clear(lane);
+        flight[lane] = None;
+    };
+
+    for lane in 0..LANES {
+        refill(lane, &mut lanes, &mut flight, &mut done);
+    }
+    while flight.iter().any(Option::is_some) {
+        lanes.step();
+        for lane in 0..LANES {
+            let Some(f) = &mut flight[lane] else {
+                continue;
+            };
+            let step = lanes.steps(lane);
+            let finished: Option<Result<&'static str>> = if lanes.check_due(lane)
+                && let Err(e) = lanes.check(lane)
+            {
+                Some(Err(e.into()))
+            } else if observe(&lanes, lane, &mut f.probe) {
+                Some(lanes.check(lane).map(|_| "first-peaks").map_err(Error::from))
+            } else if step >= f.last_step {
+                Some(lanes.check(lane).map(|_| "t-end").map_err(Error::from))
+            } else {
+                None
+            };
+            if let Some(r) = finished {
+                let f = flight[lane].take().expect("in flight");
+                done(f.job, r.map(|reason| outcome(&lanes, lane, &f, reason)));
+                refill(lane, &mut lanes, &mut flight, &mut done);
+            }
+        }
+    }
+}
+
+/// Feeds `lane`'s state to its probe; whether the peaks are known.
+fn observe(lanes: &VerletLanes, lane: usize, probe: &mut RatioProbe) -> bool {
+    let (c_in, c_out) = probe.contacts();
+    let last = probe.last_grain();
+    probe.push(
+        lanes.t_us(lane),
+        lanes.velocity(lane, last),
+        lanes.acceleration(lane, last),
+        lanes.overlap(lane, c_in),
+        lanes.overlap_rate(lane, c_in),
+        lanes.overlap(lane, c_out),
+        lanes.overlap_rate(lane, c_out),
+    )
+}
+
+fn outcome(lanes: &VerletLanes, lane: usize, f: &InFlight, reason: &str) -> RunOutcome {
+    let r = &f.probe;
+    let (t_out, f_in, f_out) = (r.t_out(), r.f_in(), r.f_out());
+    RunOutcome {
+        t_n: r.t_n(),
+        f_n: r.f_n(),
+        t_in_j: f.t_in_j,
+        t_out_j: t_out.map(|p| p.value),
+        t_out_time_us: t_out.map(|p| p.t_us),
+        f_in_kn: f_in.map(|p| p.value),
+        f_out_kn: f_out.map(|p| p.value),
+        f_in_time_us: f_in.map(|p| p.t_us),
+        f_out_time_us: f_out.map(|p| p.t_us),
+        dt_us: lanes.dt_us(lane),
+        steps: lanes.steps(lane),
+        integrator: "verlet".to_string(),
+        stopped_at_us: lanes.t_us(lane),
+        events: None,
+        rejected_steps: None,
+        slide_events: None,
+        t_n_err: None,
+        f_n_err: None,
+        stop_reason: reason.to_string(),
+        grains: f.chain_len,
+        energy: None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{RunConfig, Until, run};
+    use hertzchain_core::Shape;
+    use hertzchain_integrate::Method;
+
+    fn scalar(spec: &ChainSpec, dt_us: Option<f64>, t_end_us: f64) -> Result<RunOutcome> {
+        run(
+            spec,
+            &RunConfig {
+                method: Method::Verlet { dt_us },
+                t_end_us,
+                until: Until::FirstPeaks,
+                ..RunConfig::default()
+            },
+        )
+    }
+
+    fn specs() -> Vec<ChainSpec> {
+        let mut v = Vec::new();
+        for (k, n) in [3usize, 7, 12, 20, 5, 16].into_iter().enumerate() {
+            for (j, (q, w)) in [(0.0, 0.0), (0.1, 0.05), (0.05, 0.1), (0.08, 0.0)]
+                .into_iter()
+                .enumerate()
+            {
+                let mut s = ChainSpec::doney_sen_tapered(n, q, w);
+                if (k + j) % 5 == 0 {
+                    s.shape = Shape::Inverse {
+                        grains: n,
+                        taper: q,
+                        radius_mm: 5.0,
+                    };
+                }
+                if (k + j) % 7 == 3 {
+                    s.gaps_mm = Some((0..=n).map(|c| if c % 2 == 1 { 2e-4 } else { 0.0 }).collect());
+                }
+                v.push(s);
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn every_kernel_matches_the_scalar_integrator_bit_for_bit() {
+        let specs = specs();
+        let expected: Vec<RunOutcome> = specs.iter().map(|s| scalar(s, None, 1000.0).unwrap()).collect();
+        for kernel in [LaneKernel::Portable, LaneKernel::Avx2, LaneKernel::Avx512] {
+            if !kernel.available() {
+                continue;
+            }
+            let mut got: Vec<Option<RunOutcome>> = vec![None; specs.len()];
+            let mut order = Vec::new();
+            run_verlet_batch(&specs, None, 1000.0, kernel, |i, r| {
+                order.push(i);
+                got[i] = Some(r.unwrap());
+            });
+            for (i, (g, e)) in got.iter().zip(&expected).enumerate() {
+                assert_eq!(g.as_ref(), Some(e), "chain {i} on {}", kernel.name());
+            }
+            // Lanes finish out of order and are refilled as they finish.
+            assert!(order.windows(2).any(|w| w[0] > w[1]), "{order:?}");
+        }
+    }
+
+    #[test]
+    fn end_time_errors_and_fixed_steps_match_too() {
+        let mut specs = specs();
+        specs.truncate(10);
+        let mut bad = ChainSpec::doney_sen_tapered(5, 0.0, 0.0);
+        bad.omega = 2.0;
+        specs.push(bad);
+        // A short end time leaves some peaks unknown; a fixed step is used for all.
+        for (dt, t_end) in [(Some(2e-3), 1000.0), (None, 12.0)] {
+            let mut got: Vec<Option<Result<RunOutcome>>> = (0..specs.len()).map(|_| None).collect();
+            run_verlet_batch(&specs, dt, t_end, LaneKernel::detect(), |i, r| got[i] = Some(r));
+            for (i, s) in specs.iter().enumerate() {
+                let e = scalar(s, dt, t_end);
+                let g = got[i].take().expect("reported");
+                match (&g, &e) {
+                    (Ok(a), Ok(b)) => assert_eq!(a, b, "chain {i}"),
+                    (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
+                    _ => panic!("chain {i}: batch {g:?}, scalar {e:?}"),
+                }
+            }
+        }
+    }
+}
