@@ -92,13 +92,13 @@ pub fn run_verlet_batch(
             match start() {
                 Ok(mut f) => {
                     // The scalar run shows the probe t = 0 first.
-                    if observe(&lanes, lane, &mut f.probe) {
-                        done(job, Ok(outcome(&lanes, lane, &f, "first-peaks")));
+                    if observe(lanes, lane, &mut f.probe) {
+                        done(job, Ok(outcome(lanes, lane, &f, "first-peaks")));
                         lanes.clear(lane);
                         continue;
                     }
                     if f.last_step == 0 {
-                        done(job, Ok(outcome(&lanes, lane, &f, "t-end")));
+                        done(job, Ok(outcome(lanes, lane, &f, "t-end")));
                         lanes.clear(lane);
                         continue;
                     }
