@@ -567,3 +567,48 @@ fn fit_reads_a_sweep() {
         &["coefficients but the data determine only"],
     );
 }
+
+#[test]
+fn verlet_sweeps_give_the_same_bytes_on_every_kernel_and_thread_count() {
+    let grid = [
+        "sweep",
+        "--quiet",
+        "--grains",
+        "3..=12",
+        "--taper",
+        "0:0.1:0.05",
+        "--omega",
+        "0:0.1:0.05",
+        "--integrator",
+        "verlet",
+    ];
+    // Results and metadata, or the error text when the CPU lacks the kernel.
+    let run = |extra: &[&str], name: &str| -> Result<(Vec<u8>, serde_json::Value), String> {
+        let d = tmp(name);
+        let _ = std::fs::remove_dir_all(&d);
+        let mut args = grid.to_vec();
+        let ds = d.to_string_lossy().into_owned();
+        args.extend(["--out", &ds]);
+        args.extend(extra);
+        let out = hertzchain(&args);
+        if !out.status.success() {
+            return Err(String::from_utf8_lossy(&out.stderr).into_owned());
+        }
+        let meta = serde_json::from_slice(&std::fs::read(d.join("metadata.json")).unwrap()).unwrap();
+        Ok((std::fs::read(d.join("results.csv")).unwrap(), meta))
+    };
+    let (reference, meta) = run(&["--kernel", "scalar"], "kernel-scalar").unwrap();
+    assert_eq!(meta["build"]["lane_kernel"], "none");
+    for (k, threads) in [("auto", "2"), ("portable", "1"), ("avx2", "2"), ("avx512", "1")] {
+        match run(&["--kernel", k, "--threads", threads], &format!("kernel-{k}")) {
+            Ok((bytes, meta)) => {
+                assert_eq!(bytes, reference, "--kernel {k} --threads {threads}");
+                assert_ne!(meta["build"]["lane_kernel"], "none");
+            }
+            Err(e) => assert!(
+                e.contains("this CPU does not support it") && !["auto", "portable"].contains(&k),
+                "--kernel {k}: {e}"
+            ),
+        }
+    }
+}
