@@ -71,6 +71,26 @@ pub fn contact_force_blended(k: f64, keep: f64, delta_mm: f64, loading_fraction:
     hertz_force(k, delta_mm) * (keep + (1.0 - keep) * loading_fraction)
 }
 
+/// The force [`ContactTable::forces_blended`] applies to one contact:
+/// [`contact_force_blended`] with φ = [`loading_fraction`](rate, rate −
+/// rate_prev) where δ > 0, else 0 — written with selects only, so loops over
+/// many contacts (or many chains) vectorise. Where δ > 0 the operations are
+/// exactly those of the two functions, bit for bit.
+#[inline(always)]
+pub fn blended_force(k: f64, keep: f64, delta_mm: f64, rate: f64, rate_prev: f64) -> f64 {
+    let slope = rate - rate_prev;
+    let s0 = (-rate / slope).clamp(0.0, 1.0);
+    let phi = if slope < 0.0 { s0 } else { 1.0 - s0 };
+    let phi = if slope == 0.0 {
+        if rate >= 0.0 { 1.0 } else { 0.0 }
+    } else {
+        phi
+    };
+    let dp = if delta_mm > 0.0 { delta_mm } else { 0.0 };
+    let val = k * dp * dp.sqrt() * (keep + (1.0 - keep) * phi);
+    if delta_mm > 0.0 { val } else { 0.0 }
+}
+
 /// Fraction of the interval s ∈ [0, 1] on which the linear rate
 /// `rate + slope · s` is ≥ 0 (`slope` = change of dδ/dt over the interval).
 #[inline(always)]

@@ -1,6 +1,6 @@
 use hertzchain_core::{Chain, ContactEnds, End, pair_d_coef};
 
-use crate::{BinaryCollision, contact_force, contact_force_blended, hertz_potential, loading_fraction};
+use crate::{BinaryCollision, blended_force, contact_force, hertz_potential};
 
 /// Per-contact constants of a chain, computed once.
 ///
@@ -147,11 +147,7 @@ impl ContactTable {
         for c in 0..n {
             let d = u0[c] - u1[c] - gap[c];
             let r = v0[c] - v1[c];
-            f[c] = if d > 0.0 {
-                contact_force_blended(k[c], keep[c], d, loading_fraction(r, r - rp[c]))
-            } else {
-                0.0
-            };
+            f[c] = blended_force(k[c], keep[c], d, r, rp[c]);
             rp[c] = r;
         }
     }

@@ -17,7 +17,7 @@
 //! supports at run time. All paths give identical results (no fused
 //! multiply–add is formed: Rust never contracts `a * b + c`).
 
-use hertzchain_contact::ContactTable;
+use hertzchain_contact::{ContactTable, blended_force};
 use hertzchain_core::Chain;
 
 use crate::{Error, Result, TimeScales};
@@ -418,20 +418,7 @@ fn step_body(s: &mut VerletLanes, m: usize) {
         for j in 0..len {
             let d = u0[j] - u1[j] - gap[j];
             let r = v0[j] - v1[j];
-            // contact_force_blended(k, keep, d, loading_fraction(r, r − rp))
-            // for d > 0, written with selects only so the loop vectorises;
-            // where d > 0 the operations are the same, bit for bit.
-            let slope = r - rp[j];
-            let s0 = (-r / slope).clamp(0.0, 1.0);
-            let phi = if slope < 0.0 { s0 } else { 1.0 - s0 };
-            let phi = if slope == 0.0 {
-                if r >= 0.0 { 1.0 } else { 0.0 }
-            } else {
-                phi
-            };
-            let dp = if d > 0.0 { d } else { 0.0 };
-            let val = k[j] * dp * dp.sqrt() * (keep[j] + (1.0 - keep[j]) * phi);
-            f[j] = if d > 0.0 { val } else { 0.0 };
+            f[j] = blended_force(k[j], keep[j], d, r, rp[j]);
             rp[j] = r;
         }
     }
