@@ -119,6 +119,39 @@ mod tests {
     }
 
     #[test]
+    fn select_form_of_the_blended_force_is_bit_identical() {
+        // Deterministic pseudo-random inputs covering open contacts, rates of
+        // both signs, zero slope and switches inside the step.
+        let mut x = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for i in 0..100_000 {
+            let (k, keep) = (480.0 * (1.0 + next()), 0.9 + 0.1 * next());
+            let d = if i % 5 == 0 {
+                -1e-3 * next().abs()
+            } else {
+                0.02 * next()
+            };
+            let r = 0.01 * next();
+            let rp = if i % 7 == 0 { r } else { r + 0.01 * next() };
+            let reference = if d > 0.0 {
+                contact_force_blended(k, keep, d, loading_fraction(r, r - rp))
+            } else {
+                0.0
+            };
+            assert_eq!(
+                blended_force(k, keep, d, r, rp).to_bits(),
+                reference.to_bits(),
+                "{k} {keep} {d} {r} {rp}"
+            );
+        }
+    }
+
+    #[test]
     fn open_contacts_carry_nothing() {
         assert_eq!(hertz_force(1.0, 0.0), 0.0);
         assert_eq!(hertz_force(1.0, -1e-3), 0.0);
