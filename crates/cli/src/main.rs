@@ -173,7 +173,7 @@ struct SweepArgs {
     threads: Option<usize>,
     /// Verlet sweeps: step 8 chains at once in SIMD lanes on this kernel
     /// (auto: the widest this CPU runs), or one chain at a time (scalar).
-    /// Results are identical either way.
+    /// Results are bit-identical on all but avx512-fast.
     #[arg(long, value_enum, default_value = "auto")]
     kernel: KernelArg,
     /// No progress bar.
@@ -363,6 +363,9 @@ enum KernelArg {
     Portable,
     Avx2,
     Avx512,
+    /// AVX-512F with approximate square roots refined by Newton steps:
+    /// faster, not bit-identical (paper grid: T_N to 1e-14, F_N to 2.5e-6).
+    Avx512Fast,
 }
 
 impl KernelArg {
@@ -373,6 +376,7 @@ impl KernelArg {
             KernelArg::Portable => LaneKernel::Portable,
             KernelArg::Avx2 => LaneKernel::Avx2,
             KernelArg::Avx512 => LaneKernel::Avx512,
+            KernelArg::Avx512Fast => LaneKernel::Avx512Fast,
         };
         if !k.available() {
             bail!(

@@ -134,7 +134,12 @@ fn lanes(c: &mut Criterion) {
                 black_box(acc)
             })
         });
-        for kernel in [LaneKernel::Portable, LaneKernel::Avx2, LaneKernel::Avx512] {
+        for kernel in [
+            LaneKernel::Portable,
+            LaneKernel::Avx2,
+            LaneKernel::Avx512,
+            LaneKernel::Avx512Fast,
+        ] {
             if !kernel.available() {
                 continue;
             }

@@ -14,8 +14,10 @@
 //!
 //! The kernel is compiled for the baseline target and, on x86-64, also with
 //! AVX2 and AVX-512F enabled; [`LaneKernel::detect`] picks the widest the CPU
-//! supports at run time. All paths give identical results (no fused
-//! multiply–add is formed: Rust never contracts `a * b + c`).
+//! supports at run time. These paths give identical results (no fused
+//! multiply–add is formed: Rust never contracts `a * b + c`). An opt-in
+//! hand-written AVX-512 path ([`LaneKernel::Avx512Fast`]) trades bit-identity
+//! for approximate square roots and reciprocals refined by Newton steps.
 
 use hertzchain_contact::{ContactTable, blended_force};
 use hertzchain_core::Chain;
@@ -36,7 +38,21 @@ pub enum LaneKernel {
     Avx2,
     /// x86-64 with AVX-512F (512-bit vectors).
     Avx512,
+    /// AVX-512F with the square root and the division of the force law
+    /// replaced by `vrsqrt14pd` / `vrcp14pd` plus two Newton steps and fused
+    /// multiply–adds, and overlaps below [`FAST_OPEN_BELOW_MM`] treated as
+    /// open. Not bit-identical to the scalar integrator: on the test chains
+    /// T_N and F_N agree to 1e-12 relative (measured 2.7e-14); over the
+    /// paper's 2178-chain grid T_N to 1.2e-14 and F_N to 2.5e-6, the largest
+    /// differences in chains with sliding contacts (q = 0.1, ω ≥ 0.08),
+    /// where the first F_out maximum is ill-conditioned. Opt-in.
+    Avx512Fast,
 }
+
+/// Overlaps below this count as open in [`LaneKernel::Avx512Fast`] (their
+/// force, below 1e-220 kN, is far under any resolved quantity; it keeps
+/// denormals out of the approximate square root).
+pub const FAST_OPEN_BELOW_MM: f64 = 1e-150;
 
 impl LaneKernel {
     /// The widest kernel this CPU runs.
@@ -60,7 +76,7 @@ impl LaneKernel {
             #[cfg(target_arch = "x86_64")]
             LaneKernel::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
             #[cfg(target_arch = "x86_64")]
-            LaneKernel::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            LaneKernel::Avx512 | LaneKernel::Avx512Fast => std::arch::is_x86_feature_detected!("avx512f"),
             #[cfg(not(target_arch = "x86_64"))]
             _ => false,
         }
@@ -72,6 +88,7 @@ impl LaneKernel {
             LaneKernel::Portable => "portable",
             LaneKernel::Avx2 => "avx2",
             LaneKernel::Avx512 => "avx512",
+            LaneKernel::Avx512Fast => "avx512-fast",
         }
     }
 }
@@ -312,6 +329,9 @@ impl VerletLanes {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: as above, for AVX2.
             LaneKernel::Avx2 => unsafe { step_avx2(self, m) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above (AVX-512F).
+            LaneKernel::Avx512Fast => unsafe { step_avx512_fast(self, m) },
             _ => step_body(self, m),
         }
         for l in 0..LANES {
@@ -388,11 +408,169 @@ fn step_avx2(s: &mut VerletLanes, m: usize) {
     step_body(s, m)
 }
 
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,fma")]
+fn step_avx512_fast(s: &mut VerletLanes, m: usize) {
+    step_with::<FastForces>(s, m)
+}
+
+/// [`fast_forces`] as a force pass.
+#[cfg(target_arch = "x86_64")]
+struct FastForces;
+
+#[cfg(target_arch = "x86_64")]
+impl ForcePass for FastForces {
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    fn forces(
+        u0: &[f64],
+        u1: &[f64],
+        v0: &[f64],
+        v1: &[f64],
+        k: &[f64],
+        keep: &[f64],
+        gap: &[f64],
+        f: &mut [f64],
+        rp: &mut [f64],
+    ) {
+        // SAFETY: only reached from `step_avx512_fast`, which runs only when
+        // the CPU has AVX-512F (checked when the batch is made); the slices
+        // hold whole rows of 8 lanes and `fast_forces` checks their lengths.
+        unsafe { fast_forces(u0, u1, v0, v1, k, keep, gap, f, rp) }
+    }
+}
+
+/// [`blended_force`] on 8 contacts per instruction with approximate
+/// reciprocal square root and reciprocal refined by Newton steps.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,fma")]
+#[allow(clippy::too_many_arguments, unsafe_code)]
+unsafe fn fast_forces(
+    u0: &[f64],
+    u1: &[f64],
+    v0: &[f64],
+    v1: &[f64],
+    k: &[f64],
+    keep: &[f64],
+    gap: &[f64],
+    f: &mut [f64],
+    rp: &mut [f64],
+) {
+    use std::arch::x86_64::*;
+    let n = f.len();
+    debug_assert!(n.is_multiple_of(8));
+    for x in [u0, u1, v0, v1, k, keep, gap] {
+        assert!(x.len() >= n);
+    }
+    assert!(rp.len() >= n);
+    let zero = _mm512_setzero_pd();
+    let one = _mm512_set1_pd(1.0);
+    let two = _mm512_set1_pd(2.0);
+    let half = _mm512_set1_pd(0.5);
+    let three_halves = _mm512_set1_pd(1.5);
+    let tiny = _mm512_set1_pd(FAST_OPEN_BELOW_MM);
+    let mut j = 0;
+    while j < n {
+        // SAFETY: j + 8 ≤ n ≤ each slice's length (asserted above).
+        unsafe {
+            let ld = |x: &[f64]| _mm512_loadu_pd(x.as_ptr().add(j));
+            let d = _mm512_sub_pd(_mm512_sub_pd(ld(u0), ld(u1)), ld(gap));
+            let r = _mm512_sub_pd(ld(v0), ld(v1));
+            let slope = _mm512_sub_pd(r, ld(rp));
+            // 1/slope: rcp14 and two Newton steps x ← x (2 − s x).
+            let mut inv = _mm512_rcp14_pd(slope);
+            inv = _mm512_mul_pd(inv, _mm512_fnmadd_pd(slope, inv, two));
+            inv = _mm512_mul_pd(inv, _mm512_fnmadd_pd(slope, inv, two));
+            let q = _mm512_mul_pd(_mm512_sub_pd(zero, r), inv);
+            let s0 = _mm512_min_pd(_mm512_max_pd(q, zero), one);
+            let neg = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(slope, zero);
+            let phi = _mm512_mask_blend_pd(neg, _mm512_sub_pd(one, s0), s0);
+            let flat = _mm512_cmp_pd_mask::<_CMP_EQ_OQ>(slope, zero);
+            let loading = _mm512_cmp_pd_mask::<_CMP_GE_OQ>(r, zero);
+            let step_phi = _mm512_mask_blend_pd(loading, zero, one);
+            let phi = _mm512_mask_blend_pd(flat, phi, step_phi);
+            // δ^{3/2} = δ² / √δ = δ · δ · rsqrt(δ): rsqrt14 and two Newton
+            // steps y ← y (3/2 − δ y² / 2).
+            let open = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(d, tiny);
+            let dp = _mm512_mask_blend_pd(open, one, d);
+            let mut y = _mm512_rsqrt14_pd(dp);
+            let hd = _mm512_mul_pd(half, dp);
+            y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hd, _mm512_mul_pd(y, y), three_halves));
+            y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hd, _mm512_mul_pd(y, y), three_halves));
+            let d32 = _mm512_mul_pd(_mm512_mul_pd(dp, dp), y);
+            let kk = ld(keep);
+            let factor = _mm512_fmadd_pd(_mm512_sub_pd(one, kk), phi, kk);
+            let val = _mm512_mul_pd(_mm512_mul_pd(ld(k), d32), factor);
+            _mm512_storeu_pd(f.as_mut_ptr().add(j), _mm512_maskz_mov_pd(open, val));
+            _mm512_storeu_pd(rp.as_mut_ptr().add(j), r);
+        }
+        j += 8;
+    }
+}
+
 /// Grains 1…m and contacts 0…m of every lane: the scalar step's operations
 /// on flat arrays (grain-major, lanes side by side), so the compiler's loop
 /// vectoriser turns each line into vector instructions.
 #[inline(always)]
 fn step_body(s: &mut VerletLanes, m: usize) {
+    step_with::<ExactForces>(s, m)
+}
+
+/// The contact-force pass of one step over flat arrays of equal length
+/// (contact c's left body in `u0`/`v0`, its right body in `u1`/`v1`).
+trait ForcePass {
+    #[allow(clippy::too_many_arguments)]
+    fn forces(
+        u0: &[f64],
+        u1: &[f64],
+        v0: &[f64],
+        v1: &[f64],
+        k: &[f64],
+        keep: &[f64],
+        gap: &[f64],
+        f: &mut [f64],
+        rp: &mut [f64],
+    );
+}
+
+/// [`blended_force`] contact by contact: the scalar integrator's operations.
+struct ExactForces;
+
+impl ForcePass for ExactForces {
+    #[inline(always)]
+    fn forces(
+        u0: &[f64],
+        u1: &[f64],
+        v0: &[f64],
+        v1: &[f64],
+        k: &[f64],
+        keep: &[f64],
+        gap: &[f64],
+        f: &mut [f64],
+        rp: &mut [f64],
+    ) {
+        let n = f.len();
+        let (u0, u1, v0, v1, k, keep, gap, rp) = (
+            &u0[..n],
+            &u1[..n],
+            &v0[..n],
+            &v1[..n],
+            &k[..n],
+            &keep[..n],
+            &gap[..n],
+            &mut rp[..n],
+        );
+        for j in 0..n {
+            let d = u0[j] - u1[j] - gap[j];
+            let r = v0[j] - v1[j];
+            f[j] = blended_force(k[j], keep[j], d, r, rp[j]);
+            rp[j] = r;
+        }
+    }
+}
+
+#[inline(always)]
+fn step_with<P: ForcePass>(s: &mut VerletLanes, m: usize) {
     const L: usize = LANES;
     let grains = L..(m + 1) * L;
     {
@@ -415,12 +593,7 @@ fn step_body(s: &mut VerletLanes, m: usize) {
         let gap = &s.gap.as_flattened()[..len];
         let f = &mut s.f.as_flattened_mut()[..len];
         let rp = &mut s.rate_prev.as_flattened_mut()[..len];
-        for j in 0..len {
-            let d = u0[j] - u1[j] - gap[j];
-            let r = v0[j] - v1[j];
-            f[j] = blended_force(k[j], keep[j], d, r, rp[j]);
-            rp[j] = r;
-        }
+        P::forces(u0, u1, v0, v1, k, keep, gap, f, rp);
     }
     {
         let ff = s.f.as_flattened();

@@ -254,6 +254,31 @@ mod tests {
     }
 
     #[test]
+    fn the_fast_kernel_agrees_to_1e12() {
+        if !LaneKernel::Avx512Fast.available() {
+            return;
+        }
+        let specs = specs();
+        let mut worst = 0.0f64;
+        run_verlet_batch(&specs, None, 1000.0, LaneKernel::Avx512Fast, |i, r| {
+            let (g, e) = (r.unwrap(), scalar(&specs[i], None, 1000.0).unwrap());
+            assert_eq!(g.steps, e.steps, "chain {i}: the same first peaks");
+            for (a, b) in [
+                (g.t_n, e.t_n),
+                (g.f_n, e.f_n),
+                (g.t_out_time_us, e.t_out_time_us),
+                (g.f_out_time_us, e.f_out_time_us),
+            ] {
+                let (a, b) = (a.unwrap(), b.unwrap());
+                worst = worst.max((a / b - 1.0).abs());
+            }
+        });
+        eprintln!("avx512-fast: largest relative difference {worst:.2e}");
+        assert!(worst < 1e-12, "largest relative difference {worst:.2e}");
+        assert!(worst > 0.0, "the fast kernel is not the exact one");
+    }
+
+    #[test]
     fn end_time_errors_and_fixed_steps_match_too() {
         let mut specs = specs();
         specs.truncate(10);
