@@ -109,7 +109,8 @@ fn lanes(c: &mut Criterion) {
     for &(n, omega) in &[(20usize, 0.0), (20, 0.05), (100, 0.05)] {
         let chains: Vec<_> = (0..LANES)
             .map(|j| {
-                let mut spec = ChainSpec::doney_sen_tapered(n, 0.01 * j as f64, omega);
+                let q = if n <= 20 { 0.01 } else { 0.001 } * j as f64;
+                let mut spec = ChainSpec::doney_sen_tapered(n, q, omega);
                 spec.initial = hertzchain_core::Initial::Velocities {
                     velocities_mm_per_us: (0..n).map(|i| if i % 2 == 0 { 0.01 } else { -0.01 }).collect(),
                 };
