@@ -17,12 +17,15 @@
 //! - `slurm`: brings up a one-node Slurm cluster, runs a 4-shard sweep as a
 //!   job array (`xtask/slurm/sweep.sbatch`), merges it, checks it equals the
 //!   single-process sweep, takes the cluster down (`xtask/slurm/selftest.sh`).
+//! - `speed`: time to T_N and F_N, the paper's protocol against the defaults
+//!   (`data/bench/speed.md`).
 //! - `ci`: runs `.ci/run`.
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 mod reproduce;
+mod speed;
 
 use anyhow::{Context, Result, bail};
 use hertzchain_core::ChainSpec;
@@ -41,6 +44,7 @@ fn main() -> Result<()> {
         Some("accuracy") => accuracy(args.iter().any(|a| a == "--check")),
         Some("hardsphere") => hardsphere_vs_hertz(),
         Some("stress") => stress(),
+        Some("speed") => speed::speed(&root()),
         Some("reproduce") => reproduce::reproduce(
             &root(),
             args.iter().any(|a| a == "--quick"),
@@ -87,7 +91,7 @@ fn main() -> Result<()> {
         }
         _ => {
             eprintln!(
-                "usage: cargo xtask <reproduce [--quick] [--check] | accuracy [--check] | bench [--quick] | stress | slurm | hardsphere | ci>"
+                "usage: cargo xtask <reproduce [--quick] [--check] | accuracy [--check] | bench [--quick] | stress | speed | slurm | hardsphere | ci>"
             );
             std::process::exit(2);
         }

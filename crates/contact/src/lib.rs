@@ -71,11 +71,20 @@ pub fn contact_force_blended(k: f64, keep: f64, delta_mm: f64, loading_fraction:
     hertz_force(k, delta_mm) * (keep + (1.0 - keep) * loading_fraction)
 }
 
+/// Overlaps at or below this count as open in the fixed-step force loops
+/// ([`ContactTable::forces`] at ω = 0, [`blended_force`]): their force,
+/// below 1e-297 kN, cannot change any resolved quantity, and it keeps
+/// subnormal numbers (slow on every CPU) out of the precursor ahead of the
+/// pulse. Over the paper's 2178-chain grid and the N = 20 chain at
+/// dt = 10 ps the results are bit-identical with and without it.
+pub const OPEN_BELOW_MM: f64 = 1e-200;
+
 /// The force [`ContactTable::forces_blended`] applies to one contact:
 /// [`contact_force_blended`] with φ = [`loading_fraction`](rate, rate −
-/// rate_prev) where δ > 0, else 0 — written with selects only, so loops over
-/// many contacts (or many chains) vectorise. Where δ > 0 the operations are
-/// exactly those of the two functions, bit for bit.
+/// rate_prev) where δ > [`OPEN_BELOW_MM`], else 0 — written with selects
+/// only, so loops over many contacts (or many chains) vectorise. Where
+/// δ > [`OPEN_BELOW_MM`] the operations are exactly those of the two
+/// functions, bit for bit.
 #[inline(always)]
 pub fn blended_force(k: f64, keep: f64, delta_mm: f64, rate: f64, rate_prev: f64) -> f64 {
     let slope = rate - rate_prev;
@@ -86,9 +95,10 @@ pub fn blended_force(k: f64, keep: f64, delta_mm: f64, rate: f64, rate_prev: f64
     } else {
         phi
     };
-    let dp = if delta_mm > 0.0 { delta_mm } else { 0.0 };
+    let open = !(delta_mm > OPEN_BELOW_MM);
+    let dp = if open { 0.0 } else { delta_mm };
     let val = k * dp * dp.sqrt() * (keep + (1.0 - keep) * phi);
-    if delta_mm > 0.0 { val } else { 0.0 }
+    if open { 0.0 } else { val }
 }
 
 /// Fraction of the interval s ∈ [0, 1] on which the linear rate
@@ -138,7 +148,7 @@ mod tests {
             };
             let r = 0.01 * next();
             let rp = if i % 7 == 0 { r } else { r + 0.01 * next() };
-            let reference = if d > 0.0 {
+            let reference = if d > OPEN_BELOW_MM {
                 contact_force_blended(k, keep, d, loading_fraction(r, r - rp))
             } else {
                 0.0

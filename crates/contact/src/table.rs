@@ -1,6 +1,6 @@
 use hertzchain_core::{Chain, ContactEnds, End, pair_d_coef};
 
-use crate::{BinaryCollision, blended_force, contact_force, hertz_potential};
+use crate::{BinaryCollision, OPEN_BELOW_MM, blended_force, contact_force, hertz_potential};
 
 /// Per-contact constants of a chain, computed once.
 ///
@@ -120,7 +120,8 @@ impl ContactTable {
         } else {
             // Branch-free so the loop vectorises: an open contact has d = 0.
             for c in 0..n {
-                let d = (u0[c] - u1[c] - gap[c]).max(0.0);
+                let d = u0[c] - u1[c] - gap[c];
+                let d = if d > OPEN_BELOW_MM { d } else { 0.0 };
                 f[c] = k[c] * d * d.sqrt();
             }
         }

@@ -163,9 +163,130 @@ fn lanes(c: &mut Criterion) {
     g.finish();
 }
 
+/// The baseline: velocity Verlet as it is often written for this model —
+/// absolute positions, pair stiffness and δ^{3/2} by `powf` recomputed every
+/// step, the wall contacts as special cases, a force vector allocated per
+/// step, and the loss branch chosen from the current relative velocity.
+mod naive {
+    pub struct Chain {
+        pub x: Vec<f64>,
+        pub v: Vec<f64>,
+        pub a: Vec<f64>,
+        pub r: Vec<f64>,
+        pub m: Vec<f64>,
+        pub d_coef: f64,
+        pub omega: f64,
+        pub left: f64,
+        pub right: f64,
+    }
+
+    impl Chain {
+        pub fn new(r: &[f64], m: &[f64], v: &[f64], d_coef: f64, omega: f64) -> Self {
+            let mut x = Vec::new();
+            let mut pos = 0.0;
+            for ri in r {
+                x.push(pos + ri);
+                pos += 2.0 * ri;
+            }
+            let n = r.len();
+            let mut c = Chain {
+                x,
+                v: v.to_vec(),
+                a: vec![0.0; n],
+                r: r.to_vec(),
+                m: m.to_vec(),
+                d_coef,
+                omega,
+                left: 0.0,
+                right: pos,
+            };
+            c.a = c.accelerations();
+            c
+        }
+
+        fn force(&self, delta: f64, r_eff: f64, v_rel: f64) -> f64 {
+            if delta <= 0.0 {
+                return 0.0;
+            }
+            let f = r_eff.sqrt() / self.d_coef * delta.powf(1.5);
+            if v_rel < 0.0 { (1.0 - self.omega) * f } else { f }
+        }
+
+        fn accelerations(&self) -> Vec<f64> {
+            let n = self.x.len();
+            let mut f = vec![0.0; n];
+            // Left wall.
+            let d = self.r[0] - (self.x[0] - self.left);
+            let fw = self.force(d, self.r[0], -self.v[0]);
+            f[0] += fw;
+            for i in 0..n - 1 {
+                let d = self.r[i] + self.r[i + 1] - (self.x[i + 1] - self.x[i]);
+                let r_eff = self.r[i] * self.r[i + 1] / (self.r[i] + self.r[i + 1]);
+                let fc = self.force(d, r_eff, self.v[i] - self.v[i + 1]);
+                f[i] -= fc;
+                f[i + 1] += fc;
+            }
+            // Right wall.
+            let d = self.r[n - 1] - (self.right - self.x[n - 1]);
+            let fw = self.force(d, self.r[n - 1], self.v[n - 1]);
+            f[n - 1] -= fw;
+            f.iter().zip(&self.m).map(|(f, m)| f / m).collect()
+        }
+
+        pub fn step(&mut self, dt: f64) {
+            let n = self.x.len();
+            for i in 0..n {
+                self.v[i] += 0.5 * dt * self.a[i];
+                self.x[i] += dt * self.v[i];
+            }
+            self.a = self.accelerations();
+            for i in 0..n {
+                self.v[i] += 0.5 * dt * self.a[i];
+            }
+        }
+    }
+}
+
+/// The baseline against hertzchain's scalar Verlet on the same loaded N = 20
+/// chain, ω = 0.05, at the same step.
+fn naive_baseline(c: &mut Criterion) {
+    let mut g = c.benchmark_group("naive_baseline");
+    const STEPS: u64 = 2000;
+    let n = 20;
+    let mut spec = ChainSpec::doney_sen_tapered(n, 0.05, 0.05);
+    spec.initial = hertzchain_core::Initial::Velocities {
+        velocities_mm_per_us: (0..n).map(|i| if i % 2 == 0 { 0.01 } else { -0.01 }).collect(),
+    };
+    let chain = spec.build().unwrap();
+    let table = ContactTable::new(&chain);
+    let dt = hertzchain_integrate::TimeScales::new(&chain, &table)
+        .unwrap()
+        .default_dt_us();
+    let d_coef = hertzchain_core::Material::silicon_carbide().d_coef_mm2_per_kn;
+    g.throughput(Throughput::Elements(STEPS * (n as u64 + 1)));
+    g.bench_function("naive", |b| {
+        b.iter(|| {
+            let mut s = naive::Chain::new(chain.radius_mm(), chain.mass_mg(), chain.velocity0(), d_coef, 0.05);
+            for _ in 0..STEPS {
+                s.step(dt);
+            }
+            black_box(s.v[0])
+        })
+    });
+    g.bench_function("hertzchain", |b| {
+        b.iter(|| {
+            let mut s = Verlet::new(&chain, &table, dt).unwrap();
+            let mut obs = Steps(STEPS, 0.0);
+            s.run(1e9, &mut obs).unwrap();
+            black_box(obs.1)
+        })
+    });
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(2));
-    targets = verlet_step, rk45_step, active_window, lanes
+    targets = verlet_step, rk45_step, active_window, lanes, naive_baseline
 }
 criterion_main!(benches);

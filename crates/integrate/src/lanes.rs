@@ -49,10 +49,10 @@ pub enum LaneKernel {
     Avx512Fast,
 }
 
-/// Overlaps below this count as open in [`LaneKernel::Avx512Fast`] (their
-/// force, below 1e-220 kN, is far under any resolved quantity; it keeps
-/// denormals out of the approximate square root).
-pub const FAST_OPEN_BELOW_MM: f64 = 1e-150;
+/// Overlaps at or below this count as open in every kernel
+/// ([`hertzchain_contact::OPEN_BELOW_MM`]); it also keeps subnormals out of
+/// the fast kernel's approximate square root.
+pub const FAST_OPEN_BELOW_MM: f64 = hertzchain_contact::OPEN_BELOW_MM;
 
 impl LaneKernel {
     /// The widest kernel this CPU runs.
