@@ -121,6 +121,7 @@ pub struct VerletLanes {
     front: [usize; LANES],
     e0: Lane,
     scales: [Option<TimeScales>; LANES],
+    lossy: [bool; LANES],
 }
 
 /// Steps between the per-lane energy checks (as in [`Verlet`](crate::Verlet)).
@@ -158,6 +159,7 @@ impl VerletLanes {
             front: [0; LANES],
             e0: [0.0; LANES],
             scales: [None; LANES],
+            lossy: [false; LANES],
         }
     }
 
@@ -224,6 +226,7 @@ impl VerletLanes {
         self.grains[lane] = n;
         self.e0[lane] = chain.initial_kinetic_energy_j();
         self.scales[lane] = Some(scales);
+        self.lossy[lane] = table.lossy;
         self.front[lane] = (1..=n)
             .rev()
             .find(|&i| self.v[i][lane] != 0.0 || self.u[i][lane] != 0.0 || self.a[i][lane] != 0.0)
@@ -260,6 +263,7 @@ impl VerletLanes {
         self.front[lane] = 0;
         self.e0[lane] = 0.0;
         self.scales[lane] = None;
+        self.lossy[lane] = false;
     }
 
     /// Whether `lane` holds a chain.
@@ -322,17 +326,27 @@ impl VerletLanes {
         if m == 0 {
             return;
         }
-        match self.kernel {
+        // Without loss in any lane the blended force is the plain Hertz force
+        // (keep = 1), so the cheaper elastic pass gives the same bits.
+        let elastic = !self.lossy.iter().zip(&self.grains).any(|(&l, &n)| l && n > 0);
+        match (self.kernel, elastic) {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: `kernel` is only Avx512 when the CPU has AVX-512F (checked in `new`).
-            LaneKernel::Avx512 => unsafe { step_avx512(self, m) },
+            (LaneKernel::Avx512, false) => unsafe { step_avx512(self, m) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above.
+            (LaneKernel::Avx512, true) => unsafe { step_avx512_elastic(self, m) },
             #[cfg(target_arch = "x86_64")]
             // SAFETY: as above, for AVX2.
-            LaneKernel::Avx2 => unsafe { step_avx2(self, m) },
+            (LaneKernel::Avx2, false) => unsafe { step_avx2(self, m) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above, for AVX2.
+            (LaneKernel::Avx2, true) => unsafe { step_avx2_elastic(self, m) },
             #[cfg(target_arch = "x86_64")]
             // SAFETY: as above (AVX-512F).
-            LaneKernel::Avx512Fast => unsafe { step_avx512_fast(self, m) },
-            _ => step_body(self, m),
+            (LaneKernel::Avx512Fast, _) => unsafe { step_avx512_fast(self, m) },
+            (_, false) => step_body(self, m),
+            (_, true) => step_with::<ElasticForces>(self, m),
         }
         for l in 0..LANES {
             if self.grains[l] == 0 {
@@ -406,6 +420,18 @@ fn step_avx512(s: &mut VerletLanes, m: usize) {
 #[target_feature(enable = "avx2")]
 fn step_avx2(s: &mut VerletLanes, m: usize) {
     step_body(s, m)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn step_avx512_elastic(s: &mut VerletLanes, m: usize) {
+    step_with::<ElasticForces>(s, m)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn step_avx2_elastic(s: &mut VerletLanes, m: usize) {
+    step_with::<ElasticForces>(s, m)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -565,6 +591,33 @@ impl ForcePass for ExactForces {
             let r = v0[j] - v1[j];
             f[j] = blended_force(k[j], keep[j], d, r, rp[j]);
             rp[j] = r;
+        }
+    }
+}
+
+/// The scalar integrator's ω = 0 loop ([`ContactTable::forces`]): the
+/// Hertz force of overlaps above [`hertzchain_contact::OPEN_BELOW_MM`].
+struct ElasticForces;
+
+impl ForcePass for ElasticForces {
+    #[inline(always)]
+    fn forces(
+        u0: &[f64],
+        u1: &[f64],
+        _v0: &[f64],
+        _v1: &[f64],
+        k: &[f64],
+        _keep: &[f64],
+        gap: &[f64],
+        f: &mut [f64],
+        _rp: &mut [f64],
+    ) {
+        let n = f.len();
+        let (u0, u1, k, gap) = (&u0[..n], &u1[..n], &k[..n], &gap[..n]);
+        for j in 0..n {
+            let d = u0[j] - u1[j] - gap[j];
+            let d = if d > hertzchain_contact::OPEN_BELOW_MM { d } else { 0.0 };
+            f[j] = k[j] * d * d.sqrt();
         }
     }
 }

@@ -233,7 +233,17 @@ mod tests {
 
     #[test]
     fn every_kernel_matches_the_scalar_integrator_bit_for_bit() {
-        let specs = specs();
+        // Mixed batches run the blended force pass; a batch of elastic
+        // chains only runs the cheaper elastic pass.
+        let all = specs();
+        let elastic: Vec<ChainSpec> = all.iter().filter(|s| s.omega == 0.0).cloned().collect();
+        assert!(elastic.len() >= 8);
+        kernels_match(&all);
+        kernels_match(&elastic);
+    }
+
+    fn kernels_match(specs: &[ChainSpec]) {
+        let specs = specs.to_vec();
         let expected: Vec<RunOutcome> = specs.iter().map(|s| scalar(s, None, 1000.0).unwrap()).collect();
         for kernel in [LaneKernel::Portable, LaneKernel::Avx2, LaneKernel::Avx512] {
             if !kernel.available() {
