@@ -344,7 +344,10 @@ impl VerletLanes {
             (LaneKernel::Avx2, true) => unsafe { step_avx2_elastic(self, m) },
             #[cfg(target_arch = "x86_64")]
             // SAFETY: as above (AVX-512F).
-            (LaneKernel::Avx512Fast, _) => unsafe { step_avx512_fast(self, m) },
+            (LaneKernel::Avx512Fast, false) => unsafe { step_avx512_fast(self, m) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above; without loss the exact elastic pass is faster.
+            (LaneKernel::Avx512Fast, true) => unsafe { step_avx512_elastic(self, m) },
             (_, false) => step_body(self, m),
             (_, true) => step_with::<ElasticForces>(self, m),
         }
