@@ -655,15 +655,7 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
 
     // The report.
     let wall = t0.elapsed().as_secs_f64();
-    let mut problems = Vec::new();
-    for c in &claims {
-        if !defs.claim.iter().any(|d| d.id == c.id) {
-            problems.push(format!(
-                "claim `{}` is computed but not listed in data/paper/claims.toml",
-                c.id
-            ));
-        }
-    }
+    let (table, problems, disagree) = claims_table(&defs, &claims);
     let mut md = String::from("# Reproduction of Doney & Sen, Phys. Rev. E 72, 041304 (2005)\n\n");
     writeln!(
         md,
@@ -673,37 +665,7 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
         if quick { " --quick" } else { "" },
         std::thread::available_parallelism().map_or(1, |n| n.get())
     )?;
-    md.push_str(
-        "| claim | where | statement | paper | hertzchain | tolerance | verdict |\n|---|---|---|---|---|---|---|\n",
-    );
-    let mut disagree = 0;
-    for d in &defs.claim {
-        let Some(c) = claims.iter().find(|c| c.id == d.id) else {
-            problems.push(format!("claim `{}` of data/paper/claims.toml is not computed", d.id));
-            continue;
-        };
-        let verdict = match (c.ok, &d.explanation) {
-            (true, _) => "agrees".to_string(),
-            (false, Some(_)) => {
-                disagree += 1;
-                format!("**disagrees** (explained [below](#{}))", d.id)
-            }
-            (false, None) => {
-                disagree += 1;
-                problems.push(format!(
-                    "claim `{}` disagrees ({}) and has no explanation",
-                    d.id, c.ours
-                ));
-                "**disagrees** (unexplained)".to_string()
-            }
-        };
-        let tested = d.test.as_deref().map(|t| format!(" Test: `{t}`.")).unwrap_or_default();
-        writeln!(
-            md,
-            "| {} | {} | {}{tested} | {} | {} | {} | {verdict} |",
-            d.id, d.location, d.statement, d.paper, c.ours, d.tolerance
-        )?;
-    }
+    md.push_str(&table);
     md.push_str("\n## Disagreements\n\n");
     for d in defs.claim.iter().filter(|d| d.explanation.is_some()) {
         if claims.iter().any(|c| c.id == d.id && !c.ok) {
@@ -774,6 +736,51 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
 /// (N, q, ω) in hundredths → (T_N, F_N).
 type Grid = std::collections::HashMap<(u32, i64, i64), (f64, f64)>;
 
+/// The claims table in claims-file order, what `--check` objects to, and
+/// the number of disagreements.
+fn claims_table(defs: &ClaimsFile, claims: &[Claim]) -> (String, Vec<String>, usize) {
+    let mut problems = Vec::new();
+    for c in claims {
+        if !defs.claim.iter().any(|d| d.id == c.id) {
+            problems.push(format!(
+                "claim `{}` is computed but not listed in data/paper/claims.toml",
+                c.id
+            ));
+        }
+    }
+    let mut md = String::from(
+        "| claim | where | statement | paper | hertzchain | tolerance | verdict |\n|---|---|---|---|---|---|---|\n",
+    );
+    let mut disagree = 0;
+    for d in &defs.claim {
+        let Some(c) = claims.iter().find(|c| c.id == d.id) else {
+            problems.push(format!("claim `{}` of data/paper/claims.toml is not computed", d.id));
+            continue;
+        };
+        let verdict = match (c.ok, &d.explanation) {
+            (true, _) => "agrees".to_string(),
+            (false, Some(_)) => {
+                disagree += 1;
+                format!("**disagrees** (explained [below](#{}))", d.id)
+            }
+            (false, None) => {
+                disagree += 1;
+                problems.push(format!(
+                    "claim `{}` disagrees ({}) and has no explanation",
+                    d.id, c.ours
+                ));
+                "**disagrees** (unexplained)".to_string()
+            }
+        };
+        let tested = d.test.as_deref().map(|t| format!(" Test: `{t}`.")).unwrap_or_default();
+        md.push_str(&format!(
+            "| {} | {} | {}{tested} | {} | {} | {} | {verdict} |\n",
+            d.id, d.location, d.statement, d.paper, c.ours, d.tolerance
+        ));
+    }
+    (md, problems, disagree)
+}
+
 /// Grid key with q and ω in hundredths.
 fn key(n: u32, q: f64, w: f64) -> (u32, i64, i64) {
     (n, (q * 100.0).round() as i64, (w * 100.0).round() as i64)
@@ -800,4 +807,72 @@ fn read_results(path: &Path) -> Result<Grid> {
         m.insert(key(c[cn].parse()?, c[cq].parse()?, c[cw].parse()?), (t, f));
     }
     Ok(m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn defs(text: &str) -> ClaimsFile {
+        toml::from_str(text).unwrap()
+    }
+
+    const TWO: &str = r#"
+[[claim]]
+id = "a"
+where = "Eq. 1"
+statement = "s"
+paper = "1"
+tolerance = "± 0.1"
+
+[[claim]]
+id = "b"
+where = "Fig. 2"
+statement = "s"
+paper = "2"
+tolerance = "± 0.1"
+explanation = "why"
+"#;
+
+    fn claim(id: &'static str, ok: bool) -> Claim {
+        Claim {
+            id,
+            ours: "x".into(),
+            ok,
+        }
+    }
+
+    #[test]
+    fn check_passes_agreements_and_explained_disagreements() {
+        let (table, problems, disagree) = claims_table(&defs(TWO), &[claim("a", true), claim("b", false)]);
+        assert!(problems.is_empty(), "{problems:?}");
+        assert_eq!(disagree, 1);
+        assert!(table.contains("| a |") && table.contains("explained"));
+    }
+
+    #[test]
+    fn check_objects_to_unexplained_missing_and_unlisted_claims() {
+        let (_, p, _) = claims_table(&defs(TWO), &[claim("a", false), claim("b", true)]);
+        assert!(p.len() == 1 && p[0].contains("`a` disagrees"), "{p:?}");
+        let (_, p, _) = claims_table(&defs(TWO), &[claim("a", true)]);
+        assert!(
+            p.len() == 1 && p[0].contains("`b` of data/paper/claims.toml is not computed"),
+            "{p:?}"
+        );
+        let (_, p, _) = claims_table(&defs(TWO), &[claim("a", true), claim("b", true), claim("c", true)]);
+        assert!(p.len() == 1 && p[0].contains("`c` is computed but not listed"), "{p:?}");
+    }
+
+    #[test]
+    fn the_claims_file_parses_and_ids_are_unique() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+        let d: ClaimsFile =
+            toml::from_str(&std::fs::read_to_string(root.join("data/paper/claims.toml")).unwrap()).unwrap();
+        let mut ids: Vec<&str> = d.claim.iter().map(|c| c.id.as_str()).collect();
+        let n = ids.len();
+        ids.sort();
+        ids.dedup();
+        assert_eq!(ids.len(), n, "duplicate claim ids");
+        assert!(n >= 20);
+    }
 }
