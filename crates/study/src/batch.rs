@@ -264,6 +264,30 @@ mod tests {
     }
 
     #[test]
+    fn batch_size_and_composition_do_not_change_results() {
+        // The same chains in batches of 1, 3 and all (so different lane
+        // neighbours, a different batch N_max and different refill order).
+        let specs = specs();
+        let all = {
+            let mut v: Vec<Option<RunOutcome>> = vec![None; specs.len()];
+            run_verlet_batch(&specs, None, 1000.0, LaneKernel::detect(), |i, r| {
+                v[i] = Some(r.unwrap())
+            });
+            v
+        };
+        for size in [1usize, 3] {
+            // Reverse order within chunks too.
+            for (c, chunk) in specs.chunks(size).enumerate() {
+                let rev: Vec<ChainSpec> = chunk.iter().rev().cloned().collect();
+                run_verlet_batch(&rev, None, 1000.0, LaneKernel::detect(), |i, r| {
+                    let global = c * size + (chunk.len() - 1 - i);
+                    assert_eq!(Some(r.unwrap()), all[global], "chain {global} in batches of {size}");
+                });
+            }
+        }
+    }
+
+    #[test]
     fn the_fast_kernel_agrees_to_1e12() {
         if !LaneKernel::Avx512Fast.available() {
             return;
