@@ -12,12 +12,16 @@
 //! done is refilled with the next chain by the driver (`hertzchain-study`),
 //! or left idle (dt = 0, nothing moves).
 //!
-//! The kernel is compiled for the baseline target and, on x86-64, also with
-//! AVX2 and AVX-512F enabled; [`LaneKernel::detect`] picks the widest the CPU
-//! supports at run time. These paths give identical results (no fused
-//! multiply–add is formed: Rust never contracts `a * b + c`). An opt-in
-//! hand-written AVX-512 path ([`LaneKernel::Avx512Fast`]) trades bit-identity
-//! for approximate square roots and reciprocals refined by Newton steps.
+//! The portable kernel is plain Rust over flat arrays, compiled for the
+//! baseline target and, on x86-64, again with AVX2 enabled (the compiler
+//! vectorises it; Rust never contracts `a * b + c` into a fused
+//! multiply–add). The AVX-512 kernel is written with intrinsics as one
+//! fused pass over the rows (each row loaded and stored once), with exact
+//! `sqrt` and `div` and no fused multiply–add, so it too gives the scalar
+//! integrator's bits. [`LaneKernel::detect`] picks the widest kernel the CPU
+//! supports at run time. The opt-in [`LaneKernel::Avx512Fast`] trades
+//! bit-identity for approximate square roots and reciprocals refined by
+//! Newton steps.
 
 use hertzchain_contact::{ContactTable, blended_force};
 use hertzchain_core::Chain;
@@ -40,8 +44,7 @@ pub enum LaneKernel {
     Avx512,
     /// AVX-512F with the square root and the division of the force law
     /// replaced by `vrsqrt14pd` / `vrcp14pd` plus two Newton steps and fused
-    /// multiply–adds, and overlaps below [`FAST_OPEN_BELOW_MM`] treated as
-    /// open. Not bit-identical to the scalar integrator: on the test chains
+    /// multiply–adds. Not bit-identical to the scalar integrator: on the test chains
     /// T_N and F_N agree to 1e-12 relative (measured 2.7e-14); over the
     /// paper's 2178-chain grid T_N to 1.2e-14 and F_N to 2.5e-6, the largest
     /// differences in chains with sliding contacts (q = 0.1, ω ≥ 0.08),
@@ -49,17 +52,12 @@ pub enum LaneKernel {
     Avx512Fast,
 }
 
-/// Overlaps at or below this count as open in every kernel
-/// ([`hertzchain_contact::OPEN_BELOW_MM`]); it also keeps subnormals out of
-/// the fast kernel's approximate square root.
-pub const FAST_OPEN_BELOW_MM: f64 = hertzchain_contact::OPEN_BELOW_MM;
-
 impl LaneKernel {
     /// The widest kernel this CPU runs.
     pub fn detect() -> Self {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx512f") {
+            if LaneKernel::Avx512.available() {
                 return LaneKernel::Avx512;
             }
             if std::arch::is_x86_feature_detected!("avx2") {
@@ -76,7 +74,9 @@ impl LaneKernel {
             #[cfg(target_arch = "x86_64")]
             LaneKernel::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
             #[cfg(target_arch = "x86_64")]
-            LaneKernel::Avx512 | LaneKernel::Avx512Fast => std::arch::is_x86_feature_detected!("avx512f"),
+            LaneKernel::Avx512 | LaneKernel::Avx512Fast => {
+                std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("fma")
+            }
             #[cfg(not(target_arch = "x86_64"))]
             _ => false,
         }
@@ -414,9 +414,9 @@ impl VerletLanes {
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
+#[target_feature(enable = "avx512f,fma")]
 fn step_avx512(s: &mut VerletLanes, m: usize) {
-    step_body(s, m)
+    fused_avx512(s, m, FusedLaw::Exact)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -426,9 +426,9 @@ fn step_avx2(s: &mut VerletLanes, m: usize) {
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
+#[target_feature(enable = "avx512f,fma")]
 fn step_avx512_elastic(s: &mut VerletLanes, m: usize) {
-    step_with::<ElasticForces>(s, m)
+    fused_avx512(s, m, FusedLaw::Elastic)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -440,101 +440,7 @@ fn step_avx2_elastic(s: &mut VerletLanes, m: usize) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
 fn step_avx512_fast(s: &mut VerletLanes, m: usize) {
-    step_with::<FastForces>(s, m)
-}
-
-/// [`fast_forces`] as a force pass.
-#[cfg(target_arch = "x86_64")]
-struct FastForces;
-
-#[cfg(target_arch = "x86_64")]
-impl ForcePass for FastForces {
-    #[inline(always)]
-    #[allow(unsafe_code)]
-    fn forces(
-        u0: &[f64],
-        u1: &[f64],
-        v0: &[f64],
-        v1: &[f64],
-        k: &[f64],
-        keep: &[f64],
-        gap: &[f64],
-        f: &mut [f64],
-        rp: &mut [f64],
-    ) {
-        // SAFETY: only reached from `step_avx512_fast`, which runs only when
-        // the CPU has AVX-512F (checked when the batch is made); the slices
-        // hold whole rows of 8 lanes and `fast_forces` checks their lengths.
-        unsafe { fast_forces(u0, u1, v0, v1, k, keep, gap, f, rp) }
-    }
-}
-
-/// [`blended_force`] on 8 contacts per instruction with approximate
-/// reciprocal square root and reciprocal refined by Newton steps.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,fma")]
-#[allow(clippy::too_many_arguments, unsafe_code)]
-unsafe fn fast_forces(
-    u0: &[f64],
-    u1: &[f64],
-    v0: &[f64],
-    v1: &[f64],
-    k: &[f64],
-    keep: &[f64],
-    gap: &[f64],
-    f: &mut [f64],
-    rp: &mut [f64],
-) {
-    use std::arch::x86_64::*;
-    let n = f.len();
-    debug_assert!(n.is_multiple_of(8));
-    for x in [u0, u1, v0, v1, k, keep, gap] {
-        assert!(x.len() >= n);
-    }
-    assert!(rp.len() >= n);
-    let zero = _mm512_setzero_pd();
-    let one = _mm512_set1_pd(1.0);
-    let two = _mm512_set1_pd(2.0);
-    let half = _mm512_set1_pd(0.5);
-    let three_halves = _mm512_set1_pd(1.5);
-    let tiny = _mm512_set1_pd(FAST_OPEN_BELOW_MM);
-    let mut j = 0;
-    while j < n {
-        // SAFETY: j + 8 ≤ n ≤ each slice's length (asserted above).
-        unsafe {
-            let ld = |x: &[f64]| _mm512_loadu_pd(x.as_ptr().add(j));
-            let d = _mm512_sub_pd(_mm512_sub_pd(ld(u0), ld(u1)), ld(gap));
-            let r = _mm512_sub_pd(ld(v0), ld(v1));
-            let slope = _mm512_sub_pd(r, ld(rp));
-            // 1/slope: rcp14 and two Newton steps x ← x (2 − s x).
-            let mut inv = _mm512_rcp14_pd(slope);
-            inv = _mm512_mul_pd(inv, _mm512_fnmadd_pd(slope, inv, two));
-            inv = _mm512_mul_pd(inv, _mm512_fnmadd_pd(slope, inv, two));
-            let q = _mm512_mul_pd(_mm512_sub_pd(zero, r), inv);
-            let s0 = _mm512_min_pd(_mm512_max_pd(q, zero), one);
-            let neg = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(slope, zero);
-            let phi = _mm512_mask_blend_pd(neg, _mm512_sub_pd(one, s0), s0);
-            let flat = _mm512_cmp_pd_mask::<_CMP_EQ_OQ>(slope, zero);
-            let loading = _mm512_cmp_pd_mask::<_CMP_GE_OQ>(r, zero);
-            let step_phi = _mm512_mask_blend_pd(loading, zero, one);
-            let phi = _mm512_mask_blend_pd(flat, phi, step_phi);
-            // δ^{3/2} = δ² / √δ = δ · δ · rsqrt(δ): rsqrt14 and two Newton
-            // steps y ← y (3/2 − δ y² / 2).
-            let open = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(d, tiny);
-            let dp = _mm512_mask_blend_pd(open, one, d);
-            let mut y = _mm512_rsqrt14_pd(dp);
-            let hd = _mm512_mul_pd(half, dp);
-            y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hd, _mm512_mul_pd(y, y), three_halves));
-            y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hd, _mm512_mul_pd(y, y), three_halves));
-            let d32 = _mm512_mul_pd(_mm512_mul_pd(dp, dp), y);
-            let kk = ld(keep);
-            let factor = _mm512_fmadd_pd(_mm512_sub_pd(one, kk), phi, kk);
-            let val = _mm512_mul_pd(_mm512_mul_pd(ld(k), d32), factor);
-            _mm512_storeu_pd(f.as_mut_ptr().add(j), _mm512_maskz_mov_pd(open, val));
-            _mm512_storeu_pd(rp.as_mut_ptr().add(j), r);
-        }
-        j += 8;
-    }
+    fused_avx512(s, m, FusedLaw::Fast)
 }
 
 /// Grains 1…m and contacts 0…m of every lane: the scalar step's operations
@@ -662,5 +568,155 @@ fn step_with<P: ForcePass>(s: &mut VerletLanes, m: usize) {
             a[j] = (fl[j] - fr[j]) * im[j];
             v[j] += h[j] * a[j];
         }
+    }
+}
+
+/// Force law of a fused AVX-512 step.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum FusedLaw {
+    /// [`blended_force`], exact `sqrt` and `div`, no FMA: the scalar bits.
+    Exact,
+    /// The ω = 0 loop of the scalar integrator.
+    Elastic,
+    /// Approximate `rsqrt14` / `rcp14` with Newton steps and FMA.
+    Fast,
+}
+
+/// One Verlet step of every lane in a single pass over the rows with
+/// AVX-512 intrinsics: for row i, kick–drift grain i + 1, the force of
+/// contact i, then the acceleration and second kick of grain i; the rows in
+/// flight stay in registers, so each row is loaded and stored once.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,fma")]
+#[allow(unsafe_code)]
+fn fused_avx512(s: &mut VerletLanes, m: usize, law: FusedLaw) {
+    use std::arch::x86_64::*;
+    assert!(m >= 1 && m <= s.n);
+    let rows = s.n + 2;
+    for x in [&s.u, &s.v, &s.a, &s.f, &s.rate_prev, &s.k, &s.keep, &s.gap, &s.inv_mass] {
+        assert!(x.len() >= rows);
+    }
+    // SAFETY: AVX-512F and FMA are enabled for this function (it is only
+    // called after runtime detection); every row is a [f64; 8] of 64 bytes
+    // and every row index used below is ≤ m + 1 ≤ n + 1 < rows (asserted).
+    unsafe {
+        let ld = |x: &Vec<Lane>, i: usize| _mm512_loadu_pd(x.as_ptr().add(i).cast::<f64>());
+        let st = |x: &mut Vec<Lane>, i: usize, val: __m512d| _mm512_storeu_pd(x.as_mut_ptr().add(i).cast::<f64>(), val);
+        let h = _mm512_loadu_pd(s.half.as_ptr());
+        let dt = _mm512_loadu_pd(s.dt.as_ptr());
+        let zero = _mm512_setzero_pd();
+        let one = _mm512_set1_pd(1.0);
+        let two = _mm512_set1_pd(2.0);
+        let half = _mm512_set1_pd(0.5);
+        let three_halves = _mm512_set1_pd(1.5);
+        let tiny = _mm512_set1_pd(hertzchain_contact::OPEN_BELOW_MM);
+        // Kick–drift: v += h a; u += dt v (no FMA, as the scalar step).
+        let kick_drift = |u: __m512d, v: __m512d, a: __m512d| {
+            let v = _mm512_add_pd(v, _mm512_mul_pd(h, a));
+            let u = _mm512_add_pd(u, _mm512_mul_pd(dt, v));
+            (u, v)
+        };
+        // Force of one contact from its two rows; returns (f, r).
+        let force = |u0: __m512d,
+                     u1: __m512d,
+                     v0: __m512d,
+                     v1: __m512d,
+                     k: __m512d,
+                     keep: __m512d,
+                     gap: __m512d,
+                     rp: __m512d| {
+            let d = _mm512_sub_pd(_mm512_sub_pd(u0, u1), gap);
+            let r = _mm512_sub_pd(v0, v1);
+            let closed = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(d, tiny);
+            if law == FusedLaw::Elastic {
+                let dp = _mm512_maskz_mov_pd(closed, d);
+                let val = _mm512_mul_pd(_mm512_mul_pd(k, dp), _mm512_sqrt_pd(dp));
+                return (val, r);
+            }
+            let slope = _mm512_sub_pd(r, rp);
+            let neg_r = _mm512_sub_pd(zero, r);
+            let q = if law == FusedLaw::Fast {
+                let mut inv = _mm512_rcp14_pd(slope);
+                inv = _mm512_mul_pd(inv, _mm512_fnmadd_pd(slope, inv, two));
+                inv = _mm512_mul_pd(inv, _mm512_fnmadd_pd(slope, inv, two));
+                _mm512_mul_pd(neg_r, inv)
+            } else {
+                _mm512_div_pd(neg_r, slope)
+            };
+            // clamp(q, 0, 1); a NaN q only arises with slope = 0, masked below.
+            let s0 = _mm512_min_pd(_mm512_max_pd(q, zero), one);
+            let neg = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(slope, zero);
+            let phi = _mm512_mask_blend_pd(neg, _mm512_sub_pd(one, s0), s0);
+            let flat = _mm512_cmp_pd_mask::<_CMP_EQ_OQ>(slope, zero);
+            let loading = _mm512_cmp_pd_mask::<_CMP_GE_OQ>(r, zero);
+            let phi = _mm512_mask_blend_pd(flat, phi, _mm512_mask_blend_pd(loading, zero, one));
+            let factor = if law == FusedLaw::Fast {
+                _mm512_fmadd_pd(_mm512_sub_pd(one, keep), phi, keep)
+            } else {
+                _mm512_add_pd(keep, _mm512_mul_pd(_mm512_sub_pd(one, keep), phi))
+            };
+            let dp = _mm512_maskz_mov_pd(closed, d);
+            let val = if law == FusedLaw::Fast {
+                let dq = _mm512_mask_blend_pd(closed, one, d);
+                let mut y = _mm512_rsqrt14_pd(dq);
+                let hd = _mm512_mul_pd(half, dq);
+                y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hd, _mm512_mul_pd(y, y), three_halves));
+                y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hd, _mm512_mul_pd(y, y), three_halves));
+                let d32 = _mm512_mul_pd(_mm512_mul_pd(dq, dq), y);
+                _mm512_mul_pd(_mm512_mul_pd(k, d32), factor)
+            } else {
+                // ((k dp) √dp) · factor, as blended_force groups it.
+                _mm512_mul_pd(_mm512_mul_pd(_mm512_mul_pd(k, dp), _mm512_sqrt_pd(dp)), factor)
+            };
+            (_mm512_maskz_mov_pd(closed, val), r)
+        };
+        // Row 1 and contact 0 (the left wall, row 0, never moves).
+        let (mut ui, mut vi) = kick_drift(ld(&s.u, 1), ld(&s.v, 1), ld(&s.a, 1));
+        st(&mut s.u, 1, ui);
+        let (f0, r0) = force(
+            ld(&s.u, 0),
+            ui,
+            ld(&s.v, 0),
+            vi,
+            ld(&s.k, 0),
+            ld(&s.keep, 0),
+            ld(&s.gap, 0),
+            ld(&s.rate_prev, 0),
+        );
+        st(&mut s.f, 0, f0);
+        if law != FusedLaw::Elastic {
+            st(&mut s.rate_prev, 0, r0);
+        }
+        let mut f_prev = f0;
+        for i in 1..=m {
+            let (mut un, mut vn) = (ld(&s.u, i + 1), ld(&s.v, i + 1));
+            if i < m {
+                (un, vn) = kick_drift(un, vn, ld(&s.a, i + 1));
+                st(&mut s.u, i + 1, un);
+            }
+            let (fi, ri) = force(
+                ui,
+                un,
+                vi,
+                vn,
+                ld(&s.k, i),
+                ld(&s.keep, i),
+                ld(&s.gap, i),
+                ld(&s.rate_prev, i),
+            );
+            st(&mut s.f, i, fi);
+            if law != FusedLaw::Elastic {
+                st(&mut s.rate_prev, i, ri);
+            }
+            let ai = _mm512_mul_pd(_mm512_sub_pd(f_prev, fi), ld(&s.inv_mass, i));
+            vi = _mm512_add_pd(vi, _mm512_mul_pd(h, ai));
+            st(&mut s.a, i, ai);
+            st(&mut s.v, i, vi);
+            (ui, vi, f_prev) = (un, vn, fi);
+        }
+        // Row m + 1 was kicked only if it is inside the window (it is not);
+        // its velocity is unchanged, nothing to store.
+        let _ = (ui, vi);
     }
 }
