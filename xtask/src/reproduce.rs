@@ -124,7 +124,12 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     }
     // Wall time from here: the build is not part of the reproduction.
     let t0 = Instant::now();
-    let out = root.join("data/reproduced");
+    // The quick run (CI) must not overwrite the committed full reproduction.
+    let out = if quick {
+        root.join("target/reproduced-quick")
+    } else {
+        root.join("data/reproduced")
+    };
     std::fs::create_dir_all(&out)?;
     let b = Bin {
         path: root.join(if quick {
@@ -719,9 +724,10 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     );
     std::fs::write(out.join("REPORT.md"), md)?;
     println!(
-        "reproduced {} claims ({disagree} disagree, {} explained) and 10 figures in {wall:.1} s (after the build); wrote data/reproduced/REPORT.md",
+        "reproduced {} claims ({disagree} disagree, {} explained) and 10 figures in {wall:.1} s (after the build); wrote {}",
         claims.len(),
-        disagree - problems.iter().filter(|p| p.contains("no explanation")).count()
+        disagree - problems.iter().filter(|p| p.contains("no explanation")).count(),
+        out.join("REPORT.md").display()
     );
     println!("accuracy: {accuracy}");
     if check && !problems.is_empty() {
