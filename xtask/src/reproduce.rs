@@ -570,55 +570,18 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
         (r1 / r0 - 1.0).abs() <= 0.2,
     );
 
-    // Figures 8–9: hard-sphere surfaces.
-    std::fs::write(
-        out.join("fig8_hardsphere.csv"),
-        b.run(&[
-            "hardsphere",
-            "--grains",
-            "3..=25",
-            "--taper",
-            "0:0.2:0.01",
-            "--loss",
-            "0,0.05,0.1",
-            "--format",
-            "csv",
-        ])?,
-    )?;
-    b.run(&[
-        "hardsphere",
-        "--grains",
-        "3..=25",
-        "--taper",
-        "0:0.2:0.01",
-        "--loss",
-        "0,0.05,0.1",
-        "--plot",
-        &b.p("fig8_hardsphere.png"),
-    ])?;
-    std::fs::write(
-        out.join("fig9_inverse.csv"),
-        b.run(&[
-            "hardsphere",
-            "--grains",
-            "3..=25",
-            "--taper",
-            "0:0.2:0.01",
-            "--inverse",
-            "--format",
-            "csv",
-        ])?,
-    )?;
-    b.run(&[
-        "hardsphere",
-        "--grains",
-        "3..=25",
-        "--taper",
-        "0:0.2:0.01",
-        "--inverse",
-        "--plot",
-        &b.p("fig9_inverse.png"),
-    ])?;
+    // Figures 8–9: hard-sphere surfaces, data and plot.
+    let kinds: [(&str, &[&str]); 2] = [
+        ("fig8_hardsphere", &["--loss", "0,0.05,0.1"]),
+        ("fig9_inverse", &["--inverse"]),
+    ];
+    for (name, kind) in kinds {
+        let mut args = vec!["hardsphere", "--grains", "3..=25", "--taper", "0:0.2:0.01"];
+        args.extend(kind);
+        let csv = b.run(&[&args[..], &["--format", "csv"]].concat())?;
+        std::fs::write(out.join(format!("{name}.csv")), csv)?;
+        b.run(&[&args[..], &["--plot", &b.p(&format!("{name}.png"))]].concat())?;
+    }
 
     // Figure 10 and Eq. 17.
     let s20 = b.p("sweep_n20");

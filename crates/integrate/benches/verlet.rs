@@ -3,7 +3,7 @@ use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use hertzchain_contact::ContactTable;
-use hertzchain_core::ChainSpec;
+use hertzchain_core::{Chain, ChainSpec};
 use hertzchain_integrate::{Flow, Observer, Rk45, Rk45Settings, StepView, Verlet};
 
 /// Stops after a fixed number of steps and keeps one value alive.
@@ -19,29 +19,41 @@ impl Observer for Steps {
     }
 }
 
+/// A tapered chain (q = 0: monodisperse) with every contact already loaded
+/// (alternate grains moving towards each other), so the timing covers the
+/// full force law, not only open contacts; and its default Verlet step.
+fn loaded(n: usize, q: f64, omega: f64) -> (Chain, ContactTable, f64) {
+    let mut spec = ChainSpec::doney_sen_tapered(n, q, omega);
+    spec.initial = hertzchain_core::Initial::Velocities {
+        velocities_mm_per_us: (0..n).map(|i| if i % 2 == 0 { 0.01 } else { -0.01 }).collect(),
+    };
+    let chain = spec.build().unwrap();
+    let table = ContactTable::new(&chain);
+    let dt = hertzchain_integrate::TimeScales::new(&chain, &table)
+        .unwrap()
+        .default_dt_us();
+    (chain, table, dt)
+}
+
+/// `steps` Verlet steps of `chain` from t = 0.
+fn verlet_steps(chain: &Chain, table: &ContactTable, dt: f64, steps: u64, full_width: bool) -> f64 {
+    let mut s = Verlet::new(chain, table, dt).unwrap();
+    if full_width {
+        s = s.with_full_width();
+    }
+    let mut obs = Steps(steps, 0.0);
+    s.run(1e9, &mut obs).unwrap();
+    obs.1
+}
+
 fn verlet_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("verlet_step");
     const STEPS: u64 = 2000;
     for &(n, omega) in &[(10usize, 0.0), (20, 0.0), (20, 0.05), (100, 0.0), (1000, 0.0)] {
-        // A monodisperse chain with every contact already loaded, so the
-        // timing covers the full force law, not only open contacts.
-        let mut spec = ChainSpec::doney_sen_monodisperse(n, omega);
-        spec.initial = hertzchain_core::Initial::Velocities {
-            velocities_mm_per_us: (0..n).map(|i| if i % 2 == 0 { 0.01 } else { -0.01 }).collect(),
-        };
-        let chain = spec.build().unwrap();
-        let table = ContactTable::new(&chain);
-        let dt = hertzchain_integrate::TimeScales::new(&chain, &table)
-            .unwrap()
-            .default_dt_us();
+        let (chain, table, dt) = loaded(n, 0.0, omega);
         g.throughput(Throughput::Elements(STEPS * (n as u64 + 1)));
         g.bench_with_input(BenchmarkId::new(format!("omega{omega}"), n), &n, |b, _| {
-            b.iter(|| {
-                let mut s = Verlet::new(&chain, &table, dt).unwrap();
-                let mut obs = Steps(STEPS, 0.0);
-                s.run(1e9, &mut obs).unwrap();
-                black_box(obs.1)
-            })
+            b.iter(|| black_box(verlet_steps(&chain, &table, dt, STEPS, false)))
         });
     }
     g.finish();
@@ -53,12 +65,7 @@ fn rk45_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("rk45_step");
     const STEPS: u64 = 200;
     for &(n, omega) in &[(10usize, 0.0), (20, 0.0), (20, 0.05), (100, 0.0), (1000, 0.0)] {
-        let mut spec = ChainSpec::doney_sen_monodisperse(n, omega);
-        spec.initial = hertzchain_core::Initial::Velocities {
-            velocities_mm_per_us: (0..n).map(|i| if i % 2 == 0 { 0.01 } else { -0.01 }).collect(),
-        };
-        let chain = spec.build().unwrap();
-        let table = ContactTable::new(&chain);
+        let (chain, table, _) = loaded(n, 0.0, omega);
         g.throughput(Throughput::Elements(STEPS * (n as u64 + 1)));
         g.bench_with_input(BenchmarkId::new(format!("omega{omega}"), n), &n, |b, _| {
             b.iter(|| {
@@ -86,15 +93,7 @@ fn active_window(c: &mut Criterion) {
     g.throughput(Throughput::Elements(STEPS));
     for full in [false, true] {
         g.bench_function(if full { "full_width" } else { "window" }, |b| {
-            b.iter(|| {
-                let mut s = Verlet::new(&chain, &table, dt).unwrap();
-                if full {
-                    s = s.with_full_width();
-                }
-                let mut obs = Steps(STEPS, 0.0);
-                s.run(1e9, &mut obs).unwrap();
-                black_box(obs.1)
-            })
+            b.iter(|| black_box(verlet_steps(&chain, &table, dt, STEPS, full)))
         });
     }
     g.finish();
@@ -108,30 +107,15 @@ fn lanes(c: &mut Criterion) {
     const STEPS: u64 = 2000;
     for &(n, omega) in &[(20usize, 0.0), (20, 0.05), (100, 0.05)] {
         let chains: Vec<_> = (0..LANES)
-            .map(|j| {
-                let q = if n <= 20 { 0.01 } else { 0.001 } * j as f64;
-                let mut spec = ChainSpec::doney_sen_tapered(n, q, omega);
-                spec.initial = hertzchain_core::Initial::Velocities {
-                    velocities_mm_per_us: (0..n).map(|i| if i % 2 == 0 { 0.01 } else { -0.01 }).collect(),
-                };
-                let chain = spec.build().unwrap();
-                let table = ContactTable::new(&chain);
-                let dt = hertzchain_integrate::TimeScales::new(&chain, &table)
-                    .unwrap()
-                    .default_dt_us();
-                (chain, table, dt)
-            })
+            .map(|j| loaded(n, if n <= 20 { 0.01 } else { 0.001 } * j as f64, omega))
             .collect();
         g.throughput(Throughput::Elements(STEPS * LANES as u64 * (n as u64 + 1)));
         g.bench_function(BenchmarkId::new(format!("scalar_omega{omega}"), n), |b| {
             b.iter(|| {
-                let mut acc = 0.0;
-                for (chain, table, dt) in &chains {
-                    let mut s = Verlet::new(chain, table, *dt).unwrap();
-                    let mut obs = Steps(STEPS, 0.0);
-                    s.run(1e9, &mut obs).unwrap();
-                    acc += obs.1;
-                }
+                let acc: f64 = chains
+                    .iter()
+                    .map(|(c, t, dt)| verlet_steps(c, t, *dt, STEPS, false))
+                    .sum();
                 black_box(acc)
             })
         });
@@ -253,15 +237,7 @@ fn naive_baseline(c: &mut Criterion) {
     let mut g = c.benchmark_group("naive_baseline");
     const STEPS: u64 = 2000;
     let n = 20;
-    let mut spec = ChainSpec::doney_sen_tapered(n, 0.05, 0.05);
-    spec.initial = hertzchain_core::Initial::Velocities {
-        velocities_mm_per_us: (0..n).map(|i| if i % 2 == 0 { 0.01 } else { -0.01 }).collect(),
-    };
-    let chain = spec.build().unwrap();
-    let table = ContactTable::new(&chain);
-    let dt = hertzchain_integrate::TimeScales::new(&chain, &table)
-        .unwrap()
-        .default_dt_us();
+    let (chain, table, dt) = loaded(n, 0.05, 0.05);
     let d_coef = hertzchain_core::Material::silicon_carbide().d_coef_mm2_per_kn;
     g.throughput(Throughput::Elements(STEPS * (n as u64 + 1)));
     g.bench_function("naive", |b| {
@@ -274,12 +250,7 @@ fn naive_baseline(c: &mut Criterion) {
         })
     });
     g.bench_function("hertzchain", |b| {
-        b.iter(|| {
-            let mut s = Verlet::new(&chain, &table, dt).unwrap();
-            let mut obs = Steps(STEPS, 0.0);
-            s.run(1e9, &mut obs).unwrap();
-            black_box(obs.1)
-        })
+        b.iter(|| black_box(verlet_steps(&chain, &table, dt, STEPS, false)))
     });
     g.finish();
 }

@@ -182,40 +182,29 @@ impl VerletLanes {
             "chain of {n} grains in a batch of {}",
             self.n
         );
-        if !(dt_us.is_finite() && dt_us > 0.0) {
-            return Err(Error::InvalidStep { dt_us });
-        }
-        let scales = TimeScales::new(chain, table)?;
-        if dt_us > scales.stability_limit_us {
-            return Err(Error::AboveStabilityLimit {
-                dt_us,
-                limit_us: scales.stability_limit_us,
-                safe_us: scales.default_dt_us(),
-            });
-        }
+        // The scalar integrator validates the step and computes the t = 0
+        // forces; the lane starts from exactly its state.
+        let scalar = crate::Verlet::new(chain, table, dt_us)?;
+        let scales = *scalar.scales();
         self.clear(lane);
         for i in 0..n {
             self.inv_mass[i + 1][lane] = chain.inv_mass()[i];
             self.mass[i + 1][lane] = chain.mass_mg()[i];
-            self.v[i + 1][lane] = chain.velocity0()[i];
         }
         for c in 0..=n {
             self.k[c][lane] = table.k[c];
             self.keep[c][lane] = table.keep[c];
             self.gap[c][lane] = table.gap_mm[c];
         }
-        // Initial forces and rates as the scalar integrator computes them.
-        for c in 0..=n {
-            let d = self.u[c][lane] - self.u[c + 1][lane] - self.gap[c][lane];
-            let r = self.v[c][lane] - self.v[c + 1][lane];
-            self.f[c][lane] = hertzchain_contact::contact_force(self.k[c][lane], self.keep[c][lane], d, r);
-            if !table.lossy {
-                self.f[c][lane] = hertzchain_contact::hertz_force(self.k[c][lane], d.max(0.0));
-            }
-            self.rate_prev[c][lane] = r;
+        let [u, v, a, f, rp] = scalar.padded_state();
+        for p in 0..n + 2 {
+            self.u[p][lane] = u[p];
+            self.v[p][lane] = v[p];
+            self.a[p][lane] = a[p];
         }
-        for i in 1..=n {
-            self.a[i][lane] = (self.f[i - 1][lane] - self.f[i][lane]) * self.inv_mass[i][lane];
+        for c in 0..=n {
+            self.f[c][lane] = f[c];
+            self.rate_prev[c][lane] = rp[c];
         }
         self.dt[lane] = dt_us;
         self.half[lane] = 0.5 * dt_us;

@@ -118,6 +118,12 @@ impl<'c> Verlet<'c> {
         self
     }
 
+    /// The padded state (u, v, a, f, rate_prev) for the lane kernel, which
+    /// starts each chain from exactly the scalar integrator's t = 0.
+    pub(crate) fn padded_state(&self) -> [&[f64]; 5] {
+        [&self.u, &self.v, &self.a, &self.f, &self.rate_prev]
+    }
+
     /// The scene's time scales.
     pub fn scales(&self) -> &TimeScales {
         &self.scales
