@@ -186,3 +186,106 @@ fn verlet_converges_to_the_rk45_sliding_limit() {
         "Verlet: {coarse:.2e} at dt, {fine:.2e} at dt/4"
     );
 }
+
+/// Largest velocity difference between two states, relative to the
+/// largest velocity of `b`.
+fn velocity_diff(a: &[f64], b: &[f64]) -> f64 {
+    let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max) / scale
+}
+
+/// Velocities at `t_end` of a run of `method`.
+fn velocities_at(
+    chain: &hertzchain_core::Chain,
+    table: &hertzchain_contact::ContactTable,
+    method: Method,
+    t_end: f64,
+) -> Vec<f64> {
+    let mut s = LastState(Vec::new());
+    hertzchain_integrate::run_method(chain, table, method, t_end, &mut s).expect("run");
+    s.0
+}
+
+/// Velocities at `t_end` of the RK45 with the smooth loss switch of width `w`.
+fn regularized_at(
+    chain: &hertzchain_core::Chain,
+    table: &hertzchain_contact::ContactTable,
+    w: f64,
+    t_end: f64,
+) -> Vec<f64> {
+    let mut r = hertzchain_integrate::Rk45::new(chain, table, Rk45Settings::with_rtol(1e-10))
+        .and_then(|r| r.with_regularized_loss(w))
+        .expect("regularised integrator");
+    let mut s = LastState(Vec::new());
+    r.run(t_end, &mut s).expect("run");
+    s.0
+}
+
+#[test]
+fn smooth_loss_switch_converges_to_the_filippov_reference() {
+    // An independent oracle for the sliding mode: with the loss switch
+    // smoothed over a width w of relative velocity there are no branches to
+    // choose, and the solution tends to the Filippov one as w → 0, at first
+    // order. Measured at 17.3 µs of N = 30, q = 0.2, ω = 0.1 (several slides
+    // by then): 1.98e-4 at w = 1e-4, 5.97e-5 at w = 3e-5 (≈ 2 w).
+    let chain = ChainSpec::doney_sen_tapered(30, 0.2, 0.1).build().expect("chain");
+    let table = hertzchain_contact::ContactTable::new(&chain);
+    let t_end = 17.3;
+    let filippov = velocities_at(&chain, &table, rk45(1e-12), t_end);
+    let wide = velocity_diff(&regularized_at(&chain, &table, 1e-4, t_end), &filippov);
+    let narrow = velocity_diff(&regularized_at(&chain, &table, 3e-5, t_end), &filippov);
+    assert!(
+        wide < 4e-4 && narrow < 1.2e-4,
+        "w = 1e-4: {wide:.2e}, w = 3e-5: {narrow:.2e}"
+    );
+    assert!(narrow < wide / 2.5, "not first order in w: {wide:.2e} → {narrow:.2e}");
+}
+
+#[test]
+fn verlet_holds_sliding_contacts_and_converges_where_chatter_does_not() {
+    // By 19.9 µs a run of neighbouring contacts slides together. Measured
+    // (velocity difference to RK45 rtol 1e-12, relative to the largest
+    // velocity): Verlet with the held-contact solve 5.0e-3, 1.1e-3, 2.7e-4 at
+    // dt = 19.9/8e6, /3.2e7, /1.28e8 µs (first order); without it (the
+    // blended force chattering) 1.6e-2, 8.8e-3, 6.1e-3, which stalls. The
+    // smooth-switch oracle lands on the RK45 state (9.3e-4 at w = 3e-4,
+    // 3.1e-4 at w = 1e-4) and 6.5e-3 from the chattering limit:
+    // `sliding_limit_against_the_smooth_switch_oracle` (ignored; 4 min).
+    let chain = ChainSpec::doney_sen_tapered(30, 0.2, 0.1).build().expect("chain");
+    let table = hertzchain_contact::ContactTable::new(&chain);
+    let t_end = 19.9;
+    let reference = velocities_at(&chain, &table, rk45(1e-12), t_end);
+    let run = |steps: f64, solve: bool| {
+        let mut v = hertzchain_integrate::Verlet::new(&chain, &table, t_end / steps).expect("verlet");
+        if !solve {
+            v = v.without_sliding_solve();
+        }
+        let mut s = LastState(Vec::new());
+        v.run(t_end, &mut s).expect("run");
+        velocity_diff(&s.0, &reference)
+    };
+    let (coarse, fine) = (run(8e6, true), run(3.2e7, true));
+    assert!(fine < 2e-3 && fine < coarse / 3.0, "held: {coarse:.2e} → {fine:.2e}");
+    let chatter = run(3.2e7, false);
+    assert!(chatter > 4.0 * fine, "chatter {chatter:.2e} vs held {fine:.2e}");
+}
+
+#[test]
+#[ignore = "4 minutes: the smooth-switch oracle at small widths"]
+fn sliding_limit_against_the_smooth_switch_oracle() {
+    let chain = ChainSpec::doney_sen_tapered(30, 0.2, 0.1).build().expect("chain");
+    let table = hertzchain_contact::ContactTable::new(&chain);
+    let t_end = 19.9;
+    let filippov = velocities_at(&chain, &table, rk45(1e-12), t_end);
+    let mut chatter = hertzchain_integrate::Verlet::new(&chain, &table, t_end / 1e8)
+        .expect("verlet")
+        .without_sliding_solve();
+    let mut s = LastState(Vec::new());
+    chatter.run(t_end, &mut s).expect("run");
+    for w in [3e-4, 1e-4] {
+        let smooth = regularized_at(&chain, &table, w, t_end);
+        let (to_filippov, to_chatter) = (velocity_diff(&smooth, &filippov), velocity_diff(&smooth, &s.0));
+        eprintln!("w = {w:e}: {to_filippov:.3e} from RK45 (Filippov), {to_chatter:.3e} from chattering Verlet");
+        assert!(to_filippov < 4.0 * w && to_chatter > 5.0 * to_filippov);
+    }
+}

@@ -122,6 +122,8 @@ pub struct VerletLanes {
     e0: Lane,
     scales: [Option<TimeScales>; LANES],
     lossy: [bool; LANES],
+    /// Lanes that met a contact the scalar Verlet may hold (sliding mode).
+    sliding: [bool; LANES],
 }
 
 /// Steps between the per-lane energy checks (as in [`Verlet`](crate::Verlet)).
@@ -160,6 +162,7 @@ impl VerletLanes {
             e0: [0.0; LANES],
             scales: [None; LANES],
             lossy: [false; LANES],
+            sliding: [false; LANES],
         }
     }
 
@@ -253,6 +256,63 @@ impl VerletLanes {
         self.e0[lane] = 0.0;
         self.scales[lane] = None;
         self.lossy[lane] = false;
+        self.sliding[lane] = false;
+    }
+
+    /// Whether `lane` has met a contact that the scalar [`Verlet`](crate::Verlet)
+    /// may hold at dδ/dt = 0 (the sliding mode of the loss law, solved there
+    /// by a tridiagonal solve the lanes do not do). From the step at which
+    /// this turns true the lane's trajectory is no longer the scalar one:
+    /// its chain must be rerun on the scalar integrator. The test is a
+    /// superset of the scalar integrator's, so a lane that never reports it
+    /// stays bit-identical to the scalar run.
+    pub fn sliding(&self, lane: usize) -> bool {
+        self.sliding[lane]
+    }
+
+    /// Flags lanes in which a contact within the first `m + 1` meets the
+    /// necessary conditions for the scalar integrator to hold it: loaded
+    /// and lossy, a rate dδ/dt at the half step within one step's reach of
+    /// zero under the branch interval, and neighbours whose forces would
+    /// hold it at rest inside [(1 − ω)F, F] (with a relative slack of 1e-9
+    /// for rounding).
+    fn detect_sliding(&mut self, m: usize) {
+        for c in 0..=m.min(self.n) {
+            let (f, rp, keep, im0, im1) = (
+                &self.f[c],
+                &self.rate_prev[c],
+                &self.keep[c],
+                &self.inv_mass[c],
+                &self.inv_mass[c + 1],
+            );
+            let mut near = false;
+            for l in 0..LANES {
+                // The held force and the force at rest differ by at most ωF
+                // and F ≤ f/keep, so |r| ≤ dt (im_c + im_{c+1}) ω f / keep.
+                let bound = 2.0 * self.dt[l] * (im0[l] + im1[l]) * (1.0 - keep[l]) * f[l];
+                near |= f[l] > 0.0 && keep[l] < 1.0 && rp[l].abs() * keep[l] <= bound;
+            }
+            if !near {
+                continue;
+            }
+            for l in 0..LANES {
+                if self.sliding[l] || self.grains[l] == 0 || !self.lossy[l] {
+                    continue;
+                }
+                let (fc, keep) = (self.f[c][l], self.keep[c][l]);
+                let bound = 2.0 * self.dt[l] * (im0[l] + im1[l]) * (1.0 - keep) * fc;
+                if !(fc > 0.0 && keep < 1.0 && rp[l].abs() * keep <= bound) {
+                    continue;
+                }
+                let fl = hertzchain_contact::hertz_force(self.k[c][l], self.overlap(l, c));
+                let left = if c > 0 { im0[l] * self.f[c - 1][l] } else { 0.0 };
+                let right = if c < self.n { im1[l] * self.f[c + 1][l] } else { 0.0 };
+                let f_rest = (left + right) / (im0[l] + im1[l]);
+                if f_rest >= keep * fl * (1.0 - 1e-9) && f_rest <= fl * (1.0 + 1e-9) {
+                    self.sliding[l] = true;
+                }
+            }
+        }
     }
 
     /// Whether `lane` holds a chain.
@@ -339,6 +399,9 @@ impl VerletLanes {
             (LaneKernel::Avx512Fast, true) => unsafe { step_avx512_elastic(self, m) },
             (_, false) => step_body(self, m),
             (_, true) => step_with::<ElasticForces>(self, m),
+        }
+        if !elastic {
+            self.detect_sliding(m);
         }
         for l in 0..LANES {
             if self.grains[l] == 0 {

@@ -188,6 +188,9 @@ pub struct Rk45<'c> {
     e0_j: f64,
     mass_mg: Vec<f64>,
     scales: TimeScales,
+    /// Width of the smooth loss switch in relative velocity, mm/µs
+    /// ([`Rk45::with_regularized_loss`]); `None`: the exact switch.
+    regularized: Option<f64>,
 }
 
 impl<'c> Rk45<'c> {
@@ -264,6 +267,7 @@ impl<'c> Rk45<'c> {
             e0_j: chain.initial_kinetic_energy_j(),
             mass_mg: chain.mass_mg().to_vec(),
             scales,
+            regularized: None,
         };
         // Initial branches: a contact whose overlap shrinks is unloading.
         for c in 0..=n {
@@ -272,6 +276,34 @@ impl<'c> Rk45<'c> {
             }
         }
         Ok(s)
+    }
+
+    /// Replaces the loss law's switch by a smooth one of width `width` × the
+    /// fastest initial speed in the relative velocity r = dδ/dt:
+    /// F = k δ^{3/2} (1 − ω s(r)), s(r) = (1 − tanh(r / width)) / 2.
+    ///
+    /// An independent oracle for the sliding mode: the regularised
+    /// equations are smooth away from δ = 0, so no branch is ever chosen or
+    /// settled, and as the width → 0 their solution tends to the Filippov
+    /// (equivalent-force) solution that [`Rk45`] integrates with events.
+    /// Stiff for small widths (steps shrink like the width); for
+    /// verification only.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidTolerance`] unless 0 < `width` ≤ 1.
+    pub fn with_regularized_loss(mut self, width: f64) -> Result<Self> {
+        if !(width.is_finite() && width > 0.0 && width <= 1.0) {
+            return Err(Error::InvalidTolerance {
+                name: "regularization width",
+                value: width,
+                allowed: "0 < width ≤ 1 (relative to the fastest initial speed)",
+            });
+        }
+        self.regularized = Some(width * self.scale[self.n]);
+        self.lossy.fill(false);
+        self.branch.fill(Branch::Loading);
+        Ok(self)
     }
 
     /// What the integrator did so far.
@@ -308,6 +340,14 @@ impl<'c> Rk45<'c> {
     /// Contact forces for `branch` at state `y` into `f`.
     fn forces(&self, y: &DVector<f64>, branch: &[Branch], f: &mut [f64]) {
         let n = self.n;
+        if let Some(width) = self.regularized {
+            for c in 0..=n {
+                let fl = hertz_force(self.table.k[c], self.overlap_of(y, c));
+                let s = 0.5 * (1.0 - (self.rate_of(y, c) / width).tanh());
+                f[c] = fl * (1.0 - (1.0 - self.table.keep[c]) * s);
+            }
+            return;
+        }
         for c in 0..=n {
             let fl = hertz_force(self.table.k[c], self.overlap_of(y, c));
             f[c] = match branch[c] {
@@ -842,7 +882,7 @@ impl<'c> Rk45<'c> {
                 self.switch(c, w);
                 switched = w != 0;
             }
-            if self.table.lossy && self.settle() {
+            if self.table.lossy && self.regularized.is_none() && self.settle() {
                 switched = true;
             }
             {

@@ -1,4 +1,4 @@
-use hertzchain_contact::ContactTable;
+use hertzchain_contact::{ContactTable, OPEN_BELOW_MM, hertz_force};
 use hertzchain_core::Chain;
 
 use crate::{Error, Flow, Observer, Result, RunStats, StepView, StopReason, TimeScales};
@@ -26,9 +26,12 @@ pub struct VerletSettings {
 /// contact's force is the branch averaged over its kick interval
 /// ([`ContactTable::forces_blended`]: the half-step rates, extrapolated
 /// linearly, locate the switch inside the step), which keeps the method
-/// second order at ω > 0 and, where a contact is held at dδ/dt ≈ 0 by its
-/// neighbours, settles on the force between (1 − ω)F and F that holds it
-/// there (the sliding limit of the loss law).
+/// second order at ω > 0. Where neighbours hold a contact at dδ/dt ≈ 0
+/// (the sliding mode of the loss law) the step solves for the force between
+/// (1 − ω)F and F that keeps it there ([`Self::hold_sliding`]); blending
+/// alone would chatter between the branches and, where several neighbouring
+/// contacts slide together, converge to a different limit than the exact
+/// (Filippov) dynamics.
 ///
 /// The state arrays are padded with one fixed wall entry at each end so the
 /// hot loop has no special cases; nothing is allocated per step.
@@ -48,6 +51,14 @@ pub struct Verlet<'c> {
     scales: TimeScales,
     plain_switch: bool,
     full_width: bool,
+    /// Contacts held at dδ/dt = 0 by their neighbours (sliding mode).
+    held: Vec<bool>,
+    /// Scratch: contacts examined by [`Self::hold_sliding`] this step.
+    candidates: Vec<usize>,
+    /// Scratch of the tridiagonal solve.
+    thomas: (Vec<f64>, Vec<f64>),
+    /// Whether held contacts are solved for ([`Self::without_sliding_solve`]).
+    sliding_solve: bool,
 }
 
 /// Steps between the cheap energy checks that catch instability.
@@ -93,6 +104,10 @@ impl<'c> Verlet<'c> {
             scales,
             plain_switch: false,
             full_width: false,
+            held: vec![false; n + 1],
+            thomas: (vec![0.0; n + 1], vec![0.0; n + 1]),
+            candidates: Vec::with_capacity(n + 1),
+            sliding_solve: true,
         };
         s.update_forces();
         for c in 0..=n {
@@ -107,6 +122,15 @@ impl<'c> Verlet<'c> {
     /// baseline the blended step is measured against.
     pub fn with_plain_loss_switch(mut self) -> Self {
         self.plain_switch = true;
+        self
+    }
+
+    /// Leaves contacts that are held at dδ/dt ≈ 0 to the blended force alone
+    /// (which then chatters between the branches) instead of solving for
+    /// the force that holds them. For comparison only: that limit is not the
+    /// sliding mode's.
+    pub fn without_sliding_solve(mut self) -> Self {
+        self.sliding_solve = false;
         self
     }
 
@@ -191,8 +215,12 @@ impl<'c> Verlet<'c> {
                 }
             }
             if LOSSY && !self.plain_switch {
+                let solve = self.sliding_solve && self.mark_candidates(m + 1);
                 self.table
                     .forces_blended_first(m + 1, &self.u, &self.v, &mut self.rate_prev, &mut self.f);
+                if solve {
+                    self.hold_sliding();
+                }
             } else {
                 self.table.forces_first::<LOSSY>(m + 1, &self.u, &self.v, &mut self.f);
             }
@@ -218,6 +246,131 @@ impl<'c> Verlet<'c> {
         }
         self.check()?;
         Ok(self.stats(StopReason::TimeReached))
+    }
+
+    /// Lists the contacts among the first `m` that [`Self::hold_sliding`]
+    /// must look at: the held ones and loaded lossy ones whose rate dδ/dt
+    /// changed sign over the last step (a switch, or the chatter that
+    /// starts a sliding mode). Runs before the blended forces overwrite the
+    /// previous rates. Returns whether there are any.
+    fn mark_candidates(&mut self, m: usize) -> bool {
+        let t = self.table;
+        let m = m.min(t.k.len());
+        self.candidates.clear();
+        for c in 0..m {
+            let r = self.v[c] - self.v[c + 1];
+            let d = self.u[c] - self.u[c + 1] - t.gap_mm[c];
+            if self.held[c] || (r * self.rate_prev[c] <= 0.0 && t.keep[c] < 1.0 && d > OPEN_BELOW_MM) {
+                self.candidates.push(c);
+            }
+        }
+        !self.candidates.is_empty()
+    }
+
+    /// The sliding mode of the loss law, solved inside the step.
+    ///
+    /// A contact at dδ/dt ≈ 0 whose neighbours push it so that it would
+    /// reload under (1 − ω)F and unload under F is held: its force is the
+    /// one between (1 − ω)F and F that brings its rate at the next half step
+    /// to zero, v_{n+3/2} = v_{n+1/2} + dt a_{n+1} (the discrete form of the
+    /// Filippov condition dδ/dt = 0; one tridiagonal solve per run of held
+    /// contacts). A held contact is released, at the bound it crossed, when
+    /// the force that would hold it leaves [(1 − ω)F, F]. Without this the
+    /// blended force chatters between the branches and converges to a
+    /// different limit where several neighbouring contacts slide together.
+    fn hold_sliding(&mut self) {
+        let t = self.table;
+        let n = self.u.len() - 2;
+        let dt = self.dt_us;
+        let im = &self.inv_mass;
+        let f = &mut self.f;
+        let rate = |c: usize| self.v[c] - self.v[c + 1];
+        let hertz = |c: usize| hertz_force(t.k[c], self.u[c] - self.u[c + 1] - t.gap_mm[c]);
+        // The force on contact c that gives it rate 0 at the next half step,
+        // its neighbours' forces fixed.
+        let hold_force = |f: &[f64], c: usize| {
+            let left = if c > 0 { im[c] * f[c - 1] } else { 0.0 };
+            let right = if c < n { im[c + 1] * f[c + 1] } else { 0.0 };
+            (left + right + rate(c) / dt) / (im[c] + im[c + 1])
+        };
+        // Entry: the held force, and the one that holds it at rest, both
+        // lie inside the branch interval.
+        for &c in &self.candidates {
+            if self.held[c] {
+                continue;
+            }
+            let fl = hertz(c);
+            let lo = t.keep[c] * fl;
+            let fh = hold_force(f, c);
+            let left = if c > 0 { im[c] * f[c - 1] } else { 0.0 };
+            let right = if c < n { im[c + 1] * f[c + 1] } else { 0.0 };
+            let f_rest = (left + right) / (im[c] + im[c + 1]);
+            if (lo..=fl).contains(&fh) && (lo..=fl).contains(&f_rest) {
+                self.held[c] = true;
+            }
+        }
+        // Solve the held runs, release contacts whose force leaves the
+        // interval, repeat until consistent.
+        for _round in 0..=self.candidates.len() {
+            let mut c = 0;
+            while c <= n {
+                if !self.held[c] {
+                    c += 1;
+                    continue;
+                }
+                let start = c;
+                while c <= n && self.held[c] {
+                    c += 1;
+                }
+                // Thomas algorithm over contacts start..c:
+                // im_j f_{j−1} − (im_j + im_{j+1}) f_j + im_{j+1} f_{j+1} = −r_j / dt.
+                let (cp, dp) = (&mut self.thomas.0, &mut self.thomas.1);
+                for (j, cc) in (start..c).enumerate() {
+                    let sub = im[cc];
+                    let diag = -(im[cc] + im[cc + 1]);
+                    let sup = im[cc + 1];
+                    let mut rhs = -rate(cc) / dt;
+                    if j == 0 && cc > 0 {
+                        rhs -= sub * f[cc - 1];
+                    }
+                    if cc + 1 == c && cc < n {
+                        rhs -= sup * f[cc + 1];
+                    }
+                    if j == 0 {
+                        cp[j] = sup / diag;
+                        dp[j] = rhs / diag;
+                    } else {
+                        let m = diag - sub * cp[j - 1];
+                        cp[j] = sup / m;
+                        dp[j] = (rhs - sub * dp[j - 1]) / m;
+                    }
+                }
+                let len = c - start;
+                for j in (0..len).rev() {
+                    f[start + j] = if j + 1 == len {
+                        dp[j]
+                    } else {
+                        dp[j] - cp[j] * f[start + j + 1]
+                    };
+                }
+            }
+            let mut released = false;
+            for &c in &self.candidates {
+                if !self.held[c] {
+                    continue;
+                }
+                let fl = hertz(c);
+                let lo = t.keep[c] * fl;
+                if !(lo..=fl).contains(&f[c]) {
+                    f[c] = f[c].clamp(lo, fl);
+                    self.held[c] = false;
+                    released = true;
+                }
+            }
+            if !released {
+                break;
+            }
+        }
     }
 
     /// The last grain (1-based) that moves or is displaced; 0 if none.

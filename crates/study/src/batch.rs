@@ -1,7 +1,9 @@
 //! T_N and F_N of many chains with the lane-batched Verlet
 //! ([`VerletLanes`]): up to [`LANES`] chains step together, each lane has its
 //! own [`RatioProbe`], and a lane whose peaks are known is refilled with the
-//! next chain at once. Results are bit-identical to [`run`](crate::run) with
+//! next chain at once. A chain whose lane meets a contact that may slide
+//! ([`VerletLanes::sliding`]) is rerun on the scalar integrator, which
+//! solves the sliding mode. Results are bit-identical to [`run`](crate::run) with
 //! [`Method::Verlet`](hertzchain_integrate::Method::Verlet) and
 //! [`Until::FirstPeaks`](crate::Until::FirstPeaks).
 
@@ -124,6 +126,16 @@ pub fn run_verlet_batch(
             let Some(f) = &mut flight[lane] else {
                 continue;
             };
+            if lanes.sliding(lane) {
+                // A contact may be held in the sliding mode, which only the
+                // scalar Verlet solves: that chain runs there instead.
+                let job = f.job;
+                flight[lane] = None;
+                lanes.clear(lane);
+                done(job, rerun_scalar(&specs[job], dt_us, t_end_us));
+                refill(lane, &mut lanes, &mut flight, &mut done);
+                continue;
+            }
             let step = lanes.steps(lane);
             let finished: Option<Result<&'static str>> = if lanes.check_due(lane)
                 && let Err(e) = lanes.check(lane)
@@ -143,6 +155,19 @@ pub fn run_verlet_batch(
             }
         }
     }
+}
+
+/// The scalar run a lane stands in for.
+fn rerun_scalar(spec: &ChainSpec, dt_us: Option<f64>, t_end_us: f64) -> Result<RunOutcome> {
+    crate::run(
+        spec,
+        &crate::RunConfig {
+            method: hertzchain_integrate::Method::Verlet { dt_us },
+            t_end_us,
+            until: crate::Until::FirstPeaks,
+            ..crate::RunConfig::default()
+        },
+    )
 }
 
 /// Feeds `lane`'s state to its probe; whether the peaks are known.
