@@ -28,7 +28,8 @@ pub struct VerletSettings {
 /// linearly, locate the switch inside the step), which keeps the method
 /// second order at ω > 0. Where neighbours hold a contact at dδ/dt ≈ 0
 /// (the sliding mode of the loss law) the step solves for the force between
-/// (1 − ω)F and F that keeps it there ([`Self::hold_sliding`]); blending
+/// (1 − ω)F and F that keeps it there (one tridiagonal solve per run of held
+/// contacts, see `hold_sliding` in the source); blending
 /// alone would chatter between the branches and, where several neighbouring
 /// contacts slide together, converge to a different limit than the exact
 /// (Filippov) dynamics.

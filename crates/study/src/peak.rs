@@ -111,12 +111,107 @@ pub const PROMINENCE: f64 = 1e-4;
 /// Finds the first local maximum of a sampled signal whose value reaches
 /// `threshold` (smaller maxima are numerical noise ahead of the pulse) and
 /// from which the signal then falls by [`PROMINENCE`] (relative).
+///
+/// A maximum at a kink (the derivative jumps inside the step: a grain's
+/// speed peaks where a contact next to it switches from loading to
+/// unloading and its force drops by ω) is not smooth, and the Hermite
+/// interpolant misses it at first order in the step. When the derivative
+/// changes across the maximum [`KINK`] times faster than before it, the
+/// peak is taken where the two sides' quadratic extrapolations meet. A
+/// fixed-step integrator's derivative at a sample is averaged over the
+/// step around it, so with the sign change between samples c and d the
+/// kink lies in (c − h/2, d + h/2), and the two sides are built from
+/// samples a step clear of it: (b, ḃ) and a before, (e, ė) and f after.
 #[derive(Clone, Debug)]
 pub struct FirstMax {
     threshold: f64,
-    prev: Option<Sample>,
+    /// The last four samples, oldest first.
+    hist: [Option<Sample>; 4],
+    /// A kink maximum: samples a, b, c, d and the ones after (e, f) as
+    /// they arrive.
+    pending: Option<Kink>,
     candidate: Option<Peak>,
     found: Option<Peak>,
+}
+
+/// A kink maximum being resolved ([`FirstMax`]).
+#[derive(Clone, Copy, Debug)]
+struct Kink {
+    before: [Sample; 4],
+    after: Option<Sample>,
+}
+
+/// A maximum is treated as a kink when the derivative's change over the
+/// three intervals up to it departs from three times its change over the
+/// interval before by more than this fraction of that change. Smooth
+/// signals sampled at a fixed step h depart by O(h / T) of it (T the
+/// signal's time scale: ~1e-3 at the default step); a jump J of the
+/// derivative departs by J, which at a loading → unloading switch is ~ω T / h
+/// times the change per step.
+pub const KINK: f64 = 0.5;
+
+/// Whether the maximum between `c` and `d` sits on a kink, judged from the
+/// equally spaced samples z, a, b, c, d: the derivative's change from `a` to
+/// `d` against three times its change from `z` to `a`.
+fn is_kink(z: Sample, a: Sample, b: Sample, c: Sample, d: Sample) -> bool {
+    if !evenly_spaced(&[z, a, b, c, d]) {
+        return false;
+    }
+    let step = a.dy - z.dy;
+    ((d.dy - a.dy) - 3.0 * step).abs() > KINK * step.abs()
+}
+
+/// Whether the samples are equally spaced in time (a fixed-step
+/// integrator's; the adaptive reference's are not, and its kinks sit on
+/// samples at located events, where the smooth interpolant is exact).
+fn evenly_spaced(s: &[Sample]) -> bool {
+    let h = s[1].t - s[0].t;
+    h > 0.0 && s.windows(2).all(|w| ((w[1].t - w[0].t) - h).abs() <= 1e-6 * h)
+}
+
+/// The maximum of a kink near the sign change between `c` and `d`: where
+/// the quadratic through (b, ḃ) and a meets the one through (e, ė) and f,
+/// searched on [b.t, e.t]. None if they do not cross there.
+fn kink_peak([a, b, c, d]: [Sample; 4], e: Sample, f: Sample) -> Option<Peak> {
+    let (h1, h2) = (b.t - a.t, f.t - e.t);
+    if !evenly_spaced(&[a, b, c, d, e, f]) {
+        return None;
+    }
+    let cl = (a.y - b.y + b.dy * h1) / (h1 * h1);
+    let cr = (f.y - e.y - e.dy * h2) / (h2 * h2);
+    let left = |t: f64| {
+        let x = t - b.t;
+        b.y + x * (b.dy + x * cl)
+    };
+    let right = |t: f64| {
+        let x = t - e.t;
+        e.y + x * (e.dy + x * cr)
+    };
+    let g = |t: f64| left(t) - right(t);
+    let (mut lo, mut hi) = (b.t, e.t);
+    if !(g(lo) <= 0.0 && g(hi) >= 0.0) {
+        return None;
+    }
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if g(mid) < 0.0 { lo = mid } else { hi = mid }
+    }
+    let t = 0.5 * (lo + hi);
+    // The maximum cannot lie below a sample.
+    let value = [b.y, c.y, d.y, e.y].into_iter().fold(left(t), f64::max);
+    value.is_finite().then_some(Peak { t_us: t, value })
+}
+
+/// The smooth maximum between `p` (rising) and `s` (falling).
+fn hermite_peak(p: Sample, s: Sample) -> Peak {
+    let h = Hermite::new(p, s);
+    let x = h.first_maximum();
+    // The interpolant's maximum cannot lie below either sample.
+    let value = h.value(x).max(p.y).max(s.y);
+    Peak { t_us: h.time(x), value }
 }
 
 impl FirstMax {
@@ -124,7 +219,8 @@ impl FirstMax {
     pub fn new(threshold: f64) -> Self {
         FirstMax {
             threshold,
-            prev: None,
+            hist: [None; 4],
+            pending: None,
             candidate: None,
             found: None,
         }
@@ -132,30 +228,55 @@ impl FirstMax {
     /// The peak, once confirmed; at the end of a run an unconfirmed maximum
     /// (the signal had not yet fallen from it) is returned too.
     pub fn peak(&self) -> Option<Peak> {
-        self.found.or(self.candidate)
+        let pending = self
+            .pending
+            .map(|k| hermite_peak(k.before[2], k.before[3]))
+            .filter(|k| k.value >= self.threshold && self.candidate.is_none_or(|c| k.value > c.value));
+        self.found.or(pending).or(self.candidate)
     }
     /// Whether the peak has been confirmed.
     pub fn done(&self) -> bool {
         self.found.is_some()
     }
+    /// Takes `peak` as the candidate if it is the largest maximum so far
+    /// and reaches the threshold.
+    fn offer(&mut self, peak: Peak) {
+        if peak.value >= self.threshold && self.candidate.is_none_or(|c| peak.value > c.value) {
+            self.candidate = Some(peak);
+        }
+    }
+
     /// Feeds one sample; returns the peak when this sample confirms it.
     pub fn push(&mut self, s: Sample) -> Option<Peak> {
         if self.found.is_some() {
             return None;
         }
-        if let Some(p) = self.prev
-            && p.dy > 0.0
-            && s.dy <= 0.0
-        {
-            let h = Hermite::new(p, s);
-            let x = h.first_maximum();
-            // The interpolant's maximum cannot lie below either sample.
-            let value = h.value(x).max(p.y).max(s.y);
-            if value >= self.threshold && self.candidate.is_none_or(|c| value > c.value) {
-                self.candidate = Some(Peak { t_us: h.time(x), value });
+        if let Some(k) = self.pending.take() {
+            match k.after {
+                None => self.pending = Some(Kink { after: Some(s), ..k }),
+                Some(e) => {
+                    let [_, _, c, d] = k.before;
+                    let peak = kink_peak(k.before, e, s).unwrap_or_else(|| hermite_peak(c, d));
+                    self.offer(peak);
+                }
             }
         }
-        self.prev = Some(s);
+        let [z, a, b, prev] = self.hist;
+        if let Some(c) = prev
+            && c.dy > 0.0
+            && s.dy <= 0.0
+        {
+            match (z, a, b) {
+                (Some(z), Some(a), Some(b)) if self.pending.is_none() && is_kink(z, a, b, c, s) => {
+                    self.pending = Some(Kink {
+                        before: [a, b, c, s],
+                        after: None,
+                    })
+                }
+                _ => self.offer(hermite_peak(c, s)),
+            }
+        }
+        self.hist = [a, b, prev, Some(s)];
         if let Some(c) = self.candidate {
             if s.y > c.value {
                 self.candidate = None;
@@ -216,6 +337,41 @@ mod tests {
             1e-5,
             2e-6,
         );
+    }
+
+    #[test]
+    fn locates_a_maximum_on_a_kink_to_second_order() {
+        // y rises as t − t²/10 until t_s = 1.2345, then falls with slope −2:
+        // a maximum where the derivative jumps, as a grain's speed peaks
+        // where a neighbouring contact switches to unloading.
+        let ts = 1.2345;
+        let ys = ts - 0.1 * ts * ts;
+        let f = |t: f64| {
+            if t <= ts {
+                (t - 0.1 * t * t, 1.0 - 0.2 * t)
+            } else {
+                let x = t - ts;
+                (ys - 2.0 * x - 0.3 * x * x, -2.0 - 0.6 * x)
+            }
+        };
+        let mut errors = Vec::new();
+        for dt in [0.01, 0.005, 0.0025] {
+            let mut m = FirstMax::new(1e-9);
+            let mut t = 0.0;
+            while !m.done() {
+                let (y, dy) = f(t);
+                m.push(Sample { t, y, dy });
+                t += dt;
+                assert!(t < 10.0);
+            }
+            let p = m.peak().unwrap();
+            assert!((p.t_us - ts).abs() < dt, "t {} vs {ts}", p.t_us);
+            errors.push((p.value - ys).abs());
+        }
+        // The smooth interpolant misses it by 2.6e-3 at dt = 0.01 (2.1e-4,
+        // 2.5e-4 at dt = 0.005, 0.0025: first order, erratic).
+        assert!(errors[0] < 1e-6, "{errors:?}");
+        assert!(errors[2] < errors[0] / 3.9 || errors[2] < 1e-14, "{errors:?}");
     }
 
     #[test]
