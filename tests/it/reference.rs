@@ -289,3 +289,24 @@ fn sliding_limit_against_the_smooth_switch_oracle() {
         assert!(to_filippov < 4.0 * w && to_chatter > 5.0 * to_filippov);
     }
 }
+
+#[test]
+fn rk45_redoes_steps_that_hide_a_switch_and_its_reversal() {
+    // N = 16, q = 0.1, ω = 0.09: contact 15 unloads at 32.705 µs and starts
+    // to slide 6 ns later. At rtol = 1e-9 both fell inside one step between
+    // the event probes; settling the branch only at the step's end (40 ns
+    // late) moved F_N by 9e-4 (0.430217 against 0.430616). Steps whose end
+    // has a newly inconsistent branch are now redone shorter.
+    let spec = ChainSpec::doney_sen_tapered(16, 0.1, 0.09);
+    let loose = outcome(&spec, rk45(1e-9));
+    let tight = outcome(&spec, rk45(1e-12));
+    assert!(
+        rel(loose.f_n.unwrap(), tight.f_n.unwrap()) < 1e-7,
+        "F_N {:?} vs {:?}",
+        loose.f_n,
+        tight.f_n
+    );
+    // The fixed-step integrator, with its own sliding solve, agrees.
+    let verlet = outcome(&spec, Method::Verlet { dt_us: Some(5e-4) });
+    assert!(rel(verlet.f_n.unwrap(), tight.f_n.unwrap()) < 1e-7, "{:?}", verlet.f_n);
+}

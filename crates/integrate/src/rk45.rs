@@ -58,6 +58,11 @@ pub struct Rk45Counts {
     /// switching at the same instant, or a sliding force pushed out of
     /// [(1 − ω)F, F] by a neighbour's switch).
     pub settled: u64,
+    /// Steps redone at a quarter of their length because a branch was
+    /// inconsistent at their end without a located crossing: a switch and
+    /// its reversal both inside one step (a contact that unloads for a few
+    /// ns and then slides), which the event probes did not resolve.
+    pub retried: u64,
 }
 
 impl Rk45Counts {
@@ -73,6 +78,10 @@ impl Rk45Counts {
 /// step's end ([`Rk45::settle`]); at loose tolerances the margin is
 /// 100 × max(rtol, atol), the accuracy to which switches are located.
 const SETTLE_MARGIN: f64 = 1e-9;
+
+/// Times a step is redone shorter for a branch found inconsistent at its
+/// end ([`Rk45Counts::retried`]) before the branch is settled there instead.
+const MAX_RETRIES: u32 = 8;
 
 /// Observers see each step at this many equal parts (dense output).
 const SUBSTEPS: usize = 4;
@@ -708,16 +717,32 @@ impl<'c> Rk45<'c> {
     fn settle(&mut self) -> bool {
         let n = self.n;
         let mut changed = false;
-        let margin = SETTLE_MARGIN.max(100.0 * self.settings.rtol.max(self.settings.atol));
         for _round in 0..=2 * (n + 1) {
-            let mut f = std::mem::take(&mut self.f_scratch);
-            self.forces(&self.y, &self.branch, &mut f);
+            let Some((c, w)) = self.inconsistent(false) else {
+                return changed;
+            };
+            self.counts.settled += 1;
+            self.switch(c, w);
+            changed = true;
+        }
+        changed
+    }
+
+    /// The first contact whose branch is inconsistent with the state (`y`,
+    /// or the trial step's end `y_new`), and the switch that fixes it.
+    fn inconsistent(&mut self, at_trial_end: bool) -> Option<(usize, usize)> {
+        let n = self.n;
+        let margin = SETTLE_MARGIN.max(100.0 * self.settings.rtol.max(self.settings.atol));
+        let mut f = std::mem::take(&mut self.f_scratch);
+        {
+            let y = if at_trial_end { &self.y_new } else { &self.y };
+            self.forces(y, &self.branch, &mut f);
             let mut fix: Option<(usize, usize)> = None;
             for c in 0..=n {
                 if !self.lossy[c] || !self.active[c] {
                     continue;
                 }
-                let d = self.overlap_of(&self.y, c);
+                let d = self.overlap_of(y, c);
                 if d <= self.d_tiny {
                     continue;
                 }
@@ -734,7 +759,7 @@ impl<'c> Rk45<'c> {
                         }
                     }
                     Branch::Loading | Branch::Unloading => {
-                        let r = self.rate_of(&self.y, c);
+                        let r = self.rate_of(y, c);
                         let im = &self.inv_mass_p;
                         let acc = |p: usize| {
                             if p == 0 || p == n + 1 {
@@ -752,7 +777,7 @@ impl<'c> Rk45<'c> {
                             SETTLE_MARGIN * ((fc(c.wrapping_sub(1)) + fc(c)) * im[c] + (fc(c) + fc(c + 1)) * im[c + 1]);
                         // Events are located to the dense output's accuracy, so
                         // a rate that small is a located switch, not a missed one.
-                        let v_abs = self.v_of(&self.y, c).abs().max(self.v_of(&self.y, c + 1).abs());
+                        let v_abs = self.v_of(y, c).abs().max(self.v_of(y, c + 1).abs());
                         let eps_r = margin * (self.scale[n] + v_abs);
                         let s = if self.branch[c] == Branch::Loading { 1.0 } else { -1.0 };
                         // Loading needs dδ/dt ≥ 0, unloading ≤ 0; at dδ/dt ≈ 0
@@ -767,14 +792,30 @@ impl<'c> Rk45<'c> {
                 }
             }
             self.f_scratch = f;
-            let Some((c, w)) = fix else {
-                return changed;
-            };
-            self.counts.settled += 1;
-            self.switch(c, w);
-            changed = true;
+            fix
         }
-        changed
+    }
+
+    /// How far contact `c`'s state (`y`, or the trial step's end) is from
+    /// its branch: the rate of the wrong sign for loading and unloading, the
+    /// force outside [(1 − ω)F, F] (relative to the rate scale) for sliding.
+    /// A violation that grew over a step is a crossing missed inside it; one
+    /// that did not was already there and is settled, not retried.
+    fn violation(&mut self, at_trial_end: bool, c: usize) -> f64 {
+        let y = if at_trial_end { &self.y_new } else { &self.y };
+        match self.branch[c] {
+            Branch::Loading => (-self.rate_of(y, c)).max(0.0),
+            Branch::Unloading => self.rate_of(y, c).max(0.0),
+            Branch::Sliding => {
+                let mut f = std::mem::take(&mut self.f_scratch);
+                let y = if at_trial_end { &self.y_new } else { &self.y };
+                self.forces(y, &self.branch, &mut f);
+                let fl = hertz_force(self.table.k[c], self.overlap_of(y, c));
+                let out = (f[c] - fl).max(self.table.keep[c] * fl - f[c]).max(0.0);
+                self.f_scratch = f;
+                if fl > 0.0 { out / fl } else { 0.0 }
+            }
+        }
     }
 
     /// Runs until `t_end_us` or until the observer stops it.
@@ -790,6 +831,7 @@ impl<'c> Rk45<'c> {
         let mut last_reject = false;
         let mut tiny = 0u32;
         let mut crowded = 0u32;
+        let mut retries = 0u32;
         let h_min = 1e-14 * self.h_max;
         while self.t < t_end_us {
             let h_full = self.h.min(self.h_max).min(t_end_us - self.t);
@@ -828,7 +870,24 @@ impl<'c> Rk45<'c> {
                 }
             } else {
                 crowded = 0;
+                // A branch that is wrong at the step's end with no crossing
+                // found means the crossing and its reversal both fell
+                // between the event probes: redo the step shorter.
+                if self.table.lossy
+                    && self.regularized.is_none()
+                    && retries < MAX_RETRIES
+                    && h > 1e3 * h_min
+                    && let Some((c, _)) = self.inconsistent(true)
+                    && self.violation(true, c) > 4.0 * self.violation(false, c)
+                {
+                    retries += 1;
+                    self.counts.retried += 1;
+                    self.h = 0.25 * h;
+                    last_reject = true;
+                    continue;
+                }
             }
+            retries = 0;
             // Step size proposal (PI control, dopri5 constants).
             let fac11 = err.max(1e-300).powf(0.2 - 0.04 * 0.75);
             let mut fac = fac11 / self.facold.powf(0.04);
