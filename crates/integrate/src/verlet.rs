@@ -56,10 +56,68 @@ pub struct Verlet<'c> {
     held: Vec<bool>,
     /// Scratch: contacts examined by [`Self::hold_sliding`] this step.
     candidates: Vec<usize>,
+    /// Scratch: where released contacts sit during [`Self::hold_sliding`].
+    bound: Vec<Bound>,
     /// Scratch of the tridiagonal solve.
     thomas: (Vec<f64>, Vec<f64>),
     /// Whether held contacts are solved for ([`Self::without_sliding_solve`]).
     sliding_solve: bool,
+}
+
+/// Where a contact released from the sliding mode sits this step
+/// ([`Verlet::hold_sliding`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Bound {
+    None,
+    Lower,
+    Upper,
+}
+
+/// Solves every run of held contacts for the forces that give them rate 0
+/// at the next half step, their neighbours' forces fixed (Thomas algorithm):
+/// im_j f_{j−1} − (im_j + im_{j+1}) f_j + im_{j+1} f_{j+1} = −r_j / dt.
+fn solve_held_runs(f: &mut [f64], held: &[bool], im: &[f64], v: &[f64], dt: f64, thomas: &mut (Vec<f64>, Vec<f64>)) {
+    let n = held.len() - 1;
+    let (cp, dp) = (&mut thomas.0, &mut thomas.1);
+    let mut c = 0;
+    while c <= n {
+        if !held[c] {
+            c += 1;
+            continue;
+        }
+        let start = c;
+        while c <= n && held[c] {
+            c += 1;
+        }
+        for (j, cc) in (start..c).enumerate() {
+            let sub = im[cc];
+            let diag = -(im[cc] + im[cc + 1]);
+            let sup = im[cc + 1];
+            let mut rhs = -(v[cc] - v[cc + 1]) / dt;
+            if j == 0 && cc > 0 {
+                rhs -= sub * f[cc - 1];
+            }
+            if cc + 1 == c && cc < n {
+                rhs -= sup * f[cc + 1];
+            }
+            if j == 0 {
+                cp[j] = sup / diag;
+                dp[j] = rhs / diag;
+            } else {
+                let m = diag - sub * cp[j - 1];
+                cp[j] = sup / m;
+                dp[j] = (rhs - sub * dp[j - 1]) / m;
+            }
+        }
+        let len = c - start;
+        for j in (0..len).rev() {
+            f[start + j] = if j + 1 == len {
+                dp[j]
+            } else {
+                dp[j] - cp[j] * f[start + j + 1]
+            };
+        }
+    }
 }
 
 /// Steps between the cheap energy checks that catch instability.
@@ -106,6 +164,7 @@ impl<'c> Verlet<'c> {
             plain_switch: false,
             full_width: false,
             held: vec![false; n + 1],
+            bound: vec![Bound::None; n + 1],
             thomas: (vec![0.0; n + 1], vec![0.0; n + 1]),
             candidates: Vec::with_capacity(n + 1),
             sliding_solve: true,
@@ -275,24 +334,29 @@ impl<'c> Verlet<'c> {
     /// one between (1 − ω)F and F that brings its rate at the next half step
     /// to zero, v_{n+3/2} = v_{n+1/2} + dt a_{n+1} (the discrete form of the
     /// Filippov condition dδ/dt = 0; one tridiagonal solve per run of held
-    /// contacts). A held contact is released, at the bound it crossed, when
-    /// the force that would hold it leaves [(1 − ω)F, F]. Without this the
-    /// blended force chatters between the branches and converges to a
-    /// different limit where several neighbouring contacts slide together.
+    /// contacts). Which of the contacts examined are held is the solution
+    /// of a box linear complementarity problem: a held contact's force lies
+    /// in [(1 − ω)F, F]; one released at the lower bound must not close at
+    /// the next half step, one at the upper bound must not open. The matrix
+    /// (im_c + im_{c+1} on the diagonal, −im on the off-diagonals) is
+    /// positive definite, so the solution is unique; it is found by
+    /// flipping the first inconsistent contact at a time (Murty's
+    /// least-index rule, finite for such matrices). Releasing contacts one
+    /// by one without letting them back would chatter where several
+    /// neighbours slide near the lower edge of the interval.
     fn hold_sliding(&mut self) {
         let t = self.table;
         let n = self.u.len() - 2;
         let dt = self.dt_us;
         let im = &self.inv_mass;
+        let (u, v) = (&self.u, &self.v);
         let f = &mut self.f;
-        let rate = |c: usize| self.v[c] - self.v[c + 1];
-        let hertz = |c: usize| hertz_force(t.k[c], self.u[c] - self.u[c + 1] - t.gap_mm[c]);
-        // The force on contact c that gives it rate 0 at the next half step,
-        // its neighbours' forces fixed.
-        let hold_force = |f: &[f64], c: usize| {
+        let rate = |c: usize| v[c] - v[c + 1];
+        let hertz = |c: usize| hertz_force(t.k[c], u[c] - u[c + 1] - t.gap_mm[c]);
+        let neighbours = |f: &[f64], c: usize| {
             let left = if c > 0 { im[c] * f[c - 1] } else { 0.0 };
             let right = if c < n { im[c + 1] * f[c + 1] } else { 0.0 };
-            (left + right + rate(c) / dt) / (im[c] + im[c + 1])
+            left + right
         };
         // Entry: the held force, and the one that holds it at rest, both
         // lie inside the branch interval.
@@ -302,75 +366,50 @@ impl<'c> Verlet<'c> {
             }
             let fl = hertz(c);
             let lo = t.keep[c] * fl;
-            let fh = hold_force(f, c);
-            let left = if c > 0 { im[c] * f[c - 1] } else { 0.0 };
-            let right = if c < n { im[c + 1] * f[c + 1] } else { 0.0 };
-            let f_rest = (left + right) / (im[c] + im[c + 1]);
+            let rest = neighbours(f, c);
+            let fh = (rest + rate(c) / dt) / (im[c] + im[c + 1]);
+            let f_rest = rest / (im[c] + im[c + 1]);
             if (lo..=fl).contains(&fh) && (lo..=fl).contains(&f_rest) {
                 self.held[c] = true;
             }
         }
-        // Solve the held runs, release contacts whose force leaves the
-        // interval, repeat until consistent.
-        for _round in 0..=self.candidates.len() {
-            let mut c = 0;
-            while c <= n {
-                if !self.held[c] {
-                    c += 1;
-                    continue;
-                }
-                let start = c;
-                while c <= n && self.held[c] {
-                    c += 1;
-                }
-                // Thomas algorithm over contacts start..c:
-                // im_j f_{j−1} − (im_j + im_{j+1}) f_j + im_{j+1} f_{j+1} = −r_j / dt.
-                let (cp, dp) = (&mut self.thomas.0, &mut self.thomas.1);
-                for (j, cc) in (start..c).enumerate() {
-                    let sub = im[cc];
-                    let diag = -(im[cc] + im[cc + 1]);
-                    let sup = im[cc + 1];
-                    let mut rhs = -rate(cc) / dt;
-                    if j == 0 && cc > 0 {
-                        rhs -= sub * f[cc - 1];
-                    }
-                    if cc + 1 == c && cc < n {
-                        rhs -= sup * f[cc + 1];
-                    }
-                    if j == 0 {
-                        cp[j] = sup / diag;
-                        dp[j] = rhs / diag;
-                    } else {
-                        let m = diag - sub * cp[j - 1];
-                        cp[j] = sup / m;
-                        dp[j] = (rhs - sub * dp[j - 1]) / m;
-                    }
-                }
-                let len = c - start;
-                for j in (0..len).rev() {
-                    f[start + j] = if j + 1 == len {
-                        dp[j]
-                    } else {
-                        dp[j] - cp[j] * f[start + j + 1]
-                    };
-                }
-            }
-            let mut released = false;
+        let bound = &mut self.bound;
+        for _round in 0..4 * self.candidates.len() + 8 {
+            solve_held_runs(f, &self.held, im, v, dt, &mut self.thomas);
+            let mut flip = None;
             for &c in &self.candidates {
-                if !self.held[c] {
-                    continue;
-                }
                 let fl = hertz(c);
                 let lo = t.keep[c] * fl;
-                if !(lo..=fl).contains(&f[c]) {
-                    f[c] = f[c].clamp(lo, fl);
-                    self.held[c] = false;
-                    released = true;
+                let inconsistent = if self.held[c] {
+                    !(lo..=fl).contains(&f[c])
+                } else if bound[c] != Bound::None {
+                    // The rate at the next half step with the force at its bound.
+                    let w = rate(c) + dt * (neighbours(f, c) - (im[c] + im[c + 1]) * f[c]);
+                    let tol = 1e-9 * dt * (im[c] + im[c + 1]) * fl;
+                    (bound[c] == Bound::Lower && w > tol) || (bound[c] == Bound::Upper && w < -tol)
+                } else {
+                    false
+                };
+                if inconsistent {
+                    flip = Some((c, lo, fl));
+                    break;
                 }
             }
-            if !released {
-                break;
+            match flip {
+                None => break,
+                Some((c, lo, fl)) if self.held[c] => {
+                    bound[c] = if f[c] < lo { Bound::Lower } else { Bound::Upper };
+                    f[c] = f[c].clamp(lo, fl);
+                    self.held[c] = false;
+                }
+                Some((c, _, _)) => {
+                    bound[c] = Bound::None;
+                    self.held[c] = true;
+                }
             }
+        }
+        for &c in &self.candidates {
+            bound[c] = Bound::None;
         }
     }
 
