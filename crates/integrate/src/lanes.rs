@@ -124,6 +124,10 @@ pub struct VerletLanes {
     lossy: [bool; LANES],
     /// Lanes that met a contact the scalar Verlet may hold (sliding mode).
     sliding: [bool; LANES],
+    /// Per contact, 2 dt (im_c + im_{c+1}) ω / (1 − ω): a rate |dδ/dt| above
+    /// this times the contact's force rules out holding it (0 where
+    /// lossless or absent).
+    hold_gain: Vec<Lane>,
 }
 
 /// Steps between the per-lane energy checks (as in [`Verlet`](crate::Verlet)).
@@ -163,6 +167,7 @@ impl VerletLanes {
             scales: [None; LANES],
             lossy: [false; LANES],
             sliding: [false; LANES],
+            hold_gain: z(),
         }
     }
 
@@ -198,6 +203,12 @@ impl VerletLanes {
             self.k[c][lane] = table.k[c];
             self.keep[c][lane] = table.keep[c];
             self.gap[c][lane] = table.gap_mm[c];
+            let keep = table.keep[c];
+            self.hold_gain[c][lane] = if table.k[c] > 0.0 && keep < 1.0 && keep > 0.0 {
+                2.0 * dt_us * (self.inv_mass[c][lane] + self.inv_mass[c + 1][lane]) * (1.0 - keep) / keep
+            } else {
+                0.0
+            };
         }
         let [u, v, a, f, rp] = scalar.padded_state();
         for p in 0..n + 2 {
@@ -240,6 +251,7 @@ impl VerletLanes {
             &mut self.mass,
             &mut self.dt_rows,
             &mut self.half_rows,
+            &mut self.hold_gain,
         ] {
             for x in arr.iter_mut() {
                 x[lane] = 0.0;
@@ -277,40 +289,42 @@ impl VerletLanes {
     /// hold it at rest inside [(1 − ω)F, F] (with a relative slack of 1e-9
     /// for rounding).
     fn detect_sliding(&mut self, m: usize) {
-        for c in 0..=m.min(self.n) {
-            let (f, rp, keep, im0, im1) = (
-                &self.f[c],
-                &self.rate_prev[c],
-                &self.keep[c],
-                &self.inv_mass[c],
-                &self.inv_mass[c + 1],
-            );
+        let rows = m.min(self.n) + 1;
+        for c in 0..rows {
+            let (f, rp, gain) = (&self.f[c], &self.rate_prev[c], &self.hold_gain[c]);
+            // The held force and the force at rest differ by at most ωF,
+            // and F ≤ f / (1 − ω), so |r| ≤ dt (im_c + im_{c+1}) ω f / (1 − ω)
+            // (twice that here, for rounding). One select per lane, no branch.
             let mut near = false;
             for l in 0..LANES {
-                // The held force and the force at rest differ by at most ωF
-                // and F ≤ f/keep, so |r| ≤ dt (im_c + im_{c+1}) ω f / keep.
-                let bound = 2.0 * self.dt[l] * (im0[l] + im1[l]) * (1.0 - keep[l]) * f[l];
-                near |= f[l] > 0.0 && keep[l] < 1.0 && rp[l].abs() * keep[l] <= bound;
+                near |= (f[l] > 0.0) & (rp[l].abs() <= gain[l] * f[l]);
             }
-            if !near {
+            if near {
+                self.check_hold(c);
+            }
+        }
+    }
+
+    /// The rest of [`Self::detect_sliding`]'s test for contact `c` in every
+    /// lane: whether its neighbours' forces would hold it at rest inside
+    /// [(1 − ω)F, F].
+    fn check_hold(&mut self, c: usize) {
+        let (im0, im1) = (self.inv_mass[c], self.inv_mass[c + 1]);
+        for l in 0..LANES {
+            let (fc, gain) = (self.f[c][l], self.hold_gain[c][l]);
+            if self.sliding[l] || self.grains[l] == 0 || !(fc > 0.0 && self.rate_prev[c][l].abs() <= gain * fc) {
                 continue;
             }
-            for l in 0..LANES {
-                if self.sliding[l] || self.grains[l] == 0 || !self.lossy[l] {
-                    continue;
-                }
-                let (fc, keep) = (self.f[c][l], self.keep[c][l]);
-                let bound = 2.0 * self.dt[l] * (im0[l] + im1[l]) * (1.0 - keep) * fc;
-                if !(fc > 0.0 && keep < 1.0 && rp[l].abs() * keep <= bound) {
-                    continue;
-                }
-                let fl = hertzchain_contact::hertz_force(self.k[c][l], self.overlap(l, c));
-                let left = if c > 0 { im0[l] * self.f[c - 1][l] } else { 0.0 };
-                let right = if c < self.n { im1[l] * self.f[c + 1][l] } else { 0.0 };
-                let f_rest = (left + right) / (im0[l] + im1[l]);
-                if f_rest >= keep * fl * (1.0 - 1e-9) && f_rest <= fl * (1.0 + 1e-9) {
-                    self.sliding[l] = true;
-                }
+            let keep = self.keep[c][l];
+            if keep >= 1.0 {
+                continue;
+            }
+            let fl = hertzchain_contact::hertz_force(self.k[c][l], self.overlap(l, c));
+            let left = if c > 0 { im0[l] * self.f[c - 1][l] } else { 0.0 };
+            let right = if c < self.n { im1[l] * self.f[c + 1][l] } else { 0.0 };
+            let f_rest = (left + right) / (im0[l] + im1[l]);
+            if f_rest >= keep * fl * (1.0 - 1e-9) && f_rest <= fl * (1.0 + 1e-9) {
+                self.sliding[l] = true;
             }
         }
     }

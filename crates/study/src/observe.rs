@@ -102,6 +102,7 @@ impl RatioProbe {
     /// [`Observer::observe`] reads from a [`StepView`]). Returns whether all
     /// three peaks are known.
     #[allow(clippy::too_many_arguments)]
+    #[inline]
     pub fn push(&mut self, t: f64, v_last: f64, a_last: f64, d_in: f64, r_in: f64, d_out: f64, r_out: f64) -> bool {
         if !self.ke.done() {
             self.ke.push(Sample {

@@ -125,8 +125,11 @@ pub const PROMINENCE: f64 = 1e-4;
 #[derive(Clone, Debug)]
 pub struct FirstMax {
     threshold: f64,
-    /// The last four samples, oldest first.
-    hist: [Option<Sample>; 4],
+    /// The last four samples (a ring: the newest at `head − 1`).
+    hist: [Sample; 4],
+    head: usize,
+    /// Samples seen, up to 4.
+    seen: usize,
     /// A kink maximum: samples a, b, c, d and the ones after (e, f) as
     /// they arrive.
     pending: Option<Kink>,
@@ -219,7 +222,13 @@ impl FirstMax {
     pub fn new(threshold: f64) -> Self {
         FirstMax {
             threshold,
-            hist: [None; 4],
+            hist: [Sample {
+                t: 0.0,
+                y: 0.0,
+                dy: 0.0,
+            }; 4],
+            head: 0,
+            seen: 0,
             pending: None,
             candidate: None,
             found: None,
@@ -238,6 +247,12 @@ impl FirstMax {
     pub fn done(&self) -> bool {
         self.found.is_some()
     }
+    /// The sample `k` pushes back (0: the newest).
+    #[inline]
+    fn back(&self, k: usize) -> Sample {
+        self.hist[(self.head + 3 - k) % 4]
+    }
+
     /// Takes `peak` as the candidate if it is the largest maximum so far
     /// and reaches the threshold.
     fn offer(&mut self, peak: Peak) {
@@ -247,6 +262,7 @@ impl FirstMax {
     }
 
     /// Feeds one sample; returns the peak when this sample confirms it.
+    #[inline]
     pub fn push(&mut self, s: Sample) -> Option<Peak> {
         if self.found.is_some() {
             return None;
@@ -261,22 +277,22 @@ impl FirstMax {
                 }
             }
         }
-        let [z, a, b, prev] = self.hist;
-        if let Some(c) = prev
-            && c.dy > 0.0
-            && s.dy <= 0.0
-        {
-            match (z, a, b) {
-                (Some(z), Some(a), Some(b)) if self.pending.is_none() && is_kink(z, a, b, c, s) => {
+        if self.seen > 0 {
+            let c = self.back(0);
+            if c.dy > 0.0 && s.dy <= 0.0 {
+                if self.seen == 4 && self.pending.is_none() && is_kink(self.back(3), self.back(2), self.back(1), c, s) {
                     self.pending = Some(Kink {
-                        before: [a, b, c, s],
+                        before: [self.back(2), self.back(1), c, s],
                         after: None,
-                    })
+                    });
+                } else {
+                    self.offer(hermite_peak(c, s));
                 }
-                _ => self.offer(hermite_peak(c, s)),
             }
         }
-        self.hist = [a, b, prev, Some(s)];
+        self.hist[self.head] = s;
+        self.head = (self.head + 1) % 4;
+        self.seen = (self.seen + 1).min(4);
         if let Some(c) = self.candidate {
             if s.y > c.value {
                 self.candidate = None;
