@@ -143,9 +143,10 @@ fn verlet_converges_to_the_rk45_sliding_limit() {
     // By 17.3 µs the tail of N = 30, q = 0.2, ω = 0.1 has entered the
     // sliding mode several times. The RK45 reference (Filippov forces,
     // branch consistency settled after every step) is converged in rtol; the
-    // blended Verlet must approach it as dt shrinks. Measured: largest
-    // velocity difference 1.3e-4 (dt = 2.2e-6 µs), 8.5e-6 (2.2e-7),
-    // 2.7e-7 (5.4e-8) of the largest velocity.
+    // Verlet with its sliding solve must approach it as dt shrinks.
+    // Measured: largest velocity difference 6.5e-6 (dt = 2.2e-6 µs),
+    // 6.9e-9 (2.2e-7), 4.1e-10 (5.4e-8) of the largest velocity; the
+    // blended force alone: 1.3e-4, 8.5e-6, 2.7e-7.
     let spec = ChainSpec::doney_sen_tapered(30, 0.2, 0.1);
     let chain = spec.build().expect("chain");
     let table = hertzchain_contact::ContactTable::new(&chain);
@@ -182,7 +183,7 @@ fn verlet_converges_to_the_rk45_sliding_limit() {
         &rk_tight,
     );
     assert!(
-        fine < 5e-5 && fine < coarse / 4.0,
+        fine < 1e-6 && fine < coarse / 4.0,
         "Verlet: {coarse:.2e} at dt, {fine:.2e} at dt/4"
     );
 }
@@ -245,9 +246,9 @@ fn smooth_loss_switch_converges_to_the_filippov_reference() {
 fn verlet_holds_sliding_contacts_and_converges_where_chatter_does_not() {
     // By 19.9 µs a run of neighbouring contacts slides together. Measured
     // (velocity difference to RK45 rtol 1e-12, relative to the largest
-    // velocity): Verlet with the held-contact solve 5.0e-3, 1.1e-3, 2.7e-4 at
-    // dt = 19.9/8e6, /3.2e7, /1.28e8 µs (first order); without it (the
-    // blended force chattering) 1.6e-2, 8.8e-3, 6.1e-3, which stalls. The
+    // velocity): Verlet with the held-contact solve 6.7e-3, 7.5e-4, 1.5e-4 at
+    // dt = 19.9/8e6, /3.2e7, /1.28e8 µs; without it (the blended force
+    // chattering) 1.6e-2, 8.8e-3, 6.1e-3, which stalls. The
     // smooth-switch oracle lands on the RK45 state (9.3e-4 at w = 3e-4,
     // 3.1e-4 at w = 1e-4) and 6.5e-3 from the chattering limit:
     // `sliding_limit_against_the_smooth_switch_oracle` (ignored; 4 min).
