@@ -84,6 +84,12 @@ fn sliding_mode_scene_runs_and_converges() {
     assert!(rel(a.t_n.unwrap(), b.t_n.unwrap()) < 1e-7);
     assert!(rel(a.f_n.unwrap(), b.f_n.unwrap()) < 1e-8, "{:?} vs {:?}", a.f_n, b.f_n);
     let verlet = outcome(&spec, Method::Verlet { dt_us: None });
+    assert!(verlet.slide_events.unwrap() > 100, "{:?}", verlet.slide_events);
+    let plain_chain = outcome(
+        &ChainSpec::doney_sen_tapered(20, 0.1, 0.05),
+        Method::Verlet { dt_us: None },
+    );
+    assert_eq!(plain_chain.slide_events, Some(0));
     assert!(
         rel(verlet.t_n.unwrap(), b.t_n.unwrap()) < 1e-6,
         "{:?} vs {:?}",

@@ -692,6 +692,14 @@ fn print_table(spec: &ChainSpec, o: &RunOutcome) {
             o.slide_events.unwrap_or(0)
         );
     }
+    if o.events.is_none()
+        && let Some(held) = o.slide_events
+        && held > 0
+    {
+        println!(
+            "sliding        {held} held-contact entries (Verlet converges about first order in this mode; rk45 is the reference)"
+        );
+    }
     if let Some(e) = &o.energy {
         println!(
             "energy         E0 = {:.9} J, E_final = {:.9} J, dissipated = {:.9} J, max |E − E0| = {:.3e} J",

@@ -66,6 +66,9 @@ pub struct MethodStats {
     pub run: RunStats,
     /// Event and step counts of the RK45 reference (None for Verlet).
     pub rk45: Option<Rk45Counts>,
+    /// Entries of contacts into the held (sliding) mode of Verlet's step
+    /// (None for RK45 and the plain-switch Verlet).
+    pub held: Option<u64>,
 }
 
 /// Runs `chain` with `method` until `t_end_us` or until `observer` stops it.
@@ -87,13 +90,15 @@ pub fn run_method<O: Observer>(
                 verlet = verlet.with_plain_loss_switch();
             }
             let run = verlet.run(t_end_us, observer)?;
-            Ok(MethodStats { run, rk45: None })
+            let held = (!matches!(method, Method::VerletPlain { .. })).then(|| verlet.hold_entries());
+            Ok(MethodStats { run, rk45: None, held })
         }
         Method::Rk45(settings) => {
             let mut s = Rk45::new(chain, table, settings)?;
             let run = s.run(t_end_us, observer)?;
             Ok(MethodStats {
                 run,
+                held: None,
                 rk45: Some(s.counts()),
             })
         }

@@ -60,6 +60,8 @@ pub struct Verlet<'c> {
     bound: Vec<Bound>,
     /// Scratch of the tridiagonal solve.
     thomas: (Vec<f64>, Vec<f64>),
+    /// Contacts that entered the held (sliding) mode so far.
+    hold_entries: u64,
     /// Whether held contacts are solved for ([`Self::without_sliding_solve`]).
     sliding_solve: bool,
 }
@@ -168,6 +170,7 @@ impl<'c> Verlet<'c> {
             thomas: (vec![0.0; n + 1], vec![0.0; n + 1]),
             candidates: Vec::with_capacity(n + 1),
             sliding_solve: true,
+            hold_entries: 0,
         };
         s.update_forces();
         for c in 0..=n {
@@ -206,6 +209,12 @@ impl<'c> Verlet<'c> {
     /// starts each chain from exactly the scalar integrator's t = 0.
     pub(crate) fn padded_state(&self) -> [&[f64]; 5] {
         [&self.u, &self.v, &self.a, &self.f, &self.rate_prev]
+    }
+
+    /// How many times a contact entered the held (sliding) mode so far; 0
+    /// in a run that never met the sliding mode.
+    pub fn hold_entries(&self) -> u64 {
+        self.hold_entries
     }
 
     /// The scene's time scales.
@@ -371,6 +380,7 @@ impl<'c> Verlet<'c> {
             let f_rest = rest / (im[c] + im[c + 1]);
             if (lo..=fl).contains(&fh) && (lo..=fl).contains(&f_rest) {
                 self.held[c] = true;
+                self.hold_entries += 1;
             }
         }
         let bound = &mut self.bound;
@@ -405,6 +415,7 @@ impl<'c> Verlet<'c> {
                 Some((c, _, _)) => {
                     bound[c] = Bound::None;
                     self.held[c] = true;
+                    self.hold_entries += 1;
                 }
             }
         }

@@ -204,7 +204,9 @@ fn outcome(lanes: &VerletLanes, lane: usize, f: &InFlight, reason: &str) -> RunO
         stopped_at_us: lanes.t_us(lane),
         events: None,
         rejected_steps: None,
-        slide_events: None,
+        // A lane that met a contact the scalar step might hold was rerun
+        // there; every other lane held none.
+        slide_events: Some(0),
         t_n_err: None,
         f_n_err: None,
         stop_reason: reason.to_string(),

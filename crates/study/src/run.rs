@@ -113,7 +113,9 @@ pub struct RunOutcome {
     /// Rejected steps (RK45 only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rejected_steps: Option<u64>,
-    /// Sliding-mode entries (RK45 only).
+    /// Sliding-mode entries: located by RK45, or contacts held by the
+    /// Verlet step's sliding solve (where Verlet converges about first
+    /// order; absent for the plain-switch Verlet).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub slide_events: Option<u64>,
     /// Estimated absolute error of `t_n` (with `--estimate-error`).
@@ -209,7 +211,7 @@ pub fn run(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
         f_n_err: None,
         events: ms.rk45.map(|c| c.events()),
         rejected_steps: ms.rk45.map(|c| c.rejected),
-        slide_events: ms.rk45.map(|c| c.slide_events),
+        slide_events: ms.rk45.map(|c| c.slide_events).or(ms.held),
         stop_reason: match stats.reason {
             StopReason::ObserverDone => "first-peaks",
             _ => "t-end",
