@@ -138,6 +138,36 @@ impl ContactTable {
         self.forces_blended_first(self.k.len(), u, v, rate_prev, f);
     }
 
+    /// [`Self::forces_blended_first`], also marking in `switched` each lossy,
+    /// closed contact whose rate dδ/dt changed sign (or is zero) since the
+    /// last call; returns whether any did. The forces are the same bits.
+    #[inline]
+    pub fn forces_blended_first_marked(
+        &self,
+        m: usize,
+        u: &[f64],
+        v: &[f64],
+        rate_prev: &mut [f64],
+        f: &mut [f64],
+        switched: &mut [bool],
+    ) -> bool {
+        let n = m.min(self.k.len());
+        let (k, keep, gap) = (&self.k[..n], &self.keep[..n], &self.gap_mm[..n]);
+        let (u0, u1, v0, v1) = (&u[..n], &u[1..n + 1], &v[..n], &v[1..n + 1]);
+        let (f, rp, sw) = (&mut f[..n], &mut rate_prev[..n], &mut switched[..n]);
+        let mut any = false;
+        for c in 0..n {
+            let d = u0[c] - u1[c] - gap[c];
+            let r = v0[c] - v1[c];
+            f[c] = blended_force(k[c], keep[c], d, r, rp[c]);
+            let s = (r * rp[c] <= 0.0) & (keep[c] < 1.0) & (d > OPEN_BELOW_MM);
+            sw[c] = s;
+            any |= s;
+            rp[c] = r;
+        }
+        any
+    }
+
     /// [`Self::forces_blended`] for contacts 0…m−1 only.
     #[inline]
     pub fn forces_blended_first(&self, m: usize, u: &[f64], v: &[f64], rate_prev: &mut [f64], f: &mut [f64]) {

@@ -1,4 +1,4 @@
-use hertzchain_contact::{ContactTable, OPEN_BELOW_MM, hertz_force};
+use hertzchain_contact::{ContactTable, hertz_force};
 use hertzchain_core::Chain;
 
 use crate::{Error, Flow, Observer, Result, RunStats, StepView, StopReason, TimeScales};
@@ -62,6 +62,10 @@ pub struct Verlet<'c> {
     thomas: (Vec<f64>, Vec<f64>),
     /// Contacts that entered the held (sliding) mode so far.
     hold_entries: u64,
+    /// Contacts held now.
+    n_held: usize,
+    /// Scratch: contacts whose rate changed sign in the last force pass.
+    switched: Vec<bool>,
     /// Whether held contacts are solved for ([`Self::without_sliding_solve`]).
     sliding_solve: bool,
 }
@@ -171,6 +175,8 @@ impl<'c> Verlet<'c> {
             candidates: Vec::with_capacity(n + 1),
             sliding_solve: true,
             hold_entries: 0,
+            n_held: 0,
+            switched: vec![false; n + 1],
         };
         s.update_forces();
         for c in 0..=n {
@@ -284,10 +290,16 @@ impl<'c> Verlet<'c> {
                 }
             }
             if LOSSY && !self.plain_switch {
-                let solve = self.sliding_solve && self.mark_candidates(m + 1);
-                self.table
-                    .forces_blended_first(m + 1, &self.u, &self.v, &mut self.rate_prev, &mut self.f);
-                if solve {
+                let switched = self.table.forces_blended_first_marked(
+                    m + 1,
+                    &self.u,
+                    &self.v,
+                    &mut self.rate_prev,
+                    &mut self.f,
+                    &mut self.switched,
+                );
+                if self.sliding_solve && (switched || self.n_held > 0) {
+                    self.mark_candidates(m + 1);
                     self.hold_sliding();
                 }
             } else {
@@ -318,22 +330,17 @@ impl<'c> Verlet<'c> {
     }
 
     /// Lists the contacts among the first `m` that [`Self::hold_sliding`]
-    /// must look at: the held ones and loaded lossy ones whose rate dδ/dt
-    /// changed sign over the last step (a switch, or the chatter that
-    /// starts a sliding mode). Runs before the blended forces overwrite the
-    /// previous rates. Returns whether there are any.
-    fn mark_candidates(&mut self, m: usize) -> bool {
-        let t = self.table;
-        let m = m.min(t.k.len());
+    /// must look at: the held ones and the loaded lossy ones whose rate
+    /// dδ/dt changed sign over the last step (a switch, or the chatter that
+    /// starts a sliding mode; marked by the force pass).
+    fn mark_candidates(&mut self, m: usize) {
+        let m = m.min(self.table.k.len());
         self.candidates.clear();
         for c in 0..m {
-            let r = self.v[c] - self.v[c + 1];
-            let d = self.u[c] - self.u[c + 1] - t.gap_mm[c];
-            if self.held[c] || (r * self.rate_prev[c] <= 0.0 && t.keep[c] < 1.0 && d > OPEN_BELOW_MM) {
+            if self.held[c] || self.switched[c] {
                 self.candidates.push(c);
             }
         }
-        !self.candidates.is_empty()
     }
 
     /// The sliding mode of the loss law, solved inside the step.
@@ -383,6 +390,11 @@ impl<'c> Verlet<'c> {
                 self.hold_entries += 1;
             }
         }
+        // Ordinary switches (the common case) hold nothing: done.
+        if !self.candidates.iter().any(|&c| self.held[c]) {
+            self.n_held = 0;
+            return;
+        }
         let bound = &mut self.bound;
         for _round in 0..4 * self.candidates.len() + 8 {
             solve_held_runs(f, &self.held, im, v, dt, &mut self.thomas);
@@ -422,6 +434,7 @@ impl<'c> Verlet<'c> {
         for &c in &self.candidates {
             bound[c] = Bound::None;
         }
+        self.n_held = self.candidates.iter().filter(|&&c| self.held[c]).count();
     }
 
     /// The last grain (1-based) that moves or is displaced; 0 if none.
