@@ -392,10 +392,13 @@ impl VerletLanes {
         // Without loss in any lane the blended force is the plain Hertz force
         // (keep = 1), so the cheaper elastic pass gives the same bits.
         let elastic = !self.lossy.iter().zip(&self.grains).any(|(&l, &n)| l && n > 0);
+        // Whether the sliding check must run its full pass: the fused
+        // AVX-512 kernels evaluate its cheap first test in registers.
+        let mut near = !elastic;
         match (self.kernel, elastic) {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: `kernel` is only Avx512 when the CPU has AVX-512F (checked in `new`).
-            (LaneKernel::Avx512, false) => unsafe { step_avx512(self, m) },
+            (LaneKernel::Avx512, false) => near = unsafe { step_avx512(self, m) },
             #[cfg(target_arch = "x86_64")]
             // SAFETY: as above.
             (LaneKernel::Avx512, true) => unsafe { step_avx512_elastic(self, m) },
@@ -407,14 +410,14 @@ impl VerletLanes {
             (LaneKernel::Avx2, true) => unsafe { step_avx2_elastic(self, m) },
             #[cfg(target_arch = "x86_64")]
             // SAFETY: as above (AVX-512F).
-            (LaneKernel::Avx512Fast, false) => unsafe { step_avx512_fast(self, m) },
+            (LaneKernel::Avx512Fast, false) => near = unsafe { step_avx512_fast(self, m) },
             #[cfg(target_arch = "x86_64")]
             // SAFETY: as above; without loss the exact elastic pass is faster.
             (LaneKernel::Avx512Fast, true) => unsafe { step_avx512_elastic(self, m) },
             (_, false) => step_body(self, m),
             (_, true) => step_with::<ElasticForces>(self, m),
         }
-        if !elastic {
+        if near {
             self.detect_sliding(m);
         }
         for l in 0..LANES {
@@ -481,7 +484,7 @@ impl VerletLanes {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
-fn step_avx512(s: &mut VerletLanes, m: usize) {
+fn step_avx512(s: &mut VerletLanes, m: usize) -> bool {
     fused_avx512(s, m, FusedLaw::Exact)
 }
 
@@ -494,7 +497,7 @@ fn step_avx2(s: &mut VerletLanes, m: usize) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
 fn step_avx512_elastic(s: &mut VerletLanes, m: usize) {
-    fused_avx512(s, m, FusedLaw::Elastic)
+    fused_avx512(s, m, FusedLaw::Elastic);
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -505,7 +508,7 @@ fn step_avx2_elastic(s: &mut VerletLanes, m: usize) {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
-fn step_avx512_fast(s: &mut VerletLanes, m: usize) {
+fn step_avx512_fast(s: &mut VerletLanes, m: usize) -> bool {
     fused_avx512(s, m, FusedLaw::Fast)
 }
 
@@ -656,11 +659,25 @@ enum FusedLaw {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
 #[allow(unsafe_code)]
-fn fused_avx512(s: &mut VerletLanes, m: usize, law: FusedLaw) {
+/// Returns whether any contact passed the sliding check's first test
+/// (f > 0 and |dδ/dt| ≤ gain · f, [`VerletLanes::detect_sliding`]); always
+/// false for the elastic law.
+fn fused_avx512(s: &mut VerletLanes, m: usize, law: FusedLaw) -> bool {
     use std::arch::x86_64::*;
     assert!(m >= 1 && m <= s.n);
     let rows = s.n + 2;
-    for x in [&s.u, &s.v, &s.a, &s.f, &s.rate_prev, &s.k, &s.keep, &s.gap, &s.inv_mass] {
+    for x in [
+        &s.u,
+        &s.v,
+        &s.a,
+        &s.f,
+        &s.rate_prev,
+        &s.k,
+        &s.keep,
+        &s.gap,
+        &s.inv_mass,
+        &s.hold_gain,
+    ] {
         assert!(x.len() >= rows);
     }
     // SAFETY: AVX-512F and FMA are enabled for this function (it is only
@@ -751,8 +768,16 @@ fn fused_avx512(s: &mut VerletLanes, m: usize, law: FusedLaw) {
             ld(&s.rate_prev, 0),
         );
         st(&mut s.f, 0, f0);
+        // The sliding check's first test, f > 0 and |r| ≤ gain f, as
+        // `detect_sliding` evaluates it (same operations).
+        let near = |f: __m512d, r: __m512d, gain: __m512d| {
+            _mm512_cmp_pd_mask::<_CMP_GT_OQ>(f, zero)
+                & _mm512_cmp_pd_mask::<_CMP_LE_OQ>(_mm512_abs_pd(r), _mm512_mul_pd(gain, f))
+        };
+        let mut near_any: __mmask8 = 0;
         if law != FusedLaw::Elastic {
             st(&mut s.rate_prev, 0, r0);
+            near_any |= near(f0, r0, ld(&s.hold_gain, 0));
         }
         let mut f_prev = f0;
         for i in 1..=m {
@@ -774,6 +799,7 @@ fn fused_avx512(s: &mut VerletLanes, m: usize, law: FusedLaw) {
             st(&mut s.f, i, fi);
             if law != FusedLaw::Elastic {
                 st(&mut s.rate_prev, i, ri);
+                near_any |= near(fi, ri, ld(&s.hold_gain, i));
             }
             let ai = _mm512_mul_pd(_mm512_sub_pd(f_prev, fi), ld(&s.inv_mass, i));
             vi = _mm512_add_pd(vi, _mm512_mul_pd(h, ai));
@@ -784,5 +810,6 @@ fn fused_avx512(s: &mut VerletLanes, m: usize, law: FusedLaw) {
         // Row m + 1 was kicked only if it is inside the window (it is not);
         // its velocity is unchanged, nothing to store.
         let _ = (ui, vi);
+        near_any != 0
     }
 }
