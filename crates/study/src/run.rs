@@ -229,7 +229,8 @@ pub fn run(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
 
 /// Runs `spec` and estimates the error of T_N and F_N by a second run with a
 /// refined method: Verlet at half the step (the error of a second-order
-/// method is then (4/3)|X(dt) − X(dt/2)|), RK45 with a 100× tighter rtol and
+/// method is then (4/3)|X(dt) − X(dt/2)|; where the run held contacts in the
+/// sliding mode Verlet is about first order and the error 2|X(dt) − X(dt/2)|), RK45 with a 100× tighter rtol and
 /// atol (the error is then ≈ |X(rtol) − X(rtol/100)|). The refined run writes
 /// no series and keeps no energy bookkeeping.
 pub fn run_with_error_estimate(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
@@ -266,6 +267,11 @@ pub fn run_with_error_estimate(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunO
             ..cfg.clone()
         },
     )?;
+    let factor = if matches!(cfg.method, Method::Verlet { .. }) && out.slide_events.is_some_and(|h| h > 0) {
+        2.0
+    } else {
+        factor
+    };
     let est = |a: Option<f64>, b: Option<f64>| Some(factor * (a? - b?).abs());
     out.t_n_err = est(out.t_n, fine.t_n);
     out.f_n_err = est(out.f_n, fine.f_n);
