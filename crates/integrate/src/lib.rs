@@ -12,6 +12,7 @@
 //! This crate knows nothing about which observables a study wants.
 
 mod error;
+mod held;
 mod lanes;
 mod rk45;
 mod scales;

@@ -367,51 +367,17 @@ impl<'c> Rk45<'c> {
         // Sliding contacts: im_c F_{c−1} − (im_c + im_{c+1}) F_c + im_{c+1} F_{c+1} = 0
         // (padded bodies c and c + 1 keep equal accelerations), solved by the
         // Thomas algorithm over each run of consecutive sliding contacts.
-        let im = &self.inv_mass_p;
-        let mut c = 0;
-        while c <= n {
-            if branch[c] != Branch::Sliding {
-                c += 1;
-                continue;
-            }
-            let start = c;
-            while c <= n && branch[c] == Branch::Sliding {
-                c += 1;
-            }
-            let end = c; // exclusive
-            let len = end - start;
-            // Forward sweep (Thomas algorithm) in preallocated buffers.
-            let mut tri = self.tri.borrow_mut();
-            let (cp, dp) = &mut *tri;
-            for (j, cc) in (start..end).enumerate() {
-                let sub = im[cc];
-                let diag = -(im[cc] + im[cc + 1]);
-                let sup = im[cc + 1];
-                let mut rhs = 0.0;
-                if j == 0 && cc > 0 {
-                    rhs -= sub * f[cc - 1];
-                }
-                if j == len - 1 && cc < n {
-                    rhs -= sup * f[cc + 1];
-                }
-                if j == 0 {
-                    cp[j] = sup / diag;
-                    dp[j] = rhs / diag;
-                } else {
-                    let m = diag - sub * cp[j - 1];
-                    cp[j] = sup / m;
-                    dp[j] = (rhs - sub * dp[j - 1]) / m;
-                }
-            }
-            for j in (0..len).rev() {
-                let val = if j == len - 1 {
-                    dp[j]
-                } else {
-                    dp[j] - cp[j] * f[start + j + 1]
-                };
-                f[start + j] = val;
-            }
-        }
+        let mut tri = self.tri.borrow_mut();
+        let (cp, dp) = &mut *tri;
+        crate::held::solve_held_runs(
+            f,
+            n,
+            |c| branch[c] == Branch::Sliding,
+            &self.inv_mass_p,
+            |_| 0.0,
+            cp,
+            dp,
+        );
     }
 
     /// dy/dt at `y` for `branch`; also leaves the contact forces in `f`.

@@ -79,53 +79,6 @@ enum Bound {
     Upper,
 }
 
-/// Solves every run of held contacts for the forces that give them rate 0
-/// at the next half step, their neighbours' forces fixed (Thomas algorithm):
-/// im_j f_{j−1} − (im_j + im_{j+1}) f_j + im_{j+1} f_{j+1} = −r_j / dt.
-fn solve_held_runs(f: &mut [f64], held: &[bool], im: &[f64], v: &[f64], dt: f64, thomas: &mut (Vec<f64>, Vec<f64>)) {
-    let n = held.len() - 1;
-    let (cp, dp) = (&mut thomas.0, &mut thomas.1);
-    let mut c = 0;
-    while c <= n {
-        if !held[c] {
-            c += 1;
-            continue;
-        }
-        let start = c;
-        while c <= n && held[c] {
-            c += 1;
-        }
-        for (j, cc) in (start..c).enumerate() {
-            let sub = im[cc];
-            let diag = -(im[cc] + im[cc + 1]);
-            let sup = im[cc + 1];
-            let mut rhs = -(v[cc] - v[cc + 1]) / dt;
-            if j == 0 && cc > 0 {
-                rhs -= sub * f[cc - 1];
-            }
-            if cc + 1 == c && cc < n {
-                rhs -= sup * f[cc + 1];
-            }
-            if j == 0 {
-                cp[j] = sup / diag;
-                dp[j] = rhs / diag;
-            } else {
-                let m = diag - sub * cp[j - 1];
-                cp[j] = sup / m;
-                dp[j] = (rhs - sub * dp[j - 1]) / m;
-            }
-        }
-        let len = c - start;
-        for j in (0..len).rev() {
-            f[start + j] = if j + 1 == len {
-                dp[j]
-            } else {
-                dp[j] - cp[j] * f[start + j + 1]
-            };
-        }
-    }
-}
-
 /// Steps between the cheap energy checks that catch instability.
 const CHECK_EVERY: u64 = 256;
 /// Kinetic energy may exceed the initial energy by this fraction before the
@@ -397,7 +350,17 @@ impl<'c> Verlet<'c> {
         }
         let bound = &mut self.bound;
         for _round in 0..4 * self.candidates.len() + 8 {
-            solve_held_runs(f, &self.held, im, v, dt, &mut self.thomas);
+            // Rate 0 at the next half step: relative acceleration −r / dt.
+            let held = &self.held;
+            crate::held::solve_held_runs(
+                f,
+                n,
+                |c| held[c],
+                im,
+                |c| -(v[c] - v[c + 1]) / dt,
+                &mut self.thomas.0,
+                &mut self.thomas.1,
+            );
             let mut flip = None;
             for &c in &self.candidates {
                 let fl = hertz(c);
