@@ -80,7 +80,8 @@ fn energy_is_conserved_without_loss() {
     )
     .unwrap();
     let e = out.energy.unwrap();
-    assert!(out.stopped_at_us >= 1000.0);
+    // A fixed-step run ends on the last step at or before t_end.
+    assert!(out.stopped_at_us <= 1000.0 && out.stopped_at_us > 1000.0 - out.dt_us);
     let drift = e.energy_max_deviation_j / e.energy_initial_j;
     assert!(drift < 2e-6, "max |E − E0| / E0 = {drift}");
     assert!(rel(e.energy_final_j, e.energy_initial_j) < 2e-6);

@@ -135,8 +135,11 @@ fn error_estimates_bracket_the_true_error() {
 fn error_estimate_of_verlet_in_the_sliding_mode_is_first_order() {
     // Where contacts are held Verlet converges about first order, so the
     // estimate from a half-step rerun is 2|X(dt) − X(dt/2)|, not 4/3 of it.
-    // Measured (N = 30, q = 0.2, ω = 0.1, default step): F_N error 1.7e-6
-    // (absolute), estimate 1.6e-6 (1.1e-6 with the second-order factor).
+    // F_N here is the force's first peak at a sliding entry of the last
+    // contact (17.45 µs), whose Verlet error does not fall smoothly with dt
+    // (measured at dt, dt/2, dt/4 from the default: +1.5e-8, −2.7e-8,
+    // +9.0e-9 absolute, 7e-6 relative at most): the estimate, 8.4e-8, must
+    // bound it without being far above it.
     use hertzchain_study::run_with_error_estimate;
     let spec = ChainSpec::doney_sen_tapered(30, 0.2, 0.1);
     let truth = outcome(&spec, rk45(1e-12)).f_n.unwrap();
@@ -151,7 +154,7 @@ fn error_estimate_of_verlet_in_the_sliding_mode_is_first_order() {
     assert!(o.slide_events.unwrap() > 0);
     let (true_err, est) = ((o.f_n.unwrap() - truth).abs(), o.f_n_err.unwrap());
     assert!(
-        est >= 0.5 * true_err && est <= 2.0 * true_err,
+        est >= true_err && est <= 10.0 * true_err + 1e-6 * truth,
         "estimate {est:e} vs true error {true_err:e}"
     );
 }

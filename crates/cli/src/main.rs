@@ -340,10 +340,8 @@ enum UntilArg {
     TEnd,
 }
 
-/// Default RK45 tolerance: the cheapest that met 1e-6 on T_N and F_N in the
-/// work–precision diagram (rtol 1e-8) with a decade of margin; over the
-/// paper's 2178-chain grid it keeps T_N within 6.3e-8 of rtol 1e-12.
-const DEFAULT_RTOL: f64 = 1e-9;
+/// Default RK45 tolerance ([`Rk45Settings::DEFAULT_RTOL`]).
+const DEFAULT_RTOL: f64 = Rk45Settings::DEFAULT_RTOL;
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
 enum IntegratorArg {
@@ -476,6 +474,14 @@ struct RunArgs {
     /// Grains in the series, numbered from 1; `N` means the last grain.
     #[arg(long, value_name = "LIST", default_value = "1,N", requires = "series")]
     grains_out: String,
+    /// Contacts in the series (overlap, rate, applied force, mode): 0 is the
+    /// left end, j joins grains j and j + 1, `N` the right end.
+    #[arg(long, value_name = "LIST", requires = "series")]
+    contacts_out: Option<String>,
+    /// With --integrator rk45: write the series from the dense output every
+    /// this many µs (RK45 steps are not uniform).
+    #[arg(long, value_name = "US", requires = "series", allow_hyphen_values = true)]
+    sample_us: Option<f64>,
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     format: Format,
@@ -542,23 +548,23 @@ fn choose_method(integrator: IntegratorArg, dt: Option<f64>, rtol: Option<f64>, 
                 bail!("--dt sets the Verlet step; the RK45 integrator adapts its step to --rtol/--atol");
             }
             let rtol = rtol.unwrap_or(DEFAULT_RTOL);
-            Method::Rk45(Rk45Settings {
-                rtol,
-                atol: atol.unwrap_or(rtol),
-            })
+            Method::Rk45(Rk45Settings::new(rtol, atol.unwrap_or(rtol)))
         }
     })
 }
 
-fn parse_grains_out(list: &str, n: usize) -> Result<Vec<usize>> {
+/// A list of grain (`first` = 1) or contact (`first` = 0) numbers up to
+/// `n`; `N` or `last` means `n`.
+fn parse_numbers_out(flag: &str, what: &str, list: &str, first: usize, n: usize) -> Result<Vec<usize>> {
     list.split(',')
         .map(|s| {
             let s = s.trim();
             if s.eq_ignore_ascii_case("n") || s == "last" {
                 return Ok(n);
             }
+            // The range is checked where the series is set up.
             s.parse::<usize>()
-                .with_context(|| format!("--grains-out: `{s}` is not a grain number (use 1…{n} or N)"))
+                .with_context(|| format!("--{flag}: `{s}` is not a {what} number (use {first}…{n} or N)"))
         })
         .collect()
 }
@@ -576,7 +582,12 @@ fn run_command(a: &RunArgs) -> Result<()> {
         Some(path) => Some(SeriesSpec {
             path: path.clone(),
             every: a.every,
-            grains: parse_grains_out(&a.grains_out, n)?,
+            grains: parse_numbers_out("grains-out", "grain", &a.grains_out, 1, n)?,
+            contacts: match &a.contacts_out {
+                Some(list) => parse_numbers_out("contacts-out", "contact", list, 0, n)?,
+                None => Vec::new(),
+            },
+            sample_us: a.sample_us,
         }),
         None => None,
     };
@@ -608,6 +619,16 @@ fn run_command(a: &RunArgs) -> Result<()> {
     let rtol = a.rtol.or(file_run.rtol);
     let atol = a.atol.or(file_run.atol);
     let method = choose_method(integrator, dt, rtol, atol)?;
+    match (&method, a.series.is_some(), a.sample_us) {
+        (Method::Rk45(_), true, None) => bail!(
+            "--series with --integrator rk45 needs --sample-us US (the interval of the samples taken \
+             from its dense output; its steps are not uniform), e.g. --sample-us 0.01"
+        ),
+        (Method::Verlet { .. } | Method::VerletPlain { .. }, _, Some(_)) => {
+            bail!("--sample-us samples the RK45 dense output; a Verlet series takes every K-th step (--every K)")
+        }
+        _ => {}
+    }
     let cfg = RunConfig {
         method,
         t_end_us: a.t_end.or(file_run.t_end_us).unwrap_or(units::PAPER_T_END_US),
@@ -621,15 +642,18 @@ fn run_command(a: &RunArgs) -> Result<()> {
     } else {
         run(&spec, &cfg)?
     };
+    // A run that only measures ratios must find them; one that writes a
+    // series or runs to t_end reports what it found.
+    let ratios_only = cfg.series.is_none() && cfg.until != Until::TEnd;
     let missing = [
         (out.t_out_j.is_none(), "the last grain's kinetic energy"),
         (out.f_in_kn.is_none(), "the contact force between grains 1 and 2"),
         (out.f_out_kn.is_none(), "the contact force between grains N−1 and N"),
     ];
-    if let Some((_, what)) = missing.iter().find(|(m, _)| *m) {
+    if ratios_only && let Some((_, what)) = missing.iter().find(|(m, _)| *m) {
         bail!(
-            "{what} had no first peak (above 1e-9 of the input scale) before t_end = {} µs; \
-             raise --t-end",
+            "{what} had no first peak (above the noise floor, 1e-6 of the input amplitude) before \
+             t_end = {} µs; raise --t-end",
             cfg.t_end_us
         );
     }
@@ -660,27 +684,75 @@ fn describe(spec: &ChainSpec) -> String {
     format!("{shape}, ω = {}", spec.omega)
 }
 
+/// `x` with 9 significant digits: fixed point from 1e-3 to 1e7, else
+/// scientific.
+fn sig9(x: f64) -> String {
+    let a = x.abs();
+    if x == 0.0 || !x.is_finite() {
+        format!("{x}")
+    } else if (1e-3..1e7).contains(&a) {
+        let decimals = (8 - a.log10().floor() as i32).max(0) as usize;
+        format!("{x:.decimals$}")
+    } else {
+        format!("{x:.8e}")
+    }
+}
+
 fn print_table(spec: &ChainSpec, o: &RunOutcome) {
-    let f = |x: Option<f64>| x.map_or("—".to_string(), |x| format!("{x:.9}"));
+    let f = |x: Option<f64>| x.map_or("not reached by t_end".to_string(), sig9);
     let t = |x: Option<f64>| x.map_or("—".to_string(), |x| format!("{x:.4}"));
+    let flag = |x: Option<hertzchain_study::PeakFlag>| x.map_or(String::new(), |f| format!("   [{f}]"));
     println!("chain          {}", describe(spec));
     println!(
-        "T_N            {}   (T_out = {} J at {} µs; T_in = {:.9} J)",
+        "T_N            {}   (T_out = {} J at {} µs; T_in = {} J){}",
         f(o.t_n),
         f(o.t_out_j),
         t(o.t_out_time_us),
-        o.t_in_j
+        sig9(o.t_in_j),
+        flag(o.t_n_flag)
     );
     println!(
-        "F_N            {}   (F_out = {} kN at {} µs; F_in = {} kN at {} µs)",
+        "F_N            {}   (F_out = {} kN at {} µs; F_in = {} kN at {} µs){}",
         f(o.f_n),
         f(o.f_out_kn),
         t(o.f_out_time_us),
         f(o.f_in_kn),
-        t(o.f_in_time_us)
+        t(o.f_in_time_us),
+        flag(o.f_n_flag)
     );
+    if let (Some(fc), Some(fnc)) = (o.f_out_compression_kn, o.f_n_compression)
+        && o.f_out_kn.is_some_and(|f| (f - fc).abs() > 1e-9 * fc)
+    {
+        println!(
+            "F_N (δ max)    {}   (the contact's first compression maximum: {} kN at {} µs)",
+            sig9(fnc),
+            sig9(fc),
+            t(o.f_out_compression_time_us)
+        );
+    }
+    for (which, fl) in [("T_N", o.t_n_flag), ("F_N", o.f_n_flag)] {
+        let note = match fl {
+            Some(hertzchain_study::PeakFlag::NearNoise) => {
+                "lies within 10× of the noise floor: a rattle of a tiny grain, sensitive to any change of the scene"
+            }
+            Some(hertzchain_study::PeakFlag::Unconfirmed) => {
+                "is the largest value before t_end, not a confirmed peak (the signal had not fallen from it)"
+            }
+            Some(hertzchain_study::PeakFlag::SameContact) => {
+                "is 1 by construction: with N = 2, grains 1–2 are both the struck and the last contact"
+            }
+            _ => continue,
+        };
+        println!("note           {which} {note}");
+    }
     if let (Some(te), Some(fe)) = (o.t_n_err, o.f_n_err) {
-        println!("error est.     T_N ± {te:.2e}, F_N ± {fe:.2e} (from a refined rerun)");
+        let how = match o.error_basis {
+            Some(hertzchain_study::ErrorBasis::LooserBound) => {
+                "an upper bound from a 100× looser rerun: rtol is at its floor"
+            }
+            _ => "from a refined rerun",
+        };
+        println!("error est.     T_N ± {te:.2e}, F_N ± {fe:.2e} ({how})");
     }
     println!(
         "integrator     {}, dt = {:.6e} µs, {} steps, stopped at {:.4} µs ({})",

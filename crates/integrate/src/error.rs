@@ -61,6 +61,34 @@ pub enum Error {
         /// Step, µs.
         h_us: f64,
     },
+    /// The RK45 reference's state became non-finite or gained energy.
+    #[error(
+        "the RK45 run became unreliable at t = {t_us:.6} µs (step {step}): {what}; tighten the \
+         tolerance (--rtol, --atol) or compare with --integrator verlet"
+    )]
+    Rk45Unstable {
+        /// Time of detection, µs.
+        t_us: f64,
+        /// Accepted steps so far.
+        step: u64,
+        /// What was seen.
+        what: String,
+    },
+    /// The RK45 reference could not make the contacts' loss branches
+    /// consistent with the state at a step's end.
+    #[error(
+        "the RK45 loss branches could not be settled at t = {t_us} µs: contact {contact} (0 = left \
+         wall) was still inconsistent after {changes} branch changes; tighten --rtol, or use \
+         --integrator verlet"
+    )]
+    Unsettled {
+        /// Time, µs.
+        t_us: f64,
+        /// Contact (0…N).
+        contact: usize,
+        /// Branch changes tried.
+        changes: usize,
+    },
     /// The state became non-finite or gained energy: the step is too large.
     #[error(
         "the run became unstable at t = {t_us:.6} µs (step {step}): {what} at grain {grain}; \

@@ -372,6 +372,13 @@ impl VerletLanes {
         self.u[c][lane] - self.u[c + 1][lane] - self.gap[c][lane]
     }
 
+    /// Force of contact `c` in `lane` as the last step applied it (the
+    /// loss branch averaged over the kick interval), kN.
+    #[inline]
+    pub fn contact_force(&self, lane: usize, c: usize) -> f64 {
+        self.f[c][lane]
+    }
+
     /// dδ/dt of contact `c` in `lane`.
     #[inline]
     pub fn overlap_rate(&self, lane: usize, c: usize) -> f64 {
@@ -450,12 +457,17 @@ impl VerletLanes {
                 worst = (i, e);
             }
         }
-        if ke > (1.0 + ENERGY_SLACK) * self.e0[lane] {
+        // As the scalar integrator: KE + (1 − ω)V never grows under the loss law.
+        let pe: f64 = (0..=n)
+            .map(|c| self.keep[c][lane] * hertzchain_contact::hertz_potential(self.k[c][lane], self.overlap(lane, c)))
+            .sum();
+        if !pe.is_finite() || ke + pe > (1.0 + ENERGY_SLACK) * self.e0[lane] {
             return Err(self.unstable(
                 lane,
                 worst.0,
                 format!(
-                    "kinetic energy {ke:.6e} J above the initial energy {:.6e} J",
+                    "the energy KE + (1 − ω)V = {:.6e} J exceeds the initial energy {:.6e} J (fastest grain)",
+                    ke + pe,
                     self.e0[lane]
                 ),
             ));

@@ -24,7 +24,7 @@ pub use lanes::{LANES, LaneKernel, VerletLanes};
 pub use rk45::{Rk45, Rk45Counts, Rk45Settings};
 pub use scales::TimeScales;
 pub use verlet::{Verlet, VerletSettings};
-pub use view::{Flow, Observer, StepView};
+pub use view::{ContactMode, Flow, Observer, StepView};
 
 /// Result type of this crate.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
@@ -104,6 +104,26 @@ pub fn run_method<O: Observer>(
             })
         }
     }
+}
+
+/// Most fixed steps a run may take (t_end / dt), beyond which it is refused.
+pub const MAX_FIXED_STEPS: f64 = 1e12;
+
+/// The number of fixed steps of size `dt_us` that end at or before
+/// `t_end_us`: ⌊t_end / dt⌋, with a quotient within 1e-9 below an integer
+/// rounded up to it (so t_end = 1000 µs at dt = 1e-3 µs is 10⁶ steps).
+/// A fixed-step run never steps past its end time.
+///
+/// # Errors
+///
+/// [`Error::TooManySteps`] above [`MAX_FIXED_STEPS`].
+pub fn fixed_steps(t_end_us: f64, dt_us: f64) -> Result<u64> {
+    let x = t_end_us / dt_us;
+    if !(x <= MAX_FIXED_STEPS) {
+        return Err(Error::TooManySteps { steps: x });
+    }
+    let s = x.floor();
+    Ok(if x - s > 1.0 - 1e-9 { s as u64 + 1 } else { s as u64 })
 }
 
 /// Why a run stopped.

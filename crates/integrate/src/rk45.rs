@@ -1,4 +1,4 @@
-use hertzchain_contact::{ContactTable, hertz_force};
+use hertzchain_contact::{ContactTable, hertz_force, hertz_potential};
 use hertzchain_core::Chain;
 use nalgebra::DVector;
 
@@ -7,32 +7,58 @@ use crate::{Error, Flow, Observer, Result, RunStats, StepView, StopReason, TimeS
 /// Settings of the adaptive Dormand–Prince 5(4) reference integrator.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Rk45Settings {
-    /// Relative tolerance; finite, 1e-14 ≤ rtol ≤ 1e-2. Default 1e-10.
+    /// Relative tolerance; finite, 1e-14 ≤ rtol ≤ 1e-2. Default
+    /// [`Rk45Settings::DEFAULT_RTOL`].
     pub rtol: f64,
     /// Absolute tolerance, relative to the scene's scales (the struck
     /// contact's binary δ_max for displacements, the fastest initial speed
     /// for velocities); finite and > 0. Default: equal to `rtol`.
     pub atol: f64,
+    /// Uniform samples for observers, µs: every multiple of this inside a
+    /// step is handed to the observer as a dense-output state with
+    /// [`StepView::sample`] set (a time series of the reference
+    /// trajectory). Finite and > 0; default none.
+    pub sample_us: Option<f64>,
 }
 
 impl Rk45Settings {
+    /// The default tolerance: the cheapest that met 1e-6 on T_N and F_N in
+    /// the work–precision diagram (rtol 1e-8) with a decade of margin; over
+    /// the paper's 2178-chain grid it keeps T_N within 6.3e-8 of rtol 1e-12.
+    pub const DEFAULT_RTOL: f64 = 1e-9;
+
     /// rtol with atol = rtol.
     pub fn with_rtol(rtol: f64) -> Self {
-        Rk45Settings { rtol, atol: rtol }
+        Rk45Settings {
+            rtol,
+            atol: rtol,
+            sample_us: None,
+        }
+    }
+
+    /// rtol and atol.
+    pub fn new(rtol: f64, atol: f64) -> Self {
+        Rk45Settings {
+            rtol,
+            atol,
+            sample_us: None,
+        }
     }
 }
 
-/// The force law branch a contact is on (Doney & Sen, Eq. 5).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Branch {
-    /// dδ/dt ≥ 0: F = k δ^{3/2} (also open contacts that approach or rest).
-    Loading,
-    /// dδ/dt < 0: F = (1 − ω) k δ^{3/2}.
-    Unloading,
-    /// Held at dδ/dt = 0 by its neighbours: the force between (1 − ω)F and F
-    /// that keeps dδ/dt = 0 (Filippov sliding mode).
-    Sliding,
+impl Default for Rk45Settings {
+    /// rtol = atol = [`Rk45Settings::DEFAULT_RTOL`], no samples.
+    fn default() -> Self {
+        Self::with_rtol(Self::DEFAULT_RTOL)
+    }
 }
+
+// The branch of the loss law each contact is on (Doney & Sen, Eq. 5):
+// Loading (dδ/dt ≥ 0, F = k δ^{3/2}, also open contacts), Unloading
+// (F = (1 − ω) k δ^{3/2}) or Sliding (held at dδ/dt = 0 by its neighbours,
+// the force between (1 − ω)F and F that keeps it there: the Filippov
+// sliding mode). `Open` is never stored: the overlap says that.
+use crate::view::ContactMode as Branch;
 
 /// Counts of what the reference integrator did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -197,6 +223,11 @@ pub struct Rk45<'c> {
     e0_j: f64,
     mass_mg: Vec<f64>,
     scales: TimeScales,
+    /// Scratch: the dense-output points handed to observers in a step
+    /// (θ, whether a uniform sample).
+    thetas: Vec<(f64, bool)>,
+    /// Index of the next uniform sample (time `next_sample × sample_us`).
+    next_sample: u64,
     /// Width of the smooth loss switch in relative velocity, mm/µs
     /// ([`Rk45::with_regularized_loss`]); `None`: the exact switch.
     regularized: Option<f64>,
@@ -217,6 +248,15 @@ impl<'c> Rk45<'c> {
                 name: "atol",
                 value: settings.atol,
                 allowed: "atol > 0 (relative to the scene's displacement and velocity scales)",
+            });
+        }
+        if let Some(dt) = settings.sample_us
+            && !(dt.is_finite() && dt > 0.0)
+        {
+            return Err(Error::InvalidTolerance {
+                name: "sample interval (µs)",
+                value: dt,
+                allowed: "a finite interval > 0 µs",
             });
         }
         let scales = TimeScales::new(chain, table)?;
@@ -277,10 +317,15 @@ impl<'c> Rk45<'c> {
             mass_mg: chain.mass_mg().to_vec(),
             scales,
             regularized: None,
+            thetas: Vec::with_capacity(SUBSTEPS + 8),
+            next_sample: 1,
         };
-        // Initial branches: a contact whose overlap shrinks is unloading.
+        // Initial branches: the branch of a contact follows the sign of
+        // dδ/dt only while it is closed; an open contact (δ ≤ 0, every
+        // contact of a chain that starts touching) is on loading, the branch
+        // it takes when it closes.
         for c in 0..=n {
-            if s.rate_of(&s.y, c) < 0.0 {
+            if s.overlap_of(&s.y, c) > 0.0 && s.rate_of(&s.y, c) < 0.0 {
                 s.branch[c] = Branch::Unloading;
             }
         }
@@ -360,8 +405,8 @@ impl<'c> Rk45<'c> {
         for c in 0..=n {
             let fl = hertz_force(self.table.k[c], self.overlap_of(y, c));
             f[c] = match branch[c] {
-                Branch::Loading | Branch::Sliding => fl,
                 Branch::Unloading => self.table.keep[c] * fl,
+                Branch::Loading | Branch::Sliding | Branch::Open => fl,
             };
         }
         // Sliding contacts: im_c F_{c−1} − (im_c + im_{c+1}) F_c + im_{c+1} F_{c+1} = 0
@@ -409,7 +454,7 @@ impl<'c> Rk45<'c> {
     }
 
     fn view(&self) -> StepView<'_> {
-        StepView::new(
+        let mut view = StepView::new(
             self.t,
             self.counts.accepted,
             &self.u_p,
@@ -417,7 +462,9 @@ impl<'c> Rk45<'c> {
             &self.a_p,
             &self.f,
             self.table,
-        )
+        );
+        view.modes = &self.branch;
+        view
     }
 
     /// One trial step of size h from (t, y) with k[0] = f(y); fills y_new, k[1..7], err.
@@ -495,7 +542,7 @@ impl<'c> Rk45<'c> {
         let d = self.overlap_of(y, c);
         let r = self.rate_of(y, c);
         match self.branch[c] {
-            Branch::Loading => [d, r, f64::NAN],
+            Branch::Loading | Branch::Open => [d, r, f64::NAN],
             Branch::Unloading => [d, -r, f64::NAN],
             Branch::Sliding => {
                 let fl = hertz_force(self.table.k[c], d);
@@ -633,21 +680,36 @@ impl<'c> Rk45<'c> {
         r
     }
 
+    /// The rate |dδ/dt| of contact `c` at `y` below which it counts as zero:
+    /// events are located to the dense output's accuracy, so a rate that
+    /// small is at a located switch.
+    fn rate_tol(&self, y: &DVector<f64>, c: usize) -> f64 {
+        let margin = SETTLE_MARGIN.max(100.0 * self.settings.rtol.max(self.settings.atol));
+        let v_abs = self.v_of(y, c).abs().max(self.v_of(y, c + 1).abs());
+        margin * (self.scale[self.n] + v_abs)
+    }
+
     fn switch(&mut self, c: usize, w: usize) {
         if w == 0 {
             self.counts.open_close_events += 1;
             // A contact that closes is loading; one that opens carries no
-            // force, and its branch is settled when it closes again.
+            // force and waits on loading, the branch it closes on. (An open
+            // contact left on unloading would load at (1 − ω)F if its close
+            // fell inside the event tolerance and was not located.)
             let r = self.rate_of(&self.y, c);
-            self.branch[c] = if r >= 0.0 { Branch::Loading } else { Branch::Unloading };
+            self.branch[c] = Branch::Loading;
             self.side[c] = if r >= 0.0 { 1.0 } else { -1.0 };
             return;
         }
         let d = self.overlap_of(&self.y, c);
+        // Sliding is entered only at dδ/dt ≈ 0: a branch found wrong with a
+        // rate of the wrong sign well beyond the event tolerance (a switch
+        // that was missed) goes straight to the other branch.
+        let at_rest = self.rate_of(&self.y, c).abs() <= self.rate_tol(&self.y, c);
         let new = match (self.branch[c], w) {
-            (Branch::Loading, _) => {
+            (Branch::Loading | Branch::Open, _) => {
                 self.counts.unload_events += 1;
-                if d > 0.0 && self.relative_accel(c, Branch::Unloading) >= 0.0 {
+                if d > 0.0 && at_rest && self.relative_accel(c, Branch::Unloading) >= 0.0 {
                     self.counts.slide_events += 1;
                     Branch::Sliding
                 } else {
@@ -656,7 +718,7 @@ impl<'c> Rk45<'c> {
             }
             (Branch::Unloading, _) => {
                 self.counts.reload_events += 1;
-                if d > 0.0 && self.relative_accel(c, Branch::Loading) <= 0.0 {
+                if d > 0.0 && at_rest && self.relative_accel(c, Branch::Loading) <= 0.0 {
                     self.counts.slide_events += 1;
                     Branch::Sliding
                 } else {
@@ -680,18 +742,31 @@ impl<'c> Rk45<'c> {
     /// contact that is separating and decelerating under F unloads (or
     /// slides), an unloading one that is closing and accelerating under
     /// (1 − ω)F reloads (or slides). Returns whether anything changed.
-    fn settle(&mut self) -> bool {
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Unsettled`] when the branches still disagree with the state
+    /// after 2(N + 1) changes (each contact can change at most twice for one
+    /// consistent assignment).
+    fn settle(&mut self) -> Result<bool> {
         let n = self.n;
         let mut changed = false;
         for _round in 0..=2 * (n + 1) {
             let Some((c, w)) = self.inconsistent(false) else {
-                return changed;
+                return Ok(changed);
             };
             self.counts.settled += 1;
             self.switch(c, w);
             changed = true;
         }
-        changed
+        match self.inconsistent(false) {
+            None => Ok(changed),
+            Some((c, _)) => Err(Error::Unsettled {
+                t_us: self.t,
+                contact: c,
+                changes: 2 * (n + 1) + 1,
+            }),
+        }
     }
 
     /// The first contact whose branch is inconsistent with the state (`y`,
@@ -724,7 +799,7 @@ impl<'c> Rk45<'c> {
                             fix = Some((c, 2));
                         }
                     }
-                    Branch::Loading | Branch::Unloading => {
+                    Branch::Loading | Branch::Unloading | Branch::Open => {
                         let r = self.rate_of(y, c);
                         let im = &self.inv_mass_p;
                         let acc = |p: usize| {
@@ -741,11 +816,8 @@ impl<'c> Rk45<'c> {
                         let fc = |k: usize| if k <= n { f[k].abs() } else { 0.0 };
                         let eps_a =
                             SETTLE_MARGIN * ((fc(c.wrapping_sub(1)) + fc(c)) * im[c] + (fc(c) + fc(c + 1)) * im[c + 1]);
-                        // Events are located to the dense output's accuracy, so
-                        // a rate that small is a located switch, not a missed one.
-                        let v_abs = self.v_of(y, c).abs().max(self.v_of(y, c + 1).abs());
-                        let eps_r = margin * (self.scale[n] + v_abs);
-                        let s = if self.branch[c] == Branch::Loading { 1.0 } else { -1.0 };
+                        let eps_r = self.rate_tol(y, c);
+                        let s = if self.branch[c] == Branch::Unloading { -1.0 } else { 1.0 };
                         // Loading needs dδ/dt ≥ 0, unloading ≤ 0; at dδ/dt ≈ 0
                         // the relative acceleration decides.
                         if s * r < -eps_r || (s * r < 0.0 && s * ra < -eps_a) {
@@ -770,7 +842,7 @@ impl<'c> Rk45<'c> {
     fn violation(&mut self, at_trial_end: bool, c: usize) -> f64 {
         let y = if at_trial_end { &self.y_new } else { &self.y };
         match self.branch[c] {
-            Branch::Loading => (-self.rate_of(y, c)).max(0.0),
+            Branch::Loading | Branch::Open => (-self.rate_of(y, c)).max(0.0),
             Branch::Unloading => self.rate_of(y, c).max(0.0),
             Branch::Sliding => {
                 let mut f = std::mem::take(&mut self.f_scratch);
@@ -791,7 +863,9 @@ impl<'c> Rk45<'c> {
         }
         self.rhs(false, 0);
         self.fill_view();
-        if observer.observe(&self.view()) == Flow::Stop {
+        let mut first = self.view();
+        first.sample = self.settings.sample_us.is_some();
+        if observer.observe(&first) == Flow::Stop {
             return Ok(self.stats(StopReason::ObserverDone));
         }
         let mut last_reject = false;
@@ -823,9 +897,20 @@ impl<'c> Rk45<'c> {
             self.prepare_dense(h);
             let event = self.locate();
             if let Some((th, _, _)) = event {
-                // Redo the step to end exactly at the event.
+                // Redo the step to end exactly at the event. The shorter
+                // step's error is below the accepted one's, but its state is
+                // checked like any other.
                 h *= th.max(1e-12);
-                self.trial(h);
+                let err_event = self.trial(h);
+                if !err_event.is_finite() {
+                    return Err(self.unstable("a non-finite state in a step truncated at an event"));
+                }
+                if err_event > 1.0 {
+                    self.counts.rejected += 1;
+                    self.h = 0.5 * h;
+                    last_reject = true;
+                    continue;
+                }
                 if th < 1e-6 {
                     crowded += 1;
                     if crowded > 10_000 {
@@ -868,8 +953,20 @@ impl<'c> Rk45<'c> {
             // are located on a fine grid however long the step.
             self.prepare_dense(h);
             let mut flow = Flow::Continue;
-            for j in 1..SUBSTEPS {
-                let th = j as f64 / SUBSTEPS as f64;
+            // The substeps, and the uniform samples asked for, in time order.
+            self.thetas.clear();
+            self.thetas
+                .extend((1..SUBSTEPS).map(|j| (j as f64 / SUBSTEPS as f64, false)));
+            if let Some(ds) = self.settings.sample_us {
+                while (self.next_sample as f64) * ds <= self.t + h {
+                    let th = ((self.next_sample as f64) * ds - self.t) / h;
+                    self.thetas.push((th.clamp(0.0, 1.0), true));
+                    self.next_sample += 1;
+                }
+                self.thetas.sort_by(|a, b| a.0.total_cmp(&b.0));
+            }
+            for j in 0..self.thetas.len() {
+                let (th, sample) = self.thetas[j];
                 self.dense_state(th);
                 let mut f = std::mem::take(&mut self.f);
                 self.forces(&self.y_dense, &self.branch, &mut f);
@@ -883,6 +980,7 @@ impl<'c> Rk45<'c> {
                 let mut view = self.view();
                 view.t_us = self.t + th * h;
                 view.substep = true;
+                view.sample = sample;
                 if observer.observe(&view) == Flow::Stop {
                     flow = Flow::Stop;
                 }
@@ -907,7 +1005,7 @@ impl<'c> Rk45<'c> {
                 self.switch(c, w);
                 switched = w != 0;
             }
-            if self.table.lossy && self.regularized.is_none() && self.settle() {
+            if self.table.lossy && self.regularized.is_none() && self.settle()? {
                 switched = true;
             }
             {
@@ -938,25 +1036,46 @@ impl<'c> Rk45<'c> {
         Ok(self.stats(StopReason::TimeReached))
     }
 
+    /// Stops the run if the state is non-finite or the chain holds more
+    /// energy than it was given: kinetic energy plus the energy each contact
+    /// would return if it unloaded now, (1 − ω) V, never grows under the
+    /// loss law (it is conserved at ω = 0), so it may exceed E₀ only by the
+    /// integrator's error ([`Self::energy_slack`]).
     fn check(&self) -> Result<()> {
         let n = self.n;
         let ke: f64 = (0..n)
             .map(|i| 0.5 * self.mass_mg[i] * self.y[n + i] * self.y[n + i])
             .sum();
-        if !ke.is_finite() || ke > self.e0_j * 1.05 {
-            return Err(self.unstable("the kinetic energy exceeds the initial energy"));
+        let pe: f64 = (0..=n)
+            .map(|c| self.table.keep[c] * hertz_potential(self.table.k[c], self.overlap_of(&self.y, c)))
+            .sum();
+        let e = ke + pe;
+        if !e.is_finite() {
+            return Err(self.unstable("a non-finite state"));
+        }
+        if e > self.e0_j * (1.0 + self.energy_slack()) {
+            return Err(self.unstable(&format!(
+                "the energy E = KE + (1 − ω)V = {e:.9e} J exceeds the initial energy {:.9e} J by {:.2e}                  (allowed {:.1e} at this tolerance)",
+                self.e0_j,
+                e / self.e0_j - 1.0,
+                self.energy_slack()
+            )));
         }
         Ok(())
     }
 
+    /// The relative energy gain [`Self::check`] tolerates: 1e-4 plus 1e4 ×
+    /// the tolerance (DP5 is not symplectic: its energy drifts with the
+    /// number of steps), at most 5 %.
+    fn energy_slack(&self) -> f64 {
+        (1e-4 + 1e4 * self.settings.rtol.max(self.settings.atol)).min(0.05)
+    }
+
     fn unstable(&self, what: &str) -> Error {
-        Error::Unstable {
+        Error::Rk45Unstable {
             t_us: self.t,
             step: self.counts.accepted,
-            grain: 0,
             what: what.to_string(),
-            dt_us: self.h,
-            suggest_us: self.h * 0.1,
         }
     }
 

@@ -1,4 +1,4 @@
-use hertzchain_contact::{ContactTable, hertz_force};
+use hertzchain_contact::{ContactTable, hertz_force, hertz_potential};
 use hertzchain_core::Chain;
 
 use crate::{Error, Flow, Observer, Result, RunStats, StepView, StopReason, TimeScales};
@@ -64,6 +64,8 @@ pub struct Verlet<'c> {
     hold_entries: u64,
     /// Contacts held now.
     n_held: usize,
+    /// Steps whose held-contact solve hit its iteration cap.
+    hold_unsolved: u64,
     /// Scratch: contacts whose rate changed sign in the last force pass.
     switched: Vec<bool>,
     /// Whether held contacts are solved for ([`Self::without_sliding_solve`]).
@@ -129,6 +131,7 @@ impl<'c> Verlet<'c> {
             sliding_solve: true,
             hold_entries: 0,
             n_held: 0,
+            hold_unsolved: 0,
             switched: vec![false; n + 1],
         };
         s.update_forces();
@@ -188,7 +191,9 @@ impl<'c> Verlet<'c> {
 
     /// A view of the current state.
     pub fn view(&self) -> StepView<'_> {
-        StepView::new(self.t_us(), self.step, &self.u, &self.v, &self.a, &self.f, self.table)
+        let mut view = StepView::new(self.t_us(), self.step, &self.u, &self.v, &self.a, &self.f, self.table);
+        view.held = &self.held;
+        view
     }
 
     fn update_forces(&mut self) {
@@ -209,11 +214,7 @@ impl<'c> Verlet<'c> {
         if !(t_end_us.is_finite() && t_end_us >= 0.0) {
             return Err(Error::InvalidEndTime { t_end_us });
         }
-        let steps_f = (t_end_us / self.dt_us).ceil();
-        if steps_f > 1e12 {
-            return Err(Error::TooManySteps { steps: steps_f });
-        }
-        let last = steps_f as u64;
+        let last = crate::fixed_steps(t_end_us, self.dt_us)?;
         if observer.observe(&self.view()) == Flow::Stop {
             return Ok(self.stats(StopReason::ObserverDone));
         }
@@ -349,6 +350,7 @@ impl<'c> Verlet<'c> {
             return;
         }
         let bound = &mut self.bound;
+        let mut solved = false;
         for _round in 0..4 * self.candidates.len() + 8 {
             // Rate 0 at the next half step: relative acceleration −r / dt.
             let held = &self.held;
@@ -381,7 +383,10 @@ impl<'c> Verlet<'c> {
                 }
             }
             match flip {
-                None => break,
+                None => {
+                    solved = true;
+                    break;
+                }
                 Some((c, lo, fl)) if self.held[c] => {
                     bound[c] = if f[c] < lo { Bound::Lower } else { Bound::Upper };
                     f[c] = f[c].clamp(lo, fl);
@@ -394,10 +399,39 @@ impl<'c> Verlet<'c> {
                 }
             }
         }
+        if !solved {
+            // Murty's rule terminates in exact arithmetic; rounding can make
+            // it cycle. Solve once more for the contacts held now and keep
+            // their forces inside the branch interval; the outcome counts it.
+            let held = &self.held;
+            crate::held::solve_held_runs(
+                f,
+                n,
+                |c| held[c],
+                im,
+                |c| -(v[c] - v[c + 1]) / dt,
+                &mut self.thomas.0,
+                &mut self.thomas.1,
+            );
+            for &c in &self.candidates {
+                if self.held[c] {
+                    let fl = hertz(c);
+                    f[c] = f[c].clamp(t.keep[c] * fl, fl);
+                }
+            }
+            self.hold_unsolved += 1;
+        }
         for &c in &self.candidates {
             bound[c] = Bound::None;
         }
         self.n_held = self.candidates.iter().filter(|&&c| self.held[c]).count();
+    }
+
+    /// Steps at which the held-contact solve of the sliding mode did not
+    /// converge within its iteration cap (the forces were then clamped into
+    /// the branch interval); 0 in a normal run.
+    pub fn hold_unsolved(&self) -> u64 {
+        self.hold_unsolved
     }
 
     /// The last grain (1-based) that moves or is displaced; 0 if none.
@@ -409,9 +443,16 @@ impl<'c> Verlet<'c> {
             .unwrap_or(0)
     }
 
-    /// Stops the run if the state is non-finite or kinetic energy exceeds
-    /// the initial energy (which the physics never allows).
+    /// Stops the run if the state is non-finite or the chain holds more
+    /// energy than it was given: kinetic energy plus what each contact
+    /// would return if it unloaded now, (1 − ω) V, never grows under the
+    /// loss law, so beyond the integrator's error (`ENERGY_SLACK`) a gain
+    /// is an instability.
     fn check(&self) -> Result<()> {
+        let t = self.table;
+        let pe: f64 = (0..t.k.len())
+            .map(|c| t.keep[c] * hertz_potential(t.k[c], t.overlap_mm(c, &self.u)))
+            .sum();
         let mut ke = 0.0;
         let mut worst = (0usize, 0.0f64);
         for (i, (m, v)) in self.mass_mg.iter().zip(&self.v[1..]).enumerate() {
@@ -424,11 +465,12 @@ impl<'c> Verlet<'c> {
                 worst = (i, e);
             }
         }
-        if ke > self.e0_j * (1.0 + ENERGY_SLACK) {
+        if !pe.is_finite() || ke + pe > self.e0_j * (1.0 + ENERGY_SLACK) {
             return Err(self.unstable(
                 worst.0,
                 format!(
-                    "the kinetic energy {ke:.6e} J exceeds the initial energy {:.6e} J (fastest grain)",
+                    "the energy KE + (1 − ω)V = {:.6e} J exceeds the initial energy {:.6e} J (fastest grain)",
+                    ke + pe,
                     self.e0_j
                 ),
             ));

@@ -5,8 +5,38 @@ use hertzchain_contact::ContactTable;
 pub enum Flow {
     /// Keep stepping.
     Continue,
-    /// The observer has everything it needs.
+    /// The observer has everything it needs: it will not change what it
+    /// reports if the run goes on. A recorder that only records never says
+    /// this; a run ends when every observer does (see the pair impl).
     Stop,
+}
+
+/// What a contact is doing at one instant (the branch of the loss law).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum ContactMode {
+    /// δ ≤ 0 (or no contact at a free end): no force.
+    Open,
+    /// δ > 0 on the loading branch, F = k δ^{3/2}.
+    Loading,
+    /// δ > 0 on the unloading branch, F = (1 − ω) k δ^{3/2} (a lossless
+    /// contact whose overlap shrinks is reported here too).
+    Unloading,
+    /// δ > 0 held at dδ/dt = 0 by its neighbours, F between (1 − ω) and 1
+    /// times k δ^{3/2} (the sliding mode of the loss law).
+    Sliding,
+}
+
+impl ContactMode {
+    /// 0 open, 1 loading, 2 unloading, 3 sliding (the series' `mode_c` columns).
+    pub fn code(self) -> u8 {
+        match self {
+            ContactMode::Open => 0,
+            ContactMode::Loading => 1,
+            ContactMode::Unloading => 2,
+            ContactMode::Sliding => 3,
+        }
+    }
 }
 
 /// Something fed every accepted state of a run (t = 0 included).
@@ -28,6 +58,14 @@ pub struct StepView<'a> {
     /// Whether this state lies inside a step (an integrator's dense output)
     /// rather than at its end.
     pub substep: bool,
+    /// Whether this state is one of the uniformly spaced samples an
+    /// adaptive integrator was asked for (RK45's `sample_us`).
+    pub sample: bool,
+    /// The branch of each lossy contact where the integrator tracks it
+    /// (RK45), else empty.
+    pub(crate) modes: &'a [ContactMode],
+    /// Contacts held in the sliding mode (Verlet), else empty.
+    pub(crate) held: &'a [bool],
     pub(crate) u: &'a [f64],
     pub(crate) v: &'a [f64],
     pub(crate) a: &'a [f64],
@@ -52,6 +90,9 @@ impl<'a> StepView<'a> {
             t_us,
             step,
             substep: false,
+            sample: false,
+            modes: &[],
+            held: &[],
             u,
             v,
             a,
@@ -98,6 +139,24 @@ impl<'a> StepView<'a> {
     #[inline]
     pub fn overlap_rate(&self, c: usize) -> f64 {
         self.v[c] - self.v[c + 1]
+    }
+    /// What contact `c` is doing: open where δ ≤ 0 or the contact is
+    /// absent; else the branch the integrator applies (RK45's located
+    /// branch, Verlet's held contacts as sliding), or for contacts without
+    /// loss and integrators that track no branch, loading while dδ/dt ≥ 0
+    /// and unloading while it is < 0.
+    pub fn contact_mode(&self, c: usize) -> ContactMode {
+        if !(self.overlap_mm(c) > 0.0) || self.table.k[c] == 0.0 {
+            return ContactMode::Open;
+        }
+        if self.held.get(c) == Some(&true) {
+            return ContactMode::Sliding;
+        }
+        match self.modes.get(c) {
+            Some(&m) if self.table.keep[c] < 1.0 => m,
+            _ if self.overlap_rate(c) < 0.0 => ContactMode::Unloading,
+            _ => ContactMode::Loading,
+        }
     }
     /// Padded displacements (walls at both ends).
     pub fn padded_displacements(&self) -> &'a [f64] {

@@ -79,14 +79,11 @@ pub fn run_verlet_batch(
                     None => TimeScales::new(chain, table)?.default_dt_us(),
                 };
                 lanes.load(lane, chain, table, dt)?;
-                let steps_f = (t_end_us / dt).ceil();
-                if steps_f > 1e12 {
-                    return Err(hertzchain_integrate::Error::TooManySteps { steps: steps_f }.into());
-                }
+                let last_step = hertzchain_integrate::fixed_steps(t_end_us, dt)?;
                 Ok(InFlight {
                     job,
                     probe,
-                    last_step: steps_f as u64,
+                    last_step,
                     chain_len: chain.len(),
                     t_in_j: chain.initial_kinetic_energy_j(),
                 })
@@ -180,8 +177,10 @@ fn observe(lanes: &VerletLanes, lane: usize, probe: &mut RatioProbe) -> bool {
         lanes.acceleration(lane, last),
         lanes.overlap(lane, c_in),
         lanes.overlap_rate(lane, c_in),
+        lanes.contact_force(lane, c_in),
         lanes.overlap(lane, c_out),
         lanes.overlap_rate(lane, c_out),
+        lanes.contact_force(lane, c_out),
     )
 }
 
@@ -198,6 +197,11 @@ fn outcome(lanes: &VerletLanes, lane: usize, f: &InFlight, reason: &str) -> RunO
         f_out_kn: f_out.map(|p| p.value),
         f_in_time_us: f_in.map(|p| p.t_us),
         f_out_time_us: f_out.map(|p| p.t_us),
+        f_out_compression_kn: r.f_out_compression().map(|p| p.value),
+        f_out_compression_time_us: r.f_out_compression().map(|p| p.t_us),
+        f_n_compression: r.f_n_compression(),
+        t_n_flag: r.t_n_flag(),
+        f_n_flag: r.f_n_flag(),
         dt_us: lanes.dt_us(lane),
         steps: lanes.steps(lane),
         integrator: "verlet".to_string(),
@@ -209,6 +213,7 @@ fn outcome(lanes: &VerletLanes, lane: usize, f: &InFlight, reason: &str) -> RunO
         slide_events: Some(0),
         t_n_err: None,
         f_n_err: None,
+        error_basis: None,
         stop_reason: reason.to_string(),
         grains: f.chain_len,
         energy: None,

@@ -31,8 +31,12 @@ pub mod scene;
 pub mod sweep;
 
 pub use error::Error;
-pub use observe::{EnergyProbe, NOISE_FRACTION, RatioProbe, SeriesRecorder};
-pub use run::{EnergyReport, RunConfig, RunOutcome, SeriesSpec, Until, run, run_with_error_estimate};
+pub use observe::{
+    EnergyProbe, NEAR_NOISE_FACTOR, NOISE_AMPLITUDE, NOISE_FRACTION, PeakFlag, RatioProbe, SeriesRecorder,
+};
+pub use run::{
+    EnergyReport, ErrorBasis, RunConfig, RunOutcome, SeriesSpec, Until, noise_amplitude, run, run_with_error_estimate,
+};
 
 /// Result type of this crate.
 pub type Result<T, E = Error> = std::result::Result<T, E>;

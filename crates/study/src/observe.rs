@@ -1,37 +1,187 @@
 use std::fs::File;
 use std::io::BufWriter;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use hertzchain_contact::ContactTable;
 use hertzchain_core::Chain;
 use hertzchain_integrate::{Flow, Observer, StepView};
 
-use crate::peak::{FirstMax, Peak, Sample};
-use crate::{Error, Result};
+use hertzchain_contact::hertz_force;
+use serde::{Deserialize, Serialize};
 
-/// Maxima below this fraction of the input scale are noise, not peaks.
+use crate::peak::{FirstMax, PROMINENCE, Peak, Sample};
+use crate::{Error, Result, SeriesSpec};
+
+/// Force maxima below this fraction of the input scale (the struck pair's
+/// binary peak force) are noise, not peaks.
 pub const NOISE_FRACTION: f64 = 1e-9;
 
-/// First-peak finders for T_out, F_in and F_out.
+/// The same floor in amplitude units, NOISE_FRACTION^{2/3}: a speed below
+/// 1e-6 of the fastest initial speed, or an overlap below 1e-6 of the
+/// struck pair's δ_max (scaled by its stiffness), has not been reached by
+/// the pulse. For the last grain's kinetic energy this is
+/// 1e-12 (m_N/m_1) T_in of a struck chain: ahead of the pulse the precursor
+/// grows monotonically, so only an integrator's rounding-level wiggles lie
+/// below it, while the rattling of a tiny last grain (T_N ≈ 1e-10 at
+/// N = 20, q = 0.3) lies far above it.
+pub const NOISE_AMPLITUDE: f64 = 1e-6;
+
+/// A ratio is flagged as near the noise floor below this multiple of it.
+pub const NEAR_NOISE_FACTOR: f64 = 10.0;
+
+/// A caveat on a reported ratio.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
+pub enum PeakFlag {
+    /// The peak (T_out, or F_out for F_N) lies within 10× of the noise
+    /// floor ([`NOISE_AMPLITUDE`]): it may be a rattle of a tiny grain, and
+    /// small changes of the scene can move it by orders of magnitude.
+    NearNoise,
+    /// The run ended before the signal fell from its maximum: the value is
+    /// the largest seen, not a confirmed first peak.
+    Unconfirmed,
+    /// N = 2: grains 1–2 are both the struck and the last contact, so
+    /// F_N = 1 by construction.
+    SameContact,
+}
+
+impl std::fmt::Display for PeakFlag {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            PeakFlag::NearNoise => "near-noise",
+            PeakFlag::Unconfirmed => "unconfirmed",
+            PeakFlag::SameContact => "same-contact",
+        })
+    }
+}
+
+/// Samples a force finder waits, after the applied force left the loading
+/// branch, for the overlap's maximum to be located (a kink maximum takes
+/// two samples to resolve) before it takes the overlap at the drop.
+const DROP_WAIT: u8 = 4;
+
+/// The first peaks of one contact's force: the applied force's (F_in,
+/// F_out) and the overlap's (the compression maximum).
+///
+/// The applied force f = m k δ^{3/2} is the loading force times a branch
+/// factor m ≤ 1: 1 while loading, 1 − ω while unloading, λ ∈ [1 − ω, 1]
+/// while held in the sliding mode. Its first maximum lies where the
+/// overlap stops growing: a smooth maximum of δ (ω = 0), or a jump down
+/// where the contact leaves the loading branch (to unloading or sliding)
+/// at dδ/dt = 0; its value is then the left limit, the loading force at
+/// that overlap. So the overlap's maxima are the candidates (located on the
+/// Hermite interpolant, kinks included), and one counts as the force's peak
+/// once the applied force has fallen [`PROMINENCE`] below its loading
+/// value. Where the force drops with no maximum of δ located (the overlap
+/// held on a plateau, its rate a rounding-level positive number), the
+/// overlap at the drop is taken after [`DROP_WAIT`] samples. The overlap's
+/// own first peak (prominence on δ) is kept beside it: where a held
+/// contact later compresses further, it is the later compression maximum.
+#[derive(Clone, Debug)]
+struct ForcePeak {
+    k: f64,
+    delta: FirstMax,
+    found: Option<Peak>,
+    dropped: Option<(u8, Peak)>,
+    prev: Option<Sample>,
+}
+
+impl ForcePeak {
+    fn new(k: f64, threshold_mm: f64) -> Self {
+        ForcePeak {
+            k,
+            delta: FirstMax::new(threshold_mm),
+            found: None,
+            dropped: None,
+            prev: None,
+        }
+    }
+
+    #[inline]
+    fn push(&mut self, s: Sample, f_applied: f64) {
+        self.delta.push(s);
+        let prev = self.prev.replace(s);
+        if self.found.is_some() {
+            return;
+        }
+        if let Some(c) = self.delta.candidate() {
+            if f_applied < hertz_force(self.k, c.value) * (1.0 - PROMINENCE) {
+                self.found = Some(c);
+            }
+            return;
+        }
+        if s.y >= self.delta.threshold() && f_applied < hertz_force(self.k, s.y) * (1.0 - PROMINENCE) {
+            let at = match prev {
+                Some(p) if p.y > s.y => Peak { t_us: p.t, value: p.y },
+                _ => Peak { t_us: s.t, value: s.y },
+            };
+            match self.dropped {
+                None => self.dropped = Some((0, at)),
+                Some((n, best)) if n + 1 >= DROP_WAIT => self.found = Some(best),
+                Some((n, best)) => self.dropped = Some((n + 1, best)),
+            }
+        }
+    }
+
+    fn done(&self) -> bool {
+        self.found.is_some() && self.delta.done()
+    }
+
+    fn force(&self, p: Peak) -> Peak {
+        Peak {
+            t_us: p.t_us,
+            value: hertz_force(self.k, p.value),
+        }
+    }
+
+    /// The applied force's first peak (kN), and whether it is confirmed.
+    fn peak(&self) -> Option<(Peak, bool)> {
+        match self.found {
+            Some(p) => Some((self.force(p), true)),
+            None => self.delta.peak().map(|p| (self.force(p), false)),
+        }
+    }
+
+    /// The overlap's first peak as a force (kN), and whether it is confirmed.
+    fn compression(&self) -> Option<(Peak, bool)> {
+        self.delta.peak().map(|p| (self.force(p), self.delta.done()))
+    }
+
+    /// The noise floor in force units, kN.
+    fn floor_kn(&self) -> f64 {
+        hertz_force(self.k, self.delta.threshold())
+    }
+}
+
+/// First-peak finders for T_out, F_in and F_out (and the compression
+/// maxima of the two contacts).
 #[derive(Clone, Debug)]
 pub struct RatioProbe {
     last: usize,
     mass_last_mg: f64,
     c_in: usize,
     c_out: usize,
-    k_in: f64,
-    k_out: f64,
     ke: FirstMax,
-    f_in: FirstMax,
-    f_out: FirstMax,
+    f_in: ForcePeak,
+    f_out: ForcePeak,
     /// Input kinetic energy T_in, J.
     pub t_in_j: f64,
 }
 
 impl RatioProbe {
     /// Probes for `chain`: the last grain's kinetic energy, contact 1
-    /// (grains 1–2) and contact N−1 (grains N−1 to N).
+    /// (grains 1–2) and contact N−1 (grains N−1 to N), with the noise floor
+    /// [`NOISE_AMPLITUDE`].
     pub fn new(chain: &Chain, table: &ContactTable) -> Result<Self> {
+        Self::with_noise_amplitude(chain, table, NOISE_AMPLITUDE)
+    }
+
+    /// [`Self::new`] with the noise floor at `amplitude` (relative to the
+    /// fastest initial speed and the struck pair's δ_max) instead of
+    /// [`NOISE_AMPLITUDE`]: an integrator whose absolute error is larger
+    /// than that needs a higher floor.
+    pub fn with_noise_amplitude(chain: &Chain, table: &ContactTable, amplitude: f64) -> Result<Self> {
         let n = chain.len();
         if n < 2 {
             return Err(Error::TooFewForRatios { grains: n });
@@ -42,25 +192,33 @@ impl RatioProbe {
             return Err(Error::NoImpulse);
         }
         let (c_in, c_out) = (1, n - 1);
-        let f_scale = table.binary(c_in, v0).expect("grains 1–2 touch").peak_force_kn();
+        let f_scale = table
+            .binary(c_in, v0)
+            .map(|b| b.peak_force_kn())
+            .filter(|f| f.is_finite() && *f > 0.0)
+            .ok_or_else(|| Error::InvalidSetting {
+                name: "contact grain 1 – grain 2".into(),
+                value: format!("stiffness k = {:e} kN/mm^1.5", table.k[c_in]),
+                allowed: "a scene whose binary collision at the impact speed has a finite, positive peak \
+                          force: the elastic constant or masses overflow or underflow"
+                    .into(),
+            })?;
         let m_last = chain.mass_mg()[n - 1];
-        // Thresholds in the units of each signal: |v| for energy, δ for force.
-        let v_thr = (2.0 * NOISE_FRACTION * t_in / m_last).sqrt();
-        let d_thr = |k: f64| (NOISE_FRACTION * f_scale / k).powf(2.0 / 3.0);
+        // Floors in the units of each signal: |v| for energy, δ for force.
+        let v_thr = amplitude * v0;
+        let d_thr = |k: f64| (amplitude.powf(1.5) * f_scale / k).powf(2.0 / 3.0);
         Ok(RatioProbe {
             last: n - 1,
             mass_last_mg: m_last,
             c_in,
             c_out,
-            k_in: table.k[c_in],
-            k_out: table.k[c_out],
             ke: FirstMax::new(v_thr),
-            f_in: FirstMax::new(d_thr(table.k[c_in])),
-            f_out: FirstMax::new(d_thr(table.k[c_out])),
+            f_in: ForcePeak::new(table.k[c_in], d_thr(table.k[c_in])),
+            f_out: ForcePeak::new(table.k[c_out], d_thr(table.k[c_out])),
             t_in_j: t_in,
         })
     }
-    /// Whether all three peaks are known.
+    /// Whether all the peaks are known.
     pub fn done(&self) -> bool {
         self.ke.done() && self.f_in.done() && self.f_out.done()
     }
@@ -71,13 +229,26 @@ impl RatioProbe {
             value: 0.5 * self.mass_last_mg * p.value * p.value,
         })
     }
-    /// First peak of the contact force between grains 1 and 2, kN.
+    /// First peak of the contact force between grains 1 and 2 as applied
+    /// (the loading value where it jumps down), kN.
     pub fn f_in(&self) -> Option<Peak> {
-        self.f_in.peak().map(|p| force_peak(self.k_in, p))
+        self.f_in.peak().map(|p| p.0)
     }
-    /// First peak of the contact force between grains N−1 and N, kN.
+    /// First peak of the contact force between grains N−1 and N as
+    /// applied, kN.
     pub fn f_out(&self) -> Option<Peak> {
-        self.f_out.peak().map(|p| force_peak(self.k_out, p))
+        self.f_out.peak().map(|p| p.0)
+    }
+    /// The loading force at the first compression maximum (first peak of
+    /// the overlap) of grains 1–2, kN.
+    pub fn f_in_compression(&self) -> Option<Peak> {
+        self.f_in.compression().map(|p| p.0)
+    }
+    /// The loading force at the first compression maximum of grains N−1
+    /// and N, kN: where the force drops at a sliding entry and the contact
+    /// later compresses further, this is the later maximum.
+    pub fn f_out_compression(&self) -> Option<Peak> {
+        self.f_out.compression().map(|p| p.0)
     }
     /// T_N = T_out / T_in.
     pub fn t_n(&self) -> Option<f64> {
@@ -87,23 +258,57 @@ impl RatioProbe {
     pub fn f_n(&self) -> Option<f64> {
         Some(self.f_out()?.value / self.f_in()?.value)
     }
-}
-
-fn force_peak(k: f64, p: Peak) -> Peak {
-    Peak {
-        t_us: p.t_us,
-        value: k * p.value * p.value.sqrt(),
+    /// F_out / F_in from the compression maxima.
+    pub fn f_n_compression(&self) -> Option<f64> {
+        Some(self.f_out_compression()?.value / self.f_in_compression()?.value)
+    }
+    /// The caveat on T_N, if any.
+    pub fn t_n_flag(&self) -> Option<PeakFlag> {
+        let p = self.ke.peak()?;
+        if !self.ke.done() {
+            Some(PeakFlag::Unconfirmed)
+        } else if p.value * p.value < NEAR_NOISE_FACTOR * self.ke.threshold() * self.ke.threshold() {
+            Some(PeakFlag::NearNoise)
+        } else {
+            None
+        }
+    }
+    /// The caveat on F_N, if any.
+    pub fn f_n_flag(&self) -> Option<PeakFlag> {
+        if self.c_in == self.c_out {
+            return Some(PeakFlag::SameContact);
+        }
+        let (out, out_ok) = self.f_out.peak()?;
+        let (_, in_ok) = self.f_in.peak()?;
+        if !(out_ok && in_ok) {
+            Some(PeakFlag::Unconfirmed)
+        } else if out.value < NEAR_NOISE_FACTOR * self.f_out.floor_kn() {
+            Some(PeakFlag::NearNoise)
+        } else {
+            None
+        }
     }
 }
 
 impl RatioProbe {
     /// Feeds one state: time, the last grain's velocity and acceleration,
-    /// and the overlap and overlap rate of contacts 1 and N − 1 (what
-    /// [`Observer::observe`] reads from a [`StepView`]). Returns whether all
-    /// three peaks are known.
+    /// and the overlap, overlap rate and applied force of contacts 1 and
+    /// N − 1 (what [`Observer::observe`] reads from a [`StepView`]).
+    /// Returns whether all the peaks are known.
     #[allow(clippy::too_many_arguments)]
     #[inline]
-    pub fn push(&mut self, t: f64, v_last: f64, a_last: f64, d_in: f64, r_in: f64, d_out: f64, r_out: f64) -> bool {
+    pub fn push(
+        &mut self,
+        t: f64,
+        v_last: f64,
+        a_last: f64,
+        d_in: f64,
+        r_in: f64,
+        f_in: f64,
+        d_out: f64,
+        r_out: f64,
+        f_out: f64,
+    ) -> bool {
         if !self.ke.done() {
             self.ke.push(Sample {
                 t,
@@ -111,9 +316,12 @@ impl RatioProbe {
                 dy: if v_last < 0.0 { -a_last } else { a_last },
             });
         }
-        for (finder, y, dy) in [(&mut self.f_in, d_in, r_in), (&mut self.f_out, d_out, r_out)] {
+        for (finder, y, dy, f) in [
+            (&mut self.f_in, d_in, r_in, f_in),
+            (&mut self.f_out, d_out, r_out, f_out),
+        ] {
             if !finder.done() {
-                finder.push(Sample { t, y, dy });
+                finder.push(Sample { t, y, dy }, f);
             }
         }
         self.done()
@@ -138,8 +346,10 @@ impl Observer for RatioProbe {
             s.acceleration(self.last),
             s.overlap_mm(self.c_in),
             s.overlap_rate(self.c_in),
+            s.contact_force_kn(self.c_in),
             s.overlap_mm(self.c_out),
             s.overlap_rate(self.c_out),
+            s.contact_force_kn(self.c_out),
         );
         if done { Flow::Stop } else { Flow::Continue }
     }
@@ -184,38 +394,51 @@ impl Observer for EnergyProbe {
         }
         self.current_j = e;
         self.max_deviation_j = self.max_deviation_j.max((e - self.initial_j).abs());
-        Flow::Stop
+        // A recorder never has "everything it needs": it never ends a run.
+        Flow::Continue
     }
 }
 
-/// Writes a CSV time series of chosen grains every `every` steps:
-/// `t_us`, then per grain g `u_mm_g`, `v_mm_per_us_g`, `ke_j_g`,
-/// `f_net_kn_g` (net force, positive towards grain N), and with energy
-/// `ke_total_j`, `pe_j`, `e_total_j`.
+/// Writes a CSV time series of chosen grains and contacts: `t_us`, then
+/// per grain g `u_mm_g`, `v_mm_per_us_g`, `ke_j_g`, `f_net_kn_g` (net force,
+/// positive towards grain N), per contact j (0 = left end, j = grains j and
+/// j + 1, N = right end) `delta_mm_cj`, `rate_mm_per_us_cj`, `force_kn_cj`
+/// (the force as applied, branch factor included) and `mode_cj`
+/// (0 open, 1 loading, 2 unloading, 3 sliding, [`hertzchain_integrate::ContactMode::code`]), and
+/// with energy `ke_total_j`, `pe_j`, `e_total_j`.
+///
+/// Rows are every `every`-th step of a fixed-step integrator, or, when
+/// `sampled`, the uniform samples an adaptive integrator hands over
+/// ([`StepView::sample`]). Rows are written through a buffer: a run that
+/// stops early (an error, an interrupt) still leaves every row up to its
+/// last complete one once the recorder is finished or dropped.
 #[derive(Debug)]
 pub struct SeriesRecorder {
     path: PathBuf,
     writer: csv::Writer<BufWriter<File>>,
     every: u64,
+    sampled: bool,
     grains: Vec<usize>,
+    contacts: Vec<usize>,
     mass_mg: Vec<f64>,
     energy: bool,
     error: Option<String>,
     row: Vec<String>,
+    rows: u64,
 }
 
 impl SeriesRecorder {
-    /// A recorder writing to `path` for 1-based `grains`.
-    pub fn create(path: &Path, every: u64, grains: &[usize], chain: &Chain, energy: bool) -> Result<Self> {
+    /// A recorder writing `spec` for `chain`.
+    pub fn create(spec: &SeriesSpec, chain: &Chain, energy: bool) -> Result<Self> {
         let n = chain.len();
-        if every == 0 {
+        if spec.every == 0 {
             return Err(Error::InvalidSetting {
                 name: "every".into(),
                 value: "0".into(),
                 allowed: "write a row every K ≥ 1 steps".into(),
             });
         }
-        for &g in grains {
+        for &g in &spec.grains {
             if g == 0 || g > n {
                 return Err(Error::InvalidSetting {
                     name: "grains-out".into(),
@@ -224,35 +447,55 @@ impl SeriesRecorder {
                 });
             }
         }
-        let out_err = |e: std::io::Error| Error::Output {
+        for &c in &spec.contacts {
+            if c > n {
+                return Err(Error::InvalidSetting {
+                    name: "contacts-out".into(),
+                    value: c.to_string(),
+                    allowed: format!("contacts are numbered 0…{n} (0 the left end, {n} the right end)"),
+                });
+            }
+        }
+        let path = &spec.path;
+        let out_err = |e: &dyn std::fmt::Display| Error::Output {
             path: path.to_path_buf(),
             message: e.to_string(),
         };
-        let file = File::create(path).map_err(out_err)?;
+        let file = File::create(path).map_err(|e| out_err(&e))?;
         let mut writer = csv::Writer::from_writer(BufWriter::new(file));
         let mut header = vec!["t_us".to_string()];
-        for g in grains {
+        for g in &spec.grains {
             for col in ["u_mm", "v_mm_per_us", "ke_j", "f_net_kn"] {
                 header.push(format!("{col}_g{g}"));
+            }
+        }
+        for c in &spec.contacts {
+            for col in ["delta_mm", "rate_mm_per_us", "force_kn", "mode"] {
+                header.push(format!("{col}_c{c}"));
             }
         }
         if energy {
             header.extend(["ke_total_j", "pe_j", "e_total_j"].map(String::from));
         }
-        writer.write_record(&header).map_err(|e| Error::Output {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
+        writer.write_record(&header).map_err(|e| out_err(&e))?;
         Ok(SeriesRecorder {
             path: path.to_path_buf(),
             writer,
-            every,
-            grains: grains.iter().map(|g| g - 1).collect(),
+            every: spec.every,
+            sampled: spec.sample_us.is_some(),
+            grains: spec.grains.iter().map(|g| g - 1).collect(),
+            contacts: spec.contacts.clone(),
             mass_mg: chain.mass_mg().to_vec(),
             energy,
             error: None,
             row: Vec::new(),
+            rows: 0,
         })
+    }
+
+    /// Rows written so far.
+    pub fn rows(&self) -> u64 {
+        self.rows
     }
 
     /// Flushes the file; reports the first write error, if any.
@@ -272,8 +515,13 @@ impl SeriesRecorder {
 
 impl Observer for SeriesRecorder {
     fn observe(&mut self, s: &StepView<'_>) -> Flow {
-        if s.substep || !s.step.is_multiple_of(self.every) || self.error.is_some() {
-            return Flow::Stop;
+        let due = if self.sampled {
+            s.sample
+        } else {
+            !s.substep && s.step.is_multiple_of(self.every)
+        };
+        if !due || self.error.is_some() {
+            return Flow::Continue;
         }
         self.row.clear();
         self.row.push(s.t_us.to_string());
@@ -283,6 +531,12 @@ impl Observer for SeriesRecorder {
             self.row.push(v.to_string());
             self.row.push((0.5 * self.mass_mg[i] * v * v).to_string());
             self.row.push(s.net_force_kn(i).to_string());
+        }
+        for &c in &self.contacts {
+            self.row.push(s.overlap_mm(c).to_string());
+            self.row.push(s.overlap_rate(c).to_string());
+            self.row.push(s.contact_force_kn(c).to_string());
+            self.row.push(s.contact_mode(c).code().to_string());
         }
         if self.energy {
             let ke = s.kinetic_energy_j(&self.mass_mg);
@@ -294,6 +548,8 @@ impl Observer for SeriesRecorder {
         if let Err(e) = self.writer.write_record(&self.row) {
             self.error = Some(e.to_string());
         }
-        Flow::Stop
+        self.rows += 1;
+        // A recorder never has "everything it needs": it never ends a run.
+        Flow::Continue
     }
 }

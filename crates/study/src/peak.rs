@@ -247,6 +247,16 @@ impl FirstMax {
     pub fn done(&self) -> bool {
         self.found.is_some()
     }
+    /// The confirmed peak, or the largest maximum offered and not yet
+    /// confirmed or superseded (None while a kink maximum is being
+    /// resolved and nothing else is offered).
+    pub fn candidate(&self) -> Option<Peak> {
+        self.found.or(self.candidate)
+    }
+    /// The smallest value a maximum must reach to count.
+    pub fn threshold(&self) -> f64 {
+        self.threshold
+    }
     /// The sample `k` pushes back (0: the newest).
     #[inline]
     fn back(&self, k: usize) -> Sample {

@@ -5,7 +5,8 @@ use hertzchain_core::{ChainSpec, units};
 use hertzchain_integrate::{Flow, Method, Observer, StepView, StopReason, run_method};
 use serde::{Deserialize, Serialize};
 
-use crate::{EnergyProbe, RatioProbe, Result, SeriesRecorder};
+use crate::observe::NOISE_AMPLITUDE;
+use crate::{EnergyProbe, PeakFlag, RatioProbe, Result, SeriesRecorder};
 
 /// When a run stops.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -21,15 +22,21 @@ pub enum Until {
     TEnd,
 }
 
-/// A time series to write.
+/// A time series to write ([`crate::SeriesRecorder`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SeriesSpec {
     /// CSV file to write.
     pub path: PathBuf,
-    /// Write every K-th step (K ≥ 1).
+    /// Write every K-th step of a fixed-step integrator (K ≥ 1).
     pub every: u64,
     /// Grains to record, numbered from 1.
     pub grains: Vec<usize>,
+    /// Contacts to record, 0…N (0 the left end, N the right end).
+    pub contacts: Vec<usize>,
+    /// RK45 runs: sample the dense output every this many µs instead
+    /// (required for an adaptive integrator's series, which has no fixed
+    /// steps).
+    pub sample_us: Option<f64>,
 }
 
 /// How to run a scene and what to measure.
@@ -98,6 +105,23 @@ pub struct RunOutcome {
     pub f_in_time_us: Option<f64>,
     /// Time of F_out, µs.
     pub f_out_time_us: Option<f64>,
+    /// The loading force at the first compression maximum of grains N−1
+    /// and N, kN (where the contact is held in the sliding mode and later
+    /// compresses further, a later maximum than F_out's).
+    #[serde(default)]
+    pub f_out_compression_kn: Option<f64>,
+    /// Time of that maximum, µs.
+    #[serde(default)]
+    pub f_out_compression_time_us: Option<f64>,
+    /// F_out / F_in from the compression maxima of both contacts.
+    #[serde(default)]
+    pub f_n_compression: Option<f64>,
+    /// A caveat on `t_n` (near the noise floor, unconfirmed at t_end).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub t_n_flag: Option<PeakFlag>,
+    /// A caveat on `f_n` (near the noise floor, unconfirmed, N = 2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f_n_flag: Option<PeakFlag>,
     /// Step, µs (for RK45: the last step size).
     pub dt_us: f64,
     /// Steps taken.
@@ -124,6 +148,9 @@ pub struct RunOutcome {
     /// Estimated absolute error of `f_n` (with `--estimate-error`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub f_n_err: Option<f64>,
+    /// How `t_n_err` and `f_n_err` were estimated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error_basis: Option<ErrorBasis>,
     /// "first-peaks" or "t-end".
     pub stop_reason: String,
     /// Number of grains.
@@ -160,17 +187,31 @@ impl Observer for Probes {
     }
 }
 
+/// The noise floor of the ratio probes for `method` ([`NOISE_AMPLITUDE`]),
+/// raised to 1000 × the absolute tolerance of a loose RK45 run (whose
+/// errors in the precursor ahead of the pulse are of that size), at most 1e-3.
+pub fn noise_amplitude(method: Method) -> f64 {
+    match method {
+        Method::Rk45(s) => NOISE_AMPLITUDE.max((1e3 * s.atol).min(1e-3)),
+        _ => NOISE_AMPLITUDE,
+    }
+}
+
 /// Runs one scene with the configured integrator and measures what `cfg` asks for.
 pub fn run(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
     let chain = spec.build()?;
     let table = ContactTable::new(&chain);
     let ratios = if cfg.ratios {
-        Some(RatioProbe::new(&chain, &table)?)
+        Some(RatioProbe::with_noise_amplitude(
+            &chain,
+            &table,
+            noise_amplitude(cfg.method),
+        )?)
     } else {
         None
     };
     let series = match &cfg.series {
-        Some(s) => Some(SeriesRecorder::create(&s.path, s.every, &s.grains, &chain, cfg.energy)?),
+        Some(s) => Some(SeriesRecorder::create(s, &chain, cfg.energy)?),
         None => None,
     };
     let stop_when_known = match cfg.until {
@@ -184,7 +225,21 @@ pub fn run(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
         series,
         stop_when_known,
     };
-    let ms = run_method(&chain, &table, cfg.method, cfg.t_end_us, &mut probes)?;
+    let method = match (cfg.method, cfg.series.as_ref().and_then(|s| s.sample_us)) {
+        (Method::Rk45(mut s), Some(dt)) => {
+            s.sample_us = Some(dt);
+            Method::Rk45(s)
+        }
+        (Method::Rk45(s), None) if cfg.series.is_some() && s.sample_us.is_none() => {
+            return Err(crate::Error::InvalidSetting {
+                name: "series".into(),
+                value: "rk45".into(),
+                allowed: "an RK45 series needs a sample interval (--sample-us): its steps are not uniform".into(),
+            });
+        }
+        (m, _) => m,
+    };
+    let ms = run_method(&chain, &table, method, cfg.t_end_us, &mut probes)?;
     let stats = ms.run;
     if let Some(w) = probes.series.take() {
         w.finish()?;
@@ -203,12 +258,18 @@ pub fn run(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
         f_out_kn: f_out.map(|p| p.value),
         f_in_time_us: f_in.map(|p| p.t_us),
         f_out_time_us: f_out.map(|p| p.t_us),
+        f_out_compression_kn: r.and_then(|r| r.f_out_compression()).map(|p| p.value),
+        f_out_compression_time_us: r.and_then(|r| r.f_out_compression()).map(|p| p.t_us),
+        f_n_compression: r.and_then(|r| r.f_n_compression()),
+        t_n_flag: r.and_then(|r| r.t_n_flag()),
+        f_n_flag: r.and_then(|r| r.f_n_flag()),
         dt_us: stats.dt_us,
         steps: stats.steps,
         integrator: cfg.method.name().to_string(),
         stopped_at_us: stats.stopped_at_us,
         t_n_err: None,
         f_n_err: None,
+        error_basis: None,
         events: ms.rk45.map(|c| c.events()),
         rejected_steps: ms.rk45.map(|c| c.rejected),
         slide_events: ms.rk45.map(|c| c.slide_events).or(ms.held),
@@ -227,53 +288,78 @@ pub fn run(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
     })
 }
 
-/// Runs `spec` and estimates the error of T_N and F_N by a second run with a
-/// refined method: Verlet at half the step (the error of a second-order
-/// method is then (4/3)|X(dt) − X(dt/2)|; where the run held contacts in the
-/// sliding mode Verlet is about first order and the error 2|X(dt) − X(dt/2)|), RK45 with a 100× tighter rtol and
-/// atol (the error is then ≈ |X(rtol) − X(rtol/100)|). The refined run writes
-/// no series and keeps no energy bookkeeping.
+/// How an error estimate was made ([`run_with_error_estimate`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
+pub enum ErrorBasis {
+    /// A Verlet rerun at half the step: (4/3)|X(dt) − X(dt/2)| (second
+    /// order), 2|X(dt) − X(dt/2)| where the run is first order (the
+    /// plain-switch scheme, or contacts held in the sliding mode).
+    HalfStep,
+    /// An RK45 rerun at a tighter tolerance (100×, or what is left above
+    /// rtol = 1e-14): f/(f − 1) |X(tol) − X(tol/f)| for a refinement f.
+    TighterTolerance,
+    /// rtol is at its floor (f < 10 left): |X(rtol) − X(100 rtol)|, an upper
+    /// bound rather than an estimate.
+    LooserBound,
+}
+
+/// Runs `spec` and estimates the error of T_N and F_N by a second run
+/// ([`ErrorBasis`]): Verlet at half the step, RK45 at a 100× tighter rtol
+/// and atol (at a looser one where rtol is already within 10× of its floor
+/// 1e-14). The second run writes no series and keeps no energy bookkeeping.
 pub fn run_with_error_estimate(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
     let mut out = run(spec, cfg)?;
-    let (refined, factor) = match cfg.method {
+    let first_order = out.slide_events.is_some_and(|h| h > 0);
+    let (other, factor, basis) = match cfg.method {
         Method::Verlet { .. } => (
             Method::Verlet {
                 dt_us: Some(0.5 * out.dt_us),
             },
-            4.0 / 3.0,
+            if first_order { 2.0 } else { 4.0 / 3.0 },
+            ErrorBasis::HalfStep,
         ),
-        // First order at ω > 0: the error is about |X(dt) − X(dt/2)|.
+        // First order at ω > 0: X(dt) − X = C dt, so the error of X(dt)
+        // is 2|X(dt) − X(dt/2)|.
         Method::VerletPlain { .. } => (
             Method::VerletPlain {
                 dt_us: Some(0.5 * out.dt_us),
             },
-            1.0,
+            2.0,
+            ErrorBasis::HalfStep,
         ),
-        Method::Rk45(s) => (
-            Method::Rk45(hertzchain_integrate::Rk45Settings {
-                rtol: (s.rtol * 1e-2).max(1e-14),
-                atol: (s.atol * 1e-2).max(1e-16),
-            }),
-            1.0,
-        ),
+        Method::Rk45(s) => {
+            let rtol = (s.rtol * 1e-2).max(1e-14);
+            let f = s.rtol / rtol;
+            if f >= 10.0 {
+                let mut fine = s;
+                fine.rtol = rtol;
+                fine.atol = (s.atol / f).max(1e-16);
+                fine.sample_us = None;
+                (Method::Rk45(fine), f / (f - 1.0), ErrorBasis::TighterTolerance)
+            } else {
+                let mut loose = s;
+                loose.rtol = (s.rtol * 1e2).min(1e-2);
+                loose.atol = (s.atol * 1e2).min(1e-2);
+                loose.sample_us = None;
+                (Method::Rk45(loose), 1.0, ErrorBasis::LooserBound)
+            }
+        }
         _ => return Ok(out),
     };
-    let fine = run(
+    let second = run(
         spec,
         &RunConfig {
-            method: refined,
+            method: other,
             energy: false,
             series: None,
             ..cfg.clone()
         },
     )?;
-    let factor = if matches!(cfg.method, Method::Verlet { .. }) && out.slide_events.is_some_and(|h| h > 0) {
-        2.0
-    } else {
-        factor
-    };
     let est = |a: Option<f64>, b: Option<f64>| Some(factor * (a? - b?).abs());
-    out.t_n_err = est(out.t_n, fine.t_n);
-    out.f_n_err = est(out.f_n, fine.f_n);
+    out.t_n_err = est(out.t_n, second.t_n);
+    out.f_n_err = est(out.f_n, second.f_n);
+    out.error_basis = Some(basis);
     Ok(out)
 }

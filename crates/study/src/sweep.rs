@@ -50,7 +50,7 @@ impl SweepMethod {
     fn method(self) -> Method {
         match self {
             SweepMethod::Verlet { dt_us } => Method::Verlet { dt_us },
-            SweepMethod::Rk45 { rtol, atol } => Method::Rk45(hertzchain_integrate::Rk45Settings { rtol, atol }),
+            SweepMethod::Rk45 { rtol, atol } => Method::Rk45(hertzchain_integrate::Rk45Settings::new(rtol, atol)),
         }
     }
 }
