@@ -19,11 +19,14 @@
 //!   single-process sweep, takes the cluster down (`xtask/slurm/selftest.sh`).
 //! - `speed`: time to T_N and F_N, the paper's protocol against the defaults
 //!   (`data/bench/speed.md`).
+//! - `diff [--cases N] [--seed S]`: the differential test harness (random
+//!   scenes through RK45 at two tolerances and Verlet; see `diff.rs`).
 //! - `ci`: runs `.ci/run`.
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod diff;
 mod reproduce;
 mod speed;
 
@@ -45,6 +48,7 @@ fn main() -> Result<()> {
         Some("hardsphere") => hardsphere_vs_hertz(),
         Some("stress") => stress(),
         Some("speed") => speed::speed(&root()),
+        Some("diff") => diff::diff(&root(), &args[1..]),
         Some("reproduce") => reproduce::reproduce(
             &root(),
             args.iter().any(|a| a == "--quick"),
@@ -91,7 +95,7 @@ fn main() -> Result<()> {
         }
         _ => {
             eprintln!(
-                "usage: cargo xtask <reproduce [--quick] [--check] | accuracy [--check] | bench [--quick] | stress | speed | slurm | hardsphere | ci>"
+                "usage: cargo xtask <reproduce [--quick] [--check] | diff [--cases N] [--seed S] | accuracy [--check] | bench [--quick] | stress | speed | slurm | hardsphere | ci>"
             );
             std::process::exit(2);
         }

@@ -1,5 +1,6 @@
 //! `hertzchain`: simulate impulses in chains of elastic spheres.
 mod plot;
+mod watch;
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -10,7 +11,7 @@ use clap::{ArgGroup, Parser, Subcommand, ValueEnum};
 use hertzchain_core::{ChainSpec, End, Initial, Material, Shape, units};
 use hertzchain_integrate::{LaneKernel, Method, Rk45Settings};
 use hertzchain_study::scene::Scene;
-use hertzchain_study::{RunConfig, RunOutcome, SeriesSpec, Until, run, run_with_error_estimate};
+use hertzchain_study::{RunConfig, RunOutcome, SeriesSpec, Until};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -276,7 +277,28 @@ fn parse_axis(name: &str, s: &str) -> Result<Vec<f64>> {
                 bail!("--{name} {s}: the range is empty (stop {b} < start {a})");
             }
             let n = ((b - a) / step + 1e-9).floor() as usize;
-            Ok((0..=n).map(|k| a + k as f64 * step).collect())
+            // Round to the decimals the range is written with, so
+            // 0:0.3:0.1 gives 0.3, not 0.30000000000000004.
+            let decimals = |x: &str| -> Option<usize> {
+                let x = x.trim();
+                if x.contains(['e', 'E']) {
+                    return None;
+                }
+                Some(x.split_once('.').map_or(0, |(_, d)| d.len()))
+            };
+            let places = match (decimals(parts[0]), decimals(parts[2])) {
+                (Some(p), Some(q)) => Some(p.max(q)),
+                _ => None,
+            };
+            Ok((0..=n)
+                .map(|k| {
+                    let x = a + k as f64 * step;
+                    match places {
+                        Some(d) => format!("{x:.d$}").parse().unwrap_or(x),
+                        None => x,
+                    }
+                })
+                .collect())
         }
         [_] => s.split(',').map(num).collect(),
         _ => bail!("--{name} {s}: use a number, START:STOP:STEP or a comma-separated list"),
@@ -482,6 +504,10 @@ struct RunArgs {
     /// this many µs (RK45 steps are not uniform).
     #[arg(long, value_name = "US", requires = "series", allow_hyphen_values = true)]
     sample_us: Option<f64>,
+    /// Stop cleanly after K steps (stop reason `max-steps`), reporting what
+    /// was measured.
+    #[arg(long, value_name = "K")]
+    max_steps: Option<u64>,
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     format: Format,
@@ -636,12 +662,41 @@ fn run_command(a: &RunArgs) -> Result<()> {
         ratios: true,
         energy: a.energy,
         series,
+        max_steps: a.max_steps.or(file_run.max_steps),
     };
+    if cfg.max_steps == Some(0) {
+        bail!("--max-steps 0: give a budget of at least one step");
+    }
+    // A long run says so before it starts and shows its progress.
+    let long = match hertzchain_study::estimate_cost(&spec, &cfg) {
+        Ok(e) if e.seconds > watch::LONG_RUN_S => {
+            let early = cfg.series.is_none() && cfg.until != Until::TEnd;
+            eprintln!("{}", watch::announce(&e, cfg.method.name(), early));
+            true
+        }
+        _ => false,
+    };
+    let mut w = watch::RunWatch::new(cfg.t_end_us, long);
     let out = if a.estimate_error {
-        run_with_error_estimate(&spec, &cfg)?
+        hertzchain_study::run_with_error_estimate_observed(&spec, &cfg, &mut w)
     } else {
-        run(&spec, &cfg)?
+        hertzchain_study::run_observed(&spec, &cfg, &mut w)
     };
+    w.finish();
+    let out = out?;
+    if out.stop_reason == "interrupted" || out.stop_reason == "max-steps" {
+        match a.format {
+            Format::Json => println!("{}", serde_json::to_string_pretty(&out)?),
+            Format::Table => print_table(&spec, &out),
+        }
+        if out.stop_reason == "interrupted" {
+            return Err(Interrupted {
+                t_us: out.stopped_at_us,
+            }
+            .into());
+        }
+        return Ok(());
+    }
     // A run that only measures ratios must find them; one that writes a
     // series or runs to t_end reports what it found.
     let ratios_only = cfg.series.is_none() && cfg.until != Until::TEnd;
@@ -663,6 +718,25 @@ fn run_command(a: &RunArgs) -> Result<()> {
     }
     Ok(())
 }
+
+/// A run stopped by Ctrl-C (exit status 130, after its partial results).
+#[derive(Debug)]
+struct Interrupted {
+    t_us: f64,
+}
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "interrupted at t = {:.4} µs: the results above are what was measured so far (a series is \
+             complete to its last row)",
+            self.t_us
+        )
+    }
+}
+
+impl std::error::Error for Interrupted {}
 
 fn describe(spec: &ChainSpec) -> String {
     let shape = match &spec.shape {
@@ -811,6 +885,10 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.downcast_ref::<Interrupted>().is_some() => {
+            eprintln!("{e}");
+            ExitCode::from(130)
+        }
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
@@ -961,6 +1039,20 @@ fn sweep_command(a: &SweepArgs) -> Result<()> {
             s.reused,
             s.failed,
             s.wall_s,
+            a.out.join("results.csv").display()
+        );
+    }
+    let total = s.computed + s.reused;
+    if total > 0 && s.failed == total {
+        bail!(
+            "every point of the sweep failed ({total} of {total}); the status column of {} says why",
+            a.out.join("results.csv").display()
+        );
+    }
+    if s.failed > 0 {
+        eprintln!(
+            "warning: {} of {total} points failed (status column of {})",
+            s.failed,
             a.out.join("results.csv").display()
         );
     }

@@ -167,11 +167,15 @@ where
         .y_label_area_size(55)
         .build_cartesian_2d(x0 - dx / 2.0..x1 + dx / 2.0, y0 - dy / 2.0..y1 + dy / 2.0)
         .map_err(|e| anyhow!("{e}"))?;
+    // Whole-number axes label whole numbers only (a single N would
+    // otherwise read "5 5 5 5").
     let yfmt = |y: &f64| {
-        if integer_y {
+        if !integer_y {
+            format!("{y:.2}")
+        } else if (y - y.round()).abs() < 1e-6 {
             format!("{y:.0}")
         } else {
-            format!("{y:.2}")
+            String::new()
         }
     };
     chart

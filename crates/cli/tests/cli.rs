@@ -612,3 +612,163 @@ fn verlet_sweeps_give_the_same_bytes_on_every_kernel_and_thread_count() {
         }
     }
 }
+
+#[test]
+fn off_path_outputs_say_what_they_are() {
+    // Small ratios keep their digits in the table (T_out was printed as
+    // 0.000000000 J).
+    let out = hertzchain(&["run", "--grains", "30", "--taper", "0.2", "--omega", "0.1"]);
+    assert!(out.status.success());
+    let table = String::from_utf8_lossy(&out.stdout);
+    let t_n = table.lines().find(|l| l.starts_with("T_N")).unwrap();
+    assert!(t_n.contains("e-7") && !t_n.contains("0.000000000"), "{t_n}");
+    // The force's first peak and, beside it, the later compression maximum.
+    assert!(table.contains("F_N (δ max)"), "{table}");
+
+    // A sweep whose every point fails exits non-zero and says so, even quietly.
+    let dir = tmp("all-failed");
+    let out = hertzchain(&[
+        "sweep",
+        "--quiet",
+        "--force",
+        "--grains",
+        "5",
+        "--taper",
+        "0:0.3:0.1",
+        "--t-end",
+        "0.1",
+        "--out",
+        &dir.to_string_lossy(),
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("every point of the sweep failed (4 of 4)"));
+    // Grid values keep the decimals they were written with.
+    let csv = std::fs::read_to_string(dir.join("results.csv")).unwrap();
+    assert!(
+        csv.contains("\n5,0.3,0,") && !csv.contains("0.30000000000000004"),
+        "{csv}"
+    );
+
+    // A series run that ends before a peak is not an error: the missing
+    // ratio is null.
+    let series = tmp("short.csv");
+    let out = hertzchain(&[
+        "run",
+        "--grains",
+        "120",
+        "--taper",
+        "0",
+        "--omega",
+        "0",
+        "--right",
+        "free",
+        "--t-end",
+        "60",
+        "--series",
+        &series.to_string_lossy(),
+        "--format",
+        "json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["t_n"].is_null() && v["f_in_kn"].is_number(), "{v}");
+    // Without a series the same run is an error that says what to raise.
+    check_error(
+        &[
+            "run", "--grains", "120", "--taper", "0", "--omega", "0", "--right", "free", "--t-end", "60",
+        ],
+        &["no first peak", "raise --t-end"],
+    );
+
+    // A step budget stops a run cleanly with what it measured.
+    let out = hertzchain(&["run", "--max-steps", "50", "--format", "json"]);
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["stop_reason"], "max-steps");
+    assert_eq!(v["steps"], 50);
+}
+
+#[test]
+fn per_contact_series_from_both_integrators() {
+    // The applied force equals k δ^{3/2} on loading, (1 − ω) k δ^{3/2} on
+    // unloading and lies between while sliding; summed with the next
+    // contact it gives m a of the last grain. RK45 series come from the
+    // dense output at a uniform interval.
+    for (name, extra) in [
+        ("c-verlet.csv", vec!["--every", "20"]),
+        ("c-rk45.csv", vec!["--integrator", "rk45", "--sample-us", "0.05"]),
+    ] {
+        let path = tmp(name);
+        let p = path.to_string_lossy().into_owned();
+        let mut args = vec![
+            "run",
+            "--grains",
+            "20",
+            "--taper",
+            "0.1",
+            "--omega",
+            "0.06",
+            "--t-end",
+            "60",
+            "--series",
+            &p,
+            "--grains-out",
+            "20",
+            "--contacts-out",
+            "19,N",
+        ];
+        args.extend(extra);
+        let out = hertzchain(&args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let text = std::fs::read_to_string(&path).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let col = |name: &str| {
+            header
+                .iter()
+                .position(|h| *h == name)
+                .unwrap_or_else(|| panic!("{name}"))
+        };
+        let (d, f, m, f20) = (
+            col("delta_mm_c19"),
+            col("force_kn_c19"),
+            col("mode_c19"),
+            col("force_kn_c20"),
+        );
+        let fnet = col("f_net_kn_g20");
+        // k of contact 19: √(R19 R20 / (R19 + R20)) / D.
+        let r19 = 5.0 * 0.9f64.powi(18);
+        let r20 = 5.0 * 0.9f64.powi(19);
+        let k = (r19 * r20 / (r19 + r20)).sqrt() / 0.003266;
+        let mut seen = [0usize; 4];
+        let mut rows = 0;
+        for line in lines {
+            let x: Vec<f64> = line.split(',').map(|v| v.parse().unwrap()).collect();
+            let (delta, force, mode) = (x[d], x[f], x[m] as usize);
+            let loading = if delta > 0.0 { k * delta.powf(1.5) } else { 0.0 };
+            let tol = 1e-9 * loading + 1e-15;
+            match mode {
+                0 => assert!(force < 1e-290, "{name}: open contact with force {force}"),
+                1 => assert!((force - loading).abs() <= tol, "{name}: loading {force} vs {loading}"),
+                2 => assert!(
+                    force >= 0.94 * loading - tol && force < loading,
+                    "{name}: unloading {force}"
+                ),
+                3 => assert!(
+                    force >= 0.94 * loading - tol && force <= loading + tol,
+                    "{name}: sliding {force}"
+                ),
+                _ => panic!("mode {mode}"),
+            }
+            seen[mode] += 1;
+            // Net force on the last grain: its left contact minus the wall's.
+            assert!(
+                (x[fnet] - (force - x[f20])).abs() <= 1e-12 * force.max(x[f20]) + 1e-15,
+                "{name}"
+            );
+            rows += 1;
+        }
+        assert!(rows > 100, "{name}: {rows} rows");
+        assert!(seen[1] > 0 && seen[0] > 0, "{name}: modes seen {seen:?}");
+    }
+}

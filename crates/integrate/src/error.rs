@@ -34,6 +34,36 @@ pub enum Error {
         /// t_end / dt.
         steps: f64,
     },
+    /// The run cannot finish: even one step per shortest contact time
+    /// makes too many.
+    #[error(
+        "this run needs at least {steps:.3e} steps (t_end = {t_end_us} µs over the shortest binary \
+         contact time, {contact_time_us:.3e} µs at contact {contact}; at most 1e12): the smallest \
+         grains are too small for this end time; lower t_end, or use fewer grains or a smaller taper"
+    )]
+    CannotFinish {
+        /// t_end over the shortest contact time.
+        steps: f64,
+        /// The end time, µs.
+        t_end_us: f64,
+        /// The shortest contact time, µs.
+        contact_time_us: f64,
+        /// The contact (0…N) it belongs to.
+        contact: usize,
+    },
+    /// The scene's time or force scales overflow or underflow.
+    #[error(
+        "the scene's {what} is {value:e}, which double precision cannot resolve (masses, stiffnesses \
+         and the impact speed span too many orders of magnitude): {hint}"
+    )]
+    DegenerateScales {
+        /// Which scale.
+        what: &'static str,
+        /// Its value.
+        value: f64,
+        /// What to change.
+        hint: &'static str,
+    },
     /// Nothing moves, so there is no time scale and nothing to simulate.
     #[error(
         "no grain moves initially (v0 = 0): give the struck grain a non-zero velocity \

@@ -22,9 +22,9 @@ mod view;
 pub use error::Error;
 pub use lanes::{LANES, LaneKernel, VerletLanes};
 pub use rk45::{Rk45, Rk45Counts, Rk45Settings};
-pub use scales::TimeScales;
+pub use scales::{CostEstimate, TimeScales};
 pub use verlet::{Verlet, VerletSettings};
-pub use view::{ContactMode, Flow, Observer, StepView};
+pub use view::{ContactMode, Flow, Halt, Observer, StepView};
 
 /// Result type of this crate.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
@@ -134,6 +134,10 @@ pub enum StopReason {
     ObserverDone,
     /// The end time was reached.
     TimeReached,
+    /// An observer's step budget ran out ([`Halt::MaxSteps`]).
+    MaxSteps,
+    /// The run was interrupted ([`Halt::Interrupted`]).
+    Interrupted,
 }
 
 /// What a finished run reports about its stepping.

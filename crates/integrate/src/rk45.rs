@@ -861,12 +861,13 @@ impl<'c> Rk45<'c> {
         if !(t_end_us.is_finite() && t_end_us >= 0.0) {
             return Err(Error::InvalidEndTime { t_end_us });
         }
+        self.scales.check_finishable(t_end_us)?;
         self.rhs(false, 0);
         self.fill_view();
         let mut first = self.view();
         first.sample = self.settings.sample_us.is_some();
-        if observer.observe(&first) == Flow::Stop {
-            return Ok(self.stats(StopReason::ObserverDone));
+        if let Some(reason) = observer.observe(&first).stop_reason() {
+            return Ok(self.stats(reason));
         }
         let mut last_reject = false;
         let mut tiny = 0u32;
@@ -981,9 +982,7 @@ impl<'c> Rk45<'c> {
                 view.t_us = self.t + th * h;
                 view.substep = true;
                 view.sample = sample;
-                if observer.observe(&view) == Flow::Stop {
-                    flow = Flow::Stop;
-                }
+                flow = flow.most_urgent(observer.observe(&view));
             }
             // Advance.
             std::mem::swap(&mut self.y, &mut self.y_new);
@@ -997,9 +996,7 @@ impl<'c> Rk45<'c> {
             self.forces(&self.y, &self.branch, &mut f);
             self.f = f;
             self.fill_view();
-            if observer.observe(&self.view()) == Flow::Stop {
-                flow = Flow::Stop;
-            }
+            flow = flow.most_urgent(observer.observe(&self.view()));
             let mut switched = false;
             if let Some((_, c, w)) = event {
                 self.switch(c, w);
@@ -1014,9 +1011,7 @@ impl<'c> Rk45<'c> {
                     // observers see the post-switch accelerations.
                     self.rhs(false, 0);
                     self.fill_view();
-                    if observer.observe(&self.view()) == Flow::Stop {
-                        flow = Flow::Stop;
-                    }
+                    flow = flow.most_urgent(observer.observe(&self.view()));
                 }
             }
             self.h = h_new;
@@ -1029,8 +1024,8 @@ impl<'c> Rk45<'c> {
                 tiny = 0;
             }
             self.check()?;
-            if flow == Flow::Stop {
-                return Ok(self.stats(StopReason::ObserverDone));
+            if let Some(reason) = flow.stop_reason() {
+                return Ok(self.stats(reason));
             }
         }
         Ok(self.stats(StopReason::TimeReached))
@@ -1086,5 +1081,44 @@ impl<'c> Rk45<'c> {
             dt_us: self.h,
             reason,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hertzchain_core::ChainSpec;
+
+    #[test]
+    fn the_energy_guard_counts_stored_energy() {
+        // A state with the initial kinetic energy and an extra overlap at
+        // rest: the kinetic energy alone does not exceed E0, KE + (1 − ω)V
+        // does. The old guard (kinetic energy only) let such states pass.
+        let chain = ChainSpec::doney_sen_tapered(5, 0.1, 0.05).build().unwrap();
+        let table = ContactTable::new(&chain);
+        let mut s = Rk45::new(&chain, &table, Rk45Settings::default()).unwrap();
+        assert!(s.check().is_ok());
+        let n = s.n;
+        // Grain 2 pushed into grain 3 by 0.02 mm (V ≈ 0.2 J > E0 = 0.084 J).
+        s.y[1] = 0.02;
+        let e = s.check().unwrap_err();
+        assert!(matches!(e, Error::Rk45Unstable { .. }), "{e}");
+        assert!(e.to_string().contains("exceeds the initial energy"), "{e}");
+        // Kinetic energy unchanged throughout.
+        assert_eq!(s.y[n], chain.velocity0()[0]);
+    }
+
+    #[test]
+    fn open_contacts_start_on_loading() {
+        // Grain 1 moves away from grain 2 into the left wall: contact 1
+        // opens with dδ/dt < 0 and must wait on loading.
+        let mut spec = ChainSpec::doney_sen_tapered(5, 0.1, 0.05);
+        spec.initial = hertzchain_core::Initial::Struck {
+            velocity_mm_per_us: -0.01,
+        };
+        let chain = spec.build().unwrap();
+        let table = ContactTable::new(&chain);
+        let s = Rk45::new(&chain, &table, Rk45Settings::default()).unwrap();
+        assert!(s.branch.iter().all(|&b| b == Branch::Loading), "{:?}", s.branch);
     }
 }

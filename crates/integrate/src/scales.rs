@@ -50,7 +50,11 @@ impl TimeScales {
                 ContactEnds::RightWall => (vmax[n - 1], [Some(n - 1), None]),
                 ContactEnds::None => continue,
             };
-            let b = table.binary(c, speed).expect("present contact");
+            let b = table.binary(c, speed).ok_or(Error::DegenerateScales {
+                what: "stiffness of a contact (kN/mm^1.5)",
+                value: table.k[c],
+                hint: "the elastic constant D is too large for its radius: the stiffness √R_eff / D underflows",
+            })?;
             let tc = b.contact_time_us();
             if tc < tc_min {
                 tc_min = tc;
@@ -71,15 +75,84 @@ impl TimeScales {
         } else {
             f64::INFINITY
         };
+        if tc_min.is_nan() {
+            return Err(Error::DegenerateScales {
+                what: "shortest binary contact time (µs)",
+                value: tc_min,
+                hint: "check the elastic constants and the impact velocity",
+            });
+        }
         if !tc_min.is_finite() {
             // No contact at all: free grains; any step is exact.
             tc_min = f64::INFINITY;
+        }
+        if !(tc_min > 1e-250) {
+            return Err(Error::DegenerateScales {
+                what: "shortest binary contact time (µs)",
+                value: tc_min,
+                hint: "use fewer grains or a smaller taper",
+            });
+        }
+        if !(stability_limit_us > 0.0) {
+            return Err(Error::DegenerateScales {
+                what: "Verlet stability limit (µs)",
+                value: stability_limit_us,
+                hint: "use fewer grains or a smaller taper",
+            });
         }
         Ok(TimeScales {
             contact_time_min_us: tc_min,
             contact_min: c_min,
             stability_limit_us,
         })
+    }
+
+    /// RK45 steps per shortest contact time at rtol = 1e-9 used by
+    /// [`Self::estimate`]: the largest measured over the paper's chains
+    /// (48 for a monodisperse chain of 20; tapered chains take 3–15, since
+    /// t_c,min bounds the smallest grain's contact time from below).
+    pub const RK45_STEPS_PER_CONTACT_TIME: f64 = 50.0;
+
+    /// An estimate of the cost of running to `t_end_us` with `method`
+    /// (an upper bound for RK45; the run may also stop earlier at its first
+    /// peaks), from the step rule and the shortest contact time.
+    pub fn estimate(&self, method: crate::Method, grains: usize, t_end_us: f64) -> CostEstimate {
+        let (steps, ns_per_grain_step) = match method {
+            crate::Method::Verlet { dt_us } | crate::Method::VerletPlain { dt_us } => {
+                (t_end_us / dt_us.unwrap_or_else(|| self.default_dt_us()), 4.0)
+            }
+            crate::Method::Rk45(s) => {
+                let per_tc = Self::RK45_STEPS_PER_CONTACT_TIME * (1e-9 / s.rtol.min(s.atol)).powf(0.2);
+                let steps = if self.contact_time_min_us.is_finite() {
+                    t_end_us / self.contact_time_min_us * per_tc
+                } else {
+                    1.0
+                };
+                (steps, 400.0)
+            }
+        };
+        CostEstimate {
+            steps,
+            seconds: steps * grains.max(1) as f64 * ns_per_grain_step * 1e-9,
+            contact_time_min_us: self.contact_time_min_us,
+            contact_min: self.contact_min,
+        }
+    }
+
+    /// Refuses a run to `t_end_us` that cannot finish: more than 1e12
+    /// shortest contact times (a lower bound on the steps of any
+    /// integrator that resolves the stiffest contact).
+    pub fn check_finishable(&self, t_end_us: f64) -> Result<()> {
+        let steps = t_end_us / self.contact_time_min_us;
+        if steps > crate::MAX_FIXED_STEPS {
+            return Err(Error::CannotFinish {
+                steps,
+                t_end_us,
+                contact_time_us: self.contact_time_min_us,
+                contact: self.contact_min,
+            });
+        }
+        Ok(())
     }
 
     /// The default Verlet step: t_c,min / [`Self::STEPS_PER_CONTACT_TIME`], µs.
@@ -90,6 +163,21 @@ impl TimeScales {
             1.0
         }
     }
+}
+
+/// What a run will cost, estimated before it starts ([`TimeScales::estimate`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CostEstimate {
+    /// Steps to the end time.
+    pub steps: f64,
+    /// Wall time on one core, s (from the step count and a per-step cost
+    /// measured on the development machine: 4 ns per grain for Verlet,
+    /// 400 ns per grain for RK45).
+    pub seconds: f64,
+    /// The shortest binary contact time, µs, which sets the step.
+    pub contact_time_min_us: f64,
+    /// The contact it belongs to.
+    pub contact_min: usize,
 }
 
 #[cfg(test)]

@@ -1,7 +1,7 @@
 use hertzchain_contact::{ContactTable, hertz_force, hertz_potential};
 use hertzchain_core::Chain;
 
-use crate::{Error, Flow, Observer, Result, RunStats, StepView, StopReason, TimeScales};
+use crate::{Error, Observer, Result, RunStats, StepView, StopReason, TimeScales};
 
 /// Settings of a fixed-step velocity Verlet run.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -215,8 +215,8 @@ impl<'c> Verlet<'c> {
             return Err(Error::InvalidEndTime { t_end_us });
         }
         let last = crate::fixed_steps(t_end_us, self.dt_us)?;
-        if observer.observe(&self.view()) == Flow::Stop {
-            return Ok(self.stats(StopReason::ObserverDone));
+        if let Some(reason) = observer.observe(&self.view()).stop_reason() {
+            return Ok(self.stats(reason));
         }
         if self.table.lossy {
             self.run_loop::<true, O>(last, observer)
@@ -274,9 +274,9 @@ impl<'c> Verlet<'c> {
             if self.step.is_multiple_of(CHECK_EVERY) {
                 self.check()?;
             }
-            if observer.observe(&self.view()) == Flow::Stop {
+            if let Some(reason) = observer.observe(&self.view()).stop_reason() {
                 self.check()?;
-                return Ok(self.stats(StopReason::ObserverDone));
+                return Ok(self.stats(reason));
             }
         }
         self.check()?;
@@ -502,6 +502,7 @@ impl<'c> Verlet<'c> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Flow;
     use hertzchain_core::ChainSpec;
 
     struct Never;

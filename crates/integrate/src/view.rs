@@ -1,5 +1,15 @@
 use hertzchain_contact::ContactTable;
 
+/// Why an observer halts a run before it has what it needs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Halt {
+    /// A step budget ran out (`--max-steps`).
+    MaxSteps,
+    /// The user interrupted the run (Ctrl-C).
+    Interrupted,
+}
+
 /// What an observer tells the integrator after each state.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Flow {
@@ -9,6 +19,29 @@ pub enum Flow {
     /// reports if the run goes on. A recorder that only records never says
     /// this; a run ends when every observer does (see the pair impl).
     Stop,
+    /// End the run now, with what was measured so far, for the reason
+    /// given; one observer's halt ends the run for all.
+    Halt(Halt),
+}
+
+impl Flow {
+    /// The more urgent of two flows: a halt over a stop over continuing.
+    pub fn most_urgent(self, other: Flow) -> Flow {
+        match (self, other) {
+            (Flow::Halt(h), _) | (_, Flow::Halt(h)) => Flow::Halt(h),
+            (Flow::Stop, _) | (_, Flow::Stop) => Flow::Stop,
+            _ => Flow::Continue,
+        }
+    }
+    /// Why the run ends after this flow, if it does.
+    pub fn stop_reason(self) -> Option<crate::StopReason> {
+        match self {
+            Flow::Continue => None,
+            Flow::Stop => Some(crate::StopReason::ObserverDone),
+            Flow::Halt(Halt::MaxSteps) => Some(crate::StopReason::MaxSteps),
+            Flow::Halt(Halt::Interrupted) => Some(crate::StopReason::Interrupted),
+        }
+    }
 }
 
 /// What a contact is doing at one instant (the branch of the loss law).
@@ -140,22 +173,37 @@ impl<'a> StepView<'a> {
     pub fn overlap_rate(&self, c: usize) -> f64 {
         self.v[c] - self.v[c + 1]
     }
-    /// What contact `c` is doing: open where δ ≤ 0 or the contact is
+    /// What contact `c` is doing: open where δ ≤ 0 (to 1e-200 mm) or the contact is
     /// absent; else the branch the integrator applies (RK45's located
-    /// branch, Verlet's held contacts as sliding), or for contacts without
-    /// loss and integrators that track no branch, loading while dδ/dt ≥ 0
-    /// and unloading while it is < 0.
+    /// branch; Verlet's held contacts as sliding, and unloading wherever its
+    /// step-averaged force is below the loading force); for contacts without
+    /// loss, loading while dδ/dt ≥ 0 and unloading while it is < 0.
     pub fn contact_mode(&self, c: usize) -> ContactMode {
-        if !(self.overlap_mm(c) > 0.0) || self.table.k[c] == 0.0 {
+        // Overlaps at rounding level below OPEN_BELOW_MM carry no force in
+        // the fixed-step force loops: open.
+        if !(self.overlap_mm(c) > hertzchain_contact::OPEN_BELOW_MM) || self.table.k[c] == 0.0 {
             return ContactMode::Open;
         }
         if self.held.get(c) == Some(&true) {
             return ContactMode::Sliding;
         }
-        match self.modes.get(c) {
-            Some(&m) if self.table.keep[c] < 1.0 => m,
-            _ if self.overlap_rate(c) < 0.0 => ContactMode::Unloading,
-            _ => ContactMode::Loading,
+        if self.table.keep[c] < 1.0 {
+            if let Some(&m) = self.modes.get(c) {
+                return m;
+            }
+            // A fixed-step integrator's force is the branch averaged over
+            // its step: any reduction below the loading force is unloading.
+            let loading = hertzchain_contact::hertz_force(self.table.k[c], self.overlap_mm(c));
+            return if self.f[c] < loading * (1.0 - 1e-12) {
+                ContactMode::Unloading
+            } else {
+                ContactMode::Loading
+            };
+        }
+        if self.overlap_rate(c) < 0.0 {
+            ContactMode::Unloading
+        } else {
+            ContactMode::Loading
         }
     }
     /// Padded displacements (walls at both ends).
@@ -179,12 +227,10 @@ impl<'a> StepView<'a> {
 /// Observers compose: a pair is done when both are.
 impl<A: Observer, B: Observer> Observer for (A, B) {
     fn observe(&mut self, view: &StepView<'_>) -> Flow {
-        let a = self.0.observe(view);
-        let b = self.1.observe(view);
-        if a == Flow::Stop && b == Flow::Stop {
-            Flow::Stop
-        } else {
-            Flow::Continue
+        match (self.0.observe(view), self.1.observe(view)) {
+            (Flow::Halt(h), _) | (_, Flow::Halt(h)) => Flow::Halt(h),
+            (Flow::Stop, Flow::Stop) => Flow::Stop,
+            _ => Flow::Continue,
         }
     }
 }

@@ -111,16 +111,20 @@ impl ForcePeak {
             }
             return;
         }
-        if s.y >= self.delta.threshold() && f_applied < hertz_force(self.k, s.y) * (1.0 - PROMINENCE) {
-            let at = match prev {
-                Some(p) if p.y > s.y => Peak { t_us: p.t, value: p.y },
-                _ => Peak { t_us: s.t, value: s.y },
-            };
-            match self.dropped {
-                None => self.dropped = Some((0, at)),
-                Some((n, best)) if n + 1 >= DROP_WAIT => self.found = Some(best),
-                Some((n, best)) => self.dropped = Some((n + 1, best)),
+        match self.dropped {
+            // The force fell and no maximum of δ was located since: the
+            // overlap at the drop (even if the force recovers at once: a
+            // dip of a step or of a brief sliding episode is a maximum).
+            Some((n, best)) if n + 1 >= DROP_WAIT => self.found = Some(best),
+            Some((n, best)) => self.dropped = Some((n + 1, best)),
+            None if s.y >= self.delta.threshold() && f_applied < hertz_force(self.k, s.y) * (1.0 - PROMINENCE) => {
+                let at = match prev {
+                    Some(p) if p.y > s.y => Peak { t_us: p.t, value: p.y },
+                    _ => Peak { t_us: s.t, value: s.y },
+                };
+                self.dropped = Some((0, at));
             }
+            None => {}
         }
     }
 

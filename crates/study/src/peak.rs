@@ -108,6 +108,13 @@ impl Hermite {
 /// grid it let 14 F_N values take a spurious early peak, up to 53 % off).
 pub const PROMINENCE: f64 = 1e-4;
 
+/// A signal that exceeds a candidate maximum by at most this fraction is on
+/// the same plateau (the candidate takes the higher value and keeps its
+/// time); above it, the candidate was not a maximum. Where a contact opens
+/// at a located event, the overlap left at rounding level still pushes for
+/// a moment: a grain's speed then creeps up by ~1e-12 after its maximum.
+pub const PLATEAU: f64 = 1e-10;
+
 /// Finds the first local maximum of a sampled signal whose value reaches
 /// `threshold` (smaller maxima are numerical noise ahead of the pulse) and
 /// from which the signal then falls by [`PROMINENCE`] (relative).
@@ -304,8 +311,12 @@ impl FirstMax {
         self.head = (self.head + 1) % 4;
         self.seen = (self.seen + 1).min(4);
         if let Some(c) = self.candidate {
-            if s.y > c.value {
+            if s.y > c.value * (1.0 + PLATEAU) {
                 self.candidate = None;
+            } else if s.y > c.value {
+                // Rounding on a plateau (a grain leaving a contact at
+                // constant speed, a held overlap) is the same maximum.
+                self.candidate = Some(Peak { value: s.y, ..c });
             } else if s.y < c.value * (1.0 - PROMINENCE) {
                 self.found = Some(c);
                 return Some(c);

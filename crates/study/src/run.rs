@@ -2,7 +2,7 @@ use std::path::PathBuf;
 
 use hertzchain_contact::ContactTable;
 use hertzchain_core::{ChainSpec, units};
-use hertzchain_integrate::{Flow, Method, Observer, StepView, StopReason, run_method};
+use hertzchain_integrate::{Flow, Halt, Method, Observer, StepView, StopReason, run_method};
 use serde::{Deserialize, Serialize};
 
 use crate::observe::NOISE_AMPLITUDE;
@@ -56,6 +56,9 @@ pub struct RunConfig {
     pub energy: bool,
     /// Write a time series.
     pub series: Option<SeriesSpec>,
+    /// Stop cleanly after this many steps (stop reason `max-steps`),
+    /// reporting what was measured; none by default.
+    pub max_steps: Option<u64>,
 }
 
 impl Default for RunConfig {
@@ -67,6 +70,7 @@ impl Default for RunConfig {
             ratios: true,
             energy: false,
             series: None,
+            max_steps: None,
         }
     }
 }
@@ -160,15 +164,23 @@ pub struct RunOutcome {
     pub energy: Option<EnergyReport>,
 }
 
-struct Probes {
+struct Probes<'x, X: Observer> {
     ratios: Option<RatioProbe>,
     energy: Option<EnergyProbe>,
     series: Option<SeriesRecorder>,
     stop_when_known: bool,
+    max_steps: Option<u64>,
+    extra: &'x mut X,
 }
 
-impl Observer for Probes {
+impl<X: Observer> Observer for Probes<'_, X> {
     fn observe(&mut self, s: &StepView<'_>) -> Flow {
+        if let Flow::Halt(h) = self.extra.observe(s) {
+            return Flow::Halt(h);
+        }
+        if self.max_steps.is_some_and(|m| s.step >= m) {
+            return Flow::Halt(Halt::MaxSteps);
+        }
         if let Some(r) = &mut self.ratios {
             r.observe(s);
         }
@@ -197,8 +209,46 @@ pub fn noise_amplitude(method: Method) -> f64 {
     }
 }
 
+/// What running `spec` with `cfg` to its end time will cost, estimated
+/// before it starts ([`hertzchain_integrate::TimeScales::estimate`]).
+pub fn estimate_cost(spec: &ChainSpec, cfg: &RunConfig) -> Result<hertzchain_integrate::CostEstimate> {
+    let chain = spec.build()?;
+    let table = ContactTable::new(&chain);
+    let scales = hertzchain_integrate::TimeScales::new(&chain, &table)?;
+    scales.check_finishable(cfg.t_end_us)?;
+    let mut e = scales.estimate(cfg.method, chain.len(), cfg.t_end_us);
+    if !matches!(cfg.method, Method::Rk45(_)) && e.steps > hertzchain_integrate::MAX_FIXED_STEPS {
+        return Err(hertzchain_integrate::Error::TooManySteps { steps: e.steps }.into());
+    }
+    if let Some(m) = cfg.max_steps
+        && e.steps > m as f64
+    {
+        e.seconds *= m as f64 / e.steps;
+        e.steps = m as f64;
+    }
+    Ok(e)
+}
+
+/// Watches a run without taking part: never stops or halts it.
+#[derive(Debug)]
+pub struct NoWatch;
+
+impl Observer for NoWatch {
+    fn observe(&mut self, _: &StepView<'_>) -> Flow {
+        Flow::Continue
+    }
+}
+
 /// Runs one scene with the configured integrator and measures what `cfg` asks for.
 pub fn run(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
+    run_observed(spec, cfg, &mut NoWatch)
+}
+
+/// [`run`], also showing every state to `watch` (a progress display, an
+/// interrupt check): its [`Flow::Halt`] ends the run cleanly with what was
+/// measured so far (a series complete to its last row); its other answers
+/// are ignored.
+pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut X) -> Result<RunOutcome> {
     let chain = spec.build()?;
     let table = ContactTable::new(&chain);
     let ratios = if cfg.ratios {
@@ -224,6 +274,8 @@ pub fn run(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
         energy: cfg.energy.then(|| EnergyProbe::new(&chain)),
         series,
         stop_when_known,
+        max_steps: cfg.max_steps,
+        extra: watch,
     };
     let method = match (cfg.method, cfg.series.as_ref().and_then(|s| s.sample_us)) {
         (Method::Rk45(mut s), Some(dt)) => {
@@ -275,6 +327,8 @@ pub fn run(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
         slide_events: ms.rk45.map(|c| c.slide_events).or(ms.held),
         stop_reason: match stats.reason {
             StopReason::ObserverDone => "first-peaks",
+            StopReason::MaxSteps => "max-steps",
+            StopReason::Interrupted => "interrupted",
             _ => "t-end",
         }
         .to_string(),
@@ -310,7 +364,20 @@ pub enum ErrorBasis {
 /// and atol (at a looser one where rtol is already within 10× of its floor
 /// 1e-14). The second run writes no series and keeps no energy bookkeeping.
 pub fn run_with_error_estimate(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
-    let mut out = run(spec, cfg)?;
+    run_with_error_estimate_observed(spec, cfg, &mut NoWatch)
+}
+
+/// [`run_with_error_estimate`] with both runs shown to `watch` (see
+/// [`run_observed`]); a halted first run is returned without an estimate.
+pub fn run_with_error_estimate_observed<X: Observer>(
+    spec: &ChainSpec,
+    cfg: &RunConfig,
+    watch: &mut X,
+) -> Result<RunOutcome> {
+    let mut out = run_observed(spec, cfg, watch)?;
+    if matches!(out.stop_reason.as_str(), "max-steps" | "interrupted") {
+        return Ok(out);
+    }
     let first_order = out.slide_events.is_some_and(|h| h > 0);
     let (other, factor, basis) = match cfg.method {
         Method::Verlet { .. } => (
@@ -348,7 +415,7 @@ pub fn run_with_error_estimate(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunO
         }
         _ => return Ok(out),
     };
-    let second = run(
+    let second = run_observed(
         spec,
         &RunConfig {
             method: other,
@@ -356,6 +423,7 @@ pub fn run_with_error_estimate(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunO
             series: None,
             ..cfg.clone()
         },
+        watch,
     )?;
     let est = |a: Option<f64>, b: Option<f64>| Some(factor * (a? - b?).abs());
     out.t_n_err = est(out.t_n, second.t_n);

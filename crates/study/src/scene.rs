@@ -33,6 +33,7 @@
 //! dt_us = 0.001
 //! t_end_us = 1000.0
 //! until = "first-peaks"           # auto | first-peaks | t-end
+//! max_steps = 100000000           # stop cleanly after this many steps
 //! ```
 //!
 //! An explicit chain lists `radii_mm`, optionally `materials` (names, one per
@@ -139,6 +140,8 @@ pub struct RunDef {
     pub t_end_us: Option<f64>,
     /// When to stop.
     pub until: Option<Until>,
+    /// Stop cleanly after this many steps.
+    pub max_steps: Option<u64>,
 }
 
 /// A parsed scene: the chain and the run settings it names.

@@ -1,0 +1,270 @@
+//! Off the paper's path: scenes one input away from Doney & Sen's set-up,
+//! where the default integrator was once silently wrong. Each test failed
+//! before the fix it names.
+
+use hertzchain_contact::ContactTable;
+use hertzchain_core::{ChainSpec, Initial};
+use hertzchain_integrate::{Error as IntegrateError, Method, Rk45Settings, run_method};
+use hertzchain_study::{EnergyProbe, Error, PeakFlag, RunConfig, RunOutcome, Until, run, run_with_error_estimate};
+use hertzchain_tests::rel;
+
+fn with(spec: &ChainSpec, method: Method) -> RunOutcome {
+    run(
+        spec,
+        &RunConfig {
+            method,
+            ..RunConfig::default()
+        },
+    )
+    .unwrap()
+}
+
+fn rk45(rtol: f64) -> Method {
+    Method::Rk45(Rk45Settings::with_rtol(rtol))
+}
+
+fn verlet() -> Method {
+    Method::Verlet { dt_us: None }
+}
+
+#[test]
+fn impulse_towards_the_wall_is_right_at_every_tolerance() {
+    // Grain 1 moves into the left wall first. Contacts that start open with
+    // dδ/dt < 0 were put on the unloading branch, and a close that ended
+    // inside the event tolerance left them loading at (1 − ω)F: T_N was
+    // 0.0504 at rtol 1e-9 and 1e-11 (0.0382 at 1e-10, 1e-12), with hundreds
+    // of sliding entries and energy rising to 1.27 E0.
+    let mut spec = ChainSpec::doney_sen_tapered(20, 0.1, 0.05);
+    spec.initial = Initial::Struck {
+        velocity_mm_per_us: -0.01,
+    };
+    let v = with(&spec, verlet());
+    for r in [1e-9, 1e-10, 1e-11, 1e-12] {
+        let o = with(&spec, rk45(r));
+        assert!(
+            rel(o.t_n.unwrap(), v.t_n.unwrap()) < 1e-6,
+            "rtol {r}: T_N {:?} vs {:?}",
+            o.t_n,
+            v.t_n
+        );
+        assert!(
+            rel(o.f_n.unwrap(), v.f_n.unwrap()) < 1e-6,
+            "rtol {r}: F_N {:?} vs {:?}",
+            o.f_n,
+            v.f_n
+        );
+        assert_eq!(o.slide_events, Some(0), "rtol {r}");
+    }
+}
+
+#[test]
+fn grains_moving_towards_each_other() {
+    // Grains 3 and 4 collide head on in a chain of 6; contact 2–3 starts
+    // opening. T_N was 0.184–0.245 at rtol 1e-8…1e-10 against 0.18005.
+    let mut spec = ChainSpec::doney_sen_monodisperse(6, 0.05);
+    spec.initial = Initial::Velocities {
+        velocities_mm_per_us: vec![0.0, 0.0, 0.01, -0.01, 0.0, 0.0],
+    };
+    let reference = with(&spec, rk45(1e-12));
+    let v = with(&spec, verlet());
+    assert!(rel(v.t_n.unwrap(), reference.t_n.unwrap()) < 1e-5);
+    for r in [1e-8, 1e-9, 1e-10] {
+        let o = with(&spec, rk45(r));
+        assert!(
+            rel(o.t_n.unwrap(), reference.t_n.unwrap()) < 1e-5,
+            "rtol {r}: T_N {:?} vs {:?}",
+            o.t_n,
+            reference.t_n
+        );
+    }
+}
+
+#[test]
+fn a_tiny_last_grain_gets_one_answer_from_both_integrators() {
+    // N = 20, q = 0.3: the last grain (1.5e-9 of the first's mass) rattles
+    // at T_N ≈ 8e-11, below the old floor of 1e-9 T_in, so the first-peak
+    // rule took unrelated later maxima: RK45 1.075e-6 at 198.8 µs, Verlet
+    // 1.19e-9 at 73.65 µs.
+    let spec = ChainSpec::doney_sen_tapered(20, 0.3, 0.05);
+    let r = with(&spec, Method::Rk45(Rk45Settings::default()));
+    let v = with(&spec, verlet());
+    assert!(rel(r.t_n.unwrap(), v.t_n.unwrap()) < 1e-5, "{:?} vs {:?}", r.t_n, v.t_n);
+    assert!((r.t_out_time_us.unwrap() - v.t_out_time_us.unwrap()).abs() < 1e-3);
+    assert!(r.t_out_time_us.unwrap() < 15.0, "the first rattle, not a later one");
+    assert_eq!(r.t_n_flag, None);
+}
+
+#[test]
+fn runs_that_cannot_finish_are_refused_with_the_estimate() {
+    // q = 0.9: the last radius is 5e-19 mm and its contact time ~1e-24 µs;
+    // RK45 used to run without end even with t_end = 0.001 µs.
+    let spec = ChainSpec::doney_sen_tapered(20, 0.9, 0.05);
+    let e = run(
+        &spec,
+        &RunConfig {
+            method: Method::Rk45(Rk45Settings::default()),
+            t_end_us: 0.001,
+            ..RunConfig::default()
+        },
+    )
+    .unwrap_err();
+    assert!(
+        matches!(e, Error::Integrate(IntegrateError::CannotFinish { .. })),
+        "{e}"
+    );
+    assert!(e.to_string().contains("shortest binary contact time"), "{e}");
+}
+
+#[test]
+fn a_probe_that_only_records_never_stops_a_run() {
+    // EnergyProbe returned Flow::Stop after every state, so a run with it
+    // alone ended after 0 steps.
+    let chain = ChainSpec::doney_sen_tapered(5, 0.1, 0.0).build().unwrap();
+    let table = ContactTable::new(&chain);
+    let mut probe = EnergyProbe::new(&chain);
+    let stats = run_method(&chain, &table, Method::Verlet { dt_us: None }, 20.0, &mut probe).unwrap();
+    assert!(stats.run.steps > 1000, "{stats:?}");
+    assert!(stats.run.stopped_at_us <= 20.0 && stats.run.stopped_at_us > 19.99);
+}
+
+#[test]
+fn error_estimates_of_first_order_and_floor_runs() {
+    // The plain-switch Verlet is first order at ω > 0: its estimate is
+    // 2|X(dt) − X(dt/2)| (it was 1×, 3.3e-6 against a true 5.8e-6).
+    let spec = ChainSpec::doney_sen_tapered(20, 0.1, 0.05);
+    let truth = with(&spec, rk45(1e-12));
+    let cfg = |method| RunConfig {
+        method,
+        ..RunConfig::default()
+    };
+    let o = run_with_error_estimate(&spec, &cfg(Method::VerletPlain { dt_us: None })).unwrap();
+    let true_err = (o.t_n.unwrap() - truth.t_n.unwrap()).abs();
+    let est = o.t_n_err.unwrap();
+    assert!(
+        est >= 0.7 * true_err && est <= 3.0 * true_err,
+        "estimate {est:e}, true {true_err:e}"
+    );
+    // At rtol = 1e-14 no tighter rerun exists: the bound comes from a
+    // looser one and says so.
+    let o = run_with_error_estimate(&spec, &cfg(rk45(1e-14))).unwrap();
+    assert_eq!(o.error_basis, Some(hertzchain_study::ErrorBasis::LooserBound));
+    assert!(o.t_n_err.unwrap() > 0.0);
+}
+
+#[test]
+fn fixed_steps_end_at_or_before_t_end() {
+    // Verlet stopped at 1000.0001 µs when asked for 1000.
+    let spec = ChainSpec::doney_sen_tapered(10, 0.1, 0.05);
+    let o = run(
+        &spec,
+        &RunConfig {
+            until: Until::TEnd,
+            t_end_us: 100.0,
+            ..RunConfig::default()
+        },
+    )
+    .unwrap();
+    assert!(
+        o.stopped_at_us <= 100.0 && o.stopped_at_us > 100.0 - o.dt_us,
+        "{}",
+        o.stopped_at_us
+    );
+    assert_eq!(hertzchain_integrate::fixed_steps(1000.0, 1e-3).unwrap(), 1_000_000);
+    assert_eq!(hertzchain_integrate::fixed_steps(1.0, 0.3).unwrap(), 3);
+}
+
+#[test]
+fn two_grains_flag_their_force_ratio() {
+    // With N = 2 the struck and the last contact are the same: F_N = 1 by
+    // construction, and the outcome says so.
+    let spec = ChainSpec::doney_sen_tapered(2, 0.1, 0.05);
+    let o = with(&spec, Method::Rk45(Rk45Settings::default()));
+    assert_eq!(o.f_n, Some(1.0));
+    assert_eq!(o.f_n_flag, Some(PeakFlag::SameContact));
+}
+
+#[test]
+fn a_free_end_plateau_at_t_end_is_flagged_unconfirmed() {
+    // The last grain leaves a free end at constant speed: its kinetic
+    // energy never falls from its maximum, so the value is reported with a
+    // flag instead of as a confirmed first peak.
+    let mut spec = ChainSpec::doney_sen_tapered(5, 0.05, 0.0);
+    spec.right = hertzchain_core::End::Free;
+    let o = with(&spec, Method::Rk45(Rk45Settings::default()));
+    assert!(o.t_n.is_some());
+    assert_eq!(o.t_n_flag, Some(PeakFlag::Unconfirmed));
+}
+
+#[test]
+fn a_plateau_maximum_survives_rounding_at_the_separation() {
+    // Found by `cargo xtask diff` (seed 1, case 643): the last grain
+    // rebounds from the right wall and leaves it at constant speed; the
+    // overlap left at rounding level after the located opening pushed its
+    // speed up by ~1e-12 later, which discarded the maximum, and RK45 at
+    // rtol 1e-9 reported the next one (T_N 0.478 at 35.0 µs instead of
+    // 0.0750 at 12.9 µs).
+    let mut spec = ChainSpec::doney_sen_monodisperse(5, 0.0);
+    spec.shape = hertzchain_core::Shape::Monodisperse {
+        grains: 5,
+        radius_mm: 5.165975294886858,
+    };
+    spec.left = hertzchain_core::End::Wall {
+        material: hertzchain_core::Material::new(7.8, 0.006825).unwrap(),
+    };
+    spec.initial = Initial::Velocities {
+        velocities_mm_per_us: vec![
+            -0.017833155350992832,
+            0.0,
+            0.0,
+            -0.015885409778799688,
+            0.006802538978969069,
+        ],
+    };
+    let reference = with(&spec, rk45(1e-12));
+    let o = with(&spec, Method::Rk45(Rk45Settings::default()));
+    assert!(
+        rel(o.t_n.unwrap(), reference.t_n.unwrap()) < 1e-6,
+        "{:?} vs {:?}",
+        o.t_n,
+        reference.t_n
+    );
+    assert!(o.t_out_time_us.unwrap() < 20.0);
+}
+
+#[test]
+fn a_one_step_dip_of_the_force_is_its_first_peak() {
+    // Found by `cargo xtask diff` (seed 1, case 1264): contact 4 of an
+    // explicit chain with gaps is held for 13 ns at 8.138 µs (the force
+    // dips 1.9 %, then recovers); Verlet resolves the dip as one step of
+    // partial unloading, which its force-peak finder ignored (it counted
+    // only consecutive reduced samples): F_N 0.148 at 12.5 µs against
+    // RK45's 0.0236 at 8.138 µs.
+    let spec = ChainSpec {
+        shape: hertzchain_core::Shape::Explicit {
+            radii_mm: vec![
+                0.9978443702553121,
+                2.8546021160450183,
+                2.653807096909996,
+                0.6520118187304647,
+                2.7999565412155194,
+            ],
+        },
+        omega: 0.1530800767395127,
+        initial: Initial::Struck {
+            velocity_mm_per_us: 0.011764296431785361,
+        },
+        gaps_mm: Some(vec![
+            0.0019415445925874584,
+            0.0011059539903137188,
+            0.0,
+            0.0,
+            0.0007201172546344556,
+            0.0,
+        ]),
+        ..ChainSpec::doney_sen_tapered(5, 0.0, 0.0)
+    };
+    let r = with(&spec, rk45(1e-12));
+    let v = with(&spec, verlet());
+    assert!(rel(r.f_n.unwrap(), v.f_n.unwrap()) < 1e-4, "{:?} vs {:?}", r.f_n, v.f_n);
+    assert!((r.f_out_time_us.unwrap() - 8.1379).abs() < 1e-3);
+}

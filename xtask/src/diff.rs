@@ -1,0 +1,410 @@
+//! `cargo xtask diff --cases N --seed S`: the differential test harness.
+//!
+//! Draws random scenes from the space the scene file allows — N = 2…40,
+//! tapered, inverse, monodisperse and explicit chains (radii 0.5–6 mm,
+//! SiC or steel per grain), gaps, free ends, the impulse of either sign or
+//! initial velocities of every grain, ω = 0…0.3 — and runs each with RK45
+//! at its default tolerance (with `--estimate-error`), RK45 at rtol =
+//! 1e-12 and Verlet at its default step. A case agrees when all three
+//! either fail alike or give the same T_N, F_N and peak times to the
+//! tolerances below, and when the default run's error estimate brackets its
+//! distance from the tight run. Values flagged near the noise floor, and
+//! cases where RK45 at 1e-11 and 1e-12 already disagree (a first peak that
+//! is a grazing event, ill-conditioned in the scene itself), are counted
+//! apart, not as failures. Scenes estimated above a few seconds are skipped.
+//!
+//! RK45 off the tight run beyond tolerance but within its own error
+//! estimate is reported, not failed (chaotic scenes whose first peak comes
+//! after many collisions); so is Verlet off the reference (its first-order
+//! sliding mode and blended switch), which fails only with `--strict`.
+//! Each disagreement is written as a chain specification (JSON) to
+//! `target/diff/case-<seed>-<index>.json`; the run exits non-zero if any.
+
+use std::path::Path;
+use std::sync::Mutex;
+
+use anyhow::{Result, bail};
+use hertzchain_core::{ChainSpec, End, Initial, Material, Shape};
+use hertzchain_integrate::{Method, Rk45Settings};
+use hertzchain_study::{RunConfig, RunOutcome, Until, estimate_cost, run, run_with_error_estimate};
+use rayon::prelude::*;
+
+/// Relative agreement of RK45 at its default tolerance with rtol = 1e-12.
+const TOL_RK45: f64 = 2e-5;
+/// Relative agreement of Verlet at its default step with RK45 at 1e-12
+/// (Verlet is first order where contacts slide: up to ~7e-4 seen there).
+const TOL_VERLET: f64 = 1e-3;
+/// Peak times: relative, plus an absolute floor in µs. A peak's time is
+/// less well conditioned than its value (on a flat maximum a value
+/// converged to 1e-9 can leave the time 1e-3 apart), and an unconfirmed
+/// peak (a grain leaving at constant speed past a free end) has no time
+/// worth comparing.
+const TOL_TIME: f64 = 2e-3;
+const TOL_TIME_ABS_US: f64 = 1e-2;
+/// Scenes estimated above this many seconds (RK45 at 1e-12) are skipped.
+const MAX_CASE_S: f64 = 3.0;
+
+/// A small seeded generator (SplitMix64): the harness only needs the same
+/// cases for the same seed.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * self.unit()
+    }
+    fn chance(&mut self, p: f64) -> bool {
+        self.unit() < p
+    }
+    fn int(&mut self, a: usize, b: usize) -> usize {
+        a + (self.next() % (b - a + 1) as u64) as usize
+    }
+}
+
+/// The scene of case `index` of `seed`.
+pub fn scene(seed: u64, index: u64) -> ChainSpec {
+    let mut r = Rng(seed.wrapping_mul(0x2545_F491_4F6C_DD1D) ^ index.wrapping_mul(0x9E37_79B9));
+    r.next();
+    // Small chains are common, long ones rarer (they cost more).
+    let n = if r.chance(0.7) { r.int(2, 12) } else { r.int(13, 40) };
+    // Tapers keep the radius ratio above ~1e-3, so the cases finish.
+    let q_max = (1.0 - (1e-3f64).powf(1.0 / (n.max(2) - 1) as f64)).min(0.3);
+    let steel = Material::from_moduli(7.8, 200.0, 0.3).expect("steel");
+    let shape = match r.int(0, 3) {
+        0 => Shape::Tapered {
+            grains: n,
+            taper: r.range(0.0, q_max),
+            radius_mm: r.range(1.0, 6.0),
+        },
+        1 => Shape::Inverse {
+            grains: n,
+            taper: r.range(0.0, q_max.min(0.15)),
+            radius_mm: r.range(1.0, 6.0),
+        },
+        2 => Shape::Monodisperse {
+            grains: n,
+            radius_mm: r.range(1.0, 6.0),
+        },
+        _ => Shape::Explicit {
+            radii_mm: (0..n).map(|_| r.range(0.5, 6.0)).collect(),
+        },
+    };
+    let grain_materials = (matches!(shape, Shape::Explicit { .. }) && r.chance(0.5)).then(|| {
+        (0..n)
+            .map(|_| {
+                if r.chance(0.3) {
+                    steel
+                } else {
+                    Material::silicon_carbide()
+                }
+            })
+            .collect()
+    });
+    let end = |r: &mut Rng| {
+        if r.chance(0.2) {
+            End::Free
+        } else if r.chance(0.2) {
+            End::Wall { material: steel }
+        } else {
+            End::sic_wall()
+        }
+    };
+    let (left, right) = (end(&mut r), end(&mut r));
+    let omega = if r.chance(0.3) { 0.0 } else { r.range(0.0, 0.3) };
+    let speed = r.range(0.001, 0.03);
+    let initial = if r.chance(0.25) {
+        let mut v: Vec<f64> = (0..n)
+            .map(|_| if r.chance(0.5) { 0.0 } else { r.range(-speed, speed) })
+            .collect();
+        if v.iter().all(|&x| x == 0.0) {
+            v[0] = speed;
+        }
+        Initial::Velocities {
+            velocities_mm_per_us: v,
+        }
+    } else {
+        Initial::Struck {
+            velocity_mm_per_us: if r.chance(0.2) { -speed } else { speed },
+        }
+    };
+    let contacts = (n - 1) + usize::from(left.is_wall()) + usize::from(right.is_wall());
+    let gaps_mm = r.chance(0.25).then(|| {
+        (0..contacts)
+            .map(|_| if r.chance(0.4) { r.range(0.0, 2e-3) } else { 0.0 })
+            .collect()
+    });
+    ChainSpec {
+        shape,
+        material: Material::silicon_carbide(),
+        grain_materials,
+        left,
+        right,
+        omega,
+        initial,
+        gaps_mm,
+    }
+}
+
+fn config(method: Method) -> RunConfig {
+    RunConfig {
+        method,
+        until: Until::FirstPeaks,
+        ..RunConfig::default()
+    }
+}
+
+/// What one case came to.
+#[derive(Debug)]
+enum Verdict {
+    Agree,
+    Skipped,
+    /// Flagged near the noise floor or ill-conditioned: not compared.
+    Uncompared(String),
+    /// RK45 at its default tolerance is off beyond the tolerance, but its
+    /// own error estimate says so (chaotic many-collision scenes at late
+    /// first peaks): honest, not silently wrong.
+    Estimated(String),
+    /// Verlet at its default step disagrees with the converged reference
+    /// (its first-order sliding mode, or a blended loss switch at a grazing
+    /// touch of dδ/dt = 0); a failure only with `--strict`.
+    VerletOff(String),
+    Disagree(String),
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    if a == b {
+        0.0
+    } else {
+        (a - b).abs() / a.abs().max(b.abs())
+    }
+}
+
+fn compare(what: &str, a: &RunOutcome, b: &RunOutcome, tol: f64) -> Option<String> {
+    let pairs = [
+        ("T_N", a.t_n, b.t_n, tol),
+        ("F_N", a.f_n, b.f_n, tol),
+        ("F_in", a.f_in_kn, b.f_in_kn, tol),
+    ];
+    for (name, x, y, tol) in pairs {
+        match (x, y) {
+            (Some(x), Some(y)) if rel(x, y) > tol => {
+                return Some(format!("{what}: {name} {x:.9e} vs {y:.9e} (rel {:.1e})", rel(x, y)));
+            }
+            (Some(_), None) | (None, Some(_)) => return Some(format!("{what}: {name} {x:?} vs {y:?}")),
+            _ => {}
+        }
+    }
+    let confirmed = |f: Option<hertzchain_study::PeakFlag>| f != Some(hertzchain_study::PeakFlag::Unconfirmed);
+    for (name, x, y, ok) in [
+        (
+            "t(T_out)",
+            a.t_out_time_us,
+            b.t_out_time_us,
+            confirmed(a.t_n_flag) && confirmed(b.t_n_flag),
+        ),
+        (
+            "t(F_out)",
+            a.f_out_time_us,
+            b.f_out_time_us,
+            confirmed(a.f_n_flag) && confirmed(b.f_n_flag),
+        ),
+    ] {
+        if !ok {
+            continue;
+        }
+        if let (Some(x), Some(y)) = (x, y)
+            && (x - y).abs() > TOL_TIME * x.abs().max(y.abs()) + TOL_TIME_ABS_US
+        {
+            return Some(format!("{what}: {name} {x:.6} vs {y:.6} µs"));
+        }
+    }
+    None
+}
+
+fn case(spec: &ChainSpec) -> Verdict {
+    let tight = config(Method::Rk45(Rk45Settings::with_rtol(1e-12)));
+    match estimate_cost(spec, &tight) {
+        Ok(e) if e.seconds <= MAX_CASE_S => {}
+        _ => return Verdict::Skipped,
+    }
+    let def = run_with_error_estimate(spec, &config(Method::Rk45(Rk45Settings::default())));
+    let reference = run(spec, &tight);
+    let verlet = run(spec, &config(Method::Verlet { dt_us: None }));
+    let (def, reference, verlet) = match (def, reference, verlet) {
+        (Ok(a), Ok(b), Ok(c)) => (a, b, c),
+        (Err(a), Err(b), Err(c)) => {
+            // Refusals must agree in kind (the same validation).
+            let (a, b, c) = (a.to_string(), b.to_string(), c.to_string());
+            let head = |s: &str| s.split(':').next().unwrap_or("").to_string();
+            return if head(&a) == head(&b) {
+                let _ = c;
+                Verdict::Agree
+            } else {
+                Verdict::Disagree(format!("refusals differ: `{a}` / `{b}`"))
+            };
+        }
+        (a, b, c) => {
+            let show = |r: &hertzchain_study::Result<RunOutcome>| match r {
+                Ok(_) => "ok".to_string(),
+                Err(e) => e.to_string(),
+            };
+            return Verdict::Disagree(format!(
+                "rk45 default: {}; rk45 1e-12: {}; verlet: {}",
+                show(&a),
+                show(&b),
+                show(&c)
+            ));
+        }
+    };
+    if [def.t_n_flag, def.f_n_flag, reference.t_n_flag, reference.f_n_flag]
+        .iter()
+        .flatten()
+        .any(|f| *f == hertzchain_study::PeakFlag::NearNoise)
+    {
+        return Verdict::Uncompared("near-noise".into());
+    }
+    // Whether the default run's error estimate covers its distance from
+    // the tight run (to a factor 3, above rounding).
+    let bracketed = |x: Option<f64>, err: Option<f64>, truth: Option<f64>| match (x, err, truth) {
+        (Some(x), Some(err), Some(truth)) => (x - truth).abs() <= 3.0 * err + 1e-8 * truth.abs(),
+        (None, _, None) => true,
+        _ => false,
+    };
+    let honest = bracketed(def.t_n, def.t_n_err, reference.t_n) && bracketed(def.f_n, def.f_n_err, reference.f_n);
+    if let Some(d) = compare("rk45 default vs 1e-12", &def, &reference, TOL_RK45) {
+        // Conditioning: does RK45 itself converge between 1e-11 and 1e-12?
+        let mid = run(spec, &config(Method::Rk45(Rk45Settings::with_rtol(1e-11))));
+        return match mid {
+            Ok(m) if compare("", &m, &reference, 1e-7).is_some() => {
+                Verdict::Uncompared(format!("ill-conditioned: {d}"))
+            }
+            _ if honest => Verdict::Estimated(d),
+            _ => Verdict::Disagree(d),
+        };
+    }
+    if let Some(d) = compare("verlet vs rk45 1e-12", &verlet, &reference, TOL_VERLET) {
+        let mid = run(spec, &config(Method::Rk45(Rk45Settings::with_rtol(1e-11))));
+        return match mid {
+            Ok(m) if compare("", &m, &reference, 1e-7).is_some() => {
+                Verdict::Uncompared(format!("ill-conditioned: {d}"))
+            }
+            _ => Verdict::VerletOff(d),
+        };
+    }
+    // The error estimate brackets the default run's distance from the
+    // tight one (to a factor 3, above rounding).
+    for (name, x, err, truth) in [
+        ("T_N", def.t_n, def.t_n_err, reference.t_n),
+        ("F_N", def.f_n, def.f_n_err, reference.f_n),
+    ] {
+        if let (Some(x), Some(err), Some(truth)) = (x, err, truth) {
+            let actual = (x - truth).abs();
+            if actual > 3.0 * err + 1e-8 * truth.abs() {
+                return Verdict::Disagree(format!(
+                    "error estimate of {name}: ±{err:.2e}, actual {actual:.2e} (rk45 default vs 1e-12)"
+                ));
+            }
+        }
+    }
+    Verdict::Agree
+}
+
+/// Runs the harness.
+pub fn diff(root: &Path, args: &[String]) -> Result<()> {
+    let get = |flag: &str, default: u64| -> Result<u64> {
+        match args.iter().position(|a| a == flag) {
+            Some(i) => match args.get(i + 1).and_then(|v| v.parse().ok()) {
+                Some(v) => Ok(v),
+                None => bail!("{flag} needs a whole number"),
+            },
+            None => Ok(default),
+        }
+    };
+    let cases = get("--cases", 1000)?;
+    let seed = get("--seed", 1)?;
+    let strict = args.iter().any(|a| a == "--strict");
+    if let Some(i) = args.iter().position(|a| a == "--case") {
+        // One case in full: its scene and the three runs.
+        let index: u64 = args.get(i + 1).and_then(|v| v.parse().ok()).unwrap_or(0);
+        let spec = scene(seed, index);
+        println!("{}", serde_json::to_string_pretty(&spec)?);
+        for (name, m) in [
+            ("rk45 default", Method::Rk45(Rk45Settings::default())),
+            ("rk45 1e-11", Method::Rk45(Rk45Settings::with_rtol(1e-11))),
+            ("rk45 1e-12", Method::Rk45(Rk45Settings::with_rtol(1e-12))),
+            ("verlet", Method::Verlet { dt_us: None }),
+        ] {
+            match run(&spec, &config(m)) {
+                Ok(o) => println!(
+                    "{name:>13}: T_N {:?} at {:?}, F_N {:?} at {:?}, F_in at {:?}, flags {:?} {:?}",
+                    o.t_n, o.t_out_time_us, o.f_n, o.f_out_time_us, o.f_in_time_us, o.t_n_flag, o.f_n_flag
+                ),
+                Err(e) => println!("{name:>13}: error: {e}"),
+            }
+        }
+        println!("verdict: {:?}", case(&spec));
+        return Ok(());
+    }
+    let out = root.join("target/diff");
+    std::fs::create_dir_all(&out)?;
+    let start = std::time::Instant::now();
+    let done = Mutex::new(0u64);
+    let verdicts: Vec<(u64, Verdict)> = (0..cases)
+        .into_par_iter()
+        .map(|i| {
+            let spec = scene(seed, i);
+            let v = case(&spec);
+            if let Verdict::Disagree(d) | Verdict::VerletOff(d) = &v {
+                let path = out.join(format!("case-{seed}-{i}.json"));
+                let text = serde_json::json!({"seed": seed, "index": i, "why": d, "spec": spec});
+                let _ = std::fs::write(&path, serde_json::to_string_pretty(&text).unwrap_or_default());
+            }
+            let mut n = done.lock().expect("counter");
+            *n += 1;
+            if (*n).is_multiple_of(500) {
+                eprintln!("  {n} of {cases} cases, {:.0} s", start.elapsed().as_secs_f64());
+            }
+            (i, v)
+        })
+        .collect();
+    let count = |f: fn(&Verdict) -> bool| verdicts.iter().filter(|(_, v)| f(v)).count();
+    let agree = count(|v| matches!(v, Verdict::Agree));
+    let skipped = count(|v| matches!(v, Verdict::Skipped));
+    let uncompared = count(|v| matches!(v, Verdict::Uncompared(_)));
+    let estimated = count(|v| matches!(v, Verdict::Estimated(_)));
+    let verlet_off = count(|v| matches!(v, Verdict::VerletOff(_)));
+    let bad: Vec<&(u64, Verdict)> = verdicts
+        .iter()
+        .filter(|(_, v)| matches!(v, Verdict::Disagree(_)) || (strict && matches!(v, Verdict::VerletOff(_))))
+        .collect();
+    for (i, v) in verdicts.iter() {
+        match v {
+            Verdict::Uncompared(why) if why.starts_with("ill") => eprintln!("  case {i}: {why}"),
+            Verdict::Estimated(why) => eprintln!("  case {i}: off beyond tolerance, within its error estimate: {why}"),
+            Verdict::VerletOff(why) => eprintln!("  case {i}: {why}  (target/diff/case-{seed}-{i}.json)"),
+            Verdict::Disagree(why) => eprintln!("DISAGREE case {i}: {why}  (target/diff/case-{seed}-{i}.json)"),
+            _ => {}
+        }
+    }
+    println!(
+        "diff: {cases} cases (seed {seed}) in {:.1} s: {agree} agree, {} disagree, {estimated} RK45 off but \
+         within its own error estimate, {verlet_off} Verlet off the reference{}, {uncompared} not compared \
+         (near the noise floor or ill-conditioned), {skipped} skipped (estimated > {MAX_CASE_S} s)",
+        start.elapsed().as_secs_f64(),
+        bad.len(),
+        if strict { " (failures: --strict)" } else { "" }
+    );
+    if !bad.is_empty() {
+        bail!("{} cases disagree; their scenes are in {}", bad.len(), out.display());
+    }
+    Ok(())
+}
