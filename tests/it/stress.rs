@@ -103,3 +103,38 @@ fn long_chain_conserves_energy() {
     let e = o.energy.unwrap();
     assert!(e.energy_max_deviation_j / e.energy_initial_j < 1e-6, "{e:?}");
 }
+
+#[test]
+fn inputs_that_once_panicked_or_ran_unannounced_are_refused() {
+    use hertzchain_study::scene::Scene;
+    // Found by fuzzing scene files (4000 mutated scenes): a grain count of
+    // 2⁶³ − 1 panicked with "capacity overflow", 2³¹ allocated 2 GB and
+    // ran on; D = 1.8e308 made the stiffness underflow and panicked in the
+    // ratio probe ("grains 1–2 touch").
+    for grains in ["9223372036854775807", "2147483648"] {
+        let s = Scene::parse(&format!("[chain]\nkind = \"monodisperse\"\ngrains = {grains}\n")).unwrap();
+        let e = run(&s.chain, &RunConfig::default()).unwrap_err().to_string();
+        assert!(
+            e.contains(&format!("grains = {grains}")) && e.contains("at most 1000000"),
+            "{e}"
+        );
+    }
+    let radii = vec!["5.0"; 40].join(", ");
+    let s = Scene::parse(&format!(
+        "[chain]\nkind = \"explicit\"\nradii_mm = [{radii}]\n[material]\ndensity_mg_per_mm3 = 3.2\n\
+         d_coef_mm2_per_kn = 1.7976931348623157e308\n"
+    ))
+    .unwrap();
+    for method in [Method::Verlet { dt_us: None }, Method::Rk45(Rk45Settings::default())] {
+        let e = run(
+            &s.chain,
+            &RunConfig {
+                method,
+                ..RunConfig::default()
+            },
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("stiffness") && e.contains("underflow"), "{e}");
+    }
+}

@@ -21,12 +21,15 @@
 //!   (`data/bench/speed.md`).
 //! - `diff [--cases N] [--seed S]`: the differential test harness (random
 //!   scenes through RK45 at two tolerances and Verlet; see `diff.rs`).
+//! - `fuzz [--cases N] [--seed S]`: structured fuzzing of scene files
+//!   through parsing, validation and a capped run (see `fuzz.rs`).
 //! - `ci`: runs `.ci/run`.
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 mod diff;
+mod fuzz;
 mod reproduce;
 mod speed;
 
@@ -49,6 +52,7 @@ fn main() -> Result<()> {
         Some("stress") => stress(),
         Some("speed") => speed::speed(&root()),
         Some("diff") => diff::diff(&root(), &args[1..]),
+        Some("fuzz") => fuzz::fuzz(&args[1..]),
         Some("reproduce") => reproduce::reproduce(
             &root(),
             args.iter().any(|a| a == "--quick"),
@@ -95,7 +99,7 @@ fn main() -> Result<()> {
         }
         _ => {
             eprintln!(
-                "usage: cargo xtask <reproduce [--quick] [--check] | diff [--cases N] [--seed S] | accuracy [--check] | bench [--quick] | stress | speed | slurm | hardsphere | ci>"
+                "usage: cargo xtask <reproduce [--quick] [--check] | diff [--cases N] [--seed S] | fuzz [--cases N] [--seed S] | accuracy [--check] | bench [--quick] | stress | speed | slurm | hardsphere | ci>"
             );
             std::process::exit(2);
         }

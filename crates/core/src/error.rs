@@ -22,6 +22,17 @@ pub enum Error {
         /// Smallest allowed number.
         min: usize,
     },
+    /// A chain has more grains than memory allows.
+    #[error(
+        "grains = {grains} is not allowed: at most {max} grains (a run keeps about 30 numbers per grain); \
+         split the question, or use a shorter chain"
+    )]
+    TooManyGrains {
+        /// Number of grains given.
+        grains: usize,
+        /// Largest allowed number.
+        max: usize,
+    },
     /// A per-grain or per-contact list has the wrong length.
     #[error("{name} has {got} entries, but this chain needs {expected} ({why})")]
     LengthMismatch {

@@ -184,6 +184,11 @@ impl ChainSpec {
         let check_grains = |grains: usize| {
             if grains < 2 {
                 Err(Error::TooFewGrains { grains, min: 2 })
+            } else if grains > MAX_GRAINS {
+                Err(Error::TooManyGrains {
+                    grains,
+                    max: MAX_GRAINS,
+                })
             } else {
                 Ok(())
             }
@@ -237,6 +242,12 @@ impl ChainSpec {
                 if radii_mm.is_empty() {
                     return Err(Error::TooFewGrains { grains: 0, min: 1 });
                 }
+                if radii_mm.len() > MAX_GRAINS {
+                    return Err(Error::TooManyGrains {
+                        grains: radii_mm.len(),
+                        max: MAX_GRAINS,
+                    });
+                }
                 radii_mm.clone()
             }
         };
@@ -258,6 +269,10 @@ impl ChainSpec {
         Chain::from_spec(self)
     }
 }
+
+/// The most grains a chain may have: checked before anything is allocated
+/// (a run keeps ~30 numbers per grain, 240 MB at this size).
+pub const MAX_GRAINS: usize = 1_000_000;
 
 fn geometric(r1: f64, ratio: f64, n: usize) -> Vec<f64> {
     // r_i = r1 ratio^(i-1), computed by powi so errors do not accumulate.
