@@ -3,7 +3,7 @@
 
 use hertzchain_contact::BinaryCollision;
 use hertzchain_core::ChainSpec;
-use hertzchain_integrate::{Method, Rk45Settings};
+use hertzchain_integrate::{Flow, Method, Observer, Rk45Settings, StepView};
 use hertzchain_study::{RunConfig, RunOutcome, run};
 use hertzchain_tests::{binary_pair, grain_on_wall, rel, simulate_collision_with};
 
@@ -344,4 +344,89 @@ fn rk45_redoes_steps_that_hide_a_switch_and_its_reversal() {
     // The fixed-step integrator, with its own sliding solve, agrees.
     let verlet = outcome(&spec, Method::Verlet { dt_us: Some(5e-4) });
     assert!(rel(verlet.f_n.unwrap(), tight.f_n.unwrap()) < 1e-7, "{:?}", verlet.f_n);
+}
+
+/// The first maximum of one contact's applied force, from the samples an
+/// integrator hands over (the signal must fall 1e-4 below it).
+struct ForceMax {
+    contact: usize,
+    best: (f64, f64),
+    done: bool,
+}
+
+impl Observer for ForceMax {
+    fn observe(&mut self, s: &StepView<'_>) -> Flow {
+        let f = s.contact_force_kn(self.contact);
+        if f > self.best.1 {
+            self.best = (s.t_us, f);
+        } else if f < self.best.1 * (1.0 - 1e-4) && self.best.1 > 1e-6 {
+            self.done = true;
+            return Flow::Stop;
+        }
+        Flow::Continue
+    }
+}
+
+#[test]
+fn the_force_peak_at_a_sliding_entry_is_the_smooth_switch_limit() {
+    // N = 30, q = 0.2, ω = 0.1: the last contact reaches dδ/dt = 0 at
+    // 17.45 µs and is held; the force as applied drops there, and F_out is
+    // its left limit, the loading value. The smooth switch has no jump: its
+    // force's first maximum tends to that value as the width w → 0
+    // (measured: relative distance 1.8e-4 at w = 1e-3, 1.7e-5 at 1e-4).
+    let spec = ChainSpec::doney_sen_tapered(30, 0.2, 0.1);
+    let filippov = outcome(&spec, rk45(1e-12));
+    let f_out = filippov.f_out_kn.unwrap();
+    assert!((filippov.f_out_time_us.unwrap() - 17.4532).abs() < 1e-3);
+    let chain = spec.build().unwrap();
+    let table = hertzchain_contact::ContactTable::new(&chain);
+    let smooth = |w: f64| {
+        let mut r = hertzchain_integrate::Rk45::new(&chain, &table, Rk45Settings::with_rtol(1e-10))
+            .and_then(|r| r.with_regularized_loss(w))
+            .unwrap();
+        let mut m = ForceMax {
+            contact: 29,
+            best: (0.0, 0.0),
+            done: false,
+        };
+        r.run(25.0, &mut m).unwrap();
+        assert!(m.done);
+        m.best
+    };
+    let (t_wide, wide) = smooth(1e-3);
+    let (t_narrow, narrow) = smooth(1e-4);
+    let (e_wide, e_narrow) = (rel(wide, f_out), rel(narrow, f_out));
+    eprintln!(
+        "F_out {f_out:e}: w = 1e-3 {wide:e} at {t_wide} ({e_wide:.2e}), w = 1e-4 {narrow:e} at {t_narrow} ({e_narrow:.2e})"
+    );
+    assert!(
+        e_narrow < 1e-3 && e_narrow < e_wide / 3.0,
+        "{e_wide:.2e} → {e_narrow:.2e}"
+    );
+    assert!((t_narrow - 17.4532).abs() < 0.05);
+    // The compression maximum is a different, later and larger value.
+    assert!(filippov.f_out_compression_time_us.unwrap() > 20.0);
+    assert!(filippov.f_out_compression_kn.unwrap() > 5.0 * f_out);
+}
+
+#[test]
+fn force_ratio_has_no_jump_where_the_last_contact_starts_to_slide() {
+    // N = 20, q = 0.1: from ω = 0.06 the last contact is held at its first
+    // maximum of compression. The old rule (the compression maximum) jumped
+    // from 0.1895 at ω = 0.05 to 0.3472 at 0.06; the force's first peak
+    // falls smoothly with ω, as the energy ratio does.
+    let mut last: Option<(f64, f64)> = None;
+    for k in 2..=10 {
+        let w = k as f64 / 100.0;
+        let o = outcome(
+            &ChainSpec::doney_sen_tapered(20, 0.1, w),
+            Method::Rk45(Rk45Settings::default()),
+        );
+        let (f, t) = (o.f_n.unwrap(), o.t_n.unwrap());
+        if let Some((f0, t0)) = last {
+            assert!(f < f0 && f > 0.85 * f0, "ω = {w}: F_N {f0} → {f}");
+            assert!(t < t0);
+        }
+        last = Some((f, t));
+    }
 }
