@@ -501,6 +501,58 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
          difference of T_N is {dt_max:.1e} and {df_over} F_N values differ by more than 1e-6 (largest {df_max:.1e})",
         grid_rows.len()
     );
+    // F_N is the first peak of the force as applied; where the last contact
+    // is held in the sliding mode at its first compression maximum, the
+    // compression-based value (kept as f_n_compression) is a later peak.
+    let compression = read_column(&out.join("sweep/results.csv"), "f_n_compression")?;
+    let differing: Vec<&(u32, i64, i64)> = grid_rows
+        .iter()
+        .filter(|(k, (_, f))| compression.get(*k).is_some_and(|c| (c / f - 1.0).abs() > 1e-6))
+        .map(|(k, _)| k)
+        .collect();
+    let differ = differing.len();
+    let span = |pick: fn(&(u32, i64, i64)) -> i64| {
+        let (lo, hi) = differing
+            .iter()
+            .fold((i64::MAX, i64::MIN), |(a, b), k| (a.min(pick(k)), b.max(pick(k))));
+        (lo, hi)
+    };
+    let ((n_lo, n_hi), (q_lo, q_hi), (w_lo, w_hi)) = (span(|k| k.0 as i64), span(|k| k.1), span(|k| k.2));
+    let patch = if differ == 0 {
+        "nowhere".to_string()
+    } else {
+        format!(
+            "all at N = {n_lo}…{n_hi}, q = {:.2}…{:.2}, ω = {:.2}…{:.2}",
+            q_lo as f64 / 100.0,
+            q_hi as f64 / 100.0,
+            w_lo as f64 / 100.0,
+            w_hi as f64 / 100.0
+        )
+    };
+    writeln!(
+        evidence,
+        "\n### F_N: the force's first peak, and the compression maximum\n\n\
+         F_in and F_out are the first maxima in time of the contact force as the dynamics applies it, \
+         loading, unloading or sliding; where the force jumps down (a switch to unloading, or an entry into \
+         the sliding mode at dδ/dt = 0) the peak is the left limit, the loading value k δ^(3/2). Where the \
+         last contact reaches its first compression maximum and its neighbours then hold it in the sliding \
+         mode, the force drops at once and the overlap grows again later: the first maximum of the overlap \
+         (`f_n_compression` in the JSON and results.csv, the rule used before) is then a later, larger \
+         peak. Over the {} chains of the phase diagrams the two differ (by more than 1e-6) at {differ}, \
+         {patch}: the patch where the F_N maps once jumped up ×1.5–2. The force's first peak falls smoothly \
+         with ω there, as T_N does (q = 0.1):\n\n\
+         | N | ω | T_N | F_N (force) | F_N (compression) |\n|---|---|---|---|---|",
+        grid_rows.len()
+    )?;
+    for n in [16u32, 20] {
+        for k in 4..=10 {
+            let w = k as f64 / 100.0;
+            let kk = key(n, 0.1, w);
+            if let (Some((t, f)), Some(c)) = (grid_rows.get(&kk), compression.get(&kk)) {
+                writeln!(evidence, "| {n} | {w:.2} | {t:.6} | {f:.6} | {c:.6} |")?;
+            }
+        }
+    }
     // "In general, the magnitude of F_N appears to be twice that of T_N."
     let mut ratios: Vec<f64> = grid_rows.values().map(|(t, f)| f / t).collect();
     ratios.sort_by(f64::total_cmp);
@@ -777,6 +829,30 @@ fn read_results(path: &Path) -> Result<Grid> {
     }
     Ok(m)
 }
+
+/// (N, q, ω) → one numeric column of a sweep's results.csv.
+fn read_column(path: &Path, name: &str) -> Result<Grid1> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("read {}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().context("empty results")?.split(',').collect();
+    let col = |n: &str| {
+        header
+            .iter()
+            .position(|h| *h == n)
+            .with_context(|| format!("no column {n}"))
+    };
+    let (cn, cq, cw, cx) = (col("grains")?, col("taper")?, col("omega")?, col(name)?);
+    let mut m = std::collections::HashMap::new();
+    for l in lines {
+        let c: Vec<&str> = l.split(',').collect();
+        if let Ok(x) = c[cx].parse::<f64>() {
+            m.insert(key(c[cn].parse()?, c[cq].parse()?, c[cw].parse()?), x);
+        }
+    }
+    Ok(m)
+}
+
+type Grid1 = std::collections::HashMap<(u32, i64, i64), f64>;
 
 #[cfg(test)]
 mod tests {

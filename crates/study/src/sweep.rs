@@ -146,6 +146,12 @@ pub struct PointResult {
     pub t_n: Option<f64>,
     /// F_N, if found.
     pub f_n: Option<f64>,
+    /// F_N from the compression maxima ([`crate::RunOutcome::f_n_compression`]).
+    pub f_n_compression: Option<f64>,
+    /// The caveat on T_N, if any.
+    pub t_n_flag: Option<crate::PeakFlag>,
+    /// The caveat on F_N, if any.
+    pub f_n_flag: Option<crate::PeakFlag>,
     /// Time of T_out, µs.
     pub t_out_time_us: Option<f64>,
     /// Time of F_in, µs.
@@ -207,7 +213,7 @@ pub struct Checkpoint {
     pub results: Vec<Option<PointResult>>,
 }
 
-const CHECKPOINT_VERSION: u32 = 1;
+const CHECKPOINT_VERSION: u32 = 2;
 
 fn io_err(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::Output {
@@ -346,6 +352,9 @@ fn point_result(config: &SweepConfig, index: usize, r: Result<crate::RunOutcome>
                 index,
                 t_n: o.t_n,
                 f_n: o.f_n,
+                f_n_compression: o.f_n_compression,
+                t_n_flag: o.t_n_flag,
+                f_n_flag: o.f_n_flag,
                 t_out_time_us: o.t_out_time_us,
                 f_in_time_us: o.f_in_time_us,
                 f_out_time_us: o.f_out_time_us,
@@ -358,6 +367,9 @@ fn point_result(config: &SweepConfig, index: usize, r: Result<crate::RunOutcome>
             index,
             t_n: None,
             f_n: None,
+            f_n_compression: None,
+            t_n_flag: None,
+            f_n_flag: None,
             t_out_time_us: None,
             f_in_time_us: None,
             f_out_time_us: None,
@@ -471,11 +483,14 @@ pub fn write_results(ckpt: &Checkpoint, dir: &Path) -> Result<()> {
         "omega",
         "t_n",
         "f_n",
+        "f_n_compression",
         "t_out_time_us",
         "f_in_time_us",
         "f_out_time_us",
         "steps",
         "dt_us",
+        "t_n_flag",
+        "f_n_flag",
         "status",
     ];
     w.write_record(header).map_err(|e| io_err(&path, e))?;
@@ -487,11 +502,14 @@ pub fn write_results(ckpt: &Checkpoint, dir: &Path) -> Result<()> {
             p.omega.to_string(),
             fmt_opt(r.t_n),
             fmt_opt(r.f_n),
+            fmt_opt(r.f_n_compression),
             fmt_opt(r.t_out_time_us),
             fmt_opt(r.f_in_time_us),
             fmt_opt(r.f_out_time_us),
             r.steps.to_string(),
             r.dt_us.to_string(),
+            r.t_n_flag.map_or(String::new(), |f| f.to_string()),
+            r.f_n_flag.map_or(String::new(), |f| f.to_string()),
             r.status.clone(),
         ])
         .map_err(|e| io_err(&path, e))?;
