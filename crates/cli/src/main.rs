@@ -1,4 +1,5 @@
 //! `hertzchain`: simulate impulses in chains of elastic spheres.
+mod axes;
 mod plot;
 mod watch;
 
@@ -7,6 +8,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
+use axes::{parse_axis, parse_grains, parse_numbers_out};
 use clap::{ArgGroup, Parser, Subcommand, ValueEnum};
 use hertzchain_core::{ChainSpec, End, Initial, Material, Shape, units};
 use hertzchain_integrate::{LaneKernel, Method, Rk45Settings};
@@ -238,71 +240,6 @@ struct HardsphereArgs {
 enum GridFormat {
     Json,
     Csv,
-}
-
-/// `N`, `A..=B` or `a,b,c` as grain counts.
-fn parse_grains(s: &str) -> Result<Vec<usize>> {
-    let num = |x: &str| {
-        x.trim()
-            .parse::<usize>()
-            .with_context(|| format!("--grains: `{x}` is not a whole number of grains"))
-    };
-    if let Some((a, b)) = s.split_once("..=") {
-        let (a, b) = (num(a)?, num(b)?);
-        if b < a {
-            bail!("--grains {s}: the range is empty (end {b} < start {a})");
-        }
-        return Ok((a..=b).collect());
-    }
-    s.split(',').map(num).collect()
-}
-
-/// `x`, `START:STOP:STEP` (inclusive) or `a,b,c` as numbers.
-fn parse_axis(name: &str, s: &str) -> Result<Vec<f64>> {
-    let num = |x: &str| {
-        x.trim()
-            .parse::<f64>()
-            .ok()
-            .filter(|v| v.is_finite())
-            .with_context(|| format!("--{name}: `{x}` is not a finite number"))
-    };
-    let parts: Vec<&str> = s.split(':').collect();
-    match parts.as_slice() {
-        [a, b, step] => {
-            let (a, b, step) = (num(a)?, num(b)?, num(step)?);
-            if !(step > 0.0) {
-                bail!("--{name} {s}: the step must be > 0");
-            }
-            if b < a {
-                bail!("--{name} {s}: the range is empty (stop {b} < start {a})");
-            }
-            let n = ((b - a) / step + 1e-9).floor() as usize;
-            // Round to the decimals the range is written with, so
-            // 0:0.3:0.1 gives 0.3, not 0.30000000000000004.
-            let decimals = |x: &str| -> Option<usize> {
-                let x = x.trim();
-                if x.contains(['e', 'E']) {
-                    return None;
-                }
-                Some(x.split_once('.').map_or(0, |(_, d)| d.len()))
-            };
-            let places = match (decimals(parts[0]), decimals(parts[2])) {
-                (Some(p), Some(q)) => Some(p.max(q)),
-                _ => None,
-            };
-            Ok((0..=n)
-                .map(|k| {
-                    let x = a + k as f64 * step;
-                    match places {
-                        Some(d) => format!("{x:.d$}").parse().unwrap_or(x),
-                        None => x,
-                    }
-                })
-                .collect())
-        }
-        [_] => s.split(',').map(num).collect(),
-        _ => bail!("--{name} {s}: use a number, START:STOP:STEP or a comma-separated list"),
-    }
 }
 
 fn hardsphere_command(a: &HardsphereArgs) -> Result<()> {
@@ -577,22 +514,6 @@ fn choose_method(integrator: IntegratorArg, dt: Option<f64>, rtol: Option<f64>, 
             Method::Rk45(Rk45Settings::new(rtol, atol.unwrap_or(rtol)))
         }
     })
-}
-
-/// A list of grain (`first` = 1) or contact (`first` = 0) numbers up to
-/// `n`; `N` or `last` means `n`.
-fn parse_numbers_out(flag: &str, what: &str, list: &str, first: usize, n: usize) -> Result<Vec<usize>> {
-    list.split(',')
-        .map(|s| {
-            let s = s.trim();
-            if s.eq_ignore_ascii_case("n") || s == "last" {
-                return Ok(n);
-            }
-            // The range is checked where the series is set up.
-            s.parse::<usize>()
-                .with_context(|| format!("--{flag}: `{s}` is not a {what} number (use {first}…{n} or N)"))
-        })
-        .collect()
 }
 
 fn run_command(a: &RunArgs) -> Result<()> {

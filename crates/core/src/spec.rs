@@ -326,3 +326,65 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn any_f64() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            -1e3f64..1e3,
+            Just(0.0),
+            Just(-0.0),
+            Just(f64::NAN),
+            Just(f64::INFINITY),
+            Just(f64::NEG_INFINITY),
+            Just(1e300),
+            Just(5e-324),
+            Just(f64::MAX),
+        ]
+    }
+
+    proptest! {
+        // Every specification builds into a valid chain or is refused
+        // with a message; none panics, and a built chain's numbers are
+        // finite and positive.
+        #[test]
+        fn validation_accepts_only_valid_chains(
+            grains in prop_oneof![0usize..50, Just(usize::MAX), Just(2_000_000usize)],
+            taper in any_f64(),
+            radius in any_f64(),
+            omega in any_f64(),
+            v0 in any_f64(),
+            density in any_f64(),
+            d in any_f64(),
+            kind in 0u8..4,
+        ) {
+            let shape = match kind {
+                0 => Shape::Tapered { grains, taper, radius_mm: radius },
+                1 => Shape::Inverse { grains, taper, radius_mm: radius },
+                2 => Shape::Monodisperse { grains, radius_mm: radius },
+                _ => Shape::Explicit { radii_mm: vec![radius; grains.min(60)] },
+            };
+            let spec = ChainSpec {
+                shape,
+                material: Material { density_mg_per_mm3: density, d_coef_mm2_per_kn: d },
+                initial: Initial::Struck { velocity_mm_per_us: v0 },
+                omega,
+                ..ChainSpec::doney_sen_tapered(3, 0.0, 0.0)
+            };
+            match spec.build() {
+                Ok(c) => {
+                    prop_assert!(c.len() >= 1 && c.len() <= MAX_GRAINS);
+                    prop_assert!(c.mass_mg().iter().all(|m| m.is_finite() && *m > 0.0));
+                    prop_assert!(c.inv_mass().iter().all(|m| m.is_finite() && *m > 0.0));
+                    prop_assert!(c.radius_mm().iter().all(|r| r.is_finite() && *r > 0.0));
+                    prop_assert!((0.0..1.0).contains(&c.omega()));
+                    prop_assert!(c.velocity0().iter().all(|v| v.is_finite()));
+                }
+                Err(e) => prop_assert!(!e.to_string().is_empty()),
+            }
+        }
+    }
+}
