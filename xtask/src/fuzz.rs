@@ -272,7 +272,7 @@ fn finite(o: &RunOutcome) -> Result<(), String> {
 fn one(text: &str) -> Outcome {
     let scene = match Scene::parse(text) {
         Ok(s) => s,
-        Err(m) if m.trim().is_empty() => return Outcome::Bad("a parse refusal without a message".into()),
+        Err(m) if m.to_string().trim().is_empty() => return Outcome::Bad("a parse refusal without a message".into()),
         Err(_) => return Outcome::ParseRefused,
     };
     if scene.chain.grains() > MAX_RUN_GRAINS {
@@ -283,8 +283,8 @@ fn one(text: &str) -> Outcome {
             Err(_) => Outcome::Refused,
         };
     }
-    let method = match scene.run.integrator.as_deref() {
-        Some("verlet") => Method::Verlet { dt_us: scene.run.dt_us },
+    let method = match scene.run.integrator {
+        Some(hertzchain_study::Integrator::Verlet) => Method::Verlet { dt_us: scene.run.dt_us },
         _ => Method::Rk45(Rk45Settings::new(
             scene.run.rtol.unwrap_or(Rk45Settings::DEFAULT_RTOL),
             scene.run.atol.or(scene.run.rtol).unwrap_or(Rk45Settings::DEFAULT_RTOL),

@@ -13,7 +13,7 @@ use clap::{ArgGroup, Parser, Subcommand, ValueEnum};
 use hertzchain_core::{ChainSpec, End, Initial, Material, Shape, units};
 use hertzchain_integrate::{LaneKernel, Method, Rk45Settings};
 use hertzchain_study::scene::Scene;
-use hertzchain_study::{RunConfig, RunOutcome, SeriesSpec, Until};
+use hertzchain_study::{RunOutcome, SeriesSpec, Until};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -538,56 +538,33 @@ fn run_command(a: &RunArgs) -> Result<()> {
         }),
         None => None,
     };
-    let until = match a.until {
-        Some(UntilArg::Auto) => Until::Auto,
-        Some(UntilArg::FirstPeaks) => Until::FirstPeaks,
-        Some(UntilArg::TEnd) => Until::TEnd,
-        None => file_run.until.unwrap_or_default(),
+    // The flags over the scene file's [run]; study turns the result into
+    // a typed run (and holds the defaults).
+    let flags = hertzchain_study::scene::RunDef {
+        integrator: a.integrator.map(|i| match i {
+            IntegratorArg::Verlet => hertzchain_study::Integrator::Verlet,
+            IntegratorArg::VerletPlain => hertzchain_study::Integrator::VerletPlain,
+            IntegratorArg::Rk45 => hertzchain_study::Integrator::Rk45,
+        }),
+        dt_us: a.dt,
+        rtol: a.rtol,
+        atol: a.atol,
+        t_end_us: a.t_end,
+        until: a.until.map(|u| match u {
+            UntilArg::Auto => Until::Auto,
+            UntilArg::FirstPeaks => Until::FirstPeaks,
+            UntilArg::TEnd => Until::TEnd,
+        }),
+        max_steps: a.max_steps,
     };
-    // Default: RK45 at rtol 1e-9 (the cheapest setting meeting 1e-6 in the
-    // work–precision diagram and over the paper's grid); Verlet when a time
-    // series is written (uniform samples) or a step is given.
-    let default_integrator = if a.series.is_some() || a.dt.is_some() || file_run.dt_us.is_some() {
-        IntegratorArg::Verlet
-    } else {
-        IntegratorArg::Rk45
-    };
-    let integrator = match (a.integrator, file_run.integrator.as_deref()) {
-        (Some(i), _) => i,
-        (None, None) => default_integrator,
-        (None, Some("verlet")) => IntegratorArg::Verlet,
-        (None, Some("verlet-plain")) => IntegratorArg::VerletPlain,
-        (None, Some("rk45")) => IntegratorArg::Rk45,
-        (None, Some(other)) => {
-            bail!("scene [run]: integrator = \"{other}\" is unknown (use \"verlet\", \"verlet-plain\" or \"rk45\")")
-        }
-    };
-    let dt = a.dt.or(file_run.dt_us);
-    let rtol = a.rtol.or(file_run.rtol);
-    let atol = a.atol.or(file_run.atol);
-    let method = choose_method(integrator, dt, rtol, atol)?;
-    match (&method, a.series.is_some(), a.sample_us) {
-        (Method::Rk45(_), true, None) => bail!(
-            "--series with --integrator rk45 needs --sample-us US (the interval of the samples taken \
-             from its dense output; its steps are not uniform), e.g. --sample-us 0.01"
-        ),
-        (Method::Verlet { .. } | Method::VerletPlain { .. }, _, Some(_)) => {
-            bail!("--sample-us samples the RK45 dense output; a Verlet series takes every K-th step (--every K)")
-        }
-        _ => {}
-    }
-    let cfg = RunConfig {
-        method,
-        t_end_us: a.t_end.or(file_run.t_end_us).unwrap_or(units::PAPER_T_END_US),
-        until,
-        ratios: true,
-        energy: a.energy,
-        series,
-        max_steps: a.max_steps.or(file_run.max_steps),
-    };
-    if cfg.max_steps == Some(0) {
-        bail!("--max-steps 0: give a budget of at least one step");
-    }
+    let cfg = file_run
+        .overlay(&flags)
+        .to_config(series, a.energy)
+        .map_err(|e| match e {
+            // The message already names the flag and what to do.
+            hertzchain_study::Error::InvalidSetting { allowed, .. } => anyhow::anyhow!(allowed),
+            e => e.into(),
+        })?;
     // A long run says so before it starts and shows its progress.
     let long = match hertzchain_study::estimate_cost(&spec, &cfg) {
         Ok(e) if e.seconds > watch::LONG_RUN_S => {
@@ -605,12 +582,12 @@ fn run_command(a: &RunArgs) -> Result<()> {
     };
     w.finish();
     let out = out?;
-    if out.stop_reason == "interrupted" || out.stop_reason == "max-steps" {
+    if out.stop_reason.halted() {
         match a.format {
             Format::Json => println!("{}", serde_json::to_string_pretty(&out)?),
             Format::Table => print_table(&spec, &out),
         }
-        if out.stop_reason == "interrupted" {
+        if out.stop_reason == hertzchain_study::Stop::Interrupted {
             return Err(Interrupted {
                 t_us: out.stopped_at_us,
             }

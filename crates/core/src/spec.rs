@@ -376,7 +376,7 @@ mod properties {
             };
             match spec.build() {
                 Ok(c) => {
-                    prop_assert!(c.len() >= 1 && c.len() <= MAX_GRAINS);
+                    prop_assert!(!c.is_empty() && c.len() <= MAX_GRAINS);
                     prop_assert!(c.mass_mg().iter().all(|m| m.is_finite() && *m > 0.0));
                     prop_assert!(c.inv_mass().iter().all(|m| m.is_finite() && *m > 0.0));
                     prop_assert!(c.radius_mm().iter().all(|r| r.is_finite() && *r > 0.0));

@@ -92,12 +92,12 @@ pub fn run_verlet_batch(
                 Ok(mut f) => {
                     // The scalar run shows the probe t = 0 first.
                     if observe(lanes, lane, &mut f.probe) {
-                        done(job, Ok(outcome(lanes, lane, &f, "first-peaks")));
+                        done(job, Ok(outcome(lanes, lane, &f, crate::Stop::FirstPeaks)));
                         lanes.clear(lane);
                         continue;
                     }
                     if f.last_step == 0 {
-                        done(job, Ok(outcome(lanes, lane, &f, "t-end")));
+                        done(job, Ok(outcome(lanes, lane, &f, crate::Stop::TEnd)));
                         lanes.clear(lane);
                         continue;
                     }
@@ -134,14 +134,14 @@ pub fn run_verlet_batch(
                 continue;
             }
             let step = lanes.steps(lane);
-            let finished: Option<Result<&'static str>> = if lanes.check_due(lane)
+            let finished: Option<Result<crate::Stop>> = if lanes.check_due(lane)
                 && let Err(e) = lanes.check(lane)
             {
                 Some(Err(e.into()))
             } else if observe(&lanes, lane, &mut f.probe) {
-                Some(lanes.check(lane).map(|_| "first-peaks").map_err(Error::from))
+                Some(lanes.check(lane).map(|_| crate::Stop::FirstPeaks).map_err(Error::from))
             } else if step >= f.last_step {
-                Some(lanes.check(lane).map(|_| "t-end").map_err(Error::from))
+                Some(lanes.check(lane).map(|_| crate::Stop::TEnd).map_err(Error::from))
             } else {
                 None
             };
@@ -184,7 +184,7 @@ fn observe(lanes: &VerletLanes, lane: usize, probe: &mut RatioProbe) -> bool {
     )
 }
 
-fn outcome(lanes: &VerletLanes, lane: usize, f: &InFlight, reason: &str) -> RunOutcome {
+fn outcome(lanes: &VerletLanes, lane: usize, f: &InFlight, reason: crate::Stop) -> RunOutcome {
     let r = &f.probe;
     let (t_out, f_in, f_out) = (r.t_out(), r.f_in(), r.f_out());
     RunOutcome {
@@ -204,7 +204,7 @@ fn outcome(lanes: &VerletLanes, lane: usize, f: &InFlight, reason: &str) -> RunO
         f_n_flag: r.f_n_flag(),
         dt_us: lanes.dt_us(lane),
         steps: lanes.steps(lane),
-        integrator: "verlet".to_string(),
+        integrator: crate::Integrator::Verlet,
         stopped_at_us: lanes.t_us(lane),
         events: None,
         rejected_steps: None,
@@ -214,7 +214,7 @@ fn outcome(lanes: &VerletLanes, lane: usize, f: &InFlight, reason: &str) -> RunO
         t_n_err: None,
         f_n_err: None,
         error_basis: None,
-        stop_reason: reason.to_string(),
+        stop_reason: reason,
         grains: f.chain_len,
         energy: None,
     }

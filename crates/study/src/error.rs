@@ -18,6 +18,12 @@ pub enum Error {
         /// What is wrong, with line and column where known.
         message: String,
     },
+    /// Scene text could not be understood.
+    #[error("scene: {message}")]
+    InvalidScene {
+        /// What is wrong, with line and column where known.
+        message: String,
+    },
     /// An output file could not be written.
     #[error("cannot write {path}: {message}")]
     Output {

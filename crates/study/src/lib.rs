@@ -35,8 +35,8 @@ pub use observe::{
     EnergyProbe, NEAR_NOISE_FACTOR, NOISE_AMPLITUDE, NOISE_FRACTION, PeakFlag, RatioProbe, SeriesRecorder,
 };
 pub use run::{
-    EnergyReport, ErrorBasis, NoWatch, RunConfig, RunOutcome, SeriesSpec, Until, estimate_cost, noise_amplitude, run,
-    run_observed, run_with_error_estimate, run_with_error_estimate_observed,
+    EnergyReport, ErrorBasis, Integrator, NoWatch, RunConfig, RunOutcome, SeriesSpec, Stop, Until, estimate_cost,
+    noise_amplitude, run, run_observed, run_with_error_estimate, run_with_error_estimate_observed,
 };
 
 /// Result type of this crate.

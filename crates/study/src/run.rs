@@ -130,8 +130,8 @@ pub struct RunOutcome {
     pub dt_us: f64,
     /// Steps taken.
     pub steps: u64,
-    /// Integrator name.
-    pub integrator: String,
+    /// The integrator.
+    pub integrator: Integrator,
     /// Time of the last state, µs.
     pub stopped_at_us: f64,
     /// Events located (RK45 only: contacts opening/closing, loading ↔
@@ -155,8 +155,8 @@ pub struct RunOutcome {
     /// How `t_n_err` and `f_n_err` were estimated.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error_basis: Option<ErrorBasis>,
-    /// "first-peaks" or "t-end".
-    pub stop_reason: String,
+    /// Why the run ended.
+    pub stop_reason: Stop,
     /// Number of grains.
     pub grains: usize,
     /// Energy bookkeeping, when requested.
@@ -317,7 +317,7 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
         f_n_flag: r.and_then(|r| r.f_n_flag()),
         dt_us: stats.dt_us,
         steps: stats.steps,
-        integrator: cfg.method.name().to_string(),
+        integrator: Integrator::of(cfg.method),
         stopped_at_us: stats.stopped_at_us,
         t_n_err: None,
         f_n_err: None,
@@ -325,13 +325,7 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
         events: ms.rk45.map(|c| c.events()),
         rejected_steps: ms.rk45.map(|c| c.rejected),
         slide_events: ms.rk45.map(|c| c.slide_events).or(ms.held),
-        stop_reason: match stats.reason {
-            StopReason::ObserverDone => "first-peaks",
-            StopReason::MaxSteps => "max-steps",
-            StopReason::Interrupted => "interrupted",
-            _ => "t-end",
-        }
-        .to_string(),
+        stop_reason: stats.reason.into(),
         grains: chain.len(),
         energy: probes.energy.map(|e| EnergyReport {
             energy_initial_j: e.initial_j,
@@ -340,6 +334,85 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
             energy_max_deviation_j: e.max_deviation_j,
         }),
     })
+}
+
+/// The integrator a run used (serialised as `--integrator` spells it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
+pub enum Integrator {
+    /// Velocity Verlet with the blended loss switch.
+    Verlet,
+    /// Velocity Verlet with one loss branch per step (the paper's scheme).
+    VerletPlain,
+    /// Adaptive Dormand–Prince 5(4) with event location.
+    Rk45,
+}
+
+impl Integrator {
+    /// The integrator of `method`.
+    pub fn of(method: Method) -> Self {
+        match method {
+            Method::VerletPlain { .. } => Integrator::VerletPlain,
+            Method::Rk45(_) => Integrator::Rk45,
+            _ => Integrator::Verlet,
+        }
+    }
+}
+
+impl std::fmt::Display for Integrator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Integrator::Verlet => "verlet",
+            Integrator::VerletPlain => "verlet-plain",
+            Integrator::Rk45 => "rk45",
+        })
+    }
+}
+
+/// Why a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
+pub enum Stop {
+    /// Every requested observable was known.
+    FirstPeaks,
+    /// The end time was reached.
+    TEnd,
+    /// The step budget ran out ([`RunConfig::max_steps`]).
+    MaxSteps,
+    /// The run was interrupted (Ctrl-C).
+    Interrupted,
+}
+
+impl Stop {
+    /// Whether the run was cut short (a budget or an interrupt) rather
+    /// than ending by its own rule.
+    pub fn halted(self) -> bool {
+        matches!(self, Stop::MaxSteps | Stop::Interrupted)
+    }
+}
+
+impl From<StopReason> for Stop {
+    fn from(r: StopReason) -> Self {
+        match r {
+            StopReason::ObserverDone => Stop::FirstPeaks,
+            StopReason::MaxSteps => Stop::MaxSteps,
+            StopReason::Interrupted => Stop::Interrupted,
+            _ => Stop::TEnd,
+        }
+    }
+}
+
+impl std::fmt::Display for Stop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Stop::FirstPeaks => "first-peaks",
+            Stop::TEnd => "t-end",
+            Stop::MaxSteps => "max-steps",
+            Stop::Interrupted => "interrupted",
+        })
+    }
 }
 
 /// How an error estimate was made ([`run_with_error_estimate`]).
@@ -375,7 +448,7 @@ pub fn run_with_error_estimate_observed<X: Observer>(
     watch: &mut X,
 ) -> Result<RunOutcome> {
     let mut out = run_observed(spec, cfg, watch)?;
-    if matches!(out.stop_reason.as_str(), "max-steps" | "interrupted") {
+    if out.stop_reason.halted() {
         return Ok(out);
     }
     let first_order = out.slide_events.is_some_and(|h| h > 0);

@@ -46,7 +46,9 @@ use std::path::Path;
 use hertzchain_core::{ChainSpec, End, Initial, Material, Shape, units};
 use serde::Deserialize;
 
-use crate::{Error, Result, Until};
+use hertzchain_integrate::{Method, Rk45Settings};
+
+use crate::{Error, Result, RunConfig, SeriesSpec, Until};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -128,8 +130,8 @@ struct ImpulseDef {
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RunDef {
-    /// Integrator name: "verlet" or "rk45".
-    pub integrator: Option<String>,
+    /// The integrator: "verlet", "verlet-plain" or "rk45".
+    pub integrator: Option<crate::Integrator>,
     /// Verlet step, µs.
     pub dt_us: Option<f64>,
     /// RK45 relative tolerance.
@@ -142,6 +144,106 @@ pub struct RunDef {
     pub until: Option<Until>,
     /// Stop cleanly after this many steps.
     pub max_steps: Option<u64>,
+}
+
+impl RunDef {
+    /// These settings with every field that `over` sets replaced by its
+    /// value (command-line flags over a scene file's `[run]`).
+    pub fn overlay(&self, over: &RunDef) -> RunDef {
+        RunDef {
+            integrator: over.integrator.or(self.integrator),
+            dt_us: over.dt_us.or(self.dt_us),
+            rtol: over.rtol.or(self.rtol),
+            atol: over.atol.or(self.atol),
+            t_end_us: over.t_end_us.or(self.t_end_us),
+            until: over.until.or(self.until),
+            max_steps: over.max_steps.or(self.max_steps),
+        }
+    }
+
+    /// The typed run these settings describe, with a time series and
+    /// energy bookkeeping if asked.
+    ///
+    /// The defaults, stated once: RK45 at rtol = atol =
+    /// [`Rk45Settings::DEFAULT_RTOL`]; velocity Verlet at its default step
+    /// instead when a step is given or a series is written without
+    /// `sample_us` (uniform samples come from fixed steps); t_end = 1000 µs
+    /// (the paper's 1 ms); stop at the first peaks unless a series is
+    /// written; no step budget.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidSetting`] for settings of the other integrator
+    /// (`rtol`/`atol` with Verlet, `dt` with RK45), an RK45 series without
+    /// a sample interval, a sample interval with Verlet, `max_steps = 0`.
+    pub fn to_config(&self, series: Option<SeriesSpec>, energy: bool) -> Result<RunConfig> {
+        let bad = |name: &str, value: String, allowed: &str| Error::InvalidSetting {
+            name: name.into(),
+            value,
+            allowed: allowed.into(),
+        };
+        let sampled = series.as_ref().is_some_and(|s| s.sample_us.is_some());
+        let fixed_step = self.dt_us.is_some() || (series.is_some() && !sampled);
+        let integrator = self.integrator.unwrap_or(if fixed_step {
+            crate::Integrator::Verlet
+        } else {
+            crate::Integrator::Rk45
+        });
+        let method = match integrator {
+            crate::Integrator::Rk45 => {
+                if let Some(dt) = self.dt_us {
+                    return Err(bad(
+                        "--dt",
+                        dt.to_string(),
+                        "--dt sets the Verlet step; the RK45 integrator adapts its step to --rtol/--atol",
+                    ));
+                }
+                if series.is_some() && !sampled {
+                    return Err(bad(
+                        "--series",
+                        "rk45".into(),
+                        "--series with --integrator rk45 needs --sample-us US (the interval of the samples taken \
+                         from its dense output; its steps are not uniform), e.g. --sample-us 0.01",
+                    ));
+                }
+                let rtol = self.rtol.unwrap_or(Rk45Settings::DEFAULT_RTOL);
+                Method::Rk45(Rk45Settings::new(rtol, self.atol.unwrap_or(rtol)))
+            }
+            verlet => {
+                if let Some(r) = self.rtol.or(self.atol) {
+                    return Err(bad(
+                        "--rtol/--atol",
+                        r.to_string(),
+                        "--rtol and --atol set the RK45 tolerances; add --integrator rk45 (Verlet takes --dt)",
+                    ));
+                }
+                if sampled {
+                    return Err(bad(
+                        "--sample-us",
+                        "verlet".into(),
+                        "--sample-us samples the RK45 dense output; a Verlet series takes every K-th step (--every K)",
+                    ));
+                }
+                if verlet == crate::Integrator::VerletPlain {
+                    Method::VerletPlain { dt_us: self.dt_us }
+                } else {
+                    Method::Verlet { dt_us: self.dt_us }
+                }
+            }
+        };
+        if self.max_steps == Some(0) {
+            return Err(bad("--max-steps", "0".into(), "give a budget of at least one step"));
+        }
+        Ok(RunConfig {
+            method,
+            t_end_us: self.t_end_us.unwrap_or(units::PAPER_T_END_US),
+            until: self.until.unwrap_or_default(),
+            ratios: true,
+            energy,
+            series,
+            max_steps: self.max_steps,
+        })
+    }
 }
 
 /// A parsed scene: the chain and the run settings it names.
@@ -160,14 +262,19 @@ impl Scene {
             path: path.to_path_buf(),
             message: e.to_string(),
         })?;
-        Scene::parse(&text).map_err(|message| Error::Scene {
+        Scene::parse_text(&text).map_err(|message| Error::Scene {
             path: path.to_path_buf(),
             message,
         })
     }
 
-    /// Parses scene text; the error names the key, line and column.
-    pub fn parse(text: &str) -> std::result::Result<Scene, String> {
+    /// Parses scene text; the error ([`Error::InvalidScene`]) names the
+    /// key, line and column.
+    pub fn parse(text: &str) -> Result<Scene> {
+        Scene::parse_text(text).map_err(|message| Error::InvalidScene { message })
+    }
+
+    fn parse_text(text: &str) -> std::result::Result<Scene, String> {
         let file: SceneFile = toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())?;
         file.resolve()
     }
@@ -356,7 +463,7 @@ until = "t-end"
     }
 
     fn err(text: &str) -> String {
-        Scene::parse(text).unwrap_err()
+        Scene::parse(text).unwrap_err().to_string()
     }
 
     #[test]

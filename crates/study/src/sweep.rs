@@ -162,8 +162,43 @@ pub struct PointResult {
     pub steps: u64,
     /// Step (last step for RK45), µs.
     pub dt_us: f64,
-    /// "ok", or the error that stopped this point.
-    pub status: String,
+    /// Whether the point gave its ratios, and if not why.
+    pub status: PointStatus,
+}
+
+/// What became of one grid point (the `status` column of results.csv).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub enum PointStatus {
+    /// T_N and F_N were found ("ok").
+    Ok,
+    /// The run ended before a first peak.
+    NoFirstPeak {
+        /// The end time, µs.
+        t_end_us: f64,
+    },
+    /// The chain was refused or the run stopped with an error.
+    Failed {
+        /// The error's message.
+        error: String,
+    },
+}
+
+impl PointStatus {
+    /// Whether the point gave its ratios.
+    pub fn is_ok(&self) -> bool {
+        matches!(self, PointStatus::Ok)
+    }
+}
+
+impl std::fmt::Display for PointStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PointStatus::Ok => f.write_str("ok"),
+            PointStatus::NoFirstPeak { t_end_us } => write!(f, "no first peak before t_end = {t_end_us} µs"),
+            PointStatus::Failed { error } => write!(f, "error: {error}"),
+        }
+    }
 }
 
 /// Which part of the grid this process runs: points with
@@ -344,9 +379,11 @@ fn point_result(config: &SweepConfig, index: usize, r: Result<crate::RunOutcome>
     match r {
         Ok(o) => {
             let status = if o.t_n.is_some() && o.f_n.is_some() {
-                "ok".to_string()
+                PointStatus::Ok
             } else {
-                format!("no first peak before t_end = {} µs", config.t_end_us)
+                PointStatus::NoFirstPeak {
+                    t_end_us: config.t_end_us,
+                }
             };
             PointResult {
                 index,
@@ -375,7 +412,7 @@ fn point_result(config: &SweepConfig, index: usize, r: Result<crate::RunOutcome>
             f_out_time_us: None,
             steps: 0,
             dt_us: 0.0,
-            status: format!("error: {e}"),
+            status: PointStatus::Failed { error: e.to_string() },
         },
     }
 }
@@ -458,7 +495,7 @@ pub fn run_sweep(
     }
     ckpt.save(&opts.out)?;
     write_results(&ckpt, &opts.out)?;
-    let failed = ckpt.results.iter().flatten().filter(|r| r.status != "ok").count();
+    let failed = ckpt.results.iter().flatten().filter(|r| !r.status.is_ok()).count();
     let wall_s = start.elapsed().as_secs_f64();
     write_metadata(&ckpt, &opts.out, started, wall_s, metadata_extra)?;
     Ok(SweepSummary {
@@ -510,7 +547,7 @@ pub fn write_results(ckpt: &Checkpoint, dir: &Path) -> Result<()> {
             r.dt_us.to_string(),
             r.t_n_flag.map_or(String::new(), |f| f.to_string()),
             r.f_n_flag.map_or(String::new(), |f| f.to_string()),
-            r.status.clone(),
+            r.status.to_string(),
         ])
         .map_err(|e| io_err(&path, e))?;
     }
