@@ -73,6 +73,27 @@ pub struct MethodStats {
 }
 
 /// Runs `chain` with `method` until `t_end_us` or until `observer` stops it.
+///
+/// ```
+/// use hertzchain_contact::ContactTable;
+/// use hertzchain_core::ChainSpec;
+/// use hertzchain_integrate::{Flow, Method, Observer, StepView, run_method};
+///
+/// /// The largest speed grain 5 reaches.
+/// struct Fastest(f64);
+/// impl Observer for Fastest {
+///     fn observe(&mut self, s: &StepView<'_>) -> Flow {
+///         self.0 = self.0.max(s.velocity_mm_per_us(4).abs());
+///         Flow::Continue
+///     }
+/// }
+/// let chain = ChainSpec::doney_sen_monodisperse(5, 0.0).build()?;
+/// let table = ContactTable::new(&chain);
+/// let mut f = Fastest(0.0);
+/// let stats = run_method(&chain, &table, Method::Verlet { dt_us: None }, 60.0, &mut f)?;
+/// assert!(stats.run.stopped_at_us <= 60.0 && f.0 > 0.5 * chain.velocity0()[0]);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn run_method<O: Observer>(
     chain: &hertzchain_core::Chain,
     table: &hertzchain_contact::ContactTable,

@@ -240,6 +240,21 @@ impl Observer for NoWatch {
 }
 
 /// Runs one scene with the configured integrator and measures what `cfg` asks for.
+///
+/// ```
+/// use hertzchain_core::ChainSpec;
+/// use hertzchain_integrate::{Method, Rk45Settings};
+/// use hertzchain_study::{RunConfig, Stop, run};
+///
+/// // Doney & Sen's Fig. 3 chain: N = 20, q = 0.1, ω = 0.05.
+/// let spec = ChainSpec::doney_sen_tapered(20, 0.1, 0.05);
+/// let cfg = RunConfig { method: Method::Rk45(Rk45Settings::default()), ..RunConfig::default() };
+/// let out = run(&spec, &cfg)?;
+/// assert!((out.t_n.unwrap() - 0.0402185).abs() < 1e-6);
+/// assert!((out.f_n.unwrap() - 0.1894566).abs() < 1e-6);
+/// assert_eq!(out.stop_reason, Stop::FirstPeaks);
+/// # Ok::<(), hertzchain_study::Error>(())
+/// ```
 pub fn run(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
     run_observed(spec, cfg, &mut NoWatch)
 }

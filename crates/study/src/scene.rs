@@ -270,6 +270,20 @@ impl Scene {
 
     /// Parses scene text; the error ([`Error::InvalidScene`]) names the
     /// key, line and column.
+    ///
+    /// ```
+    /// use hertzchain_study::{run, scene::Scene};
+    ///
+    /// let scene = Scene::parse(
+    ///     "omega = 0.05\n[chain]\nkind = \"tapered\"\ngrains = 10\ntaper = 0.05\n[run]\nintegrator = \"rk45\"\n",
+    /// )?;
+    /// let out = run(&scene.chain, &scene.run.to_config(None, false)?)?;
+    /// assert!(out.t_n.unwrap() > 0.0 && out.t_n.unwrap() < 1.0);
+    /// // Unknown keys are errors that name the key and its line.
+    /// let e = Scene::parse("omgea = 0.1\n[chain]\nkind = \"tapered\"\ngrains = 3\ntaper = 0.1\n").unwrap_err();
+    /// assert!(e.to_string().contains("omgea") && e.to_string().contains("line 1"));
+    /// # Ok::<(), hertzchain_study::Error>(())
+    /// ```
     pub fn parse(text: &str) -> Result<Scene> {
         Scene::parse_text(text).map_err(|message| Error::InvalidScene { message })
     }
