@@ -2,7 +2,7 @@
 //! where the default integrator was once silently wrong. Each test failed
 //! before the fix it names.
 
-use hertzchain_contact::ContactTable;
+use hertzchain_contact::Model;
 use hertzchain_core::{ChainSpec, Initial};
 use hertzchain_integrate::{Error as IntegrateError, Method, Rk45Settings, run_method};
 use hertzchain_study::{EnergyProbe, Error, PeakFlag, RunConfig, RunOutcome, Until, run, run_with_error_estimate};
@@ -120,9 +120,9 @@ fn a_probe_that_only_records_never_stops_a_run() {
     // EnergyProbe returned Flow::Stop after every state, so a run with it
     // alone ended after 0 steps.
     let chain = ChainSpec::doney_sen_tapered(5, 0.1, 0.0).build().unwrap();
-    let table = ContactTable::new(&chain);
+    let model = Model::new(chain.clone()).unwrap();
     let mut probe = EnergyProbe::new(&chain);
-    let stats = run_method(&chain, &table, Method::Verlet { dt_us: None }, 20.0, &mut probe).unwrap();
+    let stats = run_method(&model, Method::Verlet { dt_us: None }, 20.0, &mut probe).unwrap();
     assert!(stats.run.steps > 1000, "{stats:?}");
     assert!(stats.run.stopped_at_us <= 20.0 && stats.run.stopped_at_us > 19.99);
 }

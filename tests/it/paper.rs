@@ -1,6 +1,6 @@
 //! Doney & Sen (2005)'s stated numbers, at the paper's stated precision.
 
-use hertzchain_contact::ContactTable;
+use hertzchain_contact::Model;
 use hertzchain_core::ChainSpec;
 use hertzchain_integrate::{Flow, Observer, StepView, TimeScales, Verlet};
 use hertzchain_study::peak::{FirstMax, Sample};
@@ -73,8 +73,8 @@ fn monodisperse_wave_timing_fig4() {
     // energy peaks at 62.5 µs, and at ≈ 77 µs nearly all the energy is
     // briefly stored as elastic potential energy.
     let chain = ChainSpec::doney_sen_tapered(15, 0.0, 0.05).build().unwrap();
-    let table = ContactTable::new(&chain);
-    let dt = TimeScales::new(&chain, &table).unwrap().default_dt_us();
+    let model = Model::new(chain.clone()).unwrap();
+    let dt = TimeScales::new(&model).unwrap().default_dt_us();
     let t_in = chain.initial_kinetic_energy_j();
     let mut w = GrainWatch {
         grain: 12,
@@ -83,7 +83,7 @@ fn monodisperse_wave_timing_fig4() {
         window_us: (40.0, 120.0),
         pe_max: (0.0, 0.0),
     };
-    Verlet::new(&chain, &table, dt).unwrap().run(200.0, &mut w).unwrap();
+    Verlet::new(&model, dt).unwrap().run(200.0, &mut w).unwrap();
     let ke = w.ke.peak().unwrap();
     assert!((ke.t_us - 62.5).abs() < 1.0, "grain 13 peaks at {} µs", ke.t_us);
     assert!(0.5 * w.mass * ke.value * ke.value > 0.3 * t_in);

@@ -183,11 +183,11 @@ fn verlet_converges_to_the_rk45_sliding_limit() {
     // blended force alone: 1.3e-4, 8.5e-6, 2.7e-7.
     let spec = ChainSpec::doney_sen_tapered(30, 0.2, 0.1);
     let chain = spec.build().expect("chain");
-    let table = hertzchain_contact::ContactTable::new(&chain);
+    let model = hertzchain_contact::Model::new(chain.clone()).unwrap();
     let t_end = 17.3;
     let last = |method| {
         let mut s = LastState(Vec::new());
-        let stats = hertzchain_integrate::run_method(&chain, &table, method, t_end, &mut s).expect("run");
+        let stats = hertzchain_integrate::run_method(&model, method, t_end, &mut s).expect("run");
         (s.0, stats)
     };
     let (rk, stats) = last(rk45(1e-11));
@@ -230,25 +230,15 @@ fn velocity_diff(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// Velocities at `t_end` of a run of `method`.
-fn velocities_at(
-    chain: &hertzchain_core::Chain,
-    table: &hertzchain_contact::ContactTable,
-    method: Method,
-    t_end: f64,
-) -> Vec<f64> {
+fn velocities_at(model: &hertzchain_contact::Model, method: Method, t_end: f64) -> Vec<f64> {
     let mut s = LastState(Vec::new());
-    hertzchain_integrate::run_method(chain, table, method, t_end, &mut s).expect("run");
+    hertzchain_integrate::run_method(model, method, t_end, &mut s).expect("run");
     s.0
 }
 
 /// Velocities at `t_end` of the RK45 with the smooth loss switch of width `w`.
-fn regularized_at(
-    chain: &hertzchain_core::Chain,
-    table: &hertzchain_contact::ContactTable,
-    w: f64,
-    t_end: f64,
-) -> Vec<f64> {
-    let mut r = hertzchain_integrate::Rk45::new(chain, table, Rk45Settings::with_rtol(1e-10))
+fn regularized_at(model: &hertzchain_contact::Model, w: f64, t_end: f64) -> Vec<f64> {
+    let mut r = hertzchain_integrate::Rk45::new(model, Rk45Settings::with_rtol(1e-10))
         .and_then(|r| r.with_regularized_loss(w))
         .expect("regularised integrator");
     let mut s = LastState(Vec::new());
@@ -264,11 +254,11 @@ fn smooth_loss_switch_converges_to_the_filippov_reference() {
     // order. Measured at 17.3 µs of N = 30, q = 0.2, ω = 0.1 (several slides
     // by then): 1.98e-4 at w = 1e-4, 5.97e-5 at w = 3e-5 (≈ 2 w).
     let chain = ChainSpec::doney_sen_tapered(30, 0.2, 0.1).build().expect("chain");
-    let table = hertzchain_contact::ContactTable::new(&chain);
+    let model = hertzchain_contact::Model::new(chain.clone()).unwrap();
     let t_end = 17.3;
-    let filippov = velocities_at(&chain, &table, rk45(1e-12), t_end);
-    let wide = velocity_diff(&regularized_at(&chain, &table, 1e-4, t_end), &filippov);
-    let narrow = velocity_diff(&regularized_at(&chain, &table, 3e-5, t_end), &filippov);
+    let filippov = velocities_at(&model, rk45(1e-12), t_end);
+    let wide = velocity_diff(&regularized_at(&model, 1e-4, t_end), &filippov);
+    let narrow = velocity_diff(&regularized_at(&model, 3e-5, t_end), &filippov);
     assert!(
         wide < 4e-4 && narrow < 1.2e-4,
         "w = 1e-4: {wide:.2e}, w = 3e-5: {narrow:.2e}"
@@ -287,11 +277,11 @@ fn verlet_holds_sliding_contacts_and_converges_where_chatter_does_not() {
     // 3.1e-4 at w = 1e-4) and 6.5e-3 from the chattering limit:
     // `sliding_limit_against_the_smooth_switch_oracle` (ignored; 4 min).
     let chain = ChainSpec::doney_sen_tapered(30, 0.2, 0.1).build().expect("chain");
-    let table = hertzchain_contact::ContactTable::new(&chain);
+    let model = hertzchain_contact::Model::new(chain.clone()).unwrap();
     let t_end = 19.9;
-    let reference = velocities_at(&chain, &table, rk45(1e-12), t_end);
+    let reference = velocities_at(&model, rk45(1e-12), t_end);
     let run = |steps: f64, solve: bool| {
-        let mut v = hertzchain_integrate::Verlet::new(&chain, &table, t_end / steps).expect("verlet");
+        let mut v = hertzchain_integrate::Verlet::new(&model, t_end / steps).expect("verlet");
         if !solve {
             v = v.without_sliding_solve();
         }
@@ -309,16 +299,16 @@ fn verlet_holds_sliding_contacts_and_converges_where_chatter_does_not() {
 #[ignore = "4 minutes: the smooth-switch oracle at small widths"]
 fn sliding_limit_against_the_smooth_switch_oracle() {
     let chain = ChainSpec::doney_sen_tapered(30, 0.2, 0.1).build().expect("chain");
-    let table = hertzchain_contact::ContactTable::new(&chain);
+    let model = hertzchain_contact::Model::new(chain.clone()).unwrap();
     let t_end = 19.9;
-    let filippov = velocities_at(&chain, &table, rk45(1e-12), t_end);
-    let mut chatter = hertzchain_integrate::Verlet::new(&chain, &table, t_end / 1e8)
+    let filippov = velocities_at(&model, rk45(1e-12), t_end);
+    let mut chatter = hertzchain_integrate::Verlet::new(&model, t_end / 1e8)
         .expect("verlet")
         .without_sliding_solve();
     let mut s = LastState(Vec::new());
     chatter.run(t_end, &mut s).expect("run");
     for w in [3e-4, 1e-4] {
-        let smooth = regularized_at(&chain, &table, w, t_end);
+        let smooth = regularized_at(&model, w, t_end);
         let (to_filippov, to_chatter) = (velocity_diff(&smooth, &filippov), velocity_diff(&smooth, &s.0));
         eprintln!("w = {w:e}: {to_filippov:.3e} from RK45 (Filippov), {to_chatter:.3e} from chattering Verlet");
         assert!(to_filippov < 4.0 * w && to_chatter > 5.0 * to_filippov);
@@ -379,9 +369,9 @@ fn the_force_peak_at_a_sliding_entry_is_the_smooth_switch_limit() {
     let f_out = filippov.f_out_kn.unwrap();
     assert!((filippov.f_out_time_us.unwrap() - 17.4532).abs() < 1e-3);
     let chain = spec.build().unwrap();
-    let table = hertzchain_contact::ContactTable::new(&chain);
+    let model = hertzchain_contact::Model::new(chain.clone()).unwrap();
     let smooth = |w: f64| {
-        let mut r = hertzchain_integrate::Rk45::new(&chain, &table, Rk45Settings::with_rtol(1e-10))
+        let mut r = hertzchain_integrate::Rk45::new(&model, Rk45Settings::with_rtol(1e-10))
             .and_then(|r| r.with_regularized_loss(w))
             .unwrap();
         let mut m = ForceMax {

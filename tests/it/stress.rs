@@ -20,7 +20,7 @@ fn verlet(spec: &ChainSpec, dt: Option<f64>) -> Result<hertzchain_study::RunOutc
 fn dt_sweep_past_the_stability_limit_never_returns_nan() {
     let spec = ChainSpec::doney_sen_tapered(20, 0.1, 0.05);
     let chain = spec.build().unwrap();
-    let scales = TimeScales::new(&chain, &hertzchain_contact::ContactTable::new(&chain)).unwrap();
+    let scales = TimeScales::new(&hertzchain_contact::Model::new(chain.clone()).unwrap()).unwrap();
     let limit = scales.stability_limit_us;
     for factor in [1e-3, 1e-2, 0.1, 0.3, 0.9, 1.1, 3.0, 100.0] {
         let dt = factor * limit;

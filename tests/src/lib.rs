@@ -2,7 +2,7 @@
 //!
 //! Each returns the scene and, where one exists, the exact answer.
 
-use hertzchain_contact::{BinaryCollision, ContactTable};
+use hertzchain_contact::{BinaryCollision, Model};
 use hertzchain_core::{ChainSpec, End, Initial, Material, Shape};
 use hertzchain_integrate::{Flow, Method, Observer, Rk45Counts, StepView, run_method};
 use hertzchain_study::peak::{FirstMax, Hermite, Sample};
@@ -108,11 +108,11 @@ pub fn simulate_collision_with(
     method: impl Fn(f64) -> Method,
 ) -> (MeasuredCollision, BinaryCollision, Option<Rk45Counts>) {
     let chain = spec.build().expect("valid collision scene");
-    let table = ContactTable::new(&chain);
+    let model = Model::new(chain.clone()).unwrap();
     // Grain 1 – grain 2 in a pair; grain 1 – right wall for a single grain.
     let contact = 1;
     let approach = chain.velocity0()[0];
-    let exact = table.binary(contact, approach).expect("contact exists");
+    let exact = model.table().binary(contact, approach).expect("contact exists");
     let tc = exact.contact_time_lossy_us(chain.omega());
     let mut watch = CollisionWatch {
         contact,
@@ -122,7 +122,7 @@ pub fn simulate_collision_with(
         opened_at: None,
         separation: 0.0,
     };
-    let stats = run_method(&chain, &table, method(tc), 10.0 * tc, &mut watch).expect("run");
+    let stats = run_method(&model, method(tc), 10.0 * tc, &mut watch).expect("run");
     let m = MeasuredCollision {
         contact_time_us: watch.opened_at.expect("contact opened"),
         delta_max_mm: watch.max.peak().expect("overlap peaked").value,

@@ -24,9 +24,11 @@
 //! K. L. Johnson, *Contact Mechanics*, ch. 11.
 
 mod binary;
+mod model;
 mod table;
 
 pub use binary::{BinaryCollision, CONTACT_TIME_FACTOR};
+pub use model::{Error, Model};
 pub use table::ContactTable;
 
 /// Hertz force F = k δ^{3/2} for δ > 0, else 0 (kN, with k in kN/mm^{3/2}, δ in mm).

@@ -13,23 +13,52 @@ use crate::{BinaryCollision, OPEN_BELOW_MM, blended_force, contact_force, hertz_
 /// δ_c = u_c − u_{c+1} − gap_c.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ContactTable {
-    /// Hertz stiffness k_c = √R_eff / D_c (F = k δ^{3/2}), kN/mm^{3/2}; 0 if absent.
-    pub k: Vec<f64>,
-    /// Loss factor 1 − ω applied while unloading (Eq. 5).
-    pub keep: Vec<f64>,
-    /// Initial gap, mm (δ = −gap at rest).
-    pub gap_mm: Vec<f64>,
-    /// Reduced mass of the two bodies (the grain's mass at a wall), mg; 0 if absent.
-    pub mu_mg: Vec<f64>,
-    /// Effective radius R_i R_j/(R_i + R_j) (R_i at a wall), mm; 0 if absent.
-    pub r_eff_mm: Vec<f64>,
-    /// Whether any contact loses energy (ω > 0).
-    pub lossy: bool,
+    k: Vec<f64>,
+    keep: Vec<f64>,
+    gap_mm: Vec<f64>,
+    mu_mg: Vec<f64>,
+    r_eff_mm: Vec<f64>,
+    lossy: bool,
 }
 
 impl ContactTable {
-    /// The contact constants of `chain`.
-    pub fn new(chain: &Chain) -> Self {
+    /// Hertz stiffness k_c = √R_eff / D_c (F = k δ^{3/2}) per contact,
+    /// kN/mm^{3/2}; 0 if absent.
+    #[inline]
+    pub fn k(&self) -> &[f64] {
+        &self.k
+    }
+    /// Loss factor 1 − ω applied while unloading (Eq. 5), per contact.
+    #[inline]
+    pub fn keep(&self) -> &[f64] {
+        &self.keep
+    }
+    /// Initial gap per contact, mm (δ = −gap at rest).
+    #[inline]
+    pub fn gap_mm(&self) -> &[f64] {
+        &self.gap_mm
+    }
+    /// Reduced mass of the two bodies per contact (the grain's mass at a
+    /// wall), mg; 0 if absent.
+    #[inline]
+    pub fn mu_mg(&self) -> &[f64] {
+        &self.mu_mg
+    }
+    /// Effective radius R_i R_j/(R_i + R_j) per contact (R_i at a wall), mm;
+    /// 0 if absent.
+    #[inline]
+    pub fn r_eff_mm(&self) -> &[f64] {
+        &self.r_eff_mm
+    }
+    /// Whether any contact loses energy (ω > 0).
+    #[inline]
+    pub fn lossy(&self) -> bool {
+        self.lossy
+    }
+
+    /// The contact constants of `chain`, unchecked (see [`crate::Model`],
+    /// which checks them and keeps them with their chain).
+    pub(crate) fn new(chain: &Chain) -> Self {
         let slots = chain.contact_slots();
         let (r, m, mat) = (chain.radius_mm(), chain.mass_mg(), chain.material());
         let mut t = ContactTable {
@@ -203,7 +232,7 @@ mod tests {
     #[test]
     fn prefactors_match_eq1() {
         let chain = ChainSpec::doney_sen_tapered(3, 0.1, 0.05).build().unwrap();
-        let t = ContactTable::new(&chain);
+        let t = crate::Model::new(chain.clone()).unwrap().table().clone();
         let d = Material::silicon_carbide().d_coef_mm2_per_kn;
         let r = chain.radius_mm();
         // Eq. (1): F = (5/2) a δ^{3/2}, a = (2/(5D)) √(R1 R2/(R1 + R2)).
@@ -223,7 +252,7 @@ mod tests {
         spec.left = End::Free;
         spec.right = End::Free;
         let chain = spec.build().unwrap();
-        let t = ContactTable::new(&chain);
+        let t = crate::Model::new(chain.clone()).unwrap().table().clone();
         let d = 0.75 * ((1.0 - 0.3f64.powi(2)) / 200.0) + 0.5 * 0.003266;
         assert!((t.k[1] - 2.5f64.sqrt() / d).abs() < 1e-9 * t.k[1]);
         assert_eq!(t.k[0], 0.0);
@@ -233,7 +262,7 @@ mod tests {
     #[test]
     fn forces_from_padded_arrays() {
         let chain = ChainSpec::doney_sen_monodisperse(2, 0.2).build().unwrap();
-        let t = ContactTable::new(&chain);
+        let t = crate::Model::new(chain.clone()).unwrap().table().clone();
         let u = [0.0, 0.01, 0.0, 0.0];
         let v = [0.0, -1.0, 0.0, 0.0];
         let mut f = [0.0; 3];

@@ -2,8 +2,8 @@
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use hertzchain_contact::ContactTable;
-use hertzchain_core::{Chain, ChainSpec};
+use hertzchain_contact::Model;
+use hertzchain_core::ChainSpec;
 use hertzchain_integrate::{Flow, Observer, Rk45, Rk45Settings, StepView, Verlet};
 
 /// Stops after a fixed number of steps and keeps one value alive.
@@ -22,22 +22,19 @@ impl Observer for Steps {
 /// A tapered chain (q = 0: monodisperse) with every contact already loaded
 /// (alternate grains moving towards each other), so the timing covers the
 /// full force law, not only open contacts; and its default Verlet step.
-fn loaded(n: usize, q: f64, omega: f64) -> (Chain, ContactTable, f64) {
+fn loaded(n: usize, q: f64, omega: f64) -> (Model, f64) {
     let mut spec = ChainSpec::doney_sen_tapered(n, q, omega);
     spec.initial = hertzchain_core::Initial::Velocities {
         velocities_mm_per_us: (0..n).map(|i| if i % 2 == 0 { 0.01 } else { -0.01 }).collect(),
     };
-    let chain = spec.build().unwrap();
-    let table = ContactTable::new(&chain);
-    let dt = hertzchain_integrate::TimeScales::new(&chain, &table)
-        .unwrap()
-        .default_dt_us();
-    (chain, table, dt)
+    let model = Model::new(spec.build().unwrap()).unwrap();
+    let dt = hertzchain_integrate::TimeScales::new(&model).unwrap().default_dt_us();
+    (model, dt)
 }
 
 /// `steps` Verlet steps of `chain` from t = 0.
-fn verlet_steps(chain: &Chain, table: &ContactTable, dt: f64, steps: u64, full_width: bool) -> f64 {
-    let mut s = Verlet::new(chain, table, dt).unwrap();
+fn verlet_steps(model: &Model, dt: f64, steps: u64, full_width: bool) -> f64 {
+    let mut s = Verlet::new(model, dt).unwrap();
     if full_width {
         s = s.with_full_width();
     }
@@ -50,10 +47,10 @@ fn verlet_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("verlet_step");
     const STEPS: u64 = 2000;
     for &(n, omega) in &[(10usize, 0.0), (20, 0.0), (20, 0.05), (100, 0.0), (1000, 0.0)] {
-        let (chain, table, dt) = loaded(n, 0.0, omega);
+        let (model, dt) = loaded(n, 0.0, omega);
         g.throughput(Throughput::Elements(STEPS * (n as u64 + 1)));
         g.bench_with_input(BenchmarkId::new(format!("omega{omega}"), n), &n, |b, _| {
-            b.iter(|| black_box(verlet_steps(&chain, &table, dt, STEPS, false)))
+            b.iter(|| black_box(verlet_steps(&model, dt, STEPS, false)))
         });
     }
     g.finish();
@@ -65,11 +62,11 @@ fn rk45_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("rk45_step");
     const STEPS: u64 = 200;
     for &(n, omega) in &[(10usize, 0.0), (20, 0.0), (20, 0.05), (100, 0.0), (1000, 0.0)] {
-        let (chain, table, _) = loaded(n, 0.0, omega);
+        let (model, _) = loaded(n, 0.0, omega);
         g.throughput(Throughput::Elements(STEPS * (n as u64 + 1)));
         g.bench_with_input(BenchmarkId::new(format!("omega{omega}"), n), &n, |b, _| {
             b.iter(|| {
-                let mut s = Rk45::new(&chain, &table, Rk45Settings::with_rtol(1e-9)).unwrap();
+                let mut s = Rk45::new(&model, Rk45Settings::with_rtol(1e-9)).unwrap();
                 let mut obs = Steps(STEPS, 0.0);
                 s.run(1e9, &mut obs).unwrap();
                 black_box(obs.1)
@@ -85,15 +82,12 @@ fn rk45_step(c: &mut Criterion) {
 fn active_window(c: &mut Criterion) {
     let mut g = c.benchmark_group("active_window");
     const STEPS: u64 = 20_000;
-    let chain = ChainSpec::doney_sen_monodisperse(1000, 0.05).build().unwrap();
-    let table = ContactTable::new(&chain);
-    let dt = hertzchain_integrate::TimeScales::new(&chain, &table)
-        .unwrap()
-        .default_dt_us();
+    let model = Model::new(ChainSpec::doney_sen_monodisperse(1000, 0.05).build().unwrap()).unwrap();
+    let dt = hertzchain_integrate::TimeScales::new(&model).unwrap().default_dt_us();
     g.throughput(Throughput::Elements(STEPS));
     for full in [false, true] {
         g.bench_function(if full { "full_width" } else { "window" }, |b| {
-            b.iter(|| black_box(verlet_steps(&chain, &table, dt, STEPS, full)))
+            b.iter(|| black_box(verlet_steps(&model, dt, STEPS, full)))
         });
     }
     g.finish();
@@ -112,10 +106,7 @@ fn lanes(c: &mut Criterion) {
         g.throughput(Throughput::Elements(STEPS * LANES as u64 * (n as u64 + 1)));
         g.bench_function(BenchmarkId::new(format!("scalar_omega{omega}"), n), |b| {
             b.iter(|| {
-                let acc: f64 = chains
-                    .iter()
-                    .map(|(c, t, dt)| verlet_steps(c, t, *dt, STEPS, false))
-                    .sum();
+                let acc: f64 = chains.iter().map(|(m, dt)| verlet_steps(m, *dt, STEPS, false)).sum();
                 black_box(acc)
             })
         });
@@ -131,8 +122,8 @@ fn lanes(c: &mut Criterion) {
             g.bench_function(BenchmarkId::new(format!("{}_omega{omega}", kernel.name()), n), |b| {
                 b.iter(|| {
                     let mut l = VerletLanes::new(n, kernel);
-                    for (j, (chain, table, dt)) in chains.iter().enumerate() {
-                        l.load(j, chain, table, *dt).unwrap();
+                    for (j, (model, dt)) in chains.iter().enumerate() {
+                        l.load(j, model, *dt).unwrap();
                     }
                     let mut acc = 0.0;
                     for _ in 0..STEPS {
@@ -237,7 +228,8 @@ fn naive_baseline(c: &mut Criterion) {
     let mut g = c.benchmark_group("naive_baseline");
     const STEPS: u64 = 2000;
     let n = 20;
-    let (chain, table, dt) = loaded(n, 0.05, 0.05);
+    let (model, dt) = loaded(n, 0.05, 0.05);
+    let chain = model.chain();
     let d_coef = hertzchain_core::Material::silicon_carbide().d_coef_mm2_per_kn;
     g.throughput(Throughput::Elements(STEPS * (n as u64 + 1)));
     g.bench_function("naive", |b| {
@@ -250,7 +242,7 @@ fn naive_baseline(c: &mut Criterion) {
         })
     });
     g.bench_function("hertzchain", |b| {
-        b.iter(|| black_box(verlet_steps(&chain, &table, dt, STEPS, false)))
+        b.iter(|| black_box(verlet_steps(&model, dt, STEPS, false)))
     });
     g.finish();
 }

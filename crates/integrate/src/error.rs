@@ -64,6 +64,19 @@ pub enum Error {
         /// What to change.
         hint: &'static str,
     },
+    /// A chain does not fit the lane batch it is loaded into.
+    #[error(
+        "a chain of {grains} grains cannot go into lane {lane} of a batch for chains of up to {max_grains} \
+         grains and 8 lanes (0…7)"
+    )]
+    DoesNotFit {
+        /// Grains of the chain.
+        grains: usize,
+        /// The batch's largest chain.
+        max_grains: usize,
+        /// The lane asked for.
+        lane: usize,
+    },
     /// Nothing moves, so there is no time scale and nothing to simulate.
     #[error(
         "no grain moves initially (v0 = 0): give the struck grain a non-zero velocity \

@@ -23,8 +23,7 @@
 //! bit-identity for approximate square roots and reciprocals refined by
 //! Newton steps.
 
-use hertzchain_contact::{ContactTable, blended_force};
-use hertzchain_core::Chain;
+use hertzchain_contact::{Model, blended_force};
 
 use crate::{Error, Result, TimeScales};
 
@@ -183,16 +182,19 @@ impl VerletLanes {
 
     /// Puts `chain` into `lane` at t = 0 with step `dt_us` (validated as
     /// [`Verlet::new`](crate::Verlet::new) does).
-    pub fn load(&mut self, lane: usize, chain: &Chain, table: &ContactTable, dt_us: f64) -> Result<()> {
+    pub fn load(&mut self, lane: usize, model: &Model, dt_us: f64) -> Result<()> {
+        let (chain, table) = (model.chain(), model.table());
         let n = chain.len();
-        assert!(
-            n <= self.n && lane < LANES,
-            "chain of {n} grains in a batch of {}",
-            self.n
-        );
+        if n > self.n || lane >= LANES {
+            return Err(Error::DoesNotFit {
+                grains: n,
+                max_grains: self.n,
+                lane,
+            });
+        }
         // The scalar integrator validates the step and computes the t = 0
         // forces; the lane starts from exactly its state.
-        let scalar = crate::Verlet::new(chain, table, dt_us)?;
+        let scalar = crate::Verlet::new(model, dt_us)?;
         let scales = *scalar.scales();
         self.clear(lane);
         for i in 0..n {
@@ -200,11 +202,11 @@ impl VerletLanes {
             self.mass[i + 1][lane] = chain.mass_mg()[i];
         }
         for c in 0..=n {
-            self.k[c][lane] = table.k[c];
-            self.keep[c][lane] = table.keep[c];
-            self.gap[c][lane] = table.gap_mm[c];
-            let keep = table.keep[c];
-            self.hold_gain[c][lane] = if table.k[c] > 0.0 && keep < 1.0 && keep > 0.0 {
+            self.k[c][lane] = table.k()[c];
+            self.keep[c][lane] = table.keep()[c];
+            self.gap[c][lane] = table.gap_mm()[c];
+            let keep = table.keep()[c];
+            self.hold_gain[c][lane] = if table.k()[c] > 0.0 && keep < 1.0 && keep > 0.0 {
                 2.0 * dt_us * (self.inv_mass[c][lane] + self.inv_mass[c + 1][lane]) * (1.0 - keep) / keep
             } else {
                 0.0
@@ -229,7 +231,7 @@ impl VerletLanes {
         self.grains[lane] = n;
         self.e0[lane] = chain.initial_kinetic_energy_j();
         self.scales[lane] = Some(scales);
-        self.lossy[lane] = table.lossy;
+        self.lossy[lane] = table.lossy();
         self.front[lane] = (1..=n)
             .rev()
             .find(|&i| self.v[i][lane] != 0.0 || self.u[i][lane] != 0.0 || self.a[i][lane] != 0.0)

@@ -75,7 +75,7 @@ pub struct MethodStats {
 /// Runs `chain` with `method` until `t_end_us` or until `observer` stops it.
 ///
 /// ```
-/// use hertzchain_contact::ContactTable;
+/// use hertzchain_contact::Model;
 /// use hertzchain_core::ChainSpec;
 /// use hertzchain_integrate::{Flow, Method, Observer, StepView, run_method};
 ///
@@ -88,15 +88,14 @@ pub struct MethodStats {
 ///     }
 /// }
 /// let chain = ChainSpec::doney_sen_monodisperse(5, 0.0).build()?;
-/// let table = ContactTable::new(&chain);
+/// let model = Model::new(chain.clone())?;
 /// let mut f = Fastest(0.0);
-/// let stats = run_method(&chain, &table, Method::Verlet { dt_us: None }, 60.0, &mut f)?;
+/// let stats = run_method(&model, Method::Verlet { dt_us: None }, 60.0, &mut f)?;
 /// assert!(stats.run.stopped_at_us <= 60.0 && f.0 > 0.5 * chain.velocity0()[0]);
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub fn run_method<O: Observer>(
-    chain: &hertzchain_core::Chain,
-    table: &hertzchain_contact::ContactTable,
+    model: &hertzchain_contact::Model,
     method: Method,
     t_end_us: f64,
     observer: &mut O,
@@ -105,9 +104,9 @@ pub fn run_method<O: Observer>(
         Method::Verlet { dt_us } | Method::VerletPlain { dt_us } => {
             let dt = match dt_us {
                 Some(dt) => dt,
-                None => TimeScales::new(chain, table)?.default_dt_us(),
+                None => TimeScales::new(model)?.default_dt_us(),
             };
-            let mut verlet = Verlet::new(chain, table, dt)?;
+            let mut verlet = Verlet::new(model, dt)?;
             if matches!(method, Method::VerletPlain { .. }) {
                 verlet = verlet.with_plain_loss_switch();
             }
@@ -116,7 +115,7 @@ pub fn run_method<O: Observer>(
             Ok(MethodStats { run, rk45: None, held })
         }
         Method::Rk45(settings) => {
-            let mut s = Rk45::new(chain, table, settings)?;
+            let mut s = Rk45::new(model, settings)?;
             let run = s.run(t_end_us, observer)?;
             Ok(MethodStats {
                 run,

@@ -1,5 +1,4 @@
-use hertzchain_contact::{ContactTable, hertz_force, hertz_potential};
-use hertzchain_core::Chain;
+use hertzchain_contact::{ContactTable, Model, hertz_force, hertz_potential};
 use nalgebra::DVector;
 
 use crate::{Error, Flow, Observer, Result, RunStats, StepView, StopReason, TimeScales};
@@ -235,7 +234,8 @@ pub struct Rk45<'c> {
 
 impl<'c> Rk45<'c> {
     /// Prepares a run; validates the tolerances.
-    pub fn new(chain: &Chain, table: &'c ContactTable, settings: Rk45Settings) -> Result<Self> {
+    pub fn new(model: &'c Model, settings: Rk45Settings) -> Result<Self> {
+        let (chain, table) = (model.chain(), model.table());
         if !(settings.rtol.is_finite() && (1e-14..=1e-2).contains(&settings.rtol)) {
             return Err(Error::InvalidTolerance {
                 name: "rtol",
@@ -259,7 +259,7 @@ impl<'c> Rk45<'c> {
                 allowed: "a finite interval > 0 µs",
             });
         }
-        let scales = TimeScales::new(chain, table)?;
+        let scales = TimeScales::new(model)?;
         let n = chain.len();
         let mut inv_mass_p = vec![0.0; n + 2];
         inv_mass_p[1..=n].copy_from_slice(chain.inv_mass());
@@ -285,12 +285,12 @@ impl<'c> Rk45<'c> {
             n,
             inv_mass_p,
             branch: vec![Branch::Loading; n + 1],
-            active: table.k.iter().map(|&k| k > 0.0).collect(),
+            active: table.k().iter().map(|&k| k > 0.0).collect(),
             side: vec![0.0; n + 1],
             lossy: table
-                .keep
+                .keep()
                 .iter()
-                .zip(&table.k)
+                .zip(table.k())
                 .map(|(&keep, &k)| k > 0.0 && keep < 1.0)
                 .collect(),
             scale,
@@ -384,7 +384,7 @@ impl<'c> Rk45<'c> {
     }
     #[inline]
     fn overlap_of(&self, y: &DVector<f64>, c: usize) -> f64 {
-        self.u_of(y, c) - self.u_of(y, c + 1) - self.table.gap_mm[c]
+        self.u_of(y, c) - self.u_of(y, c + 1) - self.table.gap_mm()[c]
     }
     #[inline]
     fn rate_of(&self, y: &DVector<f64>, c: usize) -> f64 {
@@ -396,16 +396,16 @@ impl<'c> Rk45<'c> {
         let n = self.n;
         if let Some(width) = self.regularized {
             for c in 0..=n {
-                let fl = hertz_force(self.table.k[c], self.overlap_of(y, c));
+                let fl = hertz_force(self.table.k()[c], self.overlap_of(y, c));
                 let s = 0.5 * (1.0 - (self.rate_of(y, c) / width).tanh());
-                f[c] = fl * (1.0 - (1.0 - self.table.keep[c]) * s);
+                f[c] = fl * (1.0 - (1.0 - self.table.keep()[c]) * s);
             }
             return;
         }
         for c in 0..=n {
-            let fl = hertz_force(self.table.k[c], self.overlap_of(y, c));
+            let fl = hertz_force(self.table.k()[c], self.overlap_of(y, c));
             f[c] = match branch[c] {
-                Branch::Unloading => self.table.keep[c] * fl,
+                Branch::Unloading => self.table.keep()[c] * fl,
                 Branch::Loading | Branch::Sliding | Branch::Open => fl,
             };
         }
@@ -545,8 +545,8 @@ impl<'c> Rk45<'c> {
             Branch::Loading | Branch::Open => [d, r, f64::NAN],
             Branch::Unloading => [d, -r, f64::NAN],
             Branch::Sliding => {
-                let fl = hertz_force(self.table.k[c], d);
-                [d, fl - f[c], f[c] - self.table.keep[c] * fl]
+                let fl = hertz_force(self.table.k()[c], d);
+                [d, fl - f[c], f[c] - self.table.keep()[c] * fl]
             }
         }
     }
@@ -787,7 +787,7 @@ impl<'c> Rk45<'c> {
                 if d <= self.d_tiny {
                     continue;
                 }
-                let fl = hertz_force(self.table.k[c], d);
+                let fl = hertz_force(self.table.k()[c], d);
                 // Rounding-level violations at a switch point are not
                 // inconsistencies; these margins are far below rtol.
                 let tol = margin * fl;
@@ -795,7 +795,7 @@ impl<'c> Rk45<'c> {
                     Branch::Sliding => {
                         if f[c] > fl + tol {
                             fix = Some((c, 1));
-                        } else if f[c] < self.table.keep[c] * fl - tol {
+                        } else if f[c] < self.table.keep()[c] * fl - tol {
                             fix = Some((c, 2));
                         }
                     }
@@ -848,8 +848,8 @@ impl<'c> Rk45<'c> {
                 let mut f = std::mem::take(&mut self.f_scratch);
                 let y = if at_trial_end { &self.y_new } else { &self.y };
                 self.forces(y, &self.branch, &mut f);
-                let fl = hertz_force(self.table.k[c], self.overlap_of(y, c));
-                let out = (f[c] - fl).max(self.table.keep[c] * fl - f[c]).max(0.0);
+                let fl = hertz_force(self.table.k()[c], self.overlap_of(y, c));
+                let out = (f[c] - fl).max(self.table.keep()[c] * fl - f[c]).max(0.0);
                 self.f_scratch = f;
                 if fl > 0.0 { out / fl } else { 0.0 }
             }
@@ -925,7 +925,7 @@ impl<'c> Rk45<'c> {
                 // A branch that is wrong at the step's end with no crossing
                 // found means the crossing and its reversal both fell
                 // between the event probes: redo the step shorter.
-                if self.table.lossy
+                if self.table.lossy()
                     && self.regularized.is_none()
                     && retries < MAX_RETRIES
                     && h > 1e3 * h_min
@@ -1002,7 +1002,7 @@ impl<'c> Rk45<'c> {
                 self.switch(c, w);
                 switched = w != 0;
             }
-            if self.table.lossy && self.regularized.is_none() && self.settle()? {
+            if self.table.lossy() && self.regularized.is_none() && self.settle()? {
                 switched = true;
             }
             {
@@ -1042,7 +1042,7 @@ impl<'c> Rk45<'c> {
             .map(|i| 0.5 * self.mass_mg[i] * self.y[n + i] * self.y[n + i])
             .sum();
         let pe: f64 = (0..=n)
-            .map(|c| self.table.keep[c] * hertz_potential(self.table.k[c], self.overlap_of(&self.y, c)))
+            .map(|c| self.table.keep()[c] * hertz_potential(self.table.k()[c], self.overlap_of(&self.y, c)))
             .sum();
         let e = ke + pe;
         if !e.is_finite() {
@@ -1095,8 +1095,8 @@ mod tests {
         // rest: the kinetic energy alone does not exceed E0, KE + (1 − ω)V
         // does. The old guard (kinetic energy only) let such states pass.
         let chain = ChainSpec::doney_sen_tapered(5, 0.1, 0.05).build().unwrap();
-        let table = ContactTable::new(&chain);
-        let mut s = Rk45::new(&chain, &table, Rk45Settings::default()).unwrap();
+        let model = Model::new(chain.clone()).unwrap();
+        let mut s = Rk45::new(&model, Rk45Settings::default()).unwrap();
         assert!(s.check().is_ok());
         let n = s.n;
         // Grain 2 pushed into grain 3 by 0.02 mm (V ≈ 0.2 J > E0 = 0.084 J).
@@ -1117,8 +1117,8 @@ mod tests {
             velocity_mm_per_us: -0.01,
         };
         let chain = spec.build().unwrap();
-        let table = ContactTable::new(&chain);
-        let s = Rk45::new(&chain, &table, Rk45Settings::default()).unwrap();
+        let model = Model::new(chain.clone()).unwrap();
+        let s = Rk45::new(&model, Rk45Settings::default()).unwrap();
         assert!(s.branch.iter().all(|&b| b == Branch::Loading), "{:?}", s.branch);
     }
 }

@@ -1,5 +1,5 @@
-use hertzchain_contact::ContactTable;
-use hertzchain_core::{Chain, ContactEnds};
+use hertzchain_contact::Model;
+use hertzchain_core::ContactEnds;
 
 use crate::{Error, Result};
 
@@ -32,7 +32,8 @@ impl TimeScales {
     pub const STEPS_PER_CONTACT_TIME: f64 = 1000.0;
 
     /// The time scales of `chain`.
-    pub fn new(chain: &Chain, table: &ContactTable) -> Result<Self> {
+    pub fn new(model: &Model) -> Result<Self> {
+        let (chain, table) = (model.chain(), model.table());
         let e0 = chain.initial_kinetic_energy_j();
         if !(e0 > 0.0) {
             return Err(Error::NothingMoves);
@@ -52,7 +53,7 @@ impl TimeScales {
             };
             let b = table.binary(c, speed).ok_or(Error::DegenerateScales {
                 what: "stiffness of a contact (kN/mm^1.5)",
-                value: table.k[c],
+                value: table.k()[c],
                 hint: "the elastic constant D is too large for its radius: the stiffness √R_eff / D underflows",
             })?;
             let tc = b.contact_time_us();
@@ -193,7 +194,7 @@ mod tests {
             ChainSpec::doney_sen_inverse(10, 0.2, 0.05),
         ] {
             let chain = spec.build().unwrap();
-            let t = TimeScales::new(&chain, &ContactTable::new(&chain)).unwrap();
+            let t = TimeScales::new(&Model::new(chain).unwrap()).unwrap();
             assert!(t.stability_limit_us < t.contact_time_min_us);
             assert!(t.default_dt_us() < 0.05 * t.stability_limit_us, "{t:?}");
         }
@@ -210,7 +211,7 @@ mod tests {
             };
             spec.initial = hertzchain_core::Initial::Struck { velocity_mm_per_us: v };
             let chain = spec.build().unwrap();
-            TimeScales::new(&chain, &ContactTable::new(&chain)).unwrap()
+            TimeScales::new(&Model::new(chain).unwrap()).unwrap()
         };
         let a = s(5.0, 0.01);
         let b = s(10.0, 0.1);

@@ -1,5 +1,4 @@
-use hertzchain_contact::{ContactTable, hertz_force, hertz_potential};
-use hertzchain_core::Chain;
+use hertzchain_contact::{ContactTable, Model, hertz_force, hertz_potential};
 
 use crate::{Error, Observer, Result, RunStats, StepView, StopReason, TimeScales};
 
@@ -89,11 +88,12 @@ const ENERGY_SLACK: f64 = 0.05;
 
 impl<'c> Verlet<'c> {
     /// Prepares a run of `chain` with `table`; validates the step.
-    pub fn new(chain: &Chain, table: &'c ContactTable, dt_us: f64) -> Result<Self> {
+    pub fn new(model: &'c Model, dt_us: f64) -> Result<Self> {
+        let (chain, table) = (model.chain(), model.table());
         if !(dt_us.is_finite() && dt_us > 0.0) {
             return Err(Error::InvalidStep { dt_us });
         }
-        let scales = TimeScales::new(chain, table)?;
+        let scales = TimeScales::new(model)?;
         if dt_us > scales.stability_limit_us {
             return Err(Error::AboveStabilityLimit {
                 dt_us,
@@ -197,7 +197,7 @@ impl<'c> Verlet<'c> {
     }
 
     fn update_forces(&mut self) {
-        if self.table.lossy {
+        if self.table.lossy() {
             self.table.forces::<true>(&self.u, &self.v, &mut self.f);
         } else {
             self.table.forces::<false>(&self.u, &self.v, &mut self.f);
@@ -218,7 +218,7 @@ impl<'c> Verlet<'c> {
         if let Some(reason) = observer.observe(&self.view()).stop_reason() {
             return Ok(self.stats(reason));
         }
-        if self.table.lossy {
+        if self.table.lossy() {
             self.run_loop::<true, O>(last, observer)
         } else {
             self.run_loop::<false, O>(last, observer)
@@ -288,7 +288,7 @@ impl<'c> Verlet<'c> {
     /// dδ/dt changed sign over the last step (a switch, or the chatter that
     /// starts a sliding mode; marked by the force pass).
     fn mark_candidates(&mut self, m: usize) {
-        let m = m.min(self.table.k.len());
+        let m = m.min(self.table.k().len());
         self.candidates.clear();
         for c in 0..m {
             if self.held[c] || self.switched[c] {
@@ -322,7 +322,7 @@ impl<'c> Verlet<'c> {
         let (u, v) = (&self.u, &self.v);
         let f = &mut self.f;
         let rate = |c: usize| v[c] - v[c + 1];
-        let hertz = |c: usize| hertz_force(t.k[c], u[c] - u[c + 1] - t.gap_mm[c]);
+        let hertz = |c: usize| hertz_force(t.k()[c], u[c] - u[c + 1] - t.gap_mm()[c]);
         let neighbours = |f: &[f64], c: usize| {
             let left = if c > 0 { im[c] * f[c - 1] } else { 0.0 };
             let right = if c < n { im[c + 1] * f[c + 1] } else { 0.0 };
@@ -335,7 +335,7 @@ impl<'c> Verlet<'c> {
                 continue;
             }
             let fl = hertz(c);
-            let lo = t.keep[c] * fl;
+            let lo = t.keep()[c] * fl;
             let rest = neighbours(f, c);
             let fh = (rest + rate(c) / dt) / (im[c] + im[c + 1]);
             let f_rest = rest / (im[c] + im[c + 1]);
@@ -366,7 +366,7 @@ impl<'c> Verlet<'c> {
             let mut flip = None;
             for &c in &self.candidates {
                 let fl = hertz(c);
-                let lo = t.keep[c] * fl;
+                let lo = t.keep()[c] * fl;
                 let inconsistent = if self.held[c] {
                     !(lo..=fl).contains(&f[c])
                 } else if bound[c] != Bound::None {
@@ -416,7 +416,7 @@ impl<'c> Verlet<'c> {
             for &c in &self.candidates {
                 if self.held[c] {
                     let fl = hertz(c);
-                    f[c] = f[c].clamp(t.keep[c] * fl, fl);
+                    f[c] = f[c].clamp(t.keep()[c] * fl, fl);
                 }
             }
             self.hold_unsolved += 1;
@@ -450,8 +450,8 @@ impl<'c> Verlet<'c> {
     /// is an instability.
     fn check(&self) -> Result<()> {
         let t = self.table;
-        let pe: f64 = (0..t.k.len())
-            .map(|c| t.keep[c] * hertz_potential(t.k[c], t.overlap_mm(c, &self.u)))
+        let pe: f64 = (0..t.k().len())
+            .map(|c| t.keep()[c] * hertz_potential(t.k()[c], t.overlap_mm(c, &self.u)))
             .sum();
         let mut ke = 0.0;
         let mut worst = (0usize, 0.0f64);
@@ -542,11 +542,11 @@ mod tests {
             middle,
         ] {
             let chain = spec.build().unwrap();
-            let table = ContactTable::new(&chain);
-            let dt = TimeScales::new(&chain, &table).unwrap().default_dt_us();
+            let model = Model::new(chain.clone()).unwrap();
+            let dt = TimeScales::new(&model).unwrap().default_dt_us();
             let (mut a, mut b) = (Trace::default(), Trace::default());
-            let sa = Verlet::new(&chain, &table, dt).unwrap().run(60.0, &mut a).unwrap();
-            let sb = Verlet::new(&chain, &table, dt)
+            let sa = Verlet::new(&model, dt).unwrap().run(60.0, &mut a).unwrap();
+            let sb = Verlet::new(&model, dt)
                 .unwrap()
                 .with_full_width()
                 .run(60.0, &mut b)
@@ -559,8 +559,8 @@ mod tests {
     #[test]
     fn blow_up_stops_with_time_and_grain() {
         let chain = ChainSpec::doney_sen_tapered(10, 0.1, 0.0).build().unwrap();
-        let table = ContactTable::new(&chain);
-        let mut s = Verlet::new(&chain, &table, 1e-3).unwrap();
+        let model = Model::new(chain.clone()).unwrap();
+        let mut s = Verlet::new(&model, 1e-3).unwrap();
         // Bypass the stability check: 20× the estimated limit.
         s.dt_us = 20.0 * s.scales.stability_limit_us;
         let err = s.run(2000.0, &mut Never).unwrap_err();

@@ -181,19 +181,19 @@ impl<'a> StepView<'a> {
     pub fn contact_mode(&self, c: usize) -> ContactMode {
         // Overlaps at rounding level below OPEN_BELOW_MM carry no force in
         // the fixed-step force loops: open.
-        if !(self.overlap_mm(c) > hertzchain_contact::OPEN_BELOW_MM) || self.table.k[c] == 0.0 {
+        if !(self.overlap_mm(c) > hertzchain_contact::OPEN_BELOW_MM) || self.table.k()[c] == 0.0 {
             return ContactMode::Open;
         }
         if self.held.get(c) == Some(&true) {
             return ContactMode::Sliding;
         }
-        if self.table.keep[c] < 1.0 {
+        if self.table.keep()[c] < 1.0 {
             if let Some(&m) = self.modes.get(c) {
                 return m;
             }
             // A fixed-step integrator's force is the branch averaged over
             // its step: any reduction below the loading force is unloading.
-            let loading = hertzchain_contact::hertz_force(self.table.k[c], self.overlap_mm(c));
+            let loading = hertzchain_contact::hertz_force(self.table.k()[c], self.overlap_mm(c));
             return if self.f[c] < loading * (1.0 - 1e-12) {
                 ContactMode::Unloading
             } else {

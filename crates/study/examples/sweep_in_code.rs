@@ -14,7 +14,11 @@ fn main() {
         .par_iter()
         .map(|&q| {
             let out = run(&ChainSpec::doney_sen_tapered(20, q, 0.05), &cfg);
-            (q, out.map_err(|e| e.to_string()).and_then(|o| o.t_n.ok_or("no peak".into())))
+            (
+                q,
+                out.map_err(|e| e.to_string())
+                    .and_then(|o| o.t_n.ok_or("no peak".into())),
+            )
         })
         .collect();
     println!("   q        T_N");

@@ -7,8 +7,8 @@
 //! [`Method::Verlet`](hertzchain_integrate::Method::Verlet) and
 //! [`Until::FirstPeaks`](crate::Until::FirstPeaks).
 
-use hertzchain_contact::ContactTable;
-use hertzchain_core::{Chain, ChainSpec};
+use hertzchain_contact::Model;
+use hertzchain_core::ChainSpec;
 use hertzchain_integrate::{LANES, LaneKernel, TimeScales, VerletLanes};
 
 use crate::{Error, RatioProbe, Result, RunOutcome};
@@ -39,21 +39,20 @@ pub fn run_verlet_batch(
         }
         return;
     }
-    let built: Vec<Option<(Chain, ContactTable)>> = specs
+    let built: Vec<Option<Model>> = specs
         .iter()
         .enumerate()
-        .map(|(i, s)| match s.build() {
-            Ok(c) => {
-                let t = ContactTable::new(&c);
-                Some((c, t))
-            }
-            Err(e) => {
-                done(i, Err(e.into()));
-                None
-            }
-        })
+        .map(
+            |(i, s)| match s.build().map_err(Error::from).and_then(|c| Ok(Model::new(c)?)) {
+                Ok(m) => Some(m),
+                Err(e) => {
+                    done(i, Err(e));
+                    None
+                }
+            },
+        )
         .collect();
-    let max_n = built.iter().flatten().map(|(c, _)| c.len()).max().unwrap_or(0);
+    let max_n = built.iter().flatten().map(|m| m.len()).max().unwrap_or(0);
     if max_n == 0 {
         return;
     }
@@ -69,16 +68,17 @@ pub fn run_verlet_batch(
         while next < built.len() {
             let job = next;
             next += 1;
-            let Some((chain, table)) = &built[job] else {
+            let Some(model) = &built[job] else {
                 continue;
             };
+            let chain = model.chain();
             let mut start = || -> Result<InFlight> {
-                let probe = RatioProbe::new(chain, table)?;
+                let probe = RatioProbe::new(model)?;
                 let dt = match dt_us {
                     Some(dt) => dt,
-                    None => TimeScales::new(chain, table)?.default_dt_us(),
+                    None => TimeScales::new(model)?.default_dt_us(),
                 };
-                lanes.load(lane, chain, table, dt)?;
+                lanes.load(lane, model, dt)?;
                 let last_step = hertzchain_integrate::fixed_steps(t_end_us, dt)?;
                 Ok(InFlight {
                     job,

@@ -7,6 +7,9 @@ pub enum Error {
     /// The chain is invalid.
     #[error(transparent)]
     Chain(#[from] hertzchain_core::Error),
+    /// The chain's contacts are degenerate.
+    #[error(transparent)]
+    Contact(#[from] hertzchain_contact::Error),
     /// The integrator refused or stopped.
     #[error(transparent)]
     Integrate(#[from] hertzchain_integrate::Error),

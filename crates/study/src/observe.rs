@@ -2,7 +2,7 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::PathBuf;
 
-use hertzchain_contact::ContactTable;
+use hertzchain_contact::Model;
 use hertzchain_core::Chain;
 use hertzchain_integrate::{Flow, Observer, StepView};
 
@@ -177,15 +177,16 @@ impl RatioProbe {
     /// Probes for `chain`: the last grain's kinetic energy, contact 1
     /// (grains 1–2) and contact N−1 (grains N−1 to N), with the noise floor
     /// [`NOISE_AMPLITUDE`].
-    pub fn new(chain: &Chain, table: &ContactTable) -> Result<Self> {
-        Self::with_noise_amplitude(chain, table, NOISE_AMPLITUDE)
+    pub fn new(model: &Model) -> Result<Self> {
+        Self::with_noise_amplitude(model, NOISE_AMPLITUDE)
     }
 
     /// [`Self::new`] with the noise floor at `amplitude` (relative to the
     /// fastest initial speed and the struck pair's δ_max) instead of
     /// [`NOISE_AMPLITUDE`]: an integrator whose absolute error is larger
     /// than that needs a higher floor.
-    pub fn with_noise_amplitude(chain: &Chain, table: &ContactTable, amplitude: f64) -> Result<Self> {
+    pub fn with_noise_amplitude(model: &Model, amplitude: f64) -> Result<Self> {
+        let (chain, table) = (model.chain(), model.table());
         let n = chain.len();
         if n < 2 {
             return Err(Error::TooFewForRatios { grains: n });
@@ -202,7 +203,7 @@ impl RatioProbe {
             .filter(|f| f.is_finite() && *f > 0.0)
             .ok_or_else(|| Error::InvalidSetting {
                 name: "contact grain 1 – grain 2".into(),
-                value: format!("stiffness k = {:e} kN/mm^1.5", table.k[c_in]),
+                value: format!("stiffness k = {:e} kN/mm^1.5", table.k()[c_in]),
                 allowed: "a scene whose binary collision at the impact speed has a finite, positive peak \
                           force: the elastic constant or masses overflow or underflow"
                     .into(),
@@ -217,8 +218,8 @@ impl RatioProbe {
             c_in,
             c_out,
             ke: FirstMax::new(v_thr),
-            f_in: ForcePeak::new(table.k[c_in], d_thr(table.k[c_in])),
-            f_out: ForcePeak::new(table.k[c_out], d_thr(table.k[c_out])),
+            f_in: ForcePeak::new(table.k()[c_in], d_thr(table.k()[c_in])),
+            f_out: ForcePeak::new(table.k()[c_out], d_thr(table.k()[c_out])),
             t_in_j: t_in,
         })
     }

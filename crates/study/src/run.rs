@@ -1,6 +1,6 @@
 use std::path::PathBuf;
 
-use hertzchain_contact::ContactTable;
+use hertzchain_contact::Model;
 use hertzchain_core::{ChainSpec, units};
 use hertzchain_integrate::{Flow, Halt, Method, Observer, StepView, StopReason, run_method};
 use serde::{Deserialize, Serialize};
@@ -212,9 +212,9 @@ pub fn noise_amplitude(method: Method) -> f64 {
 /// What running `spec` with `cfg` to its end time will cost, estimated
 /// before it starts ([`hertzchain_integrate::TimeScales::estimate`]).
 pub fn estimate_cost(spec: &ChainSpec, cfg: &RunConfig) -> Result<hertzchain_integrate::CostEstimate> {
-    let chain = spec.build()?;
-    let table = ContactTable::new(&chain);
-    let scales = hertzchain_integrate::TimeScales::new(&chain, &table)?;
+    let model = Model::new(spec.build()?)?;
+    let chain = model.chain();
+    let scales = hertzchain_integrate::TimeScales::new(&model)?;
     scales.check_finishable(cfg.t_end_us)?;
     let mut e = scales.estimate(cfg.method, chain.len(), cfg.t_end_us);
     if !matches!(cfg.method, Method::Rk45(_)) && e.steps > hertzchain_integrate::MAX_FIXED_STEPS {
@@ -264,19 +264,15 @@ pub fn run(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
 /// measured so far (a series complete to its last row); its other answers
 /// are ignored.
 pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut X) -> Result<RunOutcome> {
-    let chain = spec.build()?;
-    let table = ContactTable::new(&chain);
+    let model = Model::new(spec.build()?)?;
+    let chain = model.chain();
     let ratios = if cfg.ratios {
-        Some(RatioProbe::with_noise_amplitude(
-            &chain,
-            &table,
-            noise_amplitude(cfg.method),
-        )?)
+        Some(RatioProbe::with_noise_amplitude(&model, noise_amplitude(cfg.method))?)
     } else {
         None
     };
     let series = match &cfg.series {
-        Some(s) => Some(SeriesRecorder::create(s, &chain, cfg.energy)?),
+        Some(s) => Some(SeriesRecorder::create(s, chain, cfg.energy)?),
         None => None,
     };
     let stop_when_known = match cfg.until {
@@ -286,7 +282,7 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
     };
     let mut probes = Probes {
         ratios,
-        energy: cfg.energy.then(|| EnergyProbe::new(&chain)),
+        energy: cfg.energy.then(|| EnergyProbe::new(chain)),
         series,
         stop_when_known,
         max_steps: cfg.max_steps,
@@ -306,7 +302,7 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
         }
         (m, _) => m,
     };
-    let ms = run_method(&chain, &table, method, cfg.t_end_us, &mut probes)?;
+    let ms = run_method(&model, method, cfg.t_end_us, &mut probes)?;
     let stats = ms.run;
     if let Some(w) = probes.series.take() {
         w.finish()?;
