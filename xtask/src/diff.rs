@@ -3,7 +3,8 @@
 //! Draws random scenes from the space the scene file allows — N = 2…40,
 //! tapered, inverse, monodisperse and explicit chains (radii 0.5–6 mm,
 //! SiC or steel per grain), gaps, free ends, the impulse of either sign or
-//! initial velocities of every grain, ω = 0…0.3 — and runs each with RK45
+//! initial velocities of every grain, ω = 0…0.3, contact exponents n = 1,
+//! 1.25, 2, 2.5 beside Hertz's 3/2 — and runs each with RK45
 //! at its default tolerance (with `--estimate-error`), RK45 at rtol =
 //! 1e-12 and Verlet at its default step. A case agrees when all three
 //! either fail alike or give the same T_N, F_N and peak times to the
@@ -142,6 +143,16 @@ pub fn scene(seed: u64, index: u64) -> ChainSpec {
             .map(|_| if r.chance(0.4) { r.range(0.0, 2e-3) } else { 0.0 })
             .collect()
     });
+    // Other contact laws, with the Hertz prefactor (k keeps its units'
+    // scale only for n near 3/2, so the exponents stay moderate).
+    let contact = if r.chance(0.2) {
+        hertzchain_core::ContactSpec {
+            exponent: [1.0, 1.25, 2.0, 2.5][r.int(0, 3)],
+            stiffness_kn_per_mm_n: None,
+        }
+    } else {
+        hertzchain_core::ContactSpec::HERTZ
+    };
     ChainSpec {
         shape,
         material: Material::silicon_carbide(),
@@ -151,6 +162,7 @@ pub fn scene(seed: u64, index: u64) -> ChainSpec {
         omega,
         initial,
         gaps_mm,
+        contact,
     }
 }
 

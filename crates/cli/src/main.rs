@@ -355,7 +355,7 @@ enum EndArg {
 #[derive(clap::Args, Debug)]
 #[command(group(ArgGroup::new("chain_flags").multiple(true)
     .args(["grains", "taper", "omega", "inverse", "radius", "density", "d_coef",
-           "youngs_modulus", "poisson", "velocity", "left", "right"])))]
+           "youngs_modulus", "poisson", "velocity", "left", "right", "exponent", "stiffness"])))]
 struct RunArgs {
     /// Number of grains N [default: 20].
     #[arg(long, value_name = "N")]
@@ -387,6 +387,13 @@ struct RunArgs {
     /// Velocity of grain 1 into the chain, mm/µs [default: 0.01 = 10 m/s].
     #[arg(long, value_name = "MM_PER_US", allow_hyphen_values = true)]
     velocity: Option<f64>,
+    /// Exponent n of the contact law F = k δ^n, 1 ≤ n ≤ 10 [default: 1.5, Hertz].
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    exponent: Option<f64>,
+    /// One prefactor k of F = k δ^n for every contact, kN/mm^n [default: the
+    /// Hertz form √R_eff / D per contact].
+    #[arg(long, value_name = "KN_PER_MM_N", allow_hyphen_values = true)]
+    stiffness: Option<f64>,
     /// What bounds the chain before grain 1 [default: wall].
     #[arg(long, value_enum)]
     left: Option<EndArg>,
@@ -487,6 +494,10 @@ fn chain_from_flags(a: &RunArgs) -> Result<ChainSpec> {
             velocity_mm_per_us: a.velocity.unwrap_or(units::PAPER_VELOCITY_MM_PER_US),
         },
         gaps_mm: None,
+        contact: hertzchain_core::ContactSpec {
+            exponent: a.exponent.unwrap_or(1.5),
+            stiffness_kn_per_mm_n: a.stiffness,
+        },
     })
 }
 
@@ -653,7 +664,15 @@ fn describe(spec: &ChainSpec) -> String {
         }
         Shape::Explicit { radii_mm } => format!("explicit, N = {}", radii_mm.len()),
     };
-    format!("{shape}, ω = {}", spec.omega)
+    let law = &spec.contact;
+    if law.is_hertz() {
+        format!("{shape}, ω = {}", spec.omega)
+    } else {
+        let k = law
+            .stiffness_kn_per_mm_n
+            .map_or("√R_eff / D".to_string(), |k| format!("{k} kN/mm^{}", law.exponent));
+        format!("{shape}, ω = {}, F = k δ^{} (k = {k})", spec.omega, law.exponent)
+    }
 }
 
 /// `x` with 9 significant digits: fixed point from 1e-3 to 1e7, else

@@ -1,3 +1,5 @@
+use crate::ContactLaw;
+
 /// 2 ∫₀¹ (1 − x^{5/2})^{−1/2} dx = 2√π Γ(7/5)/Γ(9/10): the contact time of a binary Hertz
 /// collision in units of δ_max / v.
 pub const CONTACT_TIME_FACTOR: f64 = 2.943_275_184_324_706;
@@ -14,29 +16,46 @@ pub const CONTACT_TIME_FACTOR: f64 = 2.943_275_184_324_706;
 ///
 /// Landau & Lifshitz, *Theory of Elasticity*, §9; Johnson, *Contact
 /// Mechanics*, ch. 11; Doney & Sen (2005), Eq. (5).
+///
+/// For any exponent n of [`ContactLaw`] (F = k δ^n): δ_max =
+/// ((n + 1) μ v² / (2k))^{1/(n+1)}, t_c = [`ContactLaw::contact_time_factor`]
+/// × δ_max / v (π √(μ/k) at n = 1), and the loss law's factors are the same.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BinaryCollision {
-    /// Hertz stiffness k = √R_eff / D, kN/mm^{3/2}.
+    /// Stiffness k of F = k δ^n (Hertz: √R_eff / D), kN/mm^n.
     pub k: f64,
     /// Reduced mass μ, mg.
     pub mu_mg: f64,
     /// Relative approach speed, mm/µs (> 0).
     pub speed_mm_per_us: f64,
+    /// The contact law (its exponent n).
+    pub law: ContactLaw,
 }
 
 impl BinaryCollision {
-    /// Maximum overlap δ_max = (5 μ v² / (4 k))^{2/5}, mm.
+    /// Maximum overlap δ_max = ((n + 1) μ v² / (2k))^{1/(n+1)}, mm
+    /// ((5 μ v² / (4 k))^{2/5} for Hertz).
     pub fn delta_max_mm(&self) -> f64 {
-        (5.0 * self.mu_mg * self.speed_mm_per_us * self.speed_mm_per_us / (4.0 * self.k)).powf(0.4)
+        let (mu, v, k) = (self.mu_mg, self.speed_mm_per_us, self.k);
+        if self.law.is_hertz() {
+            (5.0 * mu * v * v / (4.0 * k)).powf(0.4)
+        } else {
+            let n = self.law.exponent();
+            ((n + 1.0) * mu * v * v / (2.0 * k)).powf(1.0 / (n + 1.0))
+        }
     }
-    /// Peak force k δ_max^{3/2}, kN (unchanged by ω).
+    /// Peak force k δ_max^n, kN (unchanged by ω).
     pub fn peak_force_kn(&self) -> f64 {
-        let d = self.delta_max_mm();
-        self.k * d * d.sqrt()
+        self.law.force(self.k, self.delta_max_mm())
     }
     /// Contact time at ω = 0, µs.
     pub fn contact_time_us(&self) -> f64 {
-        CONTACT_TIME_FACTOR * self.delta_max_mm() / self.speed_mm_per_us
+        let factor = if self.law.is_hertz() {
+            CONTACT_TIME_FACTOR
+        } else {
+            self.law.contact_time_factor()
+        };
+        factor * self.delta_max_mm() / self.speed_mm_per_us
     }
     /// Contact time with the loss of Eq. (5), µs: the unloading half lasts
     /// (1 − ω)^{−1/2} times the loading half.
@@ -47,9 +66,9 @@ impl BinaryCollision {
     pub fn restitution(omega: f64) -> f64 {
         (1.0 - omega).sqrt()
     }
-    /// Largest local stiffness dF/dδ = (3/2) k δ_max^{1/2} reached, kN/mm.
+    /// Largest local stiffness dF/dδ = n k δ_max^{n−1} reached, kN/mm.
     pub fn peak_stiffness_kn_per_mm(&self) -> f64 {
-        1.5 * self.k * self.delta_max_mm().sqrt()
+        self.law.stiffness(self.k, self.delta_max_mm())
     }
 }
 
@@ -65,6 +84,7 @@ mod tests {
             k: f64::sqrt(r_eff) / 0.003266,
             mu_mg: mu,
             speed_mm_per_us: 0.01,
+            law: ContactLaw::HERTZ,
         }
     }
 

@@ -24,10 +24,12 @@
 //! K. L. Johnson, *Contact Mechanics*, ch. 11.
 
 mod binary;
+mod law;
 mod model;
 mod table;
 
 pub use binary::{BinaryCollision, CONTACT_TIME_FACTOR};
+pub use law::ContactLaw;
 pub use model::{Error, Model};
 pub use table::ContactTable;
 
@@ -101,6 +103,27 @@ pub fn blended_force(k: f64, keep: f64, delta_mm: f64, rate: f64, rate_prev: f64
     let dp = if open { 0.0 } else { delta_mm };
     let val = k * dp * dp.sqrt() * (keep + (1.0 - keep) * phi);
     if open { 0.0 } else { val }
+}
+
+/// [`blended_force`] for any [`ContactLaw`]: the same selects with the
+/// law's force in place of k δ √δ (the same bits for Hertz).
+#[inline(always)]
+pub fn blended_force_law(law: ContactLaw, k: f64, keep: f64, delta_mm: f64, rate: f64, rate_prev: f64) -> f64 {
+    if law.is_hertz() {
+        return blended_force(k, keep, delta_mm, rate, rate_prev);
+    }
+    let slope = rate - rate_prev;
+    let s0 = (-rate / slope).clamp(0.0, 1.0);
+    let phi = if slope < 0.0 { s0 } else { 1.0 - s0 };
+    let phi = if slope == 0.0 {
+        if rate >= 0.0 { 1.0 } else { 0.0 }
+    } else {
+        phi
+    };
+    if !(delta_mm > OPEN_BELOW_MM) {
+        return 0.0;
+    }
+    law.force(k, delta_mm) * (keep + (1.0 - keep) * phi)
 }
 
 /// Fraction of the interval s ∈ [0, 1] on which the linear rate

@@ -1,6 +1,6 @@
 use hertzchain_core::{Chain, ContactEnds, End, pair_d_coef};
 
-use crate::{BinaryCollision, OPEN_BELOW_MM, blended_force, contact_force, hertz_potential};
+use crate::{BinaryCollision, ContactLaw, OPEN_BELOW_MM, blended_force, blended_force_law, contact_force};
 
 /// Per-contact constants of a chain, computed once.
 ///
@@ -19,6 +19,7 @@ pub struct ContactTable {
     mu_mg: Vec<f64>,
     r_eff_mm: Vec<f64>,
     lossy: bool,
+    law: ContactLaw,
 }
 
 impl ContactTable {
@@ -55,6 +56,16 @@ impl ContactTable {
     pub fn lossy(&self) -> bool {
         self.lossy
     }
+    /// The elastic law of every contact.
+    #[inline]
+    pub fn law(&self) -> ContactLaw {
+        self.law
+    }
+    /// The loading-branch force of contact `c` at overlap `delta_mm`, kN.
+    #[inline(always)]
+    pub fn loading_force(&self, c: usize, delta_mm: f64) -> f64 {
+        self.law.force(self.k[c], delta_mm)
+    }
 
     /// The contact constants of `chain`, unchecked (see [`crate::Model`],
     /// which checks them and keeps them with their chain).
@@ -68,7 +79,9 @@ impl ContactTable {
             mu_mg: vec![0.0; slots],
             r_eff_mm: vec![0.0; slots],
             lossy: chain.omega() > 0.0,
+            law: ContactLaw::new(chain.contact().exponent),
         };
+        let k_common = chain.contact().stiffness_kn_per_mm_n;
         let wall_material = |e: End| match e {
             End::Wall { material } => Some(material),
             End::Free => None,
@@ -91,7 +104,7 @@ impl ContactTable {
                 }
                 ContactEnds::None => continue,
             };
-            t.k[c] = r_eff.sqrt() / d;
+            t.k[c] = k_common.unwrap_or(r_eff.sqrt() / d);
             t.mu_mg[c] = mu;
             t.r_eff_mm[c] = r_eff;
         }
@@ -120,6 +133,7 @@ impl ContactTable {
             k: self.k[c],
             mu_mg: self.mu_mg[c],
             speed_mm_per_us,
+            law: self.law,
         })
     }
 
@@ -140,6 +154,19 @@ impl ContactTable {
         let (k, keep, gap) = (&self.k[..n], &self.keep[..n], &self.gap_mm[..n]);
         let (u0, u1) = (&u[..n], &u[1..n + 1]);
         let f = &mut f[..n];
+        if !self.law.is_hertz() {
+            let law = self.law;
+            for c in 0..n {
+                let d = u0[c] - u1[c] - gap[c];
+                let fl = if d > OPEN_BELOW_MM { law.force(k[c], d) } else { 0.0 };
+                f[c] = if LOSSY && v[c] - v[c + 1] < 0.0 {
+                    keep[c] * fl
+                } else {
+                    fl
+                };
+            }
+            return;
+        }
         if LOSSY {
             let (v0, v1) = (&v[..n], &v[1..n + 1]);
             for c in 0..n {
@@ -185,10 +212,15 @@ impl ContactTable {
         let (u0, u1, v0, v1) = (&u[..n], &u[1..n + 1], &v[..n], &v[1..n + 1]);
         let (f, rp, sw) = (&mut f[..n], &mut rate_prev[..n], &mut switched[..n]);
         let mut any = false;
+        let law = self.law;
         for c in 0..n {
             let d = u0[c] - u1[c] - gap[c];
             let r = v0[c] - v1[c];
-            f[c] = blended_force(k[c], keep[c], d, r, rp[c]);
+            f[c] = if law.is_hertz() {
+                blended_force(k[c], keep[c], d, r, rp[c])
+            } else {
+                blended_force_law(law, k[c], keep[c], d, r, rp[c])
+            };
             let s = (r * rp[c] <= 0.0) & (keep[c] < 1.0) & (d > OPEN_BELOW_MM);
             sw[c] = s;
             any |= s;
@@ -204,10 +236,11 @@ impl ContactTable {
         let (k, keep, gap) = (&self.k[..n], &self.keep[..n], &self.gap_mm[..n]);
         let (u0, u1, v0, v1) = (&u[..n], &u[1..n + 1], &v[..n], &v[1..n + 1]);
         let (f, rp) = (&mut f[..n], &mut rate_prev[..n]);
+        let law = self.law;
         for c in 0..n {
             let d = u0[c] - u1[c] - gap[c];
             let r = v0[c] - v1[c];
-            f[c] = blended_force(k[c], keep[c], d, r, rp[c]);
+            f[c] = blended_force_law(law, k[c], keep[c], d, r, rp[c]);
             rp[c] = r;
         }
     }
@@ -217,7 +250,7 @@ impl ContactTable {
     pub fn potential_energy_j(&self, u: &[f64], v: &[f64]) -> f64 {
         (0..self.k.len())
             .map(|c| {
-                let e = hertz_potential(self.k[c], self.overlap_mm(c, u));
+                let e = self.law.potential(self.k[c], self.overlap_mm(c, u));
                 if v[c] - v[c + 1] < 0.0 { self.keep[c] * e } else { e }
             })
             .sum()

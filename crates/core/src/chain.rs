@@ -1,6 +1,6 @@
 use std::f64::consts::PI;
 
-use crate::{ChainSpec, End, Error, Initial, Material, Result};
+use crate::{ChainSpec, ContactSpec, End, Error, Initial, Material, Result};
 
 /// What a contact joins: the bodies on either side of contact `c`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -32,6 +32,7 @@ pub struct Chain {
     omega: f64,
     velocity0: Vec<f64>,
     gap_mm: Vec<f64>,
+    contact: ContactSpec,
 }
 
 impl Chain {
@@ -66,6 +67,23 @@ impl Chain {
                 "omega",
                 spec.omega,
                 "the restitutive loss of Eq. (5) needs 0 ≤ ω < 1 (F_unloading = (1 − ω) F_loading)",
+            ));
+        }
+        let law = spec.contact;
+        if !(law.exponent.is_finite() && (1.0..=10.0).contains(&law.exponent)) {
+            return Err(Error::invalid(
+                "exponent",
+                law.exponent,
+                "the contact law F = k δ^n needs 1 ≤ n ≤ 10 (1 linear, 1.5 Hertz, 2 cone)",
+            ));
+        }
+        if let Some(k) = law.stiffness_kn_per_mm_n
+            && !(k.is_finite() && k > 0.0)
+        {
+            return Err(Error::invalid(
+                "stiffness_kn_per_mm_n",
+                k,
+                "the contact prefactor k of F = k δ^n must be finite and > 0 (kN/mm^n)",
             ));
         }
         let mut mass_mg = Vec::with_capacity(n);
@@ -126,6 +144,7 @@ impl Chain {
             omega: spec.omega,
             velocity0,
             gap_mm: vec![0.0; n + 1],
+            contact: law,
         };
         if let Some(gaps) = &spec.gaps_mm {
             let present: Vec<usize> = (0..=n)
@@ -194,6 +213,10 @@ impl Chain {
     /// Restitutive loss ω (Eq. 5), the same at every contact.
     pub fn omega(&self) -> f64 {
         self.omega
+    }
+    /// The contact law (exponent, optional common prefactor).
+    pub fn contact(&self) -> ContactSpec {
+        self.contact
     }
     /// Initial velocities, mm/µs.
     pub fn velocity0(&self) -> &[f64] {

@@ -85,6 +85,47 @@ pub enum Initial {
     },
 }
 
+/// The elastic law of every contact: F = k δ^n.
+///
+/// n = 3/2 with k = √R_eff / D is the Hertz law of spheres (the paper's);
+/// n = 1 is a linear spring (cylinders along their axis, a linearised
+/// contact), n = 2 a cone. Without `stiffness_kn_per_mm_n` each contact
+/// keeps the Hertz prefactor k = √R_eff / D (with D of Eq. 2) whatever n;
+/// with it, every contact has that k.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSpec {
+    /// The exponent n, finite, 1 ≤ n ≤ 10; default 1.5 (Hertz).
+    #[serde(default = "hertz_exponent")]
+    pub exponent: f64,
+    /// The prefactor k of every contact, kN/mm^n; finite and > 0; default:
+    /// the Hertz form √R_eff / D per contact.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness_kn_per_mm_n: Option<f64>,
+}
+
+fn hertz_exponent() -> f64 {
+    1.5
+}
+
+impl ContactSpec {
+    /// The Hertz law of spheres, F = (√R_eff / D) δ^{3/2}.
+    pub const HERTZ: ContactSpec = ContactSpec {
+        exponent: 1.5,
+        stiffness_kn_per_mm_n: None,
+    };
+    /// Whether this is the Hertz law with its own prefactors.
+    pub fn is_hertz(&self) -> bool {
+        self.exponent == 1.5 && self.stiffness_kn_per_mm_n.is_none()
+    }
+}
+
+impl Default for ContactSpec {
+    fn default() -> Self {
+        ContactSpec::HERTZ
+    }
+}
+
 /// A complete description of a chain: grains, materials, ends, loss and
 /// initial condition. [`ChainSpec::build`] validates it into a [`Chain`].
 ///
@@ -114,6 +155,9 @@ pub struct ChainSpec {
     /// (wall contacts included), mm; default all zero. Must be ≥ 0.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gaps_mm: Option<Vec<f64>>,
+    /// The elastic law of the contacts; default Hertz.
+    #[serde(default, skip_serializing_if = "ContactSpec::is_hertz")]
+    pub contact: ContactSpec,
 }
 
 impl ChainSpec {
@@ -129,6 +173,7 @@ impl ChainSpec {
                 velocity_mm_per_us: units::PAPER_VELOCITY_MM_PER_US,
             },
             gaps_mm: None,
+            contact: ContactSpec::HERTZ,
         }
     }
 

@@ -77,6 +77,15 @@ pub enum Error {
         /// The lane asked for.
         lane: usize,
     },
+    /// The SIMD lanes step the Hertz law only.
+    #[error(
+        "the SIMD lanes step the Hertz law (n = 1.5) only; a chain with exponent n = {exponent} runs on the \
+         scalar integrator (--kernel scalar)"
+    )]
+    LanesNeedHertz {
+        /// The chain's exponent.
+        exponent: f64,
+    },
     /// Nothing moves, so there is no time scale and nothing to simulate.
     #[error(
         "no grain moves initially (v0 = 0): give the struck grain a non-zero velocity \

@@ -192,6 +192,11 @@ impl VerletLanes {
                 lane,
             });
         }
+        if !table.law().is_hertz() {
+            return Err(Error::LanesNeedHertz {
+                exponent: table.law().exponent(),
+            });
+        }
         // The scalar integrator validates the step and computes the t = 0
         // forces; the lane starts from exactly its state.
         let scalar = crate::Verlet::new(model, dt_us)?;

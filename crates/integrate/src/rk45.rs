@@ -1,4 +1,4 @@
-use hertzchain_contact::{ContactTable, Model, hertz_force, hertz_potential};
+use hertzchain_contact::{ContactTable, Model};
 use nalgebra::DVector;
 
 use crate::{Error, Flow, Observer, Result, RunStats, StepView, StopReason, TimeScales};
@@ -396,14 +396,14 @@ impl<'c> Rk45<'c> {
         let n = self.n;
         if let Some(width) = self.regularized {
             for c in 0..=n {
-                let fl = hertz_force(self.table.k()[c], self.overlap_of(y, c));
+                let fl = self.table.loading_force(c, self.overlap_of(y, c));
                 let s = 0.5 * (1.0 - (self.rate_of(y, c) / width).tanh());
                 f[c] = fl * (1.0 - (1.0 - self.table.keep()[c]) * s);
             }
             return;
         }
         for c in 0..=n {
-            let fl = hertz_force(self.table.k()[c], self.overlap_of(y, c));
+            let fl = self.table.loading_force(c, self.overlap_of(y, c));
             f[c] = match branch[c] {
                 Branch::Unloading => self.table.keep()[c] * fl,
                 Branch::Loading | Branch::Sliding | Branch::Open => fl,
@@ -545,7 +545,7 @@ impl<'c> Rk45<'c> {
             Branch::Loading | Branch::Open => [d, r, f64::NAN],
             Branch::Unloading => [d, -r, f64::NAN],
             Branch::Sliding => {
-                let fl = hertz_force(self.table.k()[c], d);
+                let fl = self.table.loading_force(c, d);
                 [d, fl - f[c], f[c] - self.table.keep()[c] * fl]
             }
         }
@@ -787,7 +787,7 @@ impl<'c> Rk45<'c> {
                 if d <= self.d_tiny {
                     continue;
                 }
-                let fl = hertz_force(self.table.k()[c], d);
+                let fl = self.table.loading_force(c, d);
                 // Rounding-level violations at a switch point are not
                 // inconsistencies; these margins are far below rtol.
                 let tol = margin * fl;
@@ -848,7 +848,7 @@ impl<'c> Rk45<'c> {
                 let mut f = std::mem::take(&mut self.f_scratch);
                 let y = if at_trial_end { &self.y_new } else { &self.y };
                 self.forces(y, &self.branch, &mut f);
-                let fl = hertz_force(self.table.k()[c], self.overlap_of(y, c));
+                let fl = self.table.loading_force(c, self.overlap_of(y, c));
                 let out = (f[c] - fl).max(self.table.keep()[c] * fl - f[c]).max(0.0);
                 self.f_scratch = f;
                 if fl > 0.0 { out / fl } else { 0.0 }
@@ -1042,7 +1042,13 @@ impl<'c> Rk45<'c> {
             .map(|i| 0.5 * self.mass_mg[i] * self.y[n + i] * self.y[n + i])
             .sum();
         let pe: f64 = (0..=n)
-            .map(|c| self.table.keep()[c] * hertz_potential(self.table.k()[c], self.overlap_of(&self.y, c)))
+            .map(|c| {
+                self.table.keep()[c]
+                    * self
+                        .table
+                        .law()
+                        .potential(self.table.k()[c], self.overlap_of(&self.y, c))
+            })
             .sum();
         let e = ke + pe;
         if !e.is_finite() {

@@ -1,4 +1,4 @@
-use hertzchain_contact::{ContactTable, Model, hertz_force, hertz_potential};
+use hertzchain_contact::{ContactTable, Model};
 
 use crate::{Error, Observer, Result, RunStats, StepView, StopReason, TimeScales};
 
@@ -322,7 +322,7 @@ impl<'c> Verlet<'c> {
         let (u, v) = (&self.u, &self.v);
         let f = &mut self.f;
         let rate = |c: usize| v[c] - v[c + 1];
-        let hertz = |c: usize| hertz_force(t.k()[c], u[c] - u[c + 1] - t.gap_mm()[c]);
+        let hertz = |c: usize| t.loading_force(c, u[c] - u[c + 1] - t.gap_mm()[c]);
         let neighbours = |f: &[f64], c: usize| {
             let left = if c > 0 { im[c] * f[c - 1] } else { 0.0 };
             let right = if c < n { im[c + 1] * f[c + 1] } else { 0.0 };
@@ -451,7 +451,7 @@ impl<'c> Verlet<'c> {
     fn check(&self) -> Result<()> {
         let t = self.table;
         let pe: f64 = (0..t.k().len())
-            .map(|c| t.keep()[c] * hertz_potential(t.k()[c], t.overlap_mm(c, &self.u)))
+            .map(|c| t.keep()[c] * t.law().potential(t.k()[c], t.overlap_mm(c, &self.u)))
             .sum();
         let mut ke = 0.0;
         let mut worst = (0usize, 0.0f64);

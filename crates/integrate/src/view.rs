@@ -193,7 +193,7 @@ impl<'a> StepView<'a> {
             }
             // A fixed-step integrator's force is the branch averaged over
             // its step: any reduction below the loading force is unloading.
-            let loading = hertzchain_contact::hertz_force(self.table.k()[c], self.overlap_mm(c));
+            let loading = self.table.loading_force(c, self.overlap_mm(c));
             return if self.f[c] < loading * (1.0 - 1e-12) {
                 ContactMode::Unloading
             } else {

@@ -71,6 +71,11 @@ pub fn run_verlet_batch(
             let Some(model) = &built[job] else {
                 continue;
             };
+            if !model.table().law().is_hertz() {
+                // The lanes step the Hertz law only.
+                done(job, rerun_scalar(&specs[job], dt_us, t_end_us));
+                continue;
+            }
             let chain = model.chain();
             let mut start = || -> Result<InFlight> {
                 let probe = RatioProbe::new(model)?;

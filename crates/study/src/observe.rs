@@ -6,7 +6,7 @@ use hertzchain_contact::Model;
 use hertzchain_core::Chain;
 use hertzchain_integrate::{Flow, Observer, StepView};
 
-use hertzchain_contact::hertz_force;
+use hertzchain_contact::ContactLaw;
 use serde::{Deserialize, Serialize};
 
 use crate::peak::{FirstMax, PROMINENCE, Peak, Sample};
@@ -81,6 +81,7 @@ const DROP_WAIT: u8 = 4;
 #[derive(Clone, Debug)]
 struct ForcePeak {
     k: f64,
+    law: ContactLaw,
     delta: FirstMax,
     found: Option<Peak>,
     dropped: Option<(u8, Peak)>,
@@ -88,9 +89,10 @@ struct ForcePeak {
 }
 
 impl ForcePeak {
-    fn new(k: f64, threshold_mm: f64) -> Self {
+    fn new(law: ContactLaw, k: f64, threshold_mm: f64) -> Self {
         ForcePeak {
             k,
+            law,
             delta: FirstMax::new(threshold_mm),
             found: None,
             dropped: None,
@@ -106,7 +108,7 @@ impl ForcePeak {
             return;
         }
         if let Some(c) = self.delta.candidate() {
-            if f_applied < hertz_force(self.k, c.value) * (1.0 - PROMINENCE) {
+            if f_applied < self.law.force(self.k, c.value) * (1.0 - PROMINENCE) {
                 self.found = Some(c);
             }
             return;
@@ -117,7 +119,7 @@ impl ForcePeak {
             // dip of a step or of a brief sliding episode is a maximum).
             Some((n, best)) if n + 1 >= DROP_WAIT => self.found = Some(best),
             Some((n, best)) => self.dropped = Some((n + 1, best)),
-            None if s.y >= self.delta.threshold() && f_applied < hertz_force(self.k, s.y) * (1.0 - PROMINENCE) => {
+            None if s.y >= self.delta.threshold() && f_applied < self.law.force(self.k, s.y) * (1.0 - PROMINENCE) => {
                 let at = match prev {
                     Some(p) if p.y > s.y => Peak { t_us: p.t, value: p.y },
                     _ => Peak { t_us: s.t, value: s.y },
@@ -135,7 +137,7 @@ impl ForcePeak {
     fn force(&self, p: Peak) -> Peak {
         Peak {
             t_us: p.t_us,
-            value: hertz_force(self.k, p.value),
+            value: self.law.force(self.k, p.value),
         }
     }
 
@@ -154,7 +156,7 @@ impl ForcePeak {
 
     /// The noise floor in force units, kN.
     fn floor_kn(&self) -> f64 {
-        hertz_force(self.k, self.delta.threshold())
+        self.law.force(self.k, self.delta.threshold())
     }
 }
 
@@ -211,15 +213,16 @@ impl RatioProbe {
         let m_last = chain.mass_mg()[n - 1];
         // Floors in the units of each signal: |v| for energy, δ for force.
         let v_thr = amplitude * v0;
-        let d_thr = |k: f64| (amplitude.powf(1.5) * f_scale / k).powf(2.0 / 3.0);
+        let law = table.law();
+        let d_thr = |k: f64| law.overlap_at(k, amplitude.powf(1.5) * f_scale);
         Ok(RatioProbe {
             last: n - 1,
             mass_last_mg: m_last,
             c_in,
             c_out,
             ke: FirstMax::new(v_thr),
-            f_in: ForcePeak::new(table.k()[c_in], d_thr(table.k()[c_in])),
-            f_out: ForcePeak::new(table.k()[c_out], d_thr(table.k()[c_out])),
+            f_in: ForcePeak::new(law, table.k()[c_in], d_thr(table.k()[c_in])),
+            f_out: ForcePeak::new(law, table.k()[c_out], d_thr(table.k()[c_out])),
             t_in_j: t_in,
         })
     }

@@ -25,6 +25,10 @@
 //! [right]
 //! kind = "free"
 //!
+//! [contact]                       # F = k δ^n; default Hertz: n = 1.5, k = √R_eff / D
+//! exponent = 1.5                  # 1 ≤ n ≤ 10 (1 linear spring, 2 cone)
+//! stiffness_kn_per_mm_n = 2000.0  # optional: one k for every contact, kN/mm^n
+//!
 //! [impulse]                       # velocity_mm_per_us (grain 1) or velocities_mm_per_us (all)
 //! velocity_mm_per_us = 0.01
 //!
@@ -43,7 +47,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use hertzchain_core::{ChainSpec, End, Initial, Material, Shape, units};
+use hertzchain_core::{ChainSpec, ContactSpec, End, Initial, Material, Shape, units};
 use serde::Deserialize;
 
 use hertzchain_integrate::{Method, Rk45Settings};
@@ -63,6 +67,8 @@ struct SceneFile {
     right: Option<EndDef>,
     impulse: Option<ImpulseDef>,
     run: Option<RunDef>,
+    #[serde(default)]
+    contact: ContactSpec,
 }
 
 fn paper_radius() -> f64 {
@@ -425,6 +431,7 @@ impl SceneFile {
                 omega: self.omega,
                 initial,
                 gaps_mm: gaps,
+                contact: self.contact,
             },
             run: self.run.unwrap_or_default(),
         })
