@@ -6,4 +6,5 @@ mod offpath;
 mod oracles;
 mod paper;
 mod reference;
+mod scenes;
 mod stress;

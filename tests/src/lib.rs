@@ -23,6 +23,7 @@ pub fn binary_pair(r_mm: f64, v: f64, omega: f64) -> ChainSpec {
         initial: Initial::Struck { velocity_mm_per_us: v },
         gaps_mm: None,
         contact: hertzchain_core::ContactSpec::HERTZ,
+        disorder: None,
     }
 }
 
@@ -38,6 +39,7 @@ pub fn grain_on_wall(r_mm: f64, v: f64, omega: f64) -> ChainSpec {
         initial: Initial::Struck { velocity_mm_per_us: v },
         gaps_mm: None,
         contact: hertzchain_core::ContactSpec::HERTZ,
+        disorder: None,
     }
 }
 

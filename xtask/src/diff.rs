@@ -1,7 +1,8 @@
 //! `cargo xtask diff --cases N --seed S`: the differential test harness.
 //!
 //! Draws random scenes from the space the scene file allows — N = 2…40,
-//! tapered, inverse, monodisperse and explicit chains (radii 0.5–6 mm,
+//! tapered, inverse, monodisperse, pattern and explicit chains (radii 0.5–6 mm,
+//! a seeded disorder in some,
 //! SiC or steel per grain), gaps, free ends, the impulse of either sign or
 //! initial velocities of every grain, ω = 0…0.3, contact exponents n = 1,
 //! 1.25, 2, 2.5 beside Hertz's 3/2 — and runs each with RK45
@@ -91,6 +92,12 @@ pub fn scene(seed: u64, index: u64) -> ChainSpec {
             taper: r.range(0.0, q_max.min(0.15)),
             radius_mm: r.range(1.0, 6.0),
         },
+        2 if r.chance(0.5) => Shape::Pattern {
+            unit_mm: vec![r.range(2.0, 6.0), r.range(0.5, 2.0)],
+            repeat: n.div_ceil(2).max(1),
+            taper: r.range(0.0, q_max.min(0.1)),
+            tail_mm: Vec::new(),
+        },
         2 => Shape::Monodisperse {
             grains: n,
             radius_mm: r.range(1.0, 6.0),
@@ -153,6 +160,16 @@ pub fn scene(seed: u64, index: u64) -> ChainSpec {
     } else {
         hertzchain_core::ContactSpec::HERTZ
     };
+    let disorder = r.chance(0.15).then(|| hertzchain_core::Disorder {
+        relative: r.range(0.0, 0.2),
+        on_mass: r.chance(0.5),
+        distribution: [
+            hertzchain_core::Distribution::Uniform,
+            hertzchain_core::Distribution::Normal,
+            hertzchain_core::Distribution::Lognormal,
+        ][r.int(0, 2)],
+        seed: r.next(),
+    });
     ChainSpec {
         shape,
         material: Material::silicon_carbide(),
@@ -163,6 +180,7 @@ pub fn scene(seed: u64, index: u64) -> ChainSpec {
         initial,
         gaps_mm,
         contact,
+        disorder,
     }
 }
 

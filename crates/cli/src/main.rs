@@ -498,6 +498,7 @@ fn chain_from_flags(a: &RunArgs) -> Result<ChainSpec> {
             exponent: a.exponent.unwrap_or(1.5),
             stiffness_kn_per_mm_n: a.stiffness,
         },
+        disorder: None,
     })
 }
 
@@ -528,12 +529,12 @@ fn choose_method(integrator: IntegratorArg, dt: Option<f64>, rtol: Option<f64>, 
 }
 
 fn run_command(a: &RunArgs) -> Result<()> {
-    let (spec, file_run) = match &a.scene {
+    let (spec, file_run, ensemble) = match &a.scene {
         Some(path) => {
             let s = Scene::load(path)?;
-            (s.chain, s.run)
+            (s.chain, s.run, s.ensemble)
         }
-        None => (chain_from_flags(a)?, Default::default()),
+        None => (chain_from_flags(a)?, Default::default(), None),
     };
     let n = spec.grains();
     let series = match &a.series {
@@ -576,6 +577,40 @@ fn run_command(a: &RunArgs) -> Result<()> {
             hertzchain_study::Error::InvalidSetting { allowed, .. } => anyhow::anyhow!(allowed),
             e => e.into(),
         })?;
+    if let Some(m) = ensemble {
+        if cfg.series.is_some() || a.estimate_error {
+            bail!("an ensemble ([disorder] ensemble = M) reports ratios: drop --series and --estimate-error");
+        }
+        let e = hertzchain_study::ensemble::run_ensemble(&spec, &cfg, m)?;
+        match a.format {
+            Format::Json => println!("{}", serde_json::to_string_pretty(&e)?),
+            Format::Table => {
+                println!("chain          {}", describe(&spec));
+                println!(
+                    "ensemble       {m} realisations (seeds {}…{}), {} failed",
+                    e.realisations.first().map_or(0, |r| r.seed),
+                    e.realisations.last().map_or(0, |r| r.seed),
+                    e.failed
+                );
+                println!("               mean          sd            se            5 %           50 %          95 %");
+                for (name, st) in [("T_N", e.t_n), ("F_N", e.f_n)] {
+                    match st {
+                        Some(s) => println!(
+                            "{name:<14} {:<13} {:<13} {:<13} {:<13} {:<13} {:<13}",
+                            sig9(s.mean),
+                            sig9(s.sd),
+                            sig9(s.se),
+                            sig9(s.q05),
+                            sig9(s.q50),
+                            sig9(s.q95)
+                        ),
+                        None => println!("{name:<14} not found in any realisation"),
+                    }
+                }
+            }
+        }
+        return Ok(());
+    }
     // A long run says so before it starts and shows its progress.
     let long = match hertzchain_study::estimate_cost(&spec, &cfg) {
         Ok(e) if e.seconds > watch::LONG_RUN_S => {
@@ -663,6 +698,23 @@ fn describe(spec: &ChainSpec) -> String {
             format!("monodisperse, N = {grains}, R = {radius_mm} mm")
         }
         Shape::Explicit { radii_mm } => format!("explicit, N = {}", radii_mm.len()),
+        Shape::Pattern {
+            unit_mm, repeat, taper, ..
+        } => format!(
+            "pattern, N = {}: {repeat} × a unit of {} (taper {taper} per unit)",
+            spec.grains(),
+            unit_mm.len()
+        ),
+    };
+    let shape = match &spec.disorder {
+        Some(d) => format!(
+            "{shape}, disorder {:?} {} {} (seed {})",
+            d.distribution,
+            d.relative,
+            if d.on_mass { "of the masses" } else { "of the radii" },
+            d.seed
+        ),
+        None => shape,
     };
     let law = &spec.contact;
     if law.is_hertz() {

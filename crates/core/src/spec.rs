@@ -39,6 +39,116 @@ pub enum Shape {
         /// Radii, mm.
         radii_mm: Vec<f64>,
     },
+    /// A unit of grains repeated `repeat` times, each successive unit
+    /// scaled by 1 − q (the decorated tapered chains of Doney & Sen,
+    /// PRL 97, 155502 (2006)), then an optional tail of fixed radii.
+    /// Allowed: a non-empty unit, repeat ≥ 1, 0 ≤ q < 1, 2 grains or more.
+    Pattern {
+        /// Radii of one unit, mm, first grain first.
+        unit_mm: Vec<f64>,
+        /// Number of units K.
+        repeat: usize,
+        /// Taper q between successive units.
+        taper: f64,
+        /// Radii after the last unit, mm (unscaled).
+        #[serde(default)]
+        tail_mm: Vec<f64>,
+    },
+}
+
+/// How the draws of a [`Disorder`] are distributed: each has mean 1 and
+/// standard deviation `relative` (the disorder's strength).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Distribution {
+    /// Uniform on [1 − √3 s, 1 + √3 s] (needs s < 1/√3).
+    Uniform,
+    /// Normal N(1, s²), redrawn until positive.
+    Normal,
+    /// Log-normal with mean 1 and standard deviation s.
+    Lognormal,
+}
+
+/// Seeded, portable disorder of a chain: every grain's radius (or mass)
+/// multiplied by an independent draw of mean 1 and standard deviation
+/// `relative`.
+///
+/// The stream is documented so a seed means the same chain on every
+/// machine and version: ChaCha8 (rand_chacha's `ChaCha8Rng::seed_from_u64`)
+/// gives 64-bit words, each mapped to a uniform u = (w >> 11) 2⁻⁵³ in
+/// [0, 1); uniform draws use one u, normal draws the Box–Muller pair
+/// √(−2 ln(1 − u₁)) cos(2π u₂) (one normal per pair; a draw ≤ 0 is
+/// redrawn), log-normal draws exp(μ + σ z) with σ² = ln(1 + s²),
+/// μ = −σ²/2. Grains are drawn in order from grain 1.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Disorder {
+    /// The standard deviation s of the multiplier (0.05 = 5 %); finite, ≥ 0.
+    pub relative: f64,
+    /// Whether the multiplier acts on the masses (radii then change by its
+    /// cube root) instead of the radii.
+    #[serde(default)]
+    pub on_mass: bool,
+    /// The distribution.
+    pub distribution: Distribution,
+    /// The seed.
+    pub seed: u64,
+}
+
+impl Disorder {
+    /// The multipliers for `n` grains.
+    pub fn multipliers(&self, n: usize) -> Result<Vec<f64>> {
+        use rand_chacha::rand_core::{RngCore, SeedableRng};
+        let s = self.relative;
+        if !(s.is_finite() && s >= 0.0) {
+            return Err(Error::invalid(
+                "relative",
+                s,
+                "the disorder strength must be finite and ≥ 0",
+            ));
+        }
+        if self.distribution == Distribution::Uniform && s >= 1.0 / 3f64.sqrt() {
+            return Err(Error::invalid(
+                "relative",
+                s,
+                "a uniform disorder needs s < 1/√3 ≈ 0.577 (radii stay positive)",
+            ));
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed);
+        let mut unit = || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        let normal = |unit: &mut dyn FnMut() -> f64| {
+            let (u1, u2) = (unit(), unit());
+            (-2.0 * (1.0 - u1).ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+        };
+        let mut out = Vec::with_capacity(n);
+        for _ in 0..n {
+            let x = match self.distribution {
+                Distribution::Uniform => 1.0 + 3f64.sqrt() * s * (2.0 * unit() - 1.0),
+                Distribution::Normal => {
+                    let mut x = 1.0 + s * normal(&mut unit);
+                    let mut tries = 0;
+                    while !(x > 0.0) {
+                        x = 1.0 + s * normal(&mut unit);
+                        tries += 1;
+                        if tries > 1000 {
+                            return Err(Error::invalid(
+                                "relative",
+                                s,
+                                "a normal disorder this strong has almost no positive draws; use a lognormal one",
+                            ));
+                        }
+                    }
+                    x
+                }
+                Distribution::Lognormal => {
+                    let sigma2 = (1.0 + s * s).ln();
+                    (-0.5 * sigma2 + sigma2.sqrt() * normal(&mut unit)).exp()
+                }
+            };
+            out.push(if self.on_mass { x.cbrt() } else { x });
+        }
+        Ok(out)
+    }
 }
 
 /// What bounds the chain at one end.
@@ -158,6 +268,9 @@ pub struct ChainSpec {
     /// The elastic law of the contacts; default Hertz.
     #[serde(default, skip_serializing_if = "ContactSpec::is_hertz")]
     pub contact: ContactSpec,
+    /// A seeded disorder of the radii (or masses); default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub disorder: Option<Disorder>,
 }
 
 impl ChainSpec {
@@ -174,6 +287,7 @@ impl ChainSpec {
             },
             gaps_mm: None,
             contact: ContactSpec::HERTZ,
+            disorder: None,
         }
     }
 
@@ -221,6 +335,12 @@ impl ChainSpec {
                 *grains
             }
             Shape::Explicit { radii_mm } => radii_mm.len(),
+            Shape::Pattern {
+                unit_mm,
+                repeat,
+                tail_mm,
+                ..
+            } => unit_mm.len().saturating_mul(*repeat).saturating_add(tail_mm.len()),
         }
     }
 
@@ -295,6 +415,39 @@ impl ChainSpec {
                 }
                 radii_mm.clone()
             }
+            Shape::Pattern {
+                unit_mm,
+                repeat,
+                taper,
+                tail_mm,
+            } => {
+                if unit_mm.is_empty() || *repeat == 0 {
+                    return Err(Error::TooFewGrains { grains: 0, min: 2 });
+                }
+                check_grains(self.grains())?;
+                if !(*taper >= 0.0 && *taper < 1.0) {
+                    return Err(Error::invalid(
+                        "taper",
+                        *taper,
+                        "a pattern chain needs 0 ≤ q < 1 (unit u + 1 = (1 − q) × unit u)",
+                    ));
+                }
+                let mut r = Vec::with_capacity(self.grains());
+                for u in 0..*repeat {
+                    let scale = (1.0 - taper).powi(u as i32);
+                    r.extend(unit_mm.iter().map(|x| x * scale));
+                }
+                r.extend_from_slice(tail_mm);
+                r
+            }
+        };
+        let radii = match &self.disorder {
+            None => radii,
+            Some(d) => radii
+                .iter()
+                .zip(d.multipliers(radii.len())?)
+                .map(|(r, x)| r * x)
+                .collect(),
         };
         for (i, &r) in radii.iter().enumerate() {
             if !(r.is_finite() && r > 0.0) {

@@ -23,6 +23,7 @@
 
 pub mod batch;
 pub mod bench;
+pub mod ensemble;
 mod error;
 mod observe;
 pub mod peak;

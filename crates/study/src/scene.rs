@@ -29,6 +29,12 @@
 //! exponent = 1.5                  # 1 ≤ n ≤ 10 (1 linear spring, 2 cone)
 //! stiffness_kn_per_mm_n = 2000.0  # optional: one k for every contact, kN/mm^n
 //!
+//! [disorder]                      # seeded: each radius (or mass) × a draw of mean 1
+//! radius_rel = 0.05               # its standard deviation (or mass_rel)
+//! distribution = "uniform"        # uniform | normal | lognormal
+//! seed = 1
+//! ensemble = 100                  # realisations, seeds S, S + 1, … (optional)
+//!
 //! [impulse]                       # velocity_mm_per_us (grain 1) or velocities_mm_per_us (all)
 //! velocity_mm_per_us = 0.01
 //!
@@ -42,7 +48,18 @@
 //!
 //! An explicit chain lists `radii_mm`, optionally `materials` (names, one per
 //! grain; "sic" is predefined) and `gaps_mm` (one per contact that exists,
-//! wall contacts included, from the left). Unknown keys are errors.
+//! wall contacts included, from the left). A pattern chain repeats a unit:
+//!
+//! ```toml
+//! [chain]
+//! kind = "pattern"
+//! unit = [{ radius_mm = 5.0 }, { radius_mm = 1.5, material = "steel" }]
+//! repeat = 8                      # units
+//! taper = 0.05                    # each unit (1 − q) × the one before; default 0
+//! tail = [{ radius_mm = 2.0 }]    # optional grains after the last unit
+//! ```
+//!
+//! Unknown keys are errors.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -69,6 +86,25 @@ struct SceneFile {
     run: Option<RunDef>,
     #[serde(default)]
     contact: ContactSpec,
+    disorder: Option<DisorderDef>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DisorderDef {
+    radius_rel: Option<f64>,
+    mass_rel: Option<f64>,
+    distribution: hertzchain_core::Distribution,
+    #[serde(default)]
+    seed: u64,
+    ensemble: Option<u32>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct UnitGrain {
+    radius_mm: f64,
+    material: Option<String>,
 }
 
 fn paper_radius() -> f64 {
@@ -99,6 +135,14 @@ enum ChainDef {
         radii_mm: Vec<f64>,
         materials: Option<Vec<String>>,
         gaps_mm: Option<Vec<f64>>,
+    },
+    Pattern {
+        unit: Vec<UnitGrain>,
+        repeat: usize,
+        #[serde(default)]
+        taper: f64,
+        #[serde(default)]
+        tail: Vec<UnitGrain>,
     },
 }
 
@@ -259,6 +303,8 @@ pub struct Scene {
     pub chain: ChainSpec,
     /// Run settings from the file's `[run]` table.
     pub run: RunDef,
+    /// `[disorder] ensemble = M`: run M realisations, seeds S, S + 1, …
+    pub ensemble: Option<u32>,
 }
 
 impl Scene {
@@ -373,6 +419,35 @@ impl SceneFile {
                 gaps = gaps_mm;
                 Shape::Explicit { radii_mm }
             }
+            ChainDef::Pattern {
+                unit,
+                repeat,
+                taper,
+                tail,
+            } => {
+                // Materials named in the unit or tail give every grain its
+                // own; the rest take the chain's material.
+                if unit.iter().chain(&tail).any(|g| g.material.is_some()) {
+                    let pick = |g: &UnitGrain| g.material.as_deref().map_or(Ok(material), lookup);
+                    let unit_m = unit.iter().map(pick).collect::<std::result::Result<Vec<_>, _>>()?;
+                    let tail_m = tail.iter().map(pick).collect::<std::result::Result<Vec<_>, _>>()?;
+                    let total = unit.len().saturating_mul(repeat).saturating_add(tail.len());
+                    if total <= hertzchain_core::MAX_GRAINS {
+                        let mut all = Vec::with_capacity(total);
+                        for _ in 0..repeat {
+                            all.extend_from_slice(&unit_m);
+                        }
+                        all.extend_from_slice(&tail_m);
+                        grain_materials = Some(all);
+                    }
+                }
+                Shape::Pattern {
+                    unit_mm: unit.iter().map(|g| g.radius_mm).collect(),
+                    repeat,
+                    taper,
+                    tail_mm: tail.iter().map(|g| g.radius_mm).collect(),
+                }
+            }
         };
         let first = grain_materials.as_ref().map_or(material, |m: &Vec<Material>| m[0]);
         let last = grain_materials
@@ -421,6 +496,32 @@ impl SceneFile {
                     .to_string());
             }
         };
+        let (disorder, ensemble) = match self.disorder {
+            None => (None, None),
+            Some(d) => {
+                let (relative, on_mass) = match (d.radius_rel, d.mass_rel) {
+                    (Some(r), None) => (r, false),
+                    (None, Some(m)) => (m, true),
+                    _ => {
+                        return Err(
+                            "[disorder]: give exactly one of radius_rel (radii) or mass_rel (masses)".to_string(),
+                        );
+                    }
+                };
+                if d.ensemble == Some(0) {
+                    return Err("[disorder]: ensemble = 0; give at least one realisation".to_string());
+                }
+                (
+                    Some(hertzchain_core::Disorder {
+                        relative,
+                        on_mass,
+                        distribution: d.distribution,
+                        seed: d.seed,
+                    }),
+                    d.ensemble,
+                )
+            }
+        };
         Ok(Scene {
             chain: ChainSpec {
                 shape,
@@ -432,8 +533,10 @@ impl SceneFile {
                 initial,
                 gaps_mm: gaps,
                 contact: self.contact,
+                disorder,
             },
             run: self.run.unwrap_or_default(),
+            ensemble,
         })
     }
 }
