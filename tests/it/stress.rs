@@ -138,3 +138,23 @@ fn inputs_that_once_panicked_or_ran_unannounced_are_refused() {
         assert!(e.contains("stiffness") && e.contains("underflow"), "{e}");
     }
 }
+
+#[test]
+fn an_impact_beyond_the_elastic_range_is_refused() {
+    // At 100 mm/µs (100 km/s) the first collision of the paper's grains
+    // would overlap them by 51 mm, ten times the radius: refused, naming
+    // the contact. 1 mm/µs (1.4 mm overlap) still runs.
+    let mut s = ChainSpec::doney_sen_tapered(20, 0.1, 0.05);
+    s.initial = Initial::Struck {
+        velocity_mm_per_us: 100.0,
+    };
+    let e = verlet(&s, None).unwrap_err().to_string();
+    assert!(
+        e.contains("grain 1 – grain 2") && e.contains("more than the smaller radius"),
+        "{e}"
+    );
+    s.initial = Initial::Struck {
+        velocity_mm_per_us: 1.0,
+    };
+    assert!(verlet(&s, None).is_ok());
+}

@@ -20,6 +20,23 @@ pub enum Error {
         /// Its value.
         value: f64,
     },
+    /// An initial impact would press two bodies into each other by more
+    /// than their radii: the contact law has left its range.
+    #[error(
+        "contact {contact}: the initial approach at {speed_mm_per_us} mm/µs would overlap the bodies by \
+         {delta_mm:.3e} mm at the peak of the collision, more than the smaller radius ({radius_mm} mm): the \
+         impact is too fast for an elastic contact law; lower the velocity (or use larger grains)"
+    )]
+    OverlapBeyondRadius {
+        /// Human-readable contact.
+        contact: String,
+        /// The relative approach speed, mm/µs.
+        speed_mm_per_us: f64,
+        /// The binary collision's largest overlap, mm.
+        delta_mm: f64,
+        /// The smaller radius of the two bodies, mm.
+        radius_mm: f64,
+    },
 }
 
 /// A chain with its contact table: the one value every integrator steps.
@@ -62,6 +79,31 @@ impl Model {
                         contact: chain.describe_contact(c),
                         what,
                         value,
+                    });
+                }
+            }
+        }
+        // Contacts that start touching and approach: their first collision
+        // must stay within the grains (δ_max below the smaller radius).
+        let (r, v) = (chain.radius_mm(), chain.velocity0());
+        for c in 0..table.len() {
+            let (speed, radius) = match chain.contact_ends(c) {
+                ContactEnds::Grains(i, j) => (v[i] - v[j], r[i].min(r[j])),
+                ContactEnds::LeftWall => (-v[0], r[0]),
+                ContactEnds::RightWall => (v[chain.len() - 1], r[chain.len() - 1]),
+                ContactEnds::None => continue,
+            };
+            if speed > 0.0
+                && table.gap_mm()[c] == 0.0
+                && let Some(b) = table.binary(c, speed)
+            {
+                let delta = b.delta_max_mm();
+                if !(delta < radius) {
+                    return Err(Error::OverlapBeyondRadius {
+                        contact: chain.describe_contact(c),
+                        speed_mm_per_us: speed,
+                        delta_mm: delta,
+                        radius_mm: radius,
                     });
                 }
             }

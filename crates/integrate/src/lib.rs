@@ -70,6 +70,9 @@ pub struct MethodStats {
     /// Entries of contacts into the held (sliding) mode of Verlet's step
     /// (None for RK45 and the plain-switch Verlet).
     pub held: Option<u64>,
+    /// Steps whose held-contact solve hit its iteration cap (Verlet; the
+    /// forces were clamped into the branch interval there): 0 normally.
+    pub held_unsolved: u64,
 }
 
 /// Runs `chain` with `method` until `t_end_us` or until `observer` stops it.
@@ -112,7 +115,12 @@ pub fn run_method<O: Observer>(
             }
             let run = verlet.run(t_end_us, observer)?;
             let held = (!matches!(method, Method::VerletPlain { .. })).then(|| verlet.hold_entries());
-            Ok(MethodStats { run, rk45: None, held })
+            Ok(MethodStats {
+                run,
+                rk45: None,
+                held,
+                held_unsolved: verlet.hold_unsolved(),
+            })
         }
         Method::Rk45(settings) => {
             let mut s = Rk45::new(model, settings)?;
@@ -121,6 +129,7 @@ pub fn run_method<O: Observer>(
                 run,
                 held: None,
                 rk45: Some(s.counts()),
+                held_unsolved: 0,
             })
         }
     }

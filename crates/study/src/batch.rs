@@ -216,6 +216,7 @@ fn outcome(lanes: &VerletLanes, lane: usize, f: &InFlight, reason: crate::Stop) 
         // A lane that met a contact the scalar step might hold was rerun
         // there; every other lane held none.
         slide_events: Some(0),
+        held_unsolved: None,
         t_n_err: None,
         f_n_err: None,
         error_basis: None,

@@ -146,6 +146,11 @@ pub struct RunOutcome {
     /// order; absent for the plain-switch Verlet).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub slide_events: Option<u64>,
+    /// Steps at which Verlet's held-contact solve did not converge within
+    /// its cap (the forces were clamped into the branch interval); absent
+    /// when none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub held_unsolved: Option<u64>,
     /// Estimated absolute error of `t_n` (with `--estimate-error`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub t_n_err: Option<f64>,
@@ -336,6 +341,7 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
         events: ms.rk45.map(|c| c.events()),
         rejected_steps: ms.rk45.map(|c| c.rejected),
         slide_events: ms.rk45.map(|c| c.slide_events).or(ms.held),
+        held_unsolved: (ms.held_unsolved > 0).then_some(ms.held_unsolved),
         stop_reason: stats.reason.into(),
         grains: chain.len(),
         energy: probes.energy.map(|e| EnergyReport {
