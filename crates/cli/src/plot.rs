@@ -319,6 +319,42 @@ pub fn fit(points: &[hertzchain_fit::Point], law: &hertzchain_fit::Fit, grains: 
 
 /// Time series of a `hertzchain run --series` CSV (the analogue of Figs.
 /// 2–5): one panel per chosen column against `t_us`.
+/// A series column's panel title and axis label: the quantity with its
+/// unit and the grain or contact it belongs to (`ke_j_g20` → "kinetic
+/// energy of grain 20", "kinetic energy (J)").
+fn column_label(column: &str) -> (String, String) {
+    const NAMES: [(&str, &str, &str); 12] = [
+        ("u_mm_g", "displacement", "mm"),
+        ("v_mm_per_us_g", "velocity", "mm/µs"),
+        ("ke_j_g", "kinetic energy", "J"),
+        ("f_net_kn_g", "net force", "kN"),
+        ("delta_mm_c", "overlap δ", "mm"),
+        ("rate_mm_per_us_c", "overlap rate dδ/dt", "mm/µs"),
+        ("force_kn_c", "contact force", "kN"),
+        ("mode_c", "branch (0 open, 1 loading, 2 unloading, 3 sliding)", "code"),
+        ("ke_total_j", "total kinetic energy", "J"),
+        ("pe_j", "stored elastic energy", "J"),
+        ("e_total_j", "total energy", "J"),
+        ("t_us", "time", "µs"),
+    ];
+    for (prefix, name, unit) in NAMES {
+        if let Some(rest) = column.strip_prefix(prefix) {
+            let whose = match (prefix.ends_with("_g"), prefix.ends_with("_c"), rest) {
+                (true, _, g) if !g.is_empty() => format!(" of grain {g}"),
+                (_, true, c) if !c.is_empty() => format!(" at contact {c}"),
+                _ => String::new(),
+            };
+            let quantity = if unit == "code" {
+                name.to_string()
+            } else {
+                format!("{name} ({unit})")
+            };
+            return (format!("{name}{whose}"), quantity);
+        }
+    }
+    (column.to_string(), column.to_string())
+}
+
 pub fn series(input: &Path, columns: Option<&str>, out: &Path) -> Result<()> {
     register_fonts();
     let mut rd = csv::Reader::from_path(input).with_context(|| format!("read {}", input.display()))?;
@@ -367,8 +403,9 @@ pub fn series(input: &Path, columns: Option<&str>, out: &Path) -> Result<()> {
             .iter()
             .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.1), b.max(p.1)));
         let pad = ((y1 - y0) * 0.05).max(1e-300);
+        let (title, quantity) = column_label(&header[i]);
         let mut chart = ChartBuilder::on(panel)
-            .caption(&header[i], ("sans-serif", 20))
+            .caption(&title, ("sans-serif", 20))
             .margin(10)
             .x_label_area_size(40)
             .y_label_area_size(90)
@@ -376,8 +413,8 @@ pub fn series(input: &Path, columns: Option<&str>, out: &Path) -> Result<()> {
             .map_err(|e| anyhow!("{e}"))?;
         chart
             .configure_mesh()
-            .x_desc("t (µs)")
-            .y_desc(header[i].as_str())
+            .x_desc("time (µs)")
+            .y_desc(quantity.as_str())
             .y_label_formatter(&|y| format!("{y:.3e}"))
             .label_style(("sans-serif", 14))
             .draw()
@@ -492,4 +529,24 @@ pub fn chain(radii: &[f64], out: &Path) -> Result<()> {
     }
     root.present().with_context(|| format!("write {}", out.display()))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::column_label;
+
+    #[test]
+    fn series_columns_are_labelled_by_quantity_and_unit() {
+        assert_eq!(
+            column_label("ke_j_g20"),
+            (
+                "kinetic energy of grain 20".to_string(),
+                "kinetic energy (J)".to_string()
+            )
+        );
+        assert_eq!(column_label("force_kn_c19").1, "contact force (kN)");
+        assert_eq!(column_label("force_kn_c19").0, "contact force at contact 19");
+        assert_eq!(column_label("e_total_j").1, "total energy (J)");
+        assert_eq!(column_label("mystery").0, "mystery");
+    }
 }
