@@ -31,6 +31,8 @@ use hertzchain_integrate::{Method, Rk45Settings};
 use hertzchain_study::{RunConfig, RunOutcome, Until, estimate_cost, run, run_with_error_estimate};
 use rayon::prelude::*;
 
+use crate::rng::Rng;
+
 /// Relative agreement of RK45 at its default tolerance with rtol = 1e-12.
 const TOL_RK45: f64 = 2e-5;
 /// Relative agreement of Verlet at its default step with RK45 at 1e-12
@@ -45,32 +47,6 @@ const TOL_TIME: f64 = 2e-3;
 const TOL_TIME_ABS_US: f64 = 1e-2;
 /// Scenes estimated above this many seconds (RK45 at 1e-12) are skipped.
 const MAX_CASE_S: f64 = 3.0;
-
-/// A small seeded generator (SplitMix64): the harness only needs the same
-/// cases for the same seed.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.unit()
-    }
-    fn chance(&mut self, p: f64) -> bool {
-        self.unit() < p
-    }
-    fn int(&mut self, a: usize, b: usize) -> usize {
-        a + (self.next() % (b - a + 1) as u64) as usize
-    }
-}
 
 /// The scene of case `index` of `seed`.
 pub fn scene(seed: u64, index: u64) -> ChainSpec {

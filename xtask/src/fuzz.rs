@@ -21,6 +21,8 @@ use hertzchain_study::{RunConfig, RunOutcome, Until, run};
 use rayon::prelude::*;
 use toml::Value;
 
+use crate::rng::Rng;
+
 /// Valid scenes the mutations start from.
 const BASES: [&str; 4] = [
     "omega = 0.05\n[chain]\nkind = \"tapered\"\ngrains = 20\ntaper = 0.1\n",
@@ -75,25 +77,6 @@ const MAX_STEPS: u64 = 400;
 /// Larger chains are validated but not run (the step cap bounds steps,
 /// not grains).
 const MAX_RUN_GRAINS: usize = 5000;
-
-/// SplitMix64, as in the differential harness.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
-    fn chance(&mut self, p: f64) -> bool {
-        ((self.next() >> 11) as f64 / (1u64 << 53) as f64) < p
-    }
-}
 
 fn extreme(r: &mut Rng) -> Value {
     match r.below(16) {

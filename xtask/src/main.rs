@@ -31,6 +31,7 @@ use std::process::Command;
 mod diff;
 mod fuzz;
 mod reproduce;
+mod rng;
 mod speed;
 
 use anyhow::{Context, Result, bail};

@@ -809,28 +809,14 @@ fn key(n: u32, q: f64, w: f64) -> (u32, i64, i64) {
 
 /// (N, q, ω) → (T_N, F_N) from a sweep's results.csv.
 fn read_results(path: &Path) -> Result<Grid> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("read {}", path.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().context("empty results")?.split(',').collect();
-    let col = |n: &str| {
-        header
-            .iter()
-            .position(|h| *h == n)
-            .with_context(|| format!("no column {n}"))
-    };
-    let (cn, cq, cw, ct, cf) = (col("grains")?, col("taper")?, col("omega")?, col("t_n")?, col("f_n")?);
-    let mut m = std::collections::HashMap::new();
-    for l in lines {
-        let c: Vec<&str> = l.split(',').collect();
-        let (Ok(t), Ok(f)) = (c[ct].parse::<f64>(), c[cf].parse::<f64>()) else {
-            continue;
-        };
-        m.insert(key(c[cn].parse()?, c[cq].parse()?, c[cw].parse()?), (t, f));
-    }
-    Ok(m)
+    let (t, f) = (read_column(path, "t_n")?, read_column(path, "f_n")?);
+    Ok(t.into_iter()
+        .filter_map(|(k, t)| f.get(&k).map(|&f| (k, (t, f))))
+        .collect())
 }
 
-/// (N, q, ω) → one numeric column of a sweep's results.csv.
+/// (N, q, ω) → one numeric column of a sweep's results.csv (rows where it
+/// is empty are left out).
 fn read_column(path: &Path, name: &str) -> Result<Grid1> {
     let text = std::fs::read_to_string(path).with_context(|| format!("read {}", path.display()))?;
     let mut lines = text.lines();

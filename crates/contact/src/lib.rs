@@ -112,18 +112,10 @@ pub fn blended_force_law(law: ContactLaw, k: f64, keep: f64, delta_mm: f64, rate
     if law.is_hertz() {
         return blended_force(k, keep, delta_mm, rate, rate_prev);
     }
-    let slope = rate - rate_prev;
-    let s0 = (-rate / slope).clamp(0.0, 1.0);
-    let phi = if slope < 0.0 { s0 } else { 1.0 - s0 };
-    let phi = if slope == 0.0 {
-        if rate >= 0.0 { 1.0 } else { 0.0 }
-    } else {
-        phi
-    };
     if !(delta_mm > OPEN_BELOW_MM) {
         return 0.0;
     }
-    law.force(k, delta_mm) * (keep + (1.0 - keep) * phi)
+    law.force(k, delta_mm) * (keep + (1.0 - keep) * loading_fraction(rate, rate - rate_prev))
 }
 
 /// Fraction of the interval s ∈ [0, 1] on which the linear rate
