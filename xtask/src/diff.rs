@@ -31,7 +31,7 @@ use hertzchain_integrate::{Method, Rk45Settings};
 use hertzchain_study::{RunConfig, RunOutcome, Until, estimate_cost, run, run_with_error_estimate};
 use rayon::prelude::*;
 
-use crate::rng::Rng;
+use crate::harness::{Rng, flag_u64};
 
 /// Relative agreement of RK45 at its default tolerance with rtol = 1e-12.
 const TOL_RK45: f64 = 2e-5;
@@ -326,15 +326,7 @@ fn case(spec: &ChainSpec) -> Verdict {
 
 /// Runs the harness.
 pub fn diff(root: &Path, args: &[String]) -> Result<()> {
-    let get = |flag: &str, default: u64| -> Result<u64> {
-        match args.iter().position(|a| a == flag) {
-            Some(i) => match args.get(i + 1).and_then(|v| v.parse().ok()) {
-                Some(v) => Ok(v),
-                None => bail!("{flag} needs a whole number"),
-            },
-            None => Ok(default),
-        }
-    };
+    let get = |flag: &str, default: u64| flag_u64(args, flag, default);
     let cases = get("--cases", 1000)?;
     let seed = get("--seed", 1)?;
     let strict = args.iter().any(|a| a == "--strict");

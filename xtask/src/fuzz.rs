@@ -21,7 +21,7 @@ use hertzchain_study::{RunConfig, RunOutcome, Until, run};
 use rayon::prelude::*;
 use toml::Value;
 
-use crate::rng::Rng;
+use crate::harness::{Rng, flag_u64};
 
 /// Valid scenes the mutations start from.
 const BASES: [&str; 4] = [
@@ -292,15 +292,7 @@ fn one(text: &str) -> Outcome {
 
 /// Runs the fuzzer.
 pub fn fuzz(args: &[String]) -> Result<()> {
-    let get = |flag: &str, default: u64| -> Result<u64> {
-        match args.iter().position(|a| a == flag) {
-            Some(i) => match args.get(i + 1).and_then(|v| v.parse().ok()) {
-                Some(v) => Ok(v),
-                None => bail!("{flag} needs a whole number"),
-            },
-            None => Ok(default),
-        }
-    };
+    let get = |flag: &str, default: u64| flag_u64(args, flag, default);
     let cases = get("--cases", 20_000)?;
     let seed = get("--seed", 1)?;
     if let Some(i) = args.iter().position(|a| a == "--show") {

@@ -30,8 +30,8 @@ use std::process::Command;
 
 mod diff;
 mod fuzz;
+mod harness;
 mod reproduce;
-mod rng;
 mod speed;
 
 use anyhow::{Context, Result, bail};

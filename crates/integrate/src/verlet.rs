@@ -352,17 +352,7 @@ impl<'c> Verlet<'c> {
         let bound = &mut self.bound;
         let mut solved = false;
         for _round in 0..4 * self.candidates.len() + 8 {
-            // Rate 0 at the next half step: relative acceleration −r / dt.
-            let held = &self.held;
-            crate::held::solve_held_runs(
-                f,
-                n,
-                |c| held[c],
-                im,
-                |c| -(v[c] - v[c + 1]) / dt,
-                &mut self.thomas.0,
-                &mut self.thomas.1,
-            );
+            solve_held(f, n, &self.held, im, v, dt, &mut self.thomas);
             let mut flip = None;
             for &c in &self.candidates {
                 let fl = hertz(c);
@@ -403,16 +393,7 @@ impl<'c> Verlet<'c> {
             // Murty's rule terminates in exact arithmetic; rounding can make
             // it cycle. Solve once more for the contacts held now and keep
             // their forces inside the branch interval; the outcome counts it.
-            let held = &self.held;
-            crate::held::solve_held_runs(
-                f,
-                n,
-                |c| held[c],
-                im,
-                |c| -(v[c] - v[c + 1]) / dt,
-                &mut self.thomas.0,
-                &mut self.thomas.1,
-            );
+            solve_held(f, n, &self.held, im, v, dt, &mut self.thomas);
             for &c in &self.candidates {
                 if self.held[c] {
                     let fl = hertz(c);
@@ -497,6 +478,28 @@ impl<'c> Verlet<'c> {
             reason,
         }
     }
+}
+
+/// The forces of the held contacts that bring their rates dδ/dt to zero at
+/// the next half step (relative acceleration −r / dt), the others fixed.
+fn solve_held(
+    f: &mut [f64],
+    n: usize,
+    held: &[bool],
+    im: &[f64],
+    v: &[f64],
+    dt: f64,
+    thomas: &mut (Vec<f64>, Vec<f64>),
+) {
+    crate::held::solve_held_runs(
+        f,
+        n,
+        |c| held[c],
+        im,
+        |c| -(v[c] - v[c + 1]) / dt,
+        &mut thomas.0,
+        &mut thomas.1,
+    );
 }
 
 #[cfg(test)]

@@ -1,4 +1,4 @@
-//! The harnesses' seeded generator.
+//! What the test harnesses share: a seeded generator and flag parsing.
 
 /// A small seeded generator (SplitMix64) for the test harnesses: they
 /// only need the same cases for the same seed.
@@ -26,5 +26,16 @@ impl Rng {
     }
     pub fn below(&mut self, n: usize) -> usize {
         (self.next() % n.max(1) as u64) as usize
+    }
+}
+
+/// The whole number after `flag` in `args`, or `default` if the flag is absent.
+pub fn flag_u64(args: &[String], flag: &str, default: u64) -> anyhow::Result<u64> {
+    match args.iter().position(|a| a == flag) {
+        Some(i) => match args.get(i + 1).and_then(|v| v.parse().ok()) {
+            Some(v) => Ok(v),
+            None => anyhow::bail!("{flag} needs a whole number"),
+        },
+        None => Ok(default),
     }
 }
