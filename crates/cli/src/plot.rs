@@ -204,17 +204,11 @@ where
         .margin_top(40)
         .margin_bottom(55)
         .margin_right(10)
-        .y_label_area_size(70)
+        .margin_left(10)
+        .right_y_label_area_size(85)
         .build_cartesian_2d(0.0..1.0, vmin..vmax)
         .map_err(|e| anyhow!("{e}"))?;
-    cb.configure_mesh()
-        .disable_mesh()
-        .disable_x_axis()
-        .y_labels(6)
-        .y_label_formatter(&|y| format!("{y:.3}"))
-        .label_style(("sans-serif", 14))
-        .draw()
-        .map_err(|e| anyhow!("{e}"))?;
+    // The bar first, then its labels, so no rectangle covers a label.
     let k = 100;
     cb.draw_series((0..k).map(|i| {
         let lo = vmin + (vmax - vmin) * i as f64 / k as f64;
@@ -225,7 +219,35 @@ where
         )
     }))
     .map_err(|e| anyhow!("{e}"))?;
+    let ticks = tick_decimals(vmin, vmax, 6);
+    cb.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_labels(6)
+        .y_label_formatter(&|y| ticks(*y))
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
     Ok(())
+}
+
+/// A tick formatter for `labels` ticks over [lo, hi] with as many decimals
+/// as their spacing needs (so neighbouring ticks never print alike), in
+/// scientific notation for very small or large values.
+fn tick_decimals(lo: f64, hi: f64, labels: usize) -> impl Fn(f64) -> String {
+    let spacing = ((hi - lo) / labels.max(1) as f64).abs().max(f64::MIN_POSITIVE);
+    let big = lo.abs().max(hi.abs());
+    let scientific = !(1e-3..1e5).contains(&big);
+    let decimals = (-(spacing.log10().floor() as i32)).clamp(0, 10) as usize;
+    move |y: f64| {
+        if y == 0.0 {
+            "0".to_string()
+        } else if scientific {
+            format!("{y:.2e}")
+        } else {
+            format!("{y:.decimals$}")
+        }
+    }
 }
 
 /// Phase diagrams of a sweep (the analogue of Doney & Sen Figs. 6 and 7):
@@ -534,6 +556,18 @@ pub fn chain(radii: &[f64], out: &Path) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::column_label;
+
+    #[test]
+    fn colour_bar_ticks_do_not_repeat() {
+        // The Fig. 10 difference map spans about −0.0017…0.0012: at three
+        // decimals two ticks both read −0.001.
+        let f = super::tick_decimals(-0.0017, 0.0012, 6);
+        let ticks: Vec<String> = (0..6).map(|i| f(-0.0015 + 0.0005 * i as f64)).collect();
+        let mut unique = ticks.clone();
+        unique.dedup();
+        assert_eq!(unique.len(), ticks.len(), "{ticks:?}");
+        assert_eq!(super::tick_decimals(0.0, 0.35, 6)(0.3), "0.30");
+    }
 
     #[test]
     fn series_columns_are_labelled_by_quantity_and_unit() {
