@@ -268,3 +268,62 @@ fn a_one_step_dip_of_the_force_is_its_first_peak() {
     assert!(rel(r.f_n.unwrap(), v.f_n.unwrap()) < 1e-4, "{:?} vs {:?}", r.f_n, v.f_n);
     assert!((r.f_out_time_us.unwrap() - 8.1379).abs() < 1e-3);
 }
+
+#[test]
+fn verlet_enters_the_sliding_mode_before_its_blend_unloads_a_tiny_grain() {
+    // N = 20, q = 0.3, ω = 0.05: grains 18–20 weigh ~1e-6 of grain 1. At
+    // 16.902 µs contact 18's rate falls linearly through zero; the blended
+    // force unloaded it in part for a step before the rate changed sign
+    // (the held-contact solve examined only contacts whose rate had
+    // changed sign), and the 4 % force dip kicked the last grains into a
+    // cascade of unloads: Verlet F_N 0.0408 at 16.90 µs against RK45's
+    // 0.0624 at 20.98 µs. A contact whose extrapolated rate crosses zero
+    // inside the coming step is now examined by the solve too.
+    let spec = ChainSpec::doney_sen_tapered(20, 0.3, 0.05);
+    let r = with(&spec, rk45(1e-10));
+    let v = with(&spec, verlet());
+    assert!(rel(r.f_n.unwrap(), v.f_n.unwrap()) < 1e-5, "{:?} vs {:?}", r.f_n, v.f_n);
+    // The peak sits where the contact starts to slide, on a flat top: its
+    // time is the harness tolerance (2e-3 relative) apart at most.
+    assert!((r.f_out_time_us.unwrap() - v.f_out_time_us.unwrap()).abs() < 0.04);
+    assert!(
+        (r.f_out_time_us.unwrap() - 20.977).abs() < 0.01,
+        "{:?}",
+        r.f_out_time_us
+    );
+}
+
+#[test]
+fn rk45_error_estimate_covers_a_sliding_entry_that_flips_below_the_rerun() {
+    // Found by `cargo xtask diff` (seed 11, case 618): a grazing touch of
+    // dδ/dt = 0 enters the sliding mode at rtol 1e-9…1e-11 (22 entries)
+    // and not below 5e-12 (21): T_N 1.0e-7 off at the default rtol, while
+    // the 100× tighter rerun agreed to 7e-9 (estimate ±4.7e-11, actual
+    // 6.1e-10).
+    let spec = ChainSpec {
+        shape: hertzchain_core::Shape::Monodisperse {
+            grains: 33,
+            radius_mm: 2.869391148480763,
+        },
+        omega: 0.13402400111674992,
+        initial: Initial::Struck {
+            velocity_mm_per_us: -0.002671603722907312,
+        },
+        contact: hertzchain_core::ContactSpec {
+            exponent: 1.0,
+            stiffness_kn_per_mm_n: None,
+        },
+        ..ChainSpec::doney_sen_tapered(33, 0.0, 0.0)
+    };
+    let cfg = RunConfig {
+        method: rk45(1e-9),
+        ..RunConfig::default()
+    };
+    let est = run_with_error_estimate(&spec, &cfg).unwrap();
+    let tight = with(&spec, rk45(1e-13));
+    let actual = (est.t_n.unwrap() - tight.t_n.unwrap()).abs();
+    assert!(est.slide_events.unwrap() > 0);
+    assert!(actual <= 3.0 * est.t_n_err.unwrap(), "±{:?} vs {actual:e}", est.t_n_err);
+    // The run really is that far off (else the test shows nothing).
+    assert!(actual > 1e-8 * tight.t_n.unwrap(), "{actual:e}");
+}

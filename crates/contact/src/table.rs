@@ -196,7 +196,11 @@ impl ContactTable {
 
     /// [`Self::forces_blended_first`], also marking in `switched` each lossy,
     /// closed contact whose rate dδ/dt changed sign (or is zero) since the
-    /// last call; returns whether any did. The forces are the same bits.
+    /// last call, or whose extrapolated rate crosses zero inside the coming
+    /// kick interval (the blend is about to unload it in part: where the
+    /// neighbours would hold it, it enters the sliding mode now rather than
+    /// after a step of partial unloading); returns whether any did. The
+    /// forces are the same bits.
     #[inline]
     pub fn forces_blended_first_marked(
         &self,
@@ -221,7 +225,8 @@ impl ContactTable {
             } else {
                 blended_force_law(law, k[c], keep[c], d, r, rp[c])
             };
-            let s = (r * rp[c] <= 0.0) & (keep[c] < 1.0) & (d > OPEN_BELOW_MM);
+            let crossing = (r > 0.0) & (r + (r - rp[c]) < 0.0);
+            let s = ((r * rp[c] <= 0.0) | crossing) & (keep[c] < 1.0) & (d > OPEN_BELOW_MM);
             sw[c] = s;
             any |= s;
             rp[c] = r;

@@ -285,8 +285,9 @@ impl<'c> Verlet<'c> {
 
     /// Lists the contacts among the first `m` that [`Self::hold_sliding`]
     /// must look at: the held ones and the loaded lossy ones whose rate
-    /// dδ/dt changed sign over the last step (a switch, or the chatter that
-    /// starts a sliding mode; marked by the force pass).
+    /// dδ/dt changed sign over the last step or is about to inside the
+    /// coming one (a switch, or the chatter that starts a sliding mode;
+    /// marked by the force pass).
     fn mark_candidates(&mut self, m: usize) {
         let m = m.min(self.table.k().len());
         self.candidates.clear();
@@ -323,6 +324,17 @@ impl<'c> Verlet<'c> {
         let f = &mut self.f;
         let rate = |c: usize| v[c] - v[c + 1];
         let hertz = |c: usize| t.loading_force(c, u[c] - u[c + 1] - t.gap_mm()[c]);
+        // |dδ/dt| at most half the lanes' sliding test allows
+        // (`VerletLanes::detect_sliding`), so that whatever this solve does
+        // to a contact, a lane running the same chain has flagged it.
+        let near_rest = |c: usize, fc: f64| {
+            let keep = t.keep()[c];
+            if fc > 0.0 && keep > 0.0 && keep < 1.0 && t.k()[c] > 0.0 {
+                dt * (im[c] + im[c + 1]) * (1.0 - keep) / keep * fc
+            } else {
+                -1.0
+            }
+        };
         let neighbours = |f: &[f64], c: usize| {
             let left = if c > 0 { im[c] * f[c - 1] } else { 0.0 };
             let right = if c < n { im[c + 1] * f[c + 1] } else { 0.0 };
@@ -339,9 +351,20 @@ impl<'c> Verlet<'c> {
             let rest = neighbours(f, c);
             let fh = (rest + rate(c) / dt) / (im[c] + im[c + 1]);
             let f_rest = rest / (im[c] + im[c + 1]);
-            if (lo..=fl).contains(&fh) && (lo..=fl).contains(&f_rest) {
-                self.held[c] = true;
-                self.hold_entries += 1;
+            if (lo..=fl).contains(&f_rest) {
+                if (lo..=fl).contains(&fh) {
+                    self.held[c] = true;
+                    self.hold_entries += 1;
+                } else if fh > fl && rate(c) > 0.0 && f[c] < fl && rate(c).abs() <= near_rest(c, f[c]) {
+                    // About to slide, still closing: even the loading force
+                    // leaves dδ/dt > 0 at the next half step, so the rate's
+                    // extrapolated crossing does not happen in this step and
+                    // the contact loads (φ = 1; the box LCP's upper bound).
+                    // A blended partial unload here would push the rate up
+                    // again, and the contact would chatter below the sliding
+                    // mode instead of entering it once its rate reaches 0.
+                    f[c] = fl;
+                }
             }
         }
         // Ordinary switches (the common case) hold nothing: done.

@@ -11,7 +11,7 @@ use hertzchain_contact::Model;
 use hertzchain_core::ChainSpec;
 use hertzchain_integrate::{LANES, LaneKernel, TimeScales, VerletLanes};
 
-use crate::{Error, RatioProbe, Result, RunOutcome};
+use crate::{ContactSample, Error, RatioProbe, Result, RunOutcome};
 
 /// One chain in flight in a lane.
 struct InFlight {
@@ -176,16 +176,20 @@ fn rerun_scalar(spec: &ChainSpec, dt_us: Option<f64>, t_end_us: f64) -> Result<R
 fn observe(lanes: &VerletLanes, lane: usize, probe: &mut RatioProbe) -> bool {
     let (c_in, c_out) = probe.contacts();
     let last = probe.last_grain();
+    // Lanes hold no contact (a chain that would is rerun on the scalar
+    // integrator).
+    let contact = |c: usize| ContactSample {
+        overlap_mm: lanes.overlap(lane, c),
+        rate: lanes.overlap_rate(lane, c),
+        force_kn: lanes.contact_force(lane, c),
+        held: false,
+    };
     probe.push(
         lanes.t_us(lane),
         lanes.velocity(lane, last),
         lanes.acceleration(lane, last),
-        lanes.overlap(lane, c_in),
-        lanes.overlap_rate(lane, c_in),
-        lanes.contact_force(lane, c_in),
-        lanes.overlap(lane, c_out),
-        lanes.overlap_rate(lane, c_out),
-        lanes.contact_force(lane, c_out),
+        contact(c_in),
+        contact(c_out),
     )
 }
 

@@ -33,7 +33,8 @@ pub mod sweep;
 
 pub use error::Error;
 pub use observe::{
-    EnergyProbe, NEAR_NOISE_FACTOR, NOISE_AMPLITUDE, NOISE_FRACTION, PeakFlag, RatioProbe, SeriesRecorder,
+    ContactSample, EnergyProbe, NEAR_NOISE_FACTOR, NOISE_AMPLITUDE, NOISE_FRACTION, PeakFlag, RatioProbe,
+    SeriesRecorder,
 };
 pub use run::{
     EnergyReport, ErrorBasis, Integrator, NoWatch, RunConfig, RunOutcome, SeriesSpec, Stop, Until, estimate_cost,

@@ -61,6 +61,32 @@ impl std::fmt::Display for PeakFlag {
 /// two samples to resolve) before it takes the overlap at the drop.
 const DROP_WAIT: u8 = 4;
 
+/// A drop of the applied force below the loading branch that no maximum
+/// of δ explains (yet).
+#[derive(Clone, Copy, Debug)]
+struct Drop {
+    /// Samples seen since the drop.
+    waited: u8,
+    /// Whether the contact left the loading branch (dδ/dt < 0 or held) at
+    /// one of them.
+    yielded: bool,
+    /// The overlap at the drop.
+    at: Peak,
+}
+
+/// One contact's state as [`RatioProbe::push`] reads it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ContactSample {
+    /// Overlap δ, mm.
+    pub overlap_mm: f64,
+    /// dδ/dt, mm/µs.
+    pub rate: f64,
+    /// The force the integrator applies, kN.
+    pub force_kn: f64,
+    /// Held at dδ/dt = 0 in the sliding mode of the loss law.
+    pub held: bool,
+}
+
 /// The first peaks of one contact's force: the applied force's (F_in,
 /// F_out) and the overlap's (the compression maximum).
 ///
@@ -84,7 +110,7 @@ struct ForcePeak {
     law: ContactLaw,
     delta: FirstMax,
     found: Option<Peak>,
-    dropped: Option<(u8, Peak)>,
+    dropped: Option<Drop>,
     prev: Option<Sample>,
 }
 
@@ -101,7 +127,7 @@ impl ForcePeak {
     }
 
     #[inline]
-    fn push(&mut self, s: Sample, f_applied: f64) {
+    fn push(&mut self, s: Sample, f_applied: f64, yielding: bool) {
         self.delta.push(s);
         let prev = self.prev.replace(s);
         if self.found.is_some() {
@@ -115,16 +141,36 @@ impl ForcePeak {
         }
         match self.dropped {
             // The force fell and no maximum of δ was located since: the
-            // overlap at the drop (even if the force recovers at once: a
-            // dip of a step or of a brief sliding episode is a maximum).
-            Some((n, best)) if n + 1 >= DROP_WAIT => self.found = Some(best),
-            Some((n, best)) => self.dropped = Some((n + 1, best)),
+            // overlap at the drop, if the contact really left the loading
+            // branch (dδ/dt < 0 or held) at a sample of the wait — a dip of
+            // a step or of a brief sliding episode is a maximum, even if the
+            // force recovers at once. A fixed step's blended force can dip
+            // by itself at a grazing touch of dδ/dt = 0 (the extrapolated
+            // rate crosses zero, the real one turns back): no maximum.
+            Some(d) if d.waited + 1 >= DROP_WAIT => {
+                if d.yielded || yielding {
+                    self.found = Some(d.at);
+                } else {
+                    self.dropped = None;
+                }
+            }
+            Some(d) => {
+                self.dropped = Some(Drop {
+                    waited: d.waited + 1,
+                    yielded: d.yielded || yielding,
+                    at: d.at,
+                })
+            }
             None if s.y >= self.delta.threshold() && f_applied < self.law.force(self.k, s.y) * (1.0 - PROMINENCE) => {
                 let at = match prev {
                     Some(p) if p.y > s.y => Peak { t_us: p.t, value: p.y },
                     _ => Peak { t_us: s.t, value: s.y },
                 };
-                self.dropped = Some((0, at));
+                self.dropped = Some(Drop {
+                    waited: 0,
+                    yielded: yielding,
+                    at,
+                });
             }
             None => {}
         }
@@ -300,23 +346,10 @@ impl RatioProbe {
 
 impl RatioProbe {
     /// Feeds one state: time, the last grain's velocity and acceleration,
-    /// and the overlap, overlap rate and applied force of contacts 1 and
-    /// N − 1 (what [`Observer::observe`] reads from a [`StepView`]).
-    /// Returns whether all the peaks are known.
-    #[allow(clippy::too_many_arguments)]
+    /// and contacts 1 and N − 1 (what [`Observer::observe`] reads from a
+    /// [`StepView`]). Returns whether all the peaks are known.
     #[inline]
-    pub fn push(
-        &mut self,
-        t: f64,
-        v_last: f64,
-        a_last: f64,
-        d_in: f64,
-        r_in: f64,
-        f_in: f64,
-        d_out: f64,
-        r_out: f64,
-        f_out: f64,
-    ) -> bool {
+    pub fn push(&mut self, t: f64, v_last: f64, a_last: f64, c_in: ContactSample, c_out: ContactSample) -> bool {
         if !self.ke.done() {
             self.ke.push(Sample {
                 t,
@@ -324,12 +357,17 @@ impl RatioProbe {
                 dy: if v_last < 0.0 { -a_last } else { a_last },
             });
         }
-        for (finder, y, dy, f) in [
-            (&mut self.f_in, d_in, r_in, f_in),
-            (&mut self.f_out, d_out, r_out, f_out),
-        ] {
+        for (finder, c) in [(&mut self.f_in, c_in), (&mut self.f_out, c_out)] {
             if !finder.done() {
-                finder.push(Sample { t, y, dy }, f);
+                finder.push(
+                    Sample {
+                        t,
+                        y: c.overlap_mm,
+                        dy: c.rate,
+                    },
+                    c.force_kn,
+                    c.held || c.rate < 0.0,
+                );
             }
         }
         self.done()
@@ -348,16 +386,18 @@ impl RatioProbe {
 
 impl Observer for RatioProbe {
     fn observe(&mut self, s: &StepView<'_>) -> Flow {
+        let contact = |c: usize| ContactSample {
+            overlap_mm: s.overlap_mm(c),
+            rate: s.overlap_rate(c),
+            force_kn: s.contact_force_kn(c),
+            held: s.contact_mode(c) == hertzchain_integrate::ContactMode::Sliding,
+        };
         let done = self.push(
             s.t_us,
             s.velocity_mm_per_us(self.last),
             s.acceleration(self.last),
-            s.overlap_mm(self.c_in),
-            s.overlap_rate(self.c_in),
-            s.contact_force_kn(self.c_in),
-            s.overlap_mm(self.c_out),
-            s.overlap_rate(self.c_out),
-            s.contact_force_kn(self.c_out),
+            contact(self.c_in),
+            contact(self.c_out),
         );
         if done { Flow::Stop } else { Flow::Continue }
     }

@@ -442,7 +442,9 @@ pub enum ErrorBasis {
     /// plain-switch scheme, or contacts held in the sliding mode).
     HalfStep,
     /// An RK45 rerun at a tighter tolerance (100×, or what is left above
-    /// rtol = 1e-14): f/(f − 1) |X(tol) − X(tol/f)| for a refinement f.
+    /// rtol = 1e-14): f/(f − 1) |X(tol) − X(tol/f)| for a refinement f; at
+    /// least 100 rtol |X| where contacts slid (a sliding entry at a grazing
+    /// touch can flip at a tolerance below the rerun's).
     TighterTolerance,
     /// rtol is at its floor (f < 10 left): |X(rtol) − X(100 rtol)|, an upper
     /// bound rather than an estimate.
@@ -515,7 +517,18 @@ pub fn run_with_error_estimate_observed<X: Observer>(
         },
         watch,
     )?;
-    let est = |a: Option<f64>, b: Option<f64>| Some(factor * (a? - b?).abs());
+    // RK45 decides a sliding entry where |dδ/dt| is within its event
+    // tolerance, so at a grazing touch of dδ/dt = 0 a run and its 100×
+    // tighter rerun can make the same decision that a tighter one still
+    // reverses: `cargo xtask diff` (seed 11, case 618: 33 linear-spring
+    // grains, 22 sliding entries) found T_N 1e-7 off at rtol 1e-9 while the
+    // rerun at 1e-11 agreed to 7e-9. Where a run slid, its estimate is at
+    // least 100 rtol |X|.
+    let floor = match cfg.method {
+        Method::Rk45(s) if basis == ErrorBasis::TighterTolerance && first_order => 100.0 * s.rtol,
+        _ => 0.0,
+    };
+    let est = |a: Option<f64>, b: Option<f64>| Some((factor * (a? - b?).abs()).max(floor * a?.abs()));
     out.t_n_err = est(out.t_n, second.t_n);
     out.f_n_err = est(out.f_n, second.f_n);
     out.error_basis = Some(basis);
