@@ -87,11 +87,13 @@ fn strong_taper_tiny_end_grains() {
 
 #[test]
 fn long_chain_conserves_energy() {
-    // N = 10 000 monodisperse grains, 100 µs (the wave crosses ~20 grains).
+    // N = 10 000 monodisperse grains, 100 µs (the wave crosses ~20 grains),
+    // velocity Verlet (symplectic; its active window skips the grains at rest).
     let spec = ChainSpec::doney_sen_monodisperse(10_000, 0.0);
     let o = run(
         &spec,
         &RunConfig {
+            method: hertzchain_integrate::Method::Verlet { dt_us: None },
             energy: true,
             until: Until::TEnd,
             t_end_us: 100.0,

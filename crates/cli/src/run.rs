@@ -29,7 +29,7 @@ pub(crate) struct RunArgs {
     /// Tapering q: r_{i+1} = (1 − q) r_i (with --inverse, (1 + q) r_i) [default: 0.1].
     #[arg(long, value_name = "Q", allow_hyphen_values = true)]
     taper: Option<f64>,
-    /// Restitutive loss ω: unloading force = (1 − ω) × loading force [default: 0.05].
+    /// Restitutive loss ω: unloading force = (1 − ω) × loading force [default: 0.05, the paper chain of these flags; scene files and sweeps default to 0].
     #[arg(long, value_name = "W", allow_hyphen_values = true)]
     omega: Option<f64>,
     /// Inverse chain: the impulse enters the small end, r_{i+1} = (1 + q) r_i.

@@ -13,11 +13,24 @@
 //!   maximum of the overlap (the supremum).
 //!
 //! Peaks are located between steps by cubic Hermite interpolation
-//! ([`peak`]); maxima below 1e-9 of the input scale (T_in for energies, the
-//! struck pair's binary peak force for forces) are noise ahead of the pulse.
-//! A run stops as soon as every requested observable is known unless told to
-//! run to its end time; time series and energy bookkeeping cost nothing
-//! unless asked for.
+//! ([`peak`]); maxima below the noise floor ([`NOISE_AMPLITUDE`]: 1e-6 of
+//! the impact speed in velocity, and the matching overlap and force) are the
+//! precursor ahead of the pulse, and values within [`NEAR_NOISE_FACTOR`] of
+//! it are flagged ([`PeakFlag`]). A run stops as soon as every requested
+//! observable is known unless told to run to its end time; time series and
+//! energy bookkeeping cost nothing unless asked for.
+//!
+//! # Defaults, once
+//!
+//! | what | default | where it is set |
+//! |---|---|---|
+//! | integrator | RK45, rtol = atol = 1e-9 ([`hertzchain_integrate::Rk45Settings::DEFAULT_RTOL`]) | [`RunConfig::default`], [`scene::RunDef::to_config`] (scene files, CLI) |
+//! | … with a time series or a step | velocity Verlet, dt = shortest binary contact time / 1000 | [`scene::RunDef::to_config`] |
+//! | end time | 1000 µs (the paper's 1 ms), stopping at the first peaks | [`RunConfig::default`] |
+//! | loss ω | 0 in scene files, in [`hertzchain_core::ChainSpec`] and in sweeps; 0.05 only in the paper-chain shortcut of `hertzchain run` (its flags describe the paper's N = 20, q = 0.1, ω = 0.05 chain) | `[chain]`/`omega`, `sweep --omega` |
+//! | material, walls | SiC grains (ρ = 3.2 mg/mm³, D = 0.003266 mm²/kN), walls of the grain material | [`hertzchain_core::ChainSpec`] |
+//! | contact law | Hertz, F = (√R_eff / D) δ^{3/2} | `[contact]` |
+//! | impulse | 0.01 mm/µs (10 m/s) on grain 1 | `[impulse]` |
 //!
 //! This crate knows no command-line syntax.
 

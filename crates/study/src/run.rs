@@ -2,7 +2,7 @@ use std::path::PathBuf;
 
 use hertzchain_contact::Model;
 use hertzchain_core::{ChainSpec, units};
-use hertzchain_integrate::{Flow, Halt, Method, Observer, StepView, StopReason, run_method};
+use hertzchain_integrate::{Flow, Halt, Method, Observer, Rk45Settings, StepView, StopReason, run_method};
 use serde::{Deserialize, Serialize};
 
 use crate::observe::NOISE_AMPLITUDE;
@@ -42,9 +42,9 @@ pub struct SeriesSpec {
 /// How to run a scene and what to measure.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunConfig {
-    /// The integrator; default velocity Verlet at
-    /// `hertzchain_integrate::TimeScales::default_dt_us` (the shortest binary
-    /// Hertz contact time / 1000).
+    /// The integrator; default the RK45 reference at rtol = atol =
+    /// [`Rk45Settings::DEFAULT_RTOL`] (1e-9), as for scene files and the
+    /// CLI ([`crate::scene::RunDef::to_config`]).
     pub method: Method,
     /// End time, µs; default 1000 µs (the paper's 1 ms).
     pub t_end_us: f64,
@@ -64,7 +64,7 @@ pub struct RunConfig {
 impl Default for RunConfig {
     fn default() -> Self {
         RunConfig {
-            method: Method::Verlet { dt_us: None },
+            method: Method::Rk45(Rk45Settings::default()),
             t_end_us: units::PAPER_T_END_US,
             until: Until::Auto,
             ratios: true,
