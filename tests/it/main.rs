@@ -2,6 +2,7 @@
 //! scale invariance and the integrator's order. One test binary.
 
 mod laws;
+mod load;
 mod offpath;
 mod oracles;
 mod paper;

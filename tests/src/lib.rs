@@ -24,6 +24,7 @@ pub fn binary_pair(r_mm: f64, v: f64, omega: f64) -> ChainSpec {
         gaps_mm: None,
         contact: hertzchain_core::ContactSpec::HERTZ,
         disorder: None,
+        load: None,
     }
 }
 
@@ -40,6 +41,7 @@ pub fn grain_on_wall(r_mm: f64, v: f64, omega: f64) -> ChainSpec {
         gaps_mm: None,
         contact: hertzchain_core::ContactSpec::HERTZ,
         disorder: None,
+        load: None,
     }
 }
 

@@ -146,7 +146,7 @@ pub fn scene(seed: u64, index: u64) -> ChainSpec {
         ][r.int(0, 2)],
         seed: r.next(),
     });
-    ChainSpec {
+    let mut spec = ChainSpec {
         shape,
         material: Material::silicon_carbide(),
         grain_materials,
@@ -157,7 +157,28 @@ pub fn scene(seed: u64, index: u64) -> ChainSpec {
         gaps_mm,
         contact,
         disorder,
+        load: None,
+    };
+    // A precompression on half the lossless chains that can hold one
+    // (walls at both ends, no gaps), from its own generator so the other
+    // draws stay those of earlier versions: a static overlap of 1e-6…2e-3
+    // of the smallest radius (F0 = k δ0^n with the Hertz prefactor's
+    // scale). Not with ω > 0: every reversal of a loaded contact drops its
+    // force by ω F0, and the first peaks of the precursor that runs ahead
+    // of the pulse are then ill-posed (the integrators pick different
+    // ones).
+    let mut l = Rng(r.next() ^ 0x10AD_10AD_10AD_10AD);
+    if spec.omega == 0.0 && spec.left.is_wall() && spec.right.is_wall() && spec.gaps_mm.is_none() && l.chance(0.5) {
+        let r_min = spec
+            .radii_mm()
+            .map_or(1.0, |r| r.iter().copied().fold(f64::INFINITY, f64::min));
+        let delta0 = r_min * 10f64.powf(l.range(-6.0, -2.7));
+        let k = (0.5 * r_min).sqrt() / 0.003266;
+        spec.load = Some(hertzchain_core::Load::Force {
+            force_kn: k * delta0.powf(spec.contact.exponent),
+        });
     }
+    spec
 }
 
 fn config(method: Method) -> RunConfig {

@@ -21,7 +21,7 @@ pub(crate) enum EndArg {
 #[derive(clap::Args, Debug)]
 #[command(group(ArgGroup::new("chain_flags").multiple(true)
     .args(["grains", "taper", "omega", "inverse", "radius", "density", "d_coef",
-           "youngs_modulus", "poisson", "velocity", "left", "right", "exponent", "stiffness"])))]
+           "youngs_modulus", "poisson", "velocity", "left", "right", "exponent", "stiffness", "load_kn"])))]
 pub(crate) struct RunArgs {
     /// Number of grains N [default: 20].
     #[arg(long, value_name = "N")]
@@ -60,6 +60,10 @@ pub(crate) struct RunArgs {
     /// Hertz form √R_eff / D per contact].
     #[arg(long, value_name = "KN_PER_MM_N", allow_hyphen_values = true)]
     stiffness: Option<f64>,
+    /// Precompression: every contact carries this static force at t = 0,
+    /// held by the walls, kN (scene files: `[load] force_kn`) [default: none].
+    #[arg(long, value_name = "KN", allow_hyphen_values = true)]
+    load_kn: Option<f64>,
     /// What bounds the chain before grain 1 [default: wall].
     #[arg(long, value_enum)]
     left: Option<EndArg>,
@@ -165,6 +169,7 @@ pub(crate) fn chain_from_flags(a: &RunArgs) -> Result<ChainSpec> {
             stiffness_kn_per_mm_n: a.stiffness,
         },
         disorder: None,
+        load: a.load_kn.map(|f| hertzchain_core::Load::Force { force_kn: f }),
     })
 }
 
@@ -354,6 +359,13 @@ pub(crate) fn describe(spec: &ChainSpec) -> String {
             if d.on_mass { "of the masses" } else { "of the radii" },
             d.seed
         ),
+        None => shape,
+    };
+    let shape = match spec.load {
+        Some(hertzchain_core::Load::Force { force_kn }) => format!("{shape}, precompressed by {force_kn} kN"),
+        Some(hertzchain_core::Load::RightWallDisplacement { displacement_mm }) => {
+            format!("{shape}, right wall pushed in by {displacement_mm} mm")
+        }
         None => shape,
     };
     let law = &spec.contact;

@@ -1,4 +1,4 @@
-use hertzchain_core::{Chain, ContactEnds};
+use hertzchain_core::{Chain, ContactEnds, Load};
 
 use crate::ContactTable;
 
@@ -37,6 +37,24 @@ pub enum Error {
         /// The smaller radius of the two bodies, mm.
         radius_mm: f64,
     },
+    /// A precompression outside the elastic range of the contact law (or
+    /// one that over/underflows).
+    #[error(
+        "contact {contact}: the load's static force {force_kn:e} kN would overlap the {bodies} by {delta_mm:e} mm, \
+         not within (0, a tenth of the radius {radius_mm} mm) where the contact law holds: lower the load"
+    )]
+    LoadOutOfRange {
+        /// Human-readable contact.
+        contact: String,
+        /// The static force, kN.
+        force_kn: f64,
+        /// Its overlap, mm.
+        delta_mm: f64,
+        /// The smaller radius, mm.
+        radius_mm: f64,
+        /// "grains" or "wall".
+        bodies: &'static str,
+    },
 }
 
 /// A chain with its contact table: the one value every integrator steps.
@@ -59,6 +77,10 @@ pub enum Error {
 pub struct Model {
     chain: Chain,
     table: ContactTable,
+    /// Static overlap δ0 of each contact (all zero without a load), mm.
+    static_overlap_mm: Vec<f64>,
+    /// The static contact force F0 (0 without a load), kN.
+    static_force_kn: f64,
 }
 
 impl Model {
@@ -108,7 +130,108 @@ impl Model {
                 }
             }
         }
-        Ok(Model { chain, table })
+        let mut model = Model {
+            static_overlap_mm: vec![0.0; table.len()],
+            static_force_kn: 0.0,
+            chain,
+            table,
+        };
+        if let Some(load) = model.chain.load() {
+            model.precompress(load)?;
+        }
+        Ok(model)
+    }
+
+    /// The equilibrium of a chain held compressed between its walls: with
+    /// no body force every contact carries the same force F0 (the static
+    /// balance f_{c−1} = f_c of every grain), so δ0_c = (F0/k_c)^{1/n}; a
+    /// wall displacement d fixes F0 by Σ_c δ0_c = d, i.e.
+    /// F0 = (d / Σ_c k_c^{−1/n})^n. The contacts start at δ0 by a negative
+    /// gap, so displacements are measured from the equilibrium.
+    fn precompress(&mut self, load: Load) -> Result<(), Error> {
+        let law = self.table.law();
+        let present: Vec<usize> = (0..self.table.len())
+            .filter(|&c| self.chain.contact_ends(c) != ContactEnds::None)
+            .collect();
+        let f0 = match load {
+            Load::Force { force_kn } => force_kn,
+            Load::RightWallDisplacement { displacement_mm } => {
+                let n = law.exponent();
+                let compliance: f64 = present.iter().map(|&c| self.table.k()[c].powf(-1.0 / n)).sum();
+                (displacement_mm / compliance).powf(n)
+            }
+        };
+        let mut delta0 = vec![0.0; self.table.len()];
+        for &c in &present {
+            let k = self.table.k()[c];
+            let mut d = law.overlap_at(k, f0);
+            // Two Newton steps on the law's own force evaluation, so the
+            // force pass meets F0 to rounding (the static balance holds).
+            for _ in 0..2 {
+                let slope = law.exponent() * law.force(k, d) / d;
+                if slope > 0.0 && slope.is_finite() {
+                    d -= (law.force(k, d) - f0) / slope;
+                }
+            }
+            let (r, what) = match self.chain.contact_ends(c) {
+                ContactEnds::Grains(i, j) => (self.chain.radius_mm()[i].min(self.chain.radius_mm()[j]), "grains"),
+                ContactEnds::LeftWall => (self.chain.radius_mm()[0], "wall"),
+                ContactEnds::RightWall => (self.chain.radius_mm()[self.chain.len() - 1], "wall"),
+                ContactEnds::None => continue,
+            };
+            if !(f0.is_finite() && f0 > 0.0 && d.is_finite() && d > 0.0 && d < 0.1 * r) {
+                return Err(Error::LoadOutOfRange {
+                    contact: self.chain.describe_contact(c),
+                    force_kn: f0,
+                    delta_mm: d,
+                    radius_mm: r,
+                    bodies: what,
+                });
+            }
+            delta0[c] = d;
+        }
+        self.table.preload(&delta0);
+        self.static_overlap_mm = delta0;
+        self.static_force_kn = f0;
+        Ok(())
+    }
+
+    /// Static overlap δ0 of each contact at t = 0 (zero without a load), mm.
+    #[inline]
+    pub fn static_overlap_mm(&self) -> &[f64] {
+        &self.static_overlap_mm
+    }
+
+    /// The static force every contact carries at t = 0 (0 without a
+    /// load), kN.
+    #[inline]
+    pub fn static_force_kn(&self) -> f64 {
+        self.static_force_kn
+    }
+
+    /// Whether the chain starts precompressed (its contacts loaded at rest).
+    #[inline]
+    pub fn preloaded(&self) -> bool {
+        self.static_force_kn > 0.0
+    }
+
+    /// Elastic energy stored at t = 0, Σ_c V(δ0_c), J.
+    pub fn initial_potential_j(&self) -> f64 {
+        let t = &self.table;
+        (0..t.len())
+            .map(|c| t.law().potential(t.k()[c], self.static_overlap_mm[c]))
+            .sum()
+    }
+
+    /// The energy the integrators' guard starts from: kinetic energy plus
+    /// what each contact would return if it unloaded, (1 − ω) V(δ0), J
+    /// (this never grows under the loss law).
+    pub fn initial_guarded_energy_j(&self) -> f64 {
+        let t = &self.table;
+        self.chain.initial_kinetic_energy_j()
+            + (0..t.len())
+                .map(|c| t.keep()[c] * t.law().potential(t.k()[c], self.static_overlap_mm[c]))
+                .sum::<f64>()
     }
     /// The chain.
     #[inline]

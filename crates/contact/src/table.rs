@@ -23,6 +23,14 @@ pub struct ContactTable {
 }
 
 impl ContactTable {
+    /// Starts each contact at overlap `delta0[c]` (a precompression): the
+    /// gap becomes −δ0. Only [`crate::Model`] calls it, on a gap-free chain.
+    pub(crate) fn preload(&mut self, delta0: &[f64]) {
+        for (g, d) in self.gap_mm.iter_mut().zip(delta0) {
+            *g -= d;
+        }
+    }
+
     /// Hertz stiffness k_c = √R_eff / D_c (F = k δ^{3/2}) per contact,
     /// kN/mm^{3/2}; 0 if absent.
     #[inline]

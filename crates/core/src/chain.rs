@@ -1,6 +1,6 @@
 use std::f64::consts::PI;
 
-use crate::{ChainSpec, ContactSpec, End, Error, Initial, Material, Result};
+use crate::{ChainSpec, ContactSpec, End, Error, Initial, Load, Material, Result};
 
 /// What a contact joins: the bodies on either side of contact `c`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -33,6 +33,7 @@ pub struct Chain {
     velocity0: Vec<f64>,
     gap_mm: Vec<f64>,
     contact: ContactSpec,
+    load: Option<Load>,
 }
 
 impl Chain {
@@ -145,6 +146,7 @@ impl Chain {
             velocity0,
             gap_mm: vec![0.0; n + 1],
             contact: law,
+            load: spec.load,
         };
         if let Some(gaps) = &spec.gaps_mm {
             let present: Vec<usize> = (0..=n)
@@ -175,7 +177,35 @@ impl Chain {
                 chain.gap_mm[c] = g;
             }
         }
+        if let Some(load) = spec.load {
+            let (name, value) = match load {
+                Load::Force { force_kn } => ("load force_kn", force_kn),
+                Load::RightWallDisplacement { displacement_mm } => ("load right_wall_displacement_mm", displacement_mm),
+            };
+            if !(value.is_finite() && value > 0.0) {
+                return Err(Error::invalid(name, value, "a precompression must be finite and > 0"));
+            }
+            if !(chain.left.is_wall() && chain.right.is_wall()) {
+                return Err(Error::invalid(
+                    name,
+                    value,
+                    "a precompressed chain needs a wall at both ends to hold it (left and right kind = \"wall\")",
+                ));
+            }
+            if !chain.gap_mm.iter().all(|&g| g == 0.0) {
+                return Err(Error::invalid(
+                    name,
+                    value,
+                    "a precompressed chain has no gaps: every contact carries the load (drop gaps_mm)",
+                ));
+            }
+        }
         Ok(chain)
+    }
+
+    /// The static precompression, if any.
+    pub fn load(&self) -> Option<Load> {
+        self.load
     }
 
     /// Number of grains N.

@@ -195,6 +195,30 @@ pub enum Initial {
     },
 }
 
+/// A static precompression of the chain between its two walls.
+///
+/// At t = 0 the walls hold the chain compressed and at rest: every contact
+/// carries the same static force F0 (there is no body force), so contact c
+/// starts at its equilibrium overlap δ0_c = (F0/k_c)^{1/n}; the impulse is
+/// added on top. Displacements and the series are measured from that
+/// equilibrium.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Load {
+    /// Every contact carries `force_kn` (kN); finite, > 0.
+    Force {
+        /// The static force F0, kN.
+        force_kn: f64,
+    },
+    /// The right wall pushed in by `displacement_mm` from where the chain
+    /// just touches both walls (mm; finite, > 0): F0 is the force whose
+    /// overlaps add up to it, Σ_c (F0/k_c)^{1/n} = d.
+    RightWallDisplacement {
+        /// The wall's displacement d, mm.
+        displacement_mm: f64,
+    },
+}
+
 /// The elastic law of every contact: F = k δ^n.
 ///
 /// n = 3/2 with k = √R_eff / D is the Hertz law of spheres (the paper's);
@@ -271,6 +295,10 @@ pub struct ChainSpec {
     /// A seeded disorder of the radii (or masses); default none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub disorder: Option<Disorder>,
+    /// A static precompression between the walls; default none (the
+    /// grains just touch: a "sonic vacuum").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub load: Option<Load>,
 }
 
 impl ChainSpec {
@@ -288,6 +316,7 @@ impl ChainSpec {
             gaps_mm: None,
             contact: ContactSpec::HERTZ,
             disorder: None,
+            load: None,
         }
     }
 

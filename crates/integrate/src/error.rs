@@ -86,6 +86,12 @@ pub enum Error {
         /// The chain's exponent.
         exponent: f64,
     },
+    /// The SIMD lanes step chains that start at rest and unloaded only.
+    #[error(
+        "the SIMD lanes step chains that start unloaded (their active window skips grains at rest); a \
+         precompressed chain runs on the scalar integrator (--kernel scalar)"
+    )]
+    LanesNeedUnloaded,
     /// Nothing moves, so there is no time scale and nothing to simulate.
     #[error(
         "no grain moves initially (v0 = 0): give the struck grain a non-zero velocity \

@@ -197,6 +197,9 @@ impl VerletLanes {
                 exponent: table.law().exponent(),
             });
         }
+        if model.preloaded() {
+            return Err(Error::LanesNeedUnloaded);
+        }
         // The scalar integrator validates the step and computes the t = 0
         // forces; the lane starts from exactly its state.
         let scalar = crate::Verlet::new(model, dt_us)?;

@@ -263,11 +263,18 @@ impl<'c> Rk45<'c> {
         let n = chain.len();
         let mut inv_mass_p = vec![0.0; n + 2];
         inv_mass_p[1..=n].copy_from_slice(chain.inv_mass());
-        let v0 = chain.velocity0().iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        // Scales of the error norm: the fastest initial speed and the
+        // largest binary overlap at it; a precompression adds its static
+        // overlaps and the speed its stored energy would give the chain's
+        // mass (the only scales of a loaded chain left at rest).
+        let stored = model.initial_potential_j();
+        let v_load = (2.0 * stored / chain.mass_mg().iter().sum::<f64>()).sqrt();
+        let v0 = chain.velocity0().iter().fold(v_load, |a, v| a.max(v.abs()));
         let d_scale = (0..table.len())
             .filter_map(|c| table.binary(c, v0))
             .map(|b| b.delta_max_mm())
             .fold(0.0f64, f64::max)
+            .max(model.static_overlap_mm().iter().copied().fold(0.0, f64::max))
             .max(f64::MIN_POSITIVE);
         let mut scale = DVector::from_element(2 * n, v0);
         scale.rows_mut(0, n).fill(d_scale);
@@ -313,7 +320,7 @@ impl<'c> Rk45<'c> {
             tri: std::cell::RefCell::new((vec![0.0; n + 1], vec![0.0; n + 1])),
             facold: 1e-4,
             counts: Rk45Counts::default(),
-            e0_j: chain.initial_kinetic_energy_j(),
+            e0_j: model.initial_guarded_energy_j(),
             mass_mg: chain.mass_mg().to_vec(),
             scales,
             regularized: None,

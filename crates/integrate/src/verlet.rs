@@ -120,10 +120,11 @@ impl<'c> Verlet<'c> {
             rate_prev: vec![0.0; n + 1],
             dt_us,
             step: 0,
-            e0_j: chain.initial_kinetic_energy_j(),
+            e0_j: model.initial_guarded_energy_j(),
             scales,
             plain_switch: false,
-            full_width: false,
+            // A loaded chain has forces ahead of the pulse: no active window.
+            full_width: model.preloaded(),
             held: vec![false; n + 1],
             bound: vec![Bound::None; n + 1],
             thomas: (vec![0.0; n + 1], vec![0.0; n + 1]),
@@ -230,7 +231,8 @@ impl<'c> Verlet<'c> {
         let dt = self.dt_us;
         let h = 0.5 * dt;
         // Active window: grains after `front` are exactly at rest and
-        // untouched (no precompression), so the step skips them. Grain
+        // untouched (without a precompression; with one the run is full
+        // width), so the step skips them. Grain
         // front + 1 can start moving this step and front + 2 feel it only at
         // the next, so m = front + 2 grains and contacts 0…m are exact.
         let mut front = if self.full_width { n } else { self.front() };

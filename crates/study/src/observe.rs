@@ -108,6 +108,12 @@ pub struct ContactSample {
 struct ForcePeak {
     k: f64,
     law: ContactLaw,
+    /// The contact's static overlap (a precompression; else 0), mm: the
+    /// finder follows the dynamic overlap δ − δ0.
+    delta0: f64,
+    /// Its static force, kN: peaks are reported as the dynamic force
+    /// F(δ) − F0.
+    f0: f64,
     delta: FirstMax,
     found: Option<Peak>,
     dropped: Option<Drop>,
@@ -115,10 +121,12 @@ struct ForcePeak {
 }
 
 impl ForcePeak {
-    fn new(law: ContactLaw, k: f64, threshold_mm: f64) -> Self {
+    fn new(law: ContactLaw, k: f64, threshold_mm: f64, delta0: f64, f0: f64) -> Self {
         ForcePeak {
             k,
             law,
+            delta0,
+            f0,
             delta: FirstMax::new(threshold_mm),
             found: None,
             dropped: None,
@@ -128,13 +136,17 @@ impl ForcePeak {
 
     #[inline]
     fn push(&mut self, s: Sample, f_applied: f64, yielding: bool) {
+        let s = Sample {
+            y: s.y - self.delta0,
+            ..s
+        };
         self.delta.push(s);
         let prev = self.prev.replace(s);
         if self.found.is_some() {
             return;
         }
         if let Some(c) = self.delta.candidate() {
-            if f_applied < self.law.force(self.k, c.value) * (1.0 - PROMINENCE) {
+            if f_applied < self.loading(c.value) * (1.0 - PROMINENCE) {
                 self.found = Some(c);
             }
             return;
@@ -161,7 +173,7 @@ impl ForcePeak {
                     at: d.at,
                 })
             }
-            None if s.y >= self.delta.threshold() && f_applied < self.law.force(self.k, s.y) * (1.0 - PROMINENCE) => {
+            None if s.y >= self.delta.threshold() && f_applied < self.loading(s.y) * (1.0 - PROMINENCE) => {
                 let at = match prev {
                     Some(p) if p.y > s.y => Peak { t_us: p.t, value: p.y },
                     _ => Peak { t_us: s.t, value: s.y },
@@ -180,10 +192,16 @@ impl ForcePeak {
         self.found.is_some() && self.delta.done()
     }
 
+    /// The loading force at dynamic overlap `y`, kN.
+    #[inline]
+    fn loading(&self, y: f64) -> f64 {
+        self.law.force(self.k, y + self.delta0)
+    }
+
     fn force(&self, p: Peak) -> Peak {
         Peak {
             t_us: p.t_us,
-            value: self.law.force(self.k, p.value),
+            value: self.loading(p.value) - self.f0,
         }
     }
 
@@ -202,7 +220,7 @@ impl ForcePeak {
 
     /// The noise floor in force units, kN.
     fn floor_kn(&self) -> f64 {
-        self.law.force(self.k, self.delta.threshold())
+        self.loading(self.delta.threshold()) - self.f0
     }
 }
 
@@ -261,14 +279,24 @@ impl RatioProbe {
         let v_thr = amplitude * v0;
         let law = table.law();
         let d_thr = |k: f64| law.overlap_at(k, amplitude.powf(1.5) * f_scale);
+        // On a precompressed chain the finders follow the dynamic overlap
+        // and report the dynamic force F(δ) − F0 (F_N is their ratio).
+        // (F0 as the force pass evaluates it at δ0, so the dynamic force
+        // starts at exactly 0).
+        let delta0 = model.static_overlap_mm();
+        let finder = |c: usize| {
+            let k = table.k()[c];
+            let f0 = if delta0[c] > 0.0 { law.force(k, delta0[c]) } else { 0.0 };
+            ForcePeak::new(law, k, d_thr(k), delta0[c], f0)
+        };
         Ok(RatioProbe {
             last: n - 1,
             mass_last_mg: m_last,
             c_in,
             c_out,
             ke: FirstMax::new(v_thr),
-            f_in: ForcePeak::new(law, table.k()[c_in], d_thr(table.k()[c_in])),
-            f_out: ForcePeak::new(law, table.k()[c_out], d_thr(table.k()[c_out])),
+            f_in: finder(c_in),
+            f_out: finder(c_out),
             t_in_j: t_in,
         })
     }

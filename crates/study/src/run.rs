@@ -271,7 +271,10 @@ pub fn run(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
 pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut X) -> Result<RunOutcome> {
     let model = Model::new(spec.build()?)?;
     let chain = model.chain();
-    let ratios = if cfg.ratios {
+    // A loaded chain may start at rest (no impulse): it runs to t_end and
+    // has no ratios (T_in = 0).
+    let at_rest = model.preloaded() && chain.initial_kinetic_energy_j() == 0.0;
+    let ratios = if cfg.ratios && !at_rest {
         Some(RatioProbe::with_noise_amplitude(&model, noise_amplitude(cfg.method))?)
     } else {
         None
@@ -282,7 +285,7 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
     };
     let stop_when_known = match cfg.until {
         Until::Auto => series.is_none() && ratios.is_some(),
-        Until::FirstPeaks => true,
+        Until::FirstPeaks => !at_rest,
         Until::TEnd => false,
     };
     let mut probes = Probes {

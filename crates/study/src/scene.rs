@@ -35,6 +35,10 @@
 //! seed = 1
 //! ensemble = 100                  # realisations, seeds S, S + 1, … (optional)
 //!
+//! [load]                          # precompression between the walls (optional):
+//! force_kn = 0.01                 # every contact carries F0 at t = 0 …
+//! # right_wall_displacement_mm = 0.002   # … or the right wall is pushed in by d
+//!
 //! [impulse]                       # velocity_mm_per_us (grain 1) or velocities_mm_per_us (all)
 //! velocity_mm_per_us = 0.01
 //!
@@ -87,6 +91,14 @@ struct SceneFile {
     #[serde(default)]
     contact: ContactSpec,
     disorder: Option<DisorderDef>,
+    load: Option<LoadDef>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LoadDef {
+    force_kn: Option<f64>,
+    right_wall_displacement_mm: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -476,7 +488,29 @@ impl SceneFile {
         };
         let left = end(&self.left, first)?;
         let right = end(&self.right, last)?;
+        let load = match self.load {
+            None => None,
+            Some(LoadDef {
+                force_kn: Some(f),
+                right_wall_displacement_mm: None,
+            }) => Some(hertzchain_core::Load::Force { force_kn: f }),
+            Some(LoadDef {
+                force_kn: None,
+                right_wall_displacement_mm: Some(d),
+            }) => Some(hertzchain_core::Load::RightWallDisplacement { displacement_mm: d }),
+            Some(_) => {
+                return Err(
+                    "[load]: give exactly one of force_kn (the static force on every contact) \
+                            or right_wall_displacement_mm (the right wall pushed in)"
+                        .to_string(),
+                );
+            }
+        };
         let initial = match self.impulse {
+            // A loaded chain without an [impulse] starts at rest.
+            None if load.is_some() => Initial::Struck {
+                velocity_mm_per_us: 0.0,
+            },
             None => Initial::Struck {
                 velocity_mm_per_us: units::PAPER_VELOCITY_MM_PER_US,
             },
@@ -534,6 +568,7 @@ impl SceneFile {
                 gaps_mm: gaps,
                 contact: self.contact,
                 disorder,
+                load,
             },
             run: self.run.unwrap_or_default(),
             ensemble,

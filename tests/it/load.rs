@@ -1,0 +1,201 @@
+//! Precompressed chains (`[load]`): the static equilibrium, rest, the
+//! long-wave sound speed, and the two integrators against each other.
+
+use hertzchain_contact::Model;
+use hertzchain_core::{ChainSpec, Initial, Load, Material};
+use hertzchain_integrate::{Flow, Method, Observer, Rk45Settings, StepView, run_method};
+use hertzchain_study::{RunConfig, run};
+use hertzchain_tests::rel;
+
+/// Records the largest |v| of every grain, and each watched grain's first
+/// velocity maximum above half its largest value (after the run).
+struct Track {
+    watch: Vec<usize>,
+    samples: Vec<(f64, Vec<f64>)>,
+    vmax: f64,
+}
+
+impl Observer for Track {
+    fn observe(&mut self, s: &StepView<'_>) -> Flow {
+        let n = s.grains();
+        for i in 0..n {
+            self.vmax = self.vmax.max(s.velocity_mm_per_us(i).abs());
+        }
+        if !self.watch.is_empty() {
+            self.samples
+                .push((s.t_us, self.watch.iter().map(|&g| s.velocity_mm_per_us(g)).collect()));
+        }
+        Flow::Continue
+    }
+}
+
+fn loaded(load: Load, v0: f64) -> ChainSpec {
+    let steel = Material::from_moduli(7.8, 200.0, 0.3).unwrap();
+    let mut spec = ChainSpec::doney_sen_tapered(10, 0.1, 0.0);
+    let mut mats = vec![Material::silicon_carbide(); 10];
+    mats[3] = steel;
+    mats[7] = steel;
+    spec.grain_materials = Some(mats);
+    spec.initial = Initial::Struck { velocity_mm_per_us: v0 };
+    spec.load = Some(load);
+    spec
+}
+
+#[test]
+fn equilibrium_is_exact_and_a_loaded_chain_left_alone_stays_at_rest() {
+    for load in [
+        Load::Force { force_kn: 0.05 },
+        Load::RightWallDisplacement { displacement_mm: 0.01 },
+    ] {
+        let model = Model::new(loaded(load, 0.0).build().unwrap()).unwrap();
+        let (t, d0) = (model.table(), model.static_overlap_mm());
+        let f0 = model.static_force_kn();
+        // Every contact carries F0 (mixed SiC/steel grains and walls: each
+        // its own k), to rounding.
+        for c in 0..t.len() {
+            assert!(rel(t.law().force(t.k()[c], d0[c]), f0) < 4e-16, "contact {c}");
+        }
+        if let Load::RightWallDisplacement { displacement_mm } = load {
+            assert!(rel(d0.iter().sum::<f64>(), displacement_mm) < 1e-14);
+        } else {
+            assert_eq!(f0, 0.05);
+        }
+        // Left alone it stays at rest for 500 µs: Verlet to rounding (|v|
+        // below 1e-12 of the paper's 0.01 mm/µs); RK45 to its tolerance
+        // (its displacement error, atol × δ0, moves the small grains: |v|
+        // ∝ rtol, 1.6e-10, 1.6e-12, 1.7e-14 mm/µs at rtol 1e-9, 1e-11, 1e-13
+        // on the SiC chain), here below 1e3 rtol of the speed the stored
+        // energy would give the chain's mass.
+        let v_load = (2.0 * model.initial_potential_j() / model.chain().mass_mg().iter().sum::<f64>()).sqrt();
+        for (method, bound) in [
+            (Method::Verlet { dt_us: None }, 1e-14),
+            (
+                Method::Rk45(Rk45Settings::default()),
+                1e3 * Rk45Settings::DEFAULT_RTOL * v_load,
+            ),
+        ] {
+            let mut track = Track {
+                watch: vec![],
+                samples: vec![],
+                vmax: 0.0,
+            };
+            run_method(&model, method, 500.0, &mut track).unwrap();
+            assert!(
+                track.vmax < bound,
+                "{load:?} {method:?}: |v| up to {:e} (bound {bound:e})",
+                track.vmax
+            );
+        }
+    }
+}
+
+#[test]
+fn a_small_pulse_on_a_precompressed_chain_travels_at_the_long_wave_speed() {
+    // 100 equal SiC spheres (R = 5 mm) under F0 = 1 kN, struck at 1e-6
+    // mm/µs (dynamic overlaps ~1e-5 of δ0: the linear regime). Long-wave
+    // sound speed c0 = a √(K2/m), K2 = n k δ0^{n−1}, a = 2R − δ0. The pulse
+    // peak lags the sound front by a term ∝ j^{1/3} (the Airy asymptotics
+    // of the lattice's Bessel-function response), so the speed is fitted
+    // from three grains as t_j = j a / c + C j^{1/3}.
+    let mut spec = ChainSpec::doney_sen_monodisperse(100, 0.0);
+    spec.initial = Initial::Struck {
+        velocity_mm_per_us: 1e-6,
+    };
+    spec.load = Some(Load::Force { force_kn: 1.0 });
+    let model = Model::new(spec.build().unwrap()).unwrap();
+    let k = model.table().k()[50];
+    let d0 = model.static_overlap_mm()[50];
+    let m = model.chain().mass_mg()[50];
+    let a = 2.0 * 5.0 - d0;
+    let c0 = a * (1.5 * k * d0.sqrt() / m).sqrt();
+    let watch = [19usize, 39, 79];
+    let mut track = Track {
+        watch: watch.to_vec(),
+        samples: vec![],
+        vmax: 0.0,
+    };
+    let settings = Rk45Settings {
+        sample_us: Some(0.01),
+        ..Rk45Settings::default()
+    };
+    run_method(&model, Method::Rk45(settings), 400.0, &mut track).unwrap();
+    let first_peak = |w: usize| {
+        let top = track.samples.iter().map(|s| s.1[w]).fold(0.0f64, f64::max);
+        let s = &track.samples;
+        (1..s.len() - 1)
+            .find(|&i| s[i].1[w] > 0.5 * top && s[i].1[w] >= s[i - 1].1[w] && s[i].1[w] >= s[i + 1].1[w])
+            .map(|i| s[i].0)
+            .unwrap()
+    };
+    let t: Vec<f64> = (0..3).map(first_peak).collect();
+    let j: Vec<f64> = watch.iter().map(|&g| (g + 1) as f64).collect();
+    // Solve t2 − t1 = (j2 − j1) x + C (j2^{1/3} − j1^{1/3}), likewise 3 − 2.
+    let (p1, q1, r1) = (j[1] - j[0], j[1].cbrt() - j[0].cbrt(), t[1] - t[0]);
+    let (p2, q2, r2) = (j[2] - j[1], j[2].cbrt() - j[1].cbrt(), t[2] - t[1]);
+    let x = (r1 * q2 - r2 * q1) / (p1 * q2 - p2 * q1);
+    let c = a / x;
+    assert!(
+        rel(c, c0) < 0.01,
+        "fitted speed {c} mm/µs, c0 = {c0} mm/µs (peaks at {t:?} µs)"
+    );
+    // Without the precompression the same pulse is a solitary wave of a
+    // sonic vacuum, far slower at this amplitude: the load sets the speed.
+    assert!(c0 > 2.0);
+}
+
+#[test]
+fn rk45_and_verlet_agree_on_a_precompressed_chain() {
+    // N = 20, q = 0.1, F0 = 0.05 kN with a 10 m/s impulse, ω = 0; ratios
+    // of the dynamic forces F(δ) − F0. (With ω > 0 every reversal of a
+    // loaded contact drops its force by ω F0, so the linear precursor that
+    // runs ahead of the pulse makes the first peaks ill-posed: not tested.)
+    for omega in [0.0] {
+        let mut spec = ChainSpec::doney_sen_tapered(20, 0.1, omega);
+        spec.load = Some(Load::Force { force_kn: 0.05 });
+        let with = |method| {
+            run(
+                &spec,
+                &RunConfig {
+                    method,
+                    ..RunConfig::default()
+                },
+            )
+            .unwrap()
+        };
+        let r = with(Method::Rk45(Rk45Settings::with_rtol(1e-12)));
+        let v = with(Method::Verlet { dt_us: Some(1e-3) });
+        for (name, a, b) in [("T_N", r.t_n, v.t_n), ("F_N", r.f_n, v.f_n)] {
+            assert!(rel(a.unwrap(), b.unwrap()) < 1e-6, "ω = {omega}: {name} {a:?} vs {b:?}");
+        }
+        // The load changes the answer (else the test shows nothing).
+        let free = run(&ChainSpec::doney_sen_tapered(20, 0.1, omega), &RunConfig::default()).unwrap();
+        assert!(rel(free.t_n.unwrap(), r.t_n.unwrap()) > 1e-2);
+    }
+}
+
+#[test]
+fn loads_the_chain_cannot_hold_are_refused() {
+    let mut spec = ChainSpec::doney_sen_tapered(5, 0.1, 0.0);
+    for (load, right_free, gaps) in [
+        (Load::Force { force_kn: -1.0 }, false, false),
+        (Load::Force { force_kn: f64::NAN }, false, false),
+        (Load::Force { force_kn: 0.05 }, true, false),
+        (Load::Force { force_kn: 0.05 }, false, true),
+        (Load::Force { force_kn: 1e6 }, false, false),
+        (Load::RightWallDisplacement { displacement_mm: 0.0 }, false, false),
+    ] {
+        spec.load = Some(load);
+        spec.right = if right_free {
+            hertzchain_core::End::Free
+        } else {
+            hertzchain_core::End::sic_wall()
+        };
+        spec.gaps_mm = gaps.then(|| vec![0.0, 1e-3, 0.0, 0.0, 0.0, 0.0]);
+        let built = spec
+            .build()
+            .map_err(|e| e.to_string())
+            .and_then(|c| Model::new(c).map_err(|e| e.to_string()));
+        let e = built.expect_err(&format!("{load:?} accepted"));
+        assert!(e.contains("load") || e.contains("static force"), "{e}");
+    }
+}
