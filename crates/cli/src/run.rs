@@ -287,8 +287,9 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
         return Ok(());
     }
     // A run that only measures ratios must find them; one that writes a
-    // series or runs to t_end reports what it found.
-    let ratios_only = cfg.series.is_none() && cfg.until != Until::TEnd;
+    // series or runs to t_end, or a loaded chain left at rest (T_in = 0:
+    // no ratios), reports what it found.
+    let ratios_only = cfg.series.is_none() && cfg.until != Until::TEnd && out.t_in_j > 0.0;
     let missing = [
         (out.t_out_j.is_none(), "the last grain's kinetic energy"),
         (out.f_in_kn.is_none(), "the contact force between grains 1 and 2"),
@@ -398,6 +399,11 @@ pub(crate) fn print_table(spec: &ChainSpec, o: &RunOutcome) {
     let t = |x: Option<f64>| x.map_or("—".to_string(), |x| format!("{x:.4}"));
     let flag = |x: Option<hertzchain_study::PeakFlag>| x.map_or(String::new(), |f| format!("   [{f}]"));
     println!("chain          {}", describe(spec));
+    if o.t_in_j == 0.0 {
+        // A loaded chain started at rest: there is no input to compare with.
+        println!("T_N, F_N       none: nothing was struck (T_in = 0; a loaded chain at rest)");
+        return print_rest(o);
+    }
     println!(
         "T_N            {}   (T_out = {} J at {} µs; T_in = {} J){}",
         f(o.t_n),
@@ -440,6 +446,12 @@ pub(crate) fn print_table(spec: &ChainSpec, o: &RunOutcome) {
         };
         println!("note           {which} {note}");
     }
+    print_rest(o);
+}
+
+/// The table's lines after the ratios: error estimate, integrator, events,
+/// energy.
+fn print_rest(o: &RunOutcome) {
     if let (Some(te), Some(fe)) = (o.t_n_err, o.f_n_err) {
         let how = match o.error_basis {
             Some(hertzchain_study::ErrorBasis::LooserBound) => {

@@ -772,3 +772,42 @@ fn per_contact_series_from_both_integrators() {
         assert!(seen[1] > 0 && seen[0] > 0, "{name}: modes seen {seen:?}");
     }
 }
+
+#[test]
+fn a_loaded_chain_at_rest_runs_to_t_end_and_bad_loads_are_refused() {
+    // No [impulse] with a [load]: the chain starts at rest, runs to t_end
+    // and says there are no ratios (it is not an error).
+    let s = scene(
+        "rest.toml",
+        "[chain]\nkind = \"tapered\"\ngrains = 6\ntaper = 0.1\n[load]\nforce_kn = 0.05\n[run]\nt_end_us = 50.0\n",
+    );
+    let out = hertzchain(&["run", "--scene", &s]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        text.contains("nothing was struck") && text.contains("precompressed by 0.05 kN"),
+        "{text}"
+    );
+    let json = hertzchain(&["run", "--scene", &s, "--format", "json"]);
+    let v: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    assert!(v["t_n"].is_null() && v["stop_reason"] == "t-end", "{v}");
+    // Refusals name the value and what is allowed, on stderr, exit ≠ 0.
+    for (args, says) in [
+        (vec!["run", "--load-kn", "-1"], "load force_kn = -1"),
+        (
+            vec!["run", "--load-kn", "0.05", "--right", "free"],
+            "a wall at both ends",
+        ),
+        (vec!["run", "--load-kn", "1e6"], "lower the load"),
+    ] {
+        let out = hertzchain(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && err.contains(says), "{args:?}: {err}");
+    }
+    let both = scene(
+        "both.toml",
+        "[chain]\nkind = \"tapered\"\ngrains = 6\ntaper = 0.1\n[load]\nforce_kn = 0.05\nright_wall_displacement_mm = 0.01\n",
+    );
+    let out = hertzchain(&["run", "--scene", &both]);
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("exactly one of force_kn"));
+}
