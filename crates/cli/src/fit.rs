@@ -62,7 +62,11 @@ pub(crate) fn fit_command(a: &FitArgs) -> Result<()> {
             "{} holds no points with N = {} (grains in the sweep: {:?})",
             a.input.display(),
             a.grains,
-            ckpt.config.grains
+            ckpt.config
+                .values_of("grains")
+                .iter()
+                .map(|&n| n as usize)
+                .collect::<Vec<_>>()
         );
     }
     if failed > 0 {
@@ -155,7 +159,8 @@ pub(crate) fn fit_over_n_command(
     }
     let joint = fit_over_n(&all, degree)?;
     let mut per_n = Vec::new();
-    for &n in &ckpt.config.grains {
+    let grains: Vec<usize> = ckpt.config.values_of("grains").iter().map(|&n| n as usize).collect();
+    for &n in &grains {
         let pts: Vec<Point> = all
             .iter()
             .filter(|p| p.grains == n)
@@ -187,7 +192,7 @@ pub(crate) fn fit_over_n_command(
         Format::Table => {
             println!(
                 "one law over N = {:?} (ln A, B, D of degree {degree} in N/10): {} points, RMS ln {:.3e}, max |ΔT_N| {:.3e}",
-                ckpt.config.grains, joint.points, joint.rms_log_residual, joint.max_abs_residual
+                grains, joint.points, joint.rms_log_residual, joint.max_abs_residual
             );
             println!("  N   per-N Weibull RMS ln   joint-law RMS ln");
             for (n, own, j) in &per_n {

@@ -255,10 +255,12 @@ fn tick_decimals(lo: f64, hi: f64, labels: usize) -> impl Fn(f64) -> String {
 pub fn phase(ckpt: &hertzchain_study::sweep::Checkpoint, out: &Path) -> Result<()> {
     register_fonts();
     let cfg = &ckpt.config;
-    let rows = cfg.omega.len();
+    let omegas = cfg.values_of("omega");
+    let tapers = cfg.values_of("taper");
+    let rows = omegas.len();
     let root = BitMapBackend::new(out, (1400, 60 + 400 * rows as u32)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-    let kind = if cfg.inverse {
+    let kind = if cfg.is_inverse() {
         "inverse chains"
     } else {
         "tapered chains"
@@ -270,8 +272,8 @@ pub fn phase(ckpt: &hertzchain_study::sweep::Checkpoint, out: &Path) -> Result<(
         )
         .map_err(|e| anyhow!("{e}"))?;
     let panels = root.split_evenly((rows, 2));
-    let dq = spacing(&cfg.taper);
-    for (r, &omega) in cfg.omega.iter().enumerate() {
+    let dq = spacing(&tapers);
+    for (r, &omega) in omegas.iter().enumerate() {
         for (c, which) in ["T_N", "F_N"].into_iter().enumerate() {
             let cells: Vec<(f64, f64, Option<f64>)> = ckpt
                 .results

@@ -4,20 +4,29 @@ use super::*;
 
 #[derive(clap::Args, Debug)]
 pub(crate) struct SweepArgs {
-    /// Grains: `N`, `A..=B` or a list.
+    /// Grains: `N`, `A..=B` or a list (shorthand of `--set chain.grains=…`;
+    /// without --scene, N and q must be swept by one or the other).
     #[arg(long, value_name = "N|A..=B|LIST")]
-    grains: String,
-    /// Tapering q: `Q`, `START:STOP:STEP` (inclusive) or a list.
+    grains: Option<String>,
+    /// Tapering q: `Q`, `START:STOP:STEP` (inclusive) or a list (shorthand
+    /// of `--set chain.taper=…`; required without --scene).
     #[arg(long, value_name = "Q|START:STOP:STEP|LIST", allow_hyphen_values = true)]
-    taper: String,
-    /// Restitutive loss ω: `W`, `START:STOP:STEP` or a list [default: 0].
-    #[arg(
-        long,
-        value_name = "W|START:STOP:STEP|LIST",
-        default_value = "0",
-        allow_hyphen_values = true
-    )]
-    omega: String,
+    taper: Option<String>,
+    /// Restitutive loss ω: `W`, `START:STOP:STEP` or a list (shorthand of
+    /// `--set omega=…`) [default without --scene: 0, the last axis].
+    #[arg(long, value_name = "W|START:STOP:STEP|LIST", allow_hyphen_values = true)]
+    omega: Option<String>,
+    /// The base scene every point starts from (a scene file without [run]);
+    /// default the paper's tapered SiC chain struck at 10 m/s.
+    #[arg(long, value_name = "FILE")]
+    scene: Option<PathBuf>,
+    /// Sweep a scene key: `KEY=VALUES`, KEY a dotted path of the scene file
+    /// (`chain.taper`, `omega`, `impulse.velocity_mm_per_us`,
+    /// `load.force_kn`, `disorder.seed`, …), VALUES as for --taper (or
+    /// `A..=B` for integer keys). Repeat for a grid, the first outermost
+    /// (after --grains, --taper, --omega).
+    #[arg(long = "set", value_name = "KEY=VALUES", allow_hyphen_values = true)]
+    set: Vec<String>,
     /// Inverse chains: the impulse enters the small end.
     #[arg(long)]
     inverse: bool,
@@ -37,8 +46,13 @@ pub(crate) struct SweepArgs {
     #[arg(long, value_name = "US", default_value_t = 1000.0, allow_hyphen_values = true)]
     t_end: f64,
     /// Output folder.
-    #[arg(long, value_name = "DIR")]
-    out: PathBuf,
+    #[arg(long, value_name = "DIR", required_unless_present = "show_point")]
+    out: Option<PathBuf>,
+    /// Print the full scene (TOML, with the sweep's [run]) of point INDEX
+    /// (results.csv row INDEX + 1, from 0) of the sweep in DIR, to rerun it
+    /// with `run --scene`; nothing is computed.
+    #[arg(long, num_args = 2, value_names = ["DIR", "INDEX"], conflicts_with_all = ["grains", "taper", "omega", "scene", "set", "out"])]
+    show_point: Option<Vec<String>>,
     /// Continue the same sweep found in --out, computing only missing points.
     #[arg(long)]
     resume: bool,
@@ -119,8 +133,100 @@ pub(crate) fn build_info() -> serde_json::Value {
     })
 }
 
+/// Integer-valued scene keys (by their last part), swept as integers when
+/// the base scene does not say.
+const INTEGER_KEYS: [&str; 4] = ["grains", "repeat", "seed", "max_steps"];
+
+/// The sweep the flags describe: the base scene, then the axes of
+/// --grains/--taper/--omega and of each --set in order.
+fn sweep_config(
+    a: &SweepArgs,
+    method: hertzchain_study::sweep::SweepMethod,
+) -> Result<hertzchain_study::sweep::SweepConfig> {
+    use hertzchain_study::scene::Scene;
+    use hertzchain_study::sweep::{Axis, AxisValues, SweepConfig};
+    if a.inverse && a.scene.is_some() {
+        bail!("--inverse with --scene: say kind = \"inverse\" in the scene's [chain]");
+    }
+    let scene = match &a.scene {
+        None => SweepConfig::paper(vec![], vec![], vec![], a.inverse, method, a.t_end).scene,
+        Some(path) => std::fs::read_to_string(path).with_context(|| format!("read {}", path.display()))?,
+    };
+    let mut config = SweepConfig {
+        scene,
+        axes: Vec::new(),
+        method,
+        t_end_us: a.t_end,
+    };
+    if let Some(g) = &a.grains {
+        config.axes.push(Axis::new(
+            "grains",
+            AxisValues::Int(parse_grains(g)?.iter().map(|&n| n as i64).collect()),
+        ));
+    }
+    for (key, v) in [("taper", &a.taper), ("omega", &a.omega)] {
+        if let Some(v) = v {
+            config.axes.push(Axis::new(key, AxisValues::Real(parse_axis(key, v)?)));
+        }
+    }
+    let tree = Scene::parse_tree(&config.scene).map_err(|e| match &a.scene {
+        Some(p) => anyhow::anyhow!("{}: {e}", p.display()),
+        None => e.into(),
+    })?;
+    for set in &a.set {
+        let Some((key, values)) = set.split_once('=') else {
+            bail!("--set {set}: give KEY=VALUES, e.g. --set chain.taper=0:0.1:0.01 or --set load.force_kn=0.01,0.1");
+        };
+        let key = key.trim();
+        let last = key.rsplit('.').next().unwrap_or(key);
+        let integer = match hertzchain_study::scene::get_key(&tree, key) {
+            Some(v) => v.is_integer(),
+            None => INTEGER_KEYS.contains(&last),
+        };
+        let values = if integer {
+            AxisValues::Int(
+                parse_grains(values)
+                    .with_context(|| format!("--set {set}: {key} takes integers"))?
+                    .iter()
+                    .map(|&n| n as i64)
+                    .collect(),
+            )
+        } else {
+            AxisValues::Real(parse_axis(key, values).with_context(|| format!("--set {set}"))?)
+        };
+        config.axes.push(Axis::new(key, values));
+    }
+    if a.scene.is_none() {
+        // The paper's chain: N and q must be swept (the base scene's are
+        // placeholders); ω is 0 unless swept.
+        for key in ["grains", "taper"] {
+            if config.axis(key).is_none() {
+                bail!("give --{key} (or --set chain.{key}=…), or a base scene with --scene");
+            }
+        }
+        if config.axis("omega").is_none() {
+            config.axes.push(Axis::new("omega", AxisValues::Real(vec![0.0])));
+        }
+    }
+    config.validate()?;
+    Ok(config)
+}
+
 pub(crate) fn sweep_command(a: &SweepArgs) -> Result<()> {
-    use hertzchain_study::sweep::{Shard, SweepConfig, SweepMethod, SweepOptions, run_sweep};
+    use hertzchain_study::sweep::{Shard, SweepMethod, SweepOptions, run_sweep};
+    if let Some([dir, index]) = a.show_point.as_deref() {
+        let ckpt = hertzchain_study::sweep::load_results(std::path::Path::new(dir))?;
+        let n = ckpt.config.len();
+        let i: usize = index
+            .parse()
+            .ok()
+            .filter(|&i| i < n)
+            .with_context(|| format!("--show-point {dir} {index}: give a point index from 0 to {}", n - 1))?;
+        println!("# point {i} of the sweep in {dir}: {}", ckpt.config.describe(i));
+        print!("{}", ckpt.config.scene_text(i)?);
+        return Ok(());
+    }
+    let out = a.out.clone().context("give --out DIR")?;
     let default_integrator = if a.dt.is_some() {
         IntegratorArg::Verlet
     } else {
@@ -136,14 +242,7 @@ pub(crate) fn sweep_command(a: &SweepArgs) -> Result<()> {
         }
         _ => SweepMethod::Verlet { dt_us: a.dt },
     };
-    let config = SweepConfig {
-        grains: parse_grains(&a.grains)?,
-        taper: parse_axis("taper", &a.taper)?,
-        omega: parse_axis("omega", &a.omega)?,
-        inverse: a.inverse,
-        method,
-        t_end_us: a.t_end,
-    };
+    let config = sweep_config(a, method)?;
     let shard = match &a.shard {
         Some(s) => Shard::parse(s)?,
         None => Shard::ALL,
@@ -155,7 +254,7 @@ pub(crate) fn sweep_command(a: &SweepArgs) -> Result<()> {
         rayon::ThreadPoolBuilder::new().num_threads(t).build_global()?;
     }
     let opts = SweepOptions {
-        out: a.out.clone(),
+        out: out.clone(),
         resume: a.resume,
         force: a.force,
         shard,
@@ -189,21 +288,21 @@ pub(crate) fn sweep_command(a: &SweepArgs) -> Result<()> {
             s.reused,
             s.failed,
             s.wall_s,
-            a.out.join("results.csv").display()
+            out.join("results.csv").display()
         );
     }
     let total = s.computed + s.reused;
     if total > 0 && s.failed == total {
         bail!(
             "every point of the sweep failed ({total} of {total}); the status column of {} says why",
-            a.out.join("results.csv").display()
+            out.join("results.csv").display()
         );
     }
     if s.failed > 0 {
         eprintln!(
             "warning: {} of {total} points failed (status column of {})",
             s.failed,
-            a.out.join("results.csv").display()
+            out.join("results.csv").display()
         );
     }
     Ok(())

@@ -811,3 +811,133 @@ fn a_loaded_chain_at_rest_runs_to_t_end_and_bad_loads_are_refused() {
     let out = hertzchain(&["run", "--scene", &both]);
     assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("exactly one of force_kn"));
 }
+
+#[test]
+fn sweeps_over_scene_keys() {
+    let dir = |name: &str| {
+        let d = tmp(name);
+        let _ = std::fs::remove_dir_all(&d);
+        d.to_string_lossy().into_owned()
+    };
+    let sweep = |args: &[&str]| {
+        let mut all = vec!["sweep", "--quiet"];
+        all.extend(args);
+        let out = hertzchain(&all);
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    // The paper's flags are shorthand of --set: the same bytes.
+    let (a, b) = (dir("set-short"), dir("set-long"));
+    sweep(&[
+        "--grains",
+        "3..=6",
+        "--taper",
+        "0:0.1:0.05",
+        "--omega",
+        "0,0.05",
+        "--out",
+        &a,
+    ]);
+    sweep(&[
+        "--grains",
+        "3..=6",
+        "--set",
+        "chain.taper=0:0.1:0.05",
+        "--set",
+        "omega=0,0.05",
+        "--out",
+        &b,
+    ]);
+    let short = std::fs::read(format!("{a}/results.csv")).unwrap();
+    assert_eq!(short, std::fs::read(format!("{b}/results.csv")).unwrap());
+    assert!(String::from_utf8_lossy(&short).starts_with("grains,taper,omega,t_n,"));
+    // Any key of a base scene: one column per key, named by its path, first
+    // axis outermost.
+    let base = scene(
+        "sweep-base.toml",
+        "[chain]\nkind = \"tapered\"\ngrains = 8\ntaper = 0.05\n[contact]\nexponent = 1.5\n[load]\nforce_kn = 0.01\n\
+         [impulse]\nvelocity_mm_per_us = 0.01\n",
+    );
+    let c = dir("set-scene");
+    sweep(&[
+        "--scene",
+        &base,
+        "--set",
+        "load.force_kn=0.001,0.01",
+        "--set",
+        "contact.exponent=1.5,2",
+        "--out",
+        &c,
+    ]);
+    let csv = std::fs::read_to_string(format!("{c}/results.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().collect();
+    assert!(rows[0].starts_with("load.force_kn,contact.exponent,t_n,"), "{csv}");
+    assert_eq!(rows.len(), 5);
+    assert!(
+        rows[2].starts_with("0.001,2,") && rows[3].starts_with("0.01,1.5,"),
+        "{csv}"
+    );
+    // The swept values reach the run: no two points agree.
+    let t_n: Vec<&str> = rows[1..].iter().map(|r| r.split(',').nth(2).unwrap()).collect();
+    for i in 0..t_n.len() {
+        for j in 0..i {
+            assert_ne!(t_n[i], t_n[j], "{csv}");
+        }
+    }
+    // --show-point prints a scene that `run --scene` repeats to the bit.
+    let shown = hertzchain(&["sweep", "--show-point", &c, "2"]);
+    assert!(shown.status.success(), "{}", String::from_utf8_lossy(&shown.stderr));
+    let point = scene("sweep-point.toml", &String::from_utf8_lossy(&shown.stdout));
+    let rerun = hertzchain(&["run", "--scene", &point, "--format", "json"]);
+    assert!(rerun.status.success(), "{}", String::from_utf8_lossy(&rerun.stderr));
+    // (Compared as written: serde_json's parser may round the last digit.)
+    let json = String::from_utf8_lossy(&rerun.stdout);
+    assert!(json.contains(&format!("\"t_n\": {},", t_n[2])), "{json} vs {}", t_n[2]);
+    // Keys that do not exist, or do not fit the chain, are refused with the
+    // keys that do; so are values of the wrong type and malformed --set.
+    check_error(
+        &[
+            "sweep",
+            "--scene",
+            &base,
+            "--set",
+            "chain.tapr=0.1",
+            "--out",
+            &dir("bad1"),
+        ],
+        &["tapr", "expected one of", "taper"],
+    );
+    check_error(
+        &[
+            "sweep",
+            "--scene",
+            &base,
+            "--set",
+            "chain.radii_mm=1",
+            "--out",
+            &dir("bad2"),
+        ],
+        &["radii_mm", "grains"],
+    );
+    check_error(
+        &[
+            "sweep",
+            "--scene",
+            &base,
+            "--set",
+            "chain.grains=2.5",
+            "--out",
+            &dir("bad3"),
+        ],
+        &["chain.grains takes integers"],
+    );
+    check_error(
+        &["sweep", "--scene", &base, "--set", "omega", "--out", &dir("bad4")],
+        &["KEY=VALUES"],
+    );
+    check_error(&["sweep", "--grains", "3", "--out", &dir("bad5")], &["--taper"]);
+    check_error(&["sweep", "--show-point", &c, "9"], &["from 0 to 3"]);
+}

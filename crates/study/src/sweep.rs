@@ -1,9 +1,10 @@
-//! Sweeps: a grid over (N, q, ω) run in parallel, checkpointed atomically,
-//! resumable, shardable and mergeable.
+//! Sweeps: a grid over any keys of a scene (the paper's (N, q, ω) among
+//! them) run in parallel, checkpointed atomically, resumable, shardable and
+//! mergeable.
 //!
-//! Grid points are numbered in a fixed order (grains outermost, then taper,
-//! then ω), so results never depend on the thread count or on the order in
-//! which points finish; `results.csv` is written from the full, ordered
+//! Grid points are numbered in a fixed order (the first axis outermost, the
+//! last fastest), so results never depend on the thread count or on the
+//! order in which points finish; `results.csv` is written from the full, ordered
 //! result table and is byte-identical however the sweep was run (in one go,
 //! killed and resumed, or in shards merged afterwards).
 
@@ -13,7 +14,7 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::time::{Duration, Instant, SystemTime};
 
-use hertzchain_core::{ChainSpec, Shape};
+use hertzchain_core::ChainSpec;
 use hertzchain_integrate::{LaneKernel, Method};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -55,25 +56,103 @@ impl SweepMethod {
     }
 }
 
-/// What a sweep is: the axes, the chain kind and the run settings. Two
-/// folders belong to the same sweep exactly when their configs are equal.
+/// The values of one sweep axis: integers (grain counts, repeats, seeds)
+/// or reals.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum AxisValues {
+    /// Integer values.
+    Int(Vec<i64>),
+    /// Real values.
+    Real(Vec<f64>),
+}
+
+impl AxisValues {
+    /// Number of values.
+    pub fn len(&self) -> usize {
+        match self {
+            AxisValues::Int(v) => v.len(),
+            AxisValues::Real(v) => v.len(),
+        }
+    }
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Value `i` as a number.
+    pub fn real(&self, i: usize) -> f64 {
+        match self {
+            AxisValues::Int(v) => v[i] as f64,
+            AxisValues::Real(v) => v[i],
+        }
+    }
+    /// Value `i` as results.csv writes it.
+    pub fn text(&self, i: usize) -> String {
+        match self {
+            AxisValues::Int(v) => v[i].to_string(),
+            AxisValues::Real(v) => v[i].to_string(),
+        }
+    }
+    fn toml(&self, i: usize) -> toml::Value {
+        match self {
+            AxisValues::Int(v) => toml::Value::Integer(v[i]),
+            AxisValues::Real(v) => toml::Value::Float(v[i]),
+        }
+    }
+}
+
+/// One axis of a sweep: a scene key (a dotted path into the scene file,
+/// `chain.taper`, `omega`, `load.force_kn`, …) and its values.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Axis {
+    /// The key's full path.
+    pub key: String,
+    /// Its values, in grid order.
+    pub values: AxisValues,
+}
+
+/// The paper's three axes keep their short names as results.csv columns
+/// (and may be given by them): `grains`, `taper`, `omega`.
+const SHORT_NAMES: [(&str, &str); 3] = [("chain.grains", "grains"), ("chain.taper", "taper"), ("omega", "omega")];
+
+impl Axis {
+    /// An axis on `key` (a full path, or a short name of [`SHORT_NAMES`]).
+    pub fn new(key: &str, values: AxisValues) -> Axis {
+        let key = SHORT_NAMES
+            .iter()
+            .find(|(_, short)| *short == key)
+            .map_or(key, |(path, _)| path);
+        Axis {
+            key: key.to_string(),
+            values,
+        }
+    }
+    /// Its results.csv column: the key's path (the paper's axes by their
+    /// short names).
+    pub fn column(&self) -> &str {
+        SHORT_NAMES
+            .iter()
+            .find(|(path, _)| *path == self.key)
+            .map_or(&self.key, |(_, short)| short)
+    }
+}
+
+/// What a sweep is: a base scene, the axes that vary keys of it, and the
+/// run settings. Two folders belong to the same sweep exactly when their
+/// configs are equal.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SweepConfig {
-    /// Values of N.
-    pub grains: Vec<usize>,
-    /// Values of q.
-    pub taper: Vec<f64>,
-    /// Values of ω.
-    pub omega: Vec<f64>,
-    /// Inverse chains (impulse at the small end).
-    pub inverse: bool,
+    /// The base scene (scene-file TOML) every point starts from.
+    pub scene: String,
+    /// The axes, outermost first (the last varies fastest).
+    pub axes: Vec<Axis>,
     /// The integrator.
     pub method: SweepMethod,
     /// End time of each run, µs.
     pub t_end_us: f64,
 }
 
-/// One grid point.
+/// One grid point's paper coordinates: N, q and ω, swept or the base
+/// scene's (for the paper's phase diagrams and fits).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Point {
     /// Index in the grid order.
@@ -87,53 +166,214 @@ pub struct Point {
 }
 
 impl SweepConfig {
-    /// Checks the axes are non-empty and finite.
-    pub fn validate(&self) -> Result<()> {
-        let bad = |name: &str, why: &str| Error::InvalidSetting {
-            name: name.into(),
-            value: "(axis)".into(),
-            allowed: why.into(),
-        };
-        if self.grains.is_empty() || self.taper.is_empty() || self.omega.is_empty() {
-            return Err(bad("axes", "every axis needs at least one value"));
+    /// The paper's grid over (N, q, ω) of tapered (or inverse) SiC chains
+    /// struck at 10 m/s: the base scene with the axes `chain.grains`,
+    /// `chain.taper` and `omega`.
+    pub fn paper(
+        grains: Vec<usize>,
+        taper: Vec<f64>,
+        omega: Vec<f64>,
+        inverse: bool,
+        method: SweepMethod,
+        t_end_us: f64,
+    ) -> SweepConfig {
+        let kind = if inverse { "inverse" } else { "tapered" };
+        SweepConfig {
+            scene: format!("[chain]\nkind = \"{kind}\"\ngrains = 3\ntaper = 0.0\n"),
+            axes: vec![
+                Axis::new("grains", AxisValues::Int(grains.iter().map(|&n| n as i64).collect())),
+                Axis::new("taper", AxisValues::Real(taper)),
+                Axis::new("omega", AxisValues::Real(omega)),
+            ],
+            method,
+            t_end_us,
         }
-        if self.taper.iter().chain(&self.omega).any(|x| !x.is_finite()) {
-            return Err(bad("taper/omega", "axis values must be finite"));
+    }
+
+    /// Checks the sweep: axes non-empty, finite and on distinct keys, the
+    /// base scene a scene without run settings or ensembles, and every
+    /// value of every axis a scene (with the other axes at their first
+    /// values): an unknown key, one that does not fit the chain kind or a
+    /// value of the wrong type is refused with the keys that exist. A value
+    /// the chain refuses (N = 1, q ≥ 1, …) fails its own points, recorded
+    /// in results.csv, and not the sweep.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |name: &str, value: String, why: String| Error::InvalidSetting {
+            name: name.into(),
+            value,
+            allowed: why,
+        };
+        for (k, a) in self.axes.iter().enumerate() {
+            if a.values.is_empty() {
+                return Err(bad(
+                    &a.key,
+                    "(no values)".into(),
+                    "every axis needs at least one value".into(),
+                ));
+            }
+            if let AxisValues::Real(v) = &a.values
+                && let Some(x) = v.iter().find(|x| !x.is_finite())
+            {
+                return Err(bad(&a.key, x.to_string(), "axis values must be finite".into()));
+            }
+            if self.axes[..k].iter().any(|b| b.key == a.key) {
+                return Err(bad(&a.key, "(twice)".into(), "each key may be swept once".into()));
+            }
         }
         if !(self.t_end_us.is_finite() && self.t_end_us > 0.0) {
-            return Err(bad("t_end", "the end time must be finite and > 0 µs"));
+            return Err(bad(
+                "t_end",
+                self.t_end_us.to_string(),
+                "the end time must be finite and > 0 µs".into(),
+            ));
+        }
+        let tree = self.tree()?;
+        for key in ["run", "disorder.ensemble"] {
+            if crate::scene::get_key(&tree, key).is_some() {
+                return Err(bad(
+                    "scene",
+                    key.into(),
+                    format!(
+                        "a sweep's scene has no `{key}`: the integrator and end time are sweep flags, and \
+                         realisations are swept as disorder.seed"
+                    ),
+                ));
+            }
+        }
+        let mut coords = vec![0; self.axes.len()];
+        for (k, a) in self.axes.iter().enumerate() {
+            for j in 0..a.values.len() {
+                coords[k] = j;
+                self.scene_at(&tree, &coords)?;
+            }
+            coords[k] = 0;
         }
         Ok(())
     }
     /// Number of grid points.
     pub fn len(&self) -> usize {
-        self.grains.len() * self.taper.len() * self.omega.len()
+        self.axes.iter().map(|a| a.values.len()).product()
     }
     /// Whether the grid is empty.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
-    /// The point with `index`.
-    pub fn point(&self, index: usize) -> Point {
-        let (nt, no) = (self.taper.len(), self.omega.len());
-        Point {
-            index,
-            grains: self.grains[index / (nt * no)],
-            taper: self.taper[(index / no) % nt],
-            omega: self.omega[index % no],
+    /// The per-axis value indices of point `index` (the last axis fastest).
+    pub fn coords(&self, index: usize) -> Vec<usize> {
+        let mut rest = index;
+        let mut c = vec![0; self.axes.len()];
+        for (k, a) in self.axes.iter().enumerate().rev() {
+            c[k] = rest % a.values.len();
+            rest /= a.values.len();
+        }
+        c
+    }
+    /// The axis on `key` (a path, or a short name).
+    pub fn axis(&self, key: &str) -> Option<&Axis> {
+        let key = Axis::new(key, AxisValues::Int(vec![])).key;
+        self.axes.iter().find(|a| a.key == key)
+    }
+    /// The values a paper key (`grains`, `taper`, `omega`) takes: its
+    /// axis's, or the one value of the base scene.
+    pub fn values_of(&self, key: &str) -> Vec<f64> {
+        match self.axis(key) {
+            Some(a) => (0..a.values.len()).map(|i| a.values.real(i)).collect(),
+            None => vec![self.base_number(key)],
         }
     }
-    /// The chain of a point.
-    pub fn spec(&self, p: &Point) -> ChainSpec {
-        let mut s = ChainSpec::doney_sen_tapered(p.grains, p.taper, p.omega);
-        if self.inverse {
-            s.shape = Shape::Inverse {
-                grains: p.grains,
-                taper: p.taper,
-                radius_mm: hertzchain_core::units::PAPER_RADIUS_MM,
-            };
+    fn base_number(&self, key: &str) -> f64 {
+        let path = Axis::new(key, AxisValues::Int(vec![])).key;
+        self.tree()
+            .ok()
+            .and_then(|t| {
+                crate::scene::get_key(&t, &path).and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
+            })
+            .unwrap_or(0.0)
+    }
+    /// Whether the base scene is an inverse chain.
+    pub fn is_inverse(&self) -> bool {
+        self.tree()
+            .ok()
+            .and_then(|t| crate::scene::get_key(&t, "chain.kind").and_then(|v| v.as_str().map(|s| s == "inverse")))
+            .unwrap_or(false)
+    }
+    /// The paper coordinates of point `index`.
+    pub fn point(&self, index: usize) -> Point {
+        let c = self.coords(index);
+        let get = |key: &str| match self.axes.iter().position(|a| a.key == key) {
+            Some(k) => self.axes[k].values.real(c[k]),
+            None => self.base_number(key),
+        };
+        Point {
+            index,
+            grains: get("chain.grains") as usize,
+            taper: get("chain.taper"),
+            omega: get("omega"),
         }
-        s
+    }
+    /// The base scene's value tree.
+    pub fn tree(&self) -> Result<toml::Table> {
+        crate::scene::Scene::parse_tree(&self.scene)
+    }
+    /// `key = value` for each axis at `coords`.
+    fn describe_coords(&self, coords: &[usize]) -> String {
+        self.axes
+            .iter()
+            .zip(coords)
+            .map(|(a, &j)| format!("{} = {}", a.key, a.values.text(j)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+    /// `key = value` for each axis at point `index`.
+    pub fn describe(&self, index: usize) -> String {
+        self.describe_coords(&self.coords(index))
+    }
+    fn scene_at(&self, tree: &toml::Table, coords: &[usize]) -> Result<crate::scene::Scene> {
+        let mut t = tree.clone();
+        for (a, &j) in self.axes.iter().zip(coords) {
+            crate::scene::set_key(&mut t, &a.key, a.values.toml(j))
+                .map_err(|message| Error::InvalidScene { message })?;
+        }
+        crate::scene::Scene::from_tree(t).map_err(|e| {
+            let why = match e {
+                Error::InvalidScene { message } => message,
+                other => other.to_string(),
+            };
+            Error::InvalidScene {
+                message: format!("grid point {}: {why}", self.describe_coords(coords)),
+            }
+        })
+    }
+    /// The scene of point `index`, from the base scene's `tree`.
+    pub fn scene(&self, tree: &toml::Table, index: usize) -> Result<crate::scene::Scene> {
+        self.scene_at(tree, &self.coords(index))
+    }
+    /// The scene of point `index` as scene-file TOML, with the sweep's run
+    /// settings as its `[run]`: `run --scene` on it repeats the point.
+    pub fn scene_text(&self, index: usize) -> Result<String> {
+        let mut t = self.tree()?;
+        let mut set = |key: &str, v: toml::Value| {
+            crate::scene::set_key(&mut t, key, v).map_err(|message| Error::InvalidScene { message })
+        };
+        for (a, &j) in self.axes.iter().zip(&self.coords(index)) {
+            set(&a.key, a.values.toml(j))?;
+        }
+        match self.method {
+            SweepMethod::Verlet { dt_us } => {
+                set("run.integrator", toml::Value::String("verlet".into()))?;
+                if let Some(dt) = dt_us {
+                    set("run.dt_us", toml::Value::Float(dt))?;
+                }
+            }
+            SweepMethod::Rk45 { rtol, atol } => {
+                set("run.integrator", toml::Value::String("rk45".into()))?;
+                set("run.rtol", toml::Value::Float(rtol))?;
+                set("run.atol", toml::Value::Float(atol))?;
+            }
+        }
+        set("run.t_end_us", toml::Value::Float(self.t_end_us))?;
+        set("run.until", toml::Value::String("first-peaks".into()))?;
+        toml::to_string(&t).map_err(|e| Error::InvalidScene { message: e.to_string() })
     }
 }
 
@@ -248,7 +488,7 @@ pub struct Checkpoint {
     pub results: Vec<Option<PointResult>>,
 }
 
-const CHECKPOINT_VERSION: u32 = 2;
+const CHECKPOINT_VERSION: u32 = 3;
 
 fn io_err(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::Output {
@@ -303,6 +543,21 @@ impl Checkpoint {
                  again with --force to start the sweep over"
             ),
         };
+        // The version comes first: a checkpoint of another format version
+        // is named as such, not as corrupt.
+        if let Ok((v, _)) = bincode::serde::decode_from_slice::<u32, _>(&bytes, bincode::config::standard())
+            && v != CHECKPOINT_VERSION
+            && v < 100
+        {
+            return Err(Error::InvalidSetting {
+                name: "checkpoint".into(),
+                value: path.display().to_string(),
+                allowed: format!(
+                    "the checkpoint has format version {v} and this hertzchain reads version {CHECKPOINT_VERSION} \
+                     (version 3 sweeps any scene key); rerun the sweep into a new folder, or with --force"
+                ),
+            });
+        }
         let (c, used): (Checkpoint, usize) = bincode::serde::decode_from_slice(&bytes, bincode::config::standard())
             .map_err(|e| corrupt(e.to_string()))?;
         if used != bytes.len() || c.version != CHECKPOINT_VERSION || c.results.len() != c.config.len() {
@@ -351,27 +606,43 @@ pub struct SweepSummary {
     pub wall_s: f64,
 }
 
-fn compute(config: &SweepConfig, index: usize) -> PointResult {
-    let p = config.point(index);
+fn compute(config: &SweepConfig, tree: &toml::Table, index: usize) -> PointResult {
     let cfg = RunConfig {
         method: config.method.method(),
         t_end_us: config.t_end_us,
         ..RunConfig::default()
     };
-    point_result(config, index, run(&config.spec(&p), &cfg))
+    let r = config.scene(tree, index).and_then(|s| run(&s.chain, &cfg));
+    point_result(config, index, r)
 }
 
 /// Chains per lane-batched task: enough to keep the lanes full, few enough
 /// to balance the threads.
 const BATCH_CHAINS: usize = 4 * hertzchain_integrate::LANES;
 
-fn compute_batch(config: &SweepConfig, indices: &[usize], kernel: LaneKernel, mut send: impl FnMut(PointResult)) {
+fn compute_batch(
+    config: &SweepConfig,
+    tree: &toml::Table,
+    indices: &[usize],
+    kernel: LaneKernel,
+    mut send: impl FnMut(PointResult),
+) {
     let SweepMethod::Verlet { dt_us } = config.method else {
         unreachable!("lane batches run Verlet sweeps only");
     };
-    let specs: Vec<ChainSpec> = indices.iter().map(|&i| config.spec(&config.point(i))).collect();
+    let mut specs: Vec<ChainSpec> = Vec::with_capacity(indices.len());
+    let mut at = Vec::with_capacity(indices.len());
+    for &i in indices {
+        match config.scene(tree, i) {
+            Ok(s) => {
+                specs.push(s.chain);
+                at.push(i);
+            }
+            Err(e) => send(point_result(config, i, Err(e))),
+        }
+    }
     crate::batch::run_verlet_batch(&specs, dt_us, config.t_end_us, kernel, |k, r| {
-        send(point_result(config, indices[k], r));
+        send(point_result(config, at[k], r));
     });
 }
 
@@ -463,18 +734,20 @@ pub fn run_sweep(
     progress(done, owned);
     let mut last_save = Instant::now();
     let mut save_error = None;
+    let tree = config.tree()?;
     std::thread::scope(|scope| {
         let cfg = config.clone();
         let pend = pending.clone();
         let lanes = opts.lanes.filter(|_| matches!(cfg.method, SweepMethod::Verlet { .. }));
+        let tree = &tree;
         scope.spawn(move || match lanes {
             Some(kernel) => pend.par_chunks(BATCH_CHAINS).for_each_with(tx, |tx, chunk| {
-                compute_batch(&cfg, chunk, kernel, |r| {
+                compute_batch(&cfg, tree, chunk, kernel, |r| {
                     let _ = tx.send(r);
                 });
             }),
             None => pend.par_iter().for_each_with(tx, |tx, &i| {
-                let _ = tx.send(compute(&cfg, i));
+                let _ = tx.send(compute(&cfg, tree, i));
             }),
         });
         for r in rx {
@@ -514,10 +787,7 @@ fn fmt_opt(x: Option<f64>) -> String {
 pub fn write_results(ckpt: &Checkpoint, dir: &Path) -> Result<()> {
     let path = dir.join(RESULTS);
     let mut w = csv::Writer::from_writer(Vec::new());
-    let header = [
-        "grains",
-        "taper",
-        "omega",
+    let outputs = [
         "t_n",
         "f_n",
         "f_n_compression",
@@ -530,13 +800,13 @@ pub fn write_results(ckpt: &Checkpoint, dir: &Path) -> Result<()> {
         "f_n_flag",
         "status",
     ];
+    let axes = &ckpt.config.axes;
+    let header = axes.iter().map(|a| a.column()).chain(outputs);
     w.write_record(header).map_err(|e| io_err(&path, e))?;
     for r in ckpt.results.iter().flatten() {
-        let p = ckpt.config.point(r.index);
-        w.write_record([
-            p.grains.to_string(),
-            p.taper.to_string(),
-            p.omega.to_string(),
+        let c = ckpt.config.coords(r.index);
+        let coords = axes.iter().zip(&c).map(|(a, &j)| a.values.text(j));
+        w.write_record(coords.chain([
             fmt_opt(r.t_n),
             fmt_opt(r.f_n),
             fmt_opt(r.f_n_compression),
@@ -548,7 +818,7 @@ pub fn write_results(ckpt: &Checkpoint, dir: &Path) -> Result<()> {
             r.t_n_flag.map_or(String::new(), |f| f.to_string()),
             r.f_n_flag.map_or(String::new(), |f| f.to_string()),
             r.status.to_string(),
-        ])
+        ]))
         .map_err(|e| io_err(&path, e))?;
     }
     let bytes = w.into_inner().map_err(|e| io_err(&path, e))?;
@@ -648,14 +918,14 @@ mod tests {
     use super::*;
 
     fn config() -> SweepConfig {
-        SweepConfig {
-            grains: vec![3, 4, 5],
-            taper: vec![0.0, 0.05],
-            omega: vec![0.0, 0.02],
-            inverse: false,
-            method: SweepMethod::Verlet { dt_us: None },
-            t_end_us: 1000.0,
-        }
+        SweepConfig::paper(
+            vec![3, 4, 5],
+            vec![0.0, 0.05],
+            vec![0.0, 0.02],
+            false,
+            SweepMethod::Verlet { dt_us: None },
+            1000.0,
+        )
     }
 
     #[test]
@@ -676,7 +946,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("hertzchain-ckpt-{}", std::process::id()));
         fs::create_dir_all(&dir).unwrap();
         let mut c = Checkpoint::new(config(), Shard::ALL);
-        c.results[3] = Some(compute(&c.config, 3));
+        c.results[3] = Some(compute(&c.config, &c.config.tree().unwrap(), 3));
         c.save(&dir).unwrap();
         assert_eq!(Checkpoint::load(&dir).unwrap().unwrap(), c);
         let bytes = fs::read(dir.join(CHECKPOINT)).unwrap();
