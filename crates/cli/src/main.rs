@@ -64,7 +64,8 @@ enum Command {
 
 #[derive(Subcommand, Debug)]
 enum PlotCommand {
-    /// T_N(N, q) and F_N(N, q) heatmaps of a sweep, one row per ω (Figs. 6–7).
+    /// T_N and F_N heatmaps of a sweep over two swept keys, one row per value
+    /// of a third (default: T_N(N, q), one row per ω: Figs. 6–7).
     Phase {
         /// A sweep folder.
         #[arg(long, value_name = "DIR")]
@@ -72,6 +73,35 @@ enum PlotCommand {
         /// PNG to write.
         #[arg(long, value_name = "FILE.png")]
         out: PathBuf,
+        /// The swept key across (a path such as load.force_kn, or grains,
+        /// taper, omega).
+        #[arg(long, value_name = "KEY", default_value = "taper")]
+        x: String,
+        /// The swept key up.
+        #[arg(long, value_name = "KEY", default_value = "grains")]
+        y: String,
+        /// One row of panels per value of this key [default: omega if swept].
+        #[arg(long, value_name = "KEY")]
+        facet: Option<String>,
+    },
+    /// T_N or F_N of a sweep against a swept key, one curve per value of
+    /// another.
+    Line {
+        /// A sweep folder.
+        #[arg(long, value_name = "DIR")]
+        input: PathBuf,
+        /// PNG to write.
+        #[arg(long, value_name = "FILE.png")]
+        out: PathBuf,
+        /// The swept key along the x axis.
+        #[arg(long, value_name = "KEY")]
+        x: String,
+        /// The ratio drawn: t_n or f_n.
+        #[arg(long, value_name = "t_n|f_n", default_value = "t_n")]
+        y: String,
+        /// One curve per value of this swept key.
+        #[arg(long, value_name = "KEY")]
+        by: Option<String>,
     },
     /// The chain's grains between its walls (Fig. 1).
     Chain {
@@ -156,9 +186,23 @@ fn main() -> ExitCode {
         Command::Bench(a) => bench_command(a),
         Command::Sweep(a) => sweep_command(a),
         Command::Merge(a) => merge_command(a),
-        Command::Plot(PlotCommand::Phase { input, out }) => hertzchain_study::sweep::load_results(input)
+        Command::Plot(PlotCommand::Phase {
+            input,
+            out,
+            x,
+            y,
+            facet,
+        }) => hertzchain_study::sweep::load_results(input)
             .map_err(anyhow::Error::from)
-            .and_then(|c| plot::phase(&c, out)),
+            .and_then(|c| {
+                let facet = facet
+                    .as_deref()
+                    .or_else(|| (c.config.axis("omega").is_some() && x != "omega" && y != "omega").then_some("omega"));
+                plot::phase(&c, out, x, y, facet)
+            }),
+        Command::Plot(PlotCommand::Line { input, out, x, y, by }) => hertzchain_study::sweep::load_results(input)
+            .map_err(anyhow::Error::from)
+            .and_then(|c| plot::line(&c, out, x, y, by.as_deref())),
         Command::Plot(PlotCommand::Series { input, columns, out }) => plot::series(input, columns.as_deref(), out),
         Command::Fit(a) => fit_command(a),
         Command::Plot(PlotCommand::Chain {

@@ -1,7 +1,7 @@
 //! PNG figures (plotters, bitmap backend, embedded DejaVu Sans).
 use std::path::Path;
 
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Context, Result, anyhow, bail};
 use hertzchain_study::bench::BenchPoint;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
@@ -250,52 +250,233 @@ fn tick_decimals(lo: f64, hi: f64, labels: usize) -> impl Fn(f64) -> String {
     }
 }
 
-/// Phase diagrams of a sweep (the analogue of Doney & Sen Figs. 6 and 7):
-/// T_N(N, q) and F_N(N, q) as heatmaps with colour bars, one row per ω.
-pub fn phase(ckpt: &hertzchain_study::sweep::Checkpoint, out: &Path) -> Result<()> {
+/// The value of each swept key at every finished point of a sweep, and its
+/// T_N and F_N: what the sweep plots draw from.
+struct Swept<'c> {
+    ckpt: &'c hertzchain_study::sweep::Checkpoint,
+}
+
+impl Swept<'_> {
+    /// The axis of `key` (path or short name), or an error listing the axes.
+    fn axis(&self, key: &str) -> Result<usize> {
+        let axes = &self.ckpt.config.axes;
+        let want = hertzchain_study::sweep::Axis::new(key, hertzchain_study::sweep::AxisValues::Int(vec![])).key;
+        axes.iter().position(|a| a.key == want).ok_or_else(|| {
+            anyhow!(
+                "`{key}` is not an axis of this sweep; its axes: {}",
+                axes.iter().map(|a| a.column()).collect::<Vec<_>>().join(", ")
+            )
+        })
+    }
+    /// Every axis but `used` must have one value (or be drawn).
+    fn others_fixed(&self, used: &[usize]) -> Result<()> {
+        for (k, a) in self.ckpt.config.axes.iter().enumerate() {
+            if !used.contains(&k) && a.values.len() > 1 {
+                bail!(
+                    "axis {} has {} values and is not drawn: give it as an axis of the plot (--x, --y, --facet or --by)",
+                    a.column(),
+                    a.values.len()
+                );
+            }
+        }
+        Ok(())
+    }
+    fn values(&self, k: usize) -> Vec<f64> {
+        let a = &self.ckpt.config.axes[k].values;
+        (0..a.len()).map(|i| a.real(i)).collect()
+    }
+    /// (coordinate indices, T_N, F_N) of each finished point.
+    fn rows(&self) -> impl Iterator<Item = (Vec<usize>, Option<f64>, Option<f64>)> + '_ {
+        self.ckpt
+            .results
+            .iter()
+            .flatten()
+            .map(|r| (self.ckpt.config.coords(r.index), r.t_n, r.f_n))
+    }
+}
+
+/// An axis label: the paper's symbols for its three axes, else the key.
+fn axis_label(column: &str) -> String {
+    match column {
+        "grains" => "grains N".into(),
+        "taper" => "taper q".into(),
+        "omega" => "ω".into(),
+        other => other.into(),
+    }
+}
+
+/// Phase diagrams of a sweep: T_N and F_N over two swept keys as heatmaps
+/// with colour bars, one row per value of a third (default: q across, N
+/// up, one row per ω — Doney & Sen Figs. 6 and 7).
+pub fn phase(
+    ckpt: &hertzchain_study::sweep::Checkpoint,
+    out: &Path,
+    x: &str,
+    y: &str,
+    facet: Option<&str>,
+) -> Result<()> {
     register_fonts();
-    let cfg = &ckpt.config;
-    let omegas = cfg.values_of("omega");
-    let tapers = cfg.values_of("taper");
-    let rows = omegas.len();
+    let sw = Swept { ckpt };
+    let (kx, ky) = (sw.axis(x)?, sw.axis(y)?);
+    let kf = match facet {
+        Some(f) => Some(sw.axis(f)?),
+        None => None,
+    };
+    if kx == ky || kf == Some(kx) || kf == Some(ky) {
+        bail!("--x, --y and --facet must be three different axes");
+    }
+    let used: Vec<usize> = [Some(kx), Some(ky), kf].into_iter().flatten().collect();
+    sw.others_fixed(&used)?;
+    let axes = &ckpt.config.axes;
+    let facets: Vec<Option<usize>> = match kf {
+        Some(k) => (0..axes[k].values.len()).map(Some).collect(),
+        None => vec![None],
+    };
+    let rows = facets.len();
     let root = BitMapBackend::new(out, (1400, 60 + 400 * rows as u32)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-    let kind = if cfg.is_inverse() {
-        "inverse chains"
+    let title = if (axes[kx].column(), axes[ky].column()) == ("taper", "grains") {
+        let kind = if ckpt.config.is_inverse() {
+            "inverse chains"
+        } else {
+            "tapered chains"
+        };
+        format!("Transmitted kinetic energy T_N and force F_N, {kind}")
     } else {
-        "tapered chains"
-    };
-    let root = root
-        .titled(
-            &format!("Transmitted kinetic energy T_N and force F_N, {kind}"),
-            ("sans-serif", 28),
+        format!(
+            "T_N and F_N over {} and {}",
+            axis_label(axes[kx].column()),
+            axis_label(axes[ky].column())
         )
-        .map_err(|e| anyhow!("{e}"))?;
+    };
+    let root = root.titled(&title, ("sans-serif", 28)).map_err(|e| anyhow!("{e}"))?;
     let panels = root.split_evenly((rows, 2));
-    let dq = spacing(&tapers);
-    for (r, &omega) in omegas.iter().enumerate() {
+    let (dx, dy) = (spacing(&sw.values(kx)), spacing(&sw.values(ky)));
+    let integer_y = matches!(axes[ky].values, hertzchain_study::sweep::AxisValues::Int(_));
+    for (r, f) in facets.iter().enumerate() {
+        let at = match (kf, f) {
+            (Some(k), Some(j)) => format!(" at {} = {}", axis_label(axes[k].column()), axes[k].values.text(*j)),
+            _ => String::new(),
+        };
         for (c, which) in ["T_N", "F_N"].into_iter().enumerate() {
-            let cells: Vec<(f64, f64, Option<f64>)> = ckpt
-                .results
-                .iter()
-                .flatten()
-                .filter_map(|res| {
-                    let p = cfg.point(res.index);
-                    (p.omega == omega).then_some((p.taper, p.grains as f64, if c == 0 { res.t_n } else { res.f_n }))
+            let cells: Vec<(f64, f64, Option<f64>)> = sw
+                .rows()
+                .filter(|(co, _, _)| kf.zip(*f).is_none_or(|(k, j)| co[k] == j))
+                .map(|(co, t, fv)| {
+                    (
+                        axes[kx].values.real(co[kx]),
+                        axes[ky].values.real(co[ky]),
+                        if c == 0 { t } else { fv },
+                    )
                 })
                 .collect();
             heatmap(
                 &panels[r * 2 + c],
-                &format!("{which}(N, q) at ω = {omega}"),
-                "taper q",
-                "grains N",
+                &format!("{which}{at}"),
+                &axis_label(axes[kx].column()),
+                &axis_label(axes[ky].column()),
                 &cells,
-                dq,
-                1.0,
-                true,
+                dx,
+                dy,
+                integer_y,
             )?;
         }
     }
+    root.present().with_context(|| format!("write {}", out.display()))?;
+    Ok(())
+}
+
+/// T_N or F_N of a sweep against one swept key, one curve per value of
+/// another (`by`); log scale for the ratio.
+pub fn line(ckpt: &hertzchain_study::sweep::Checkpoint, out: &Path, x: &str, y: &str, by: Option<&str>) -> Result<()> {
+    register_fonts();
+    let sw = Swept { ckpt };
+    let kx = sw.axis(x)?;
+    let kb = match by {
+        Some(b) => Some(sw.axis(b)?),
+        None => None,
+    };
+    if kb == Some(kx) {
+        bail!("--x and --by must be different axes");
+    }
+    let take_t = match y {
+        "t_n" => true,
+        "f_n" => false,
+        other => bail!("--y {other}: give t_n or f_n"),
+    };
+    sw.others_fixed(&[Some(kx), kb].into_iter().flatten().collect::<Vec<_>>())?;
+    let axes = &ckpt.config.axes;
+    let groups: Vec<Option<usize>> = match kb {
+        Some(k) => (0..axes[k].values.len()).map(Some).collect(),
+        None => vec![None],
+    };
+    let mut curves: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    for g in &groups {
+        let mut pts: Vec<(f64, f64)> = sw
+            .rows()
+            .filter(|(co, _, _)| kb.zip(*g).is_none_or(|(k, j)| co[k] == j))
+            .filter_map(|(co, t, f)| {
+                let v = if take_t { t } else { f }?;
+                (v > 0.0).then_some((axes[kx].values.real(co[kx]), v))
+            })
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let name = match (kb, g) {
+            (Some(k), Some(j)) => format!("{} = {}", axis_label(axes[k].column()), axes[k].values.text(*j)),
+            _ => y.to_uppercase(),
+        };
+        curves.push((name, pts));
+    }
+    let all: Vec<(f64, f64)> = curves.iter().flat_map(|c| c.1.iter().copied()).collect();
+    if all.is_empty() {
+        bail!("the sweep has no positive {y} values to draw");
+    }
+    let (x0, x1) = all
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.0), b.max(p.0)));
+    let (y0, y1) = all
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.1), b.max(p.1)));
+    let pad = if x1 > x0 { 0.02 * (x1 - x0) } else { 0.5 };
+    let root = BitMapBackend::new(out, (1000, 700)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    let label = if take_t { "T_N" } else { "F_N" };
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!("{label} against {}", axis_label(axes[kx].column())),
+            ("sans-serif", 26),
+        )
+        .margin(16)
+        .x_label_area_size(50)
+        .y_label_area_size(80)
+        .build_cartesian_2d((x0 - pad)..(x1 + pad), (decade_floor(y0)..decade_ceil(y1)).log_scale())
+        .map_err(|e| anyhow!("{e}"))?;
+    chart
+        .configure_mesh()
+        .x_desc(axis_label(axes[kx].column()))
+        .y_desc(label)
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .label_style(("sans-serif", 16))
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
+    for (i, (name, pts)) in curves.iter().enumerate() {
+        let color = Palette99::pick(i).to_rgba();
+        chart
+            .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+            .map_err(|e| anyhow!("{e}"))?
+            .label(name.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+        chart
+            .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
+            .map_err(|e| anyhow!("{e}"))?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
     root.present().with_context(|| format!("write {}", out.display()))?;
     Ok(())
 }

@@ -940,4 +940,50 @@ fn sweeps_over_scene_keys() {
     );
     check_error(&["sweep", "--grains", "3", "--out", &dir("bad5")], &["--taper"]);
     check_error(&["sweep", "--show-point", &c, "9"], &["from 0 to 3"]);
+    // Plots by key: any two swept keys as a phase diagram, curves by key.
+    let png = tmp("set-phase.png");
+    let pngs = png.to_string_lossy().into_owned();
+    for args in [
+        vec![
+            "plot",
+            "phase",
+            "--input",
+            &c,
+            "--out",
+            &pngs,
+            "--x",
+            "contact.exponent",
+            "--y",
+            "load.force_kn",
+        ],
+        vec![
+            "plot",
+            "line",
+            "--input",
+            &c,
+            "--out",
+            &pngs,
+            "--x",
+            "load.force_kn",
+            "--by",
+            "contact.exponent",
+        ],
+    ] {
+        let _ = std::fs::remove_file(&png);
+        let out = hertzchain(&args);
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(std::fs::metadata(&png).unwrap().len() > 10_000);
+    }
+    check_error(
+        &["plot", "phase", "--input", &c, "--out", &pngs, "--x", "taper"],
+        &["not an axis", "load.force_kn, contact.exponent"],
+    );
+    check_error(
+        &["plot", "line", "--input", &c, "--out", &pngs, "--x", "load.force_kn"],
+        &["contact.exponent has 2 values"],
+    );
 }
