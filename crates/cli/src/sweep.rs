@@ -157,6 +157,7 @@ fn sweep_config(
         axes: Vec::new(),
         method,
         t_end_us: a.t_end,
+        ensemble: false,
     };
     if let Some(g) = &a.grains {
         config.axes.push(Axis::new(
@@ -208,6 +209,7 @@ fn sweep_config(
             config.axes.push(Axis::new("omega", AxisValues::Real(vec![0.0])));
         }
     }
+    config.expand_ensemble()?;
     config.validate()?;
     Ok(config)
 }

@@ -987,3 +987,70 @@ fn sweeps_over_scene_keys() {
         &["contact.exponent has 2 values"],
     );
 }
+
+#[test]
+fn ensemble_sweeps_summarise_their_realisations_and_shard() {
+    // `ensemble = M` in the base scene becomes the innermost disorder.seed
+    // axis; ensemble.csv holds the statistics per point of the other axes,
+    // equal to `run`'s ensemble of the same scene, and shards merged give
+    // the one-go bytes of both files.
+    let text = "[chain]\nkind = \"tapered\"\ngrains = 12\ntaper = 0.05\n\
+                [disorder]\nradius_rel = 0.05\ndistribution = \"normal\"\nseed = 3\nensemble = 6\n";
+    let base = scene("ens-base.toml", text);
+    let dir = |name: &str| {
+        let d = tmp(name);
+        let _ = std::fs::remove_dir_all(&d);
+        d.to_string_lossy().into_owned()
+    };
+    let (one, s0, s1, merged) = (dir("ens-one"), dir("ens-s0"), dir("ens-s1"), dir("ens-merged"));
+    for (extra, out) in [(None, &one), (Some("0/2"), &s0), (Some("1/2"), &s1)] {
+        let mut args = vec![
+            "sweep",
+            "--quiet",
+            "--scene",
+            &base,
+            "--set",
+            "chain.taper=0,0.05",
+            "--out",
+            out,
+        ];
+        if let Some(s) = extra {
+            args.extend(["--shard", s]);
+        }
+        let o = hertzchain(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let o = hertzchain(&["merge", &s0, &s1, "--out", &merged]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["results.csv", "ensemble.csv"] {
+        assert_eq!(
+            std::fs::read(format!("{one}/{f}")).unwrap(),
+            std::fs::read(format!("{merged}/{f}")).unwrap(),
+            "{f}"
+        );
+    }
+    let results = std::fs::read_to_string(format!("{one}/results.csv")).unwrap();
+    assert!(results.starts_with("taper,disorder.seed,t_n,"), "{results}");
+    assert_eq!(results.lines().count(), 1 + 2 * 6);
+    let ens = std::fs::read_to_string(format!("{one}/ensemble.csv")).unwrap();
+    let row: Vec<&str> = ens.lines().nth(2).unwrap().split(',').collect();
+    assert_eq!(row[0], "0.05");
+    assert_eq!(row[1], "6");
+    let run = hertzchain(&["run", "--scene", &base, "--format", "json"]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let json = String::from_utf8_lossy(&run.stdout);
+    assert!(json.contains(&format!("\"mean\": {},", row[2])), "{json} vs {ens}");
+    // A swept seed and an ensemble do not mix.
+    check_error(
+        &[
+            "sweep",
+            "--scene",
+            &base,
+            "--set",
+            "disorder.seed=1..=3",
+            "--out",
+            &dir("ens-bad"),
+        ],
+        &["sweep the seed or give `ensemble`"],
+    );
+}

@@ -149,6 +149,11 @@ pub struct SweepConfig {
     pub method: SweepMethod,
     /// End time of each run, µs.
     pub t_end_us: f64,
+    /// The last axis holds the realisations of an ensemble (`disorder.seed`
+    /// from the base scene's seed S to S + M − 1): `ensemble.csv` then
+    /// summarises each point of the other axes.
+    #[serde(default)]
+    pub ensemble: bool,
 }
 
 /// One grid point's paper coordinates: N, q and ω, swept or the base
@@ -187,7 +192,46 @@ impl SweepConfig {
             ],
             method,
             t_end_us,
+            ensemble: false,
         }
+    }
+
+    /// Turns a base scene's `[disorder] ensemble = M` into the innermost
+    /// axis `disorder.seed` = S … S + M − 1 (S the scene's seed), so each
+    /// realisation is a point (checkpointed, sharded and resumed like any
+    /// other) and `ensemble.csv` gives the statistics per point of the other
+    /// axes. A scene without an ensemble is left as it is.
+    pub fn expand_ensemble(&mut self) -> Result<()> {
+        let mut tree = self.tree()?;
+        let Some(disorder) = tree.get_mut("disorder").and_then(|d| d.as_table_mut()) else {
+            return Ok(());
+        };
+        let Some(m) = disorder.remove("ensemble") else {
+            return Ok(());
+        };
+        let m = m
+            .as_integer()
+            .filter(|&m| m >= 1)
+            .ok_or_else(|| Error::InvalidSetting {
+                name: "disorder.ensemble".into(),
+                value: m.to_string(),
+                allowed: "a number of realisations ≥ 1".into(),
+            })?;
+        if self.axis("disorder.seed").is_some() {
+            return Err(Error::InvalidSetting {
+                name: "disorder.seed".into(),
+                value: "(swept)".into(),
+                allowed: "a sweep with an ensemble draws its seeds S … S + M − 1 itself: sweep the seed or give \
+                          `ensemble`, not both"
+                    .into(),
+            });
+        }
+        let seed = disorder.get("seed").and_then(|v| v.as_integer()).unwrap_or(0);
+        self.scene = toml::to_string(&tree).map_err(|e| Error::InvalidScene { message: e.to_string() })?;
+        self.axes
+            .push(Axis::new("disorder.seed", AxisValues::Int((seed..seed + m).collect())));
+        self.ensemble = true;
+        Ok(())
     }
 
     /// Checks the sweep: axes non-empty, finite and on distinct keys, the
@@ -234,8 +278,8 @@ impl SweepConfig {
                     "scene",
                     key.into(),
                     format!(
-                        "a sweep's scene has no `{key}`: the integrator and end time are sweep flags, and \
-                         realisations are swept as disorder.seed"
+                        "a sweep's scene has no `{key}` left: the integrator and end time are sweep \
+                         flags (an ensemble becomes the disorder.seed axis, see `SweepConfig::expand_ensemble`)"
                     ),
                 ));
             }
@@ -820,6 +864,57 @@ pub fn write_results(ckpt: &Checkpoint, dir: &Path) -> Result<()> {
             r.status.to_string(),
         ]))
         .map_err(|e| io_err(&path, e))?;
+    }
+    let bytes = w.into_inner().map_err(|e| io_err(&path, e))?;
+    write_atomic(&path, &bytes)?;
+    if ckpt.config.ensemble {
+        write_ensemble(ckpt, dir)?;
+    }
+    Ok(())
+}
+
+/// File of an ensemble sweep's statistics.
+pub const ENSEMBLE: &str = "ensemble.csv";
+
+/// Writes `ensemble.csv`: per point of the axes before the realisations,
+/// the statistics ([`crate::ensemble::Stats`]) of T_N and F_N over the
+/// realisations that gave them, for the points whose realisations are all
+/// in the folder.
+fn write_ensemble(ckpt: &Checkpoint, dir: &Path) -> Result<()> {
+    use crate::ensemble::Stats;
+    let path = dir.join(ENSEMBLE);
+    let axes = &ckpt.config.axes;
+    let m = axes.last().map_or(1, |a| a.values.len());
+    let outer = &axes[..axes.len().saturating_sub(1)];
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let stats = ["count", "mean", "sd", "se", "q05", "q50", "q95"];
+    let header = outer.iter().map(|a| a.column().to_string()).chain(
+        ["t_n", "f_n"]
+            .iter()
+            .flat_map(|r| stats.iter().map(move |s| format!("{r}_{s}"))),
+    );
+    w.write_record(header.chain(["failed".to_string()]))
+        .map_err(|e| io_err(&path, e))?;
+    for (g, group) in ckpt.results.chunks(m).enumerate() {
+        if group.iter().any(|r| r.is_none()) {
+            continue;
+        }
+        let rows: Vec<&PointResult> = group.iter().flatten().collect();
+        let c = ckpt.config.coords(g * m);
+        let mut rec: Vec<String> = outer.iter().zip(&c).map(|(a, &j)| a.values.text(j)).collect();
+        for pick in [|r: &PointResult| r.t_n, |r: &PointResult| r.f_n] {
+            let v: Vec<f64> = rows.iter().filter_map(|r| pick(r)).collect();
+            match Stats::of(&v) {
+                Some(s) => rec.extend([s.count as f64, s.mean, s.sd, s.se, s.q05, s.q50, s.q95].map(|x| x.to_string())),
+                None => rec.extend(
+                    ["0".to_string()]
+                        .into_iter()
+                        .chain(std::iter::repeat_n(String::new(), 6)),
+                ),
+            }
+        }
+        rec.push(rows.iter().filter(|r| !r.status.is_ok()).count().to_string());
+        w.write_record(rec).map_err(|e| io_err(&path, e))?;
     }
     let bytes = w.into_inner().map_err(|e| io_err(&path, e))?;
     write_atomic(&path, &bytes)
