@@ -199,3 +199,121 @@ fn loads_the_chain_cannot_hold_are_refused() {
         assert!(e.contains("load") || e.contains("static force"), "{e}");
     }
 }
+
+fn column(g: f64, v0: f64) -> ChainSpec {
+    // Ten equal SiC spheres (R = 5 mm) resting on the wall g points to, the
+    // other end free.
+    let mut spec = ChainSpec::doney_sen_monodisperse(10, 0.0);
+    if g > 0.0 {
+        spec.left = hertzchain_core::End::Free;
+    } else {
+        spec.right = hertzchain_core::End::Free;
+    }
+    spec.body_force = Some(hertzchain_core::BodyForce {
+        acceleration_mm_per_us2: g,
+    });
+    spec.initial = Initial::Struck { velocity_mm_per_us: v0 };
+    spec
+}
+
+#[test]
+fn a_column_under_gravity_rests_at_its_static_overlaps() {
+    // The j-th contact from the top carries the weight of the j grains
+    // above it: δ_j = (j m g / k_j)^{2/3}, k_j that contact's stiffness (the
+    // last one is the floor). Both directions of g.
+    for g in [1e-4, -1e-4] {
+        let model = Model::new(column(g, 0.0).build().unwrap()).unwrap();
+        let (t, d0) = (model.table(), model.static_overlap_mm());
+        let m = model.chain().mass_mg()[0];
+        let n = model.chain().len();
+        for j in 1..=n {
+            // Contact j from the top: c = j counted from the left for g > 0,
+            // c = N − j for g < 0.
+            let c = if g > 0.0 { j } else { n - j };
+            let want = (j as f64 * m * g.abs() / t.k()[c]).powf(2.0 / 3.0);
+            assert!(rel(d0[c], want) < 1e-14, "g = {g}, contact {c}: {} vs {want}", d0[c]);
+        }
+        let top = if g > 0.0 { 0 } else { n };
+        assert_eq!(d0[top], 0.0, "the free top has no contact");
+        let v_load = (2.0 * model.initial_potential_j() / model.chain().mass_mg().iter().sum::<f64>()).sqrt();
+        for (method, bound) in [
+            (Method::Verlet { dt_us: None }, 1e-14),
+            (
+                Method::Rk45(Rk45Settings::default()),
+                1e3 * Rk45Settings::DEFAULT_RTOL * v_load,
+            ),
+        ] {
+            let mut track = Track {
+                watch: vec![],
+                samples: vec![],
+                vmax: 0.0,
+            };
+            run_method(&model, method, 500.0, &mut track).unwrap();
+            assert!(
+                track.vmax < bound,
+                "g = {g}, {method:?}: |v| up to {:e} (bound {bound:e})",
+                track.vmax
+            );
+        }
+    }
+}
+
+#[test]
+fn a_struck_column_conserves_energy_with_its_weight_and_both_integrators_agree() {
+    // The column struck at its top at 10 m/s under g = 1e-4 mm/µs² (its
+    // weight ~5 % of the pulse's force): at ω = 0 the total energy, the
+    // body force's potential −g Σ m u included, is conserved to Verlet's
+    // O(dt²) and RK45 and Verlet agree on T_N and F_N.
+    let spec = column(1e-4, 0.01);
+    let with = |method, energy| {
+        run(
+            &spec,
+            &RunConfig {
+                method,
+                energy,
+                until: if energy {
+                    hertzchain_study::Until::TEnd
+                } else {
+                    hertzchain_study::Until::Auto
+                },
+                t_end_us: if energy { 200.0 } else { 1000.0 },
+                ..RunConfig::default()
+            },
+        )
+        .unwrap()
+    };
+    let e = with(Method::Verlet { dt_us: None }, true).energy.unwrap();
+    let drift = e.energy_max_deviation_j / e.energy_initial_j;
+    assert!(drift < 1e-6, "{e:?}");
+    let r = with(Method::Rk45(Rk45Settings::with_rtol(1e-12)), false);
+    let v = with(Method::Verlet { dt_us: Some(1e-3) }, false);
+    for (name, a, b) in [("T_N", r.t_n, v.t_n), ("F_N", r.f_n, v.f_n)] {
+        assert!(rel(a.unwrap(), b.unwrap()) < 1e-6, "{name} {a:?} vs {b:?}");
+    }
+    // The weight changes the answer (else the test shows nothing).
+    let mut free = spec.clone();
+    free.body_force = None;
+    let unweighted = run(&free, &RunConfig::default()).unwrap();
+    assert!(
+        rel(unweighted.t_n.unwrap(), r.t_n.unwrap()) > 1e-3,
+        "{:?} vs {:?}",
+        unweighted.t_n,
+        r.t_n
+    );
+}
+
+#[test]
+fn body_forces_the_chain_cannot_rest_on_are_refused() {
+    for (g, wall_right) in [(1e-4, false), (-1e-4, true), (f64::NAN, true), (0.0, true)] {
+        let mut spec = column(1e-4, 0.0);
+        spec.body_force = Some(hertzchain_core::BodyForce {
+            acceleration_mm_per_us2: g,
+        });
+        if !wall_right {
+            spec.right = hertzchain_core::End::Free;
+            spec.left = hertzchain_core::End::sic_wall();
+        }
+        let e = spec.build().map(|_| ()).expect_err(&format!("g = {g} accepted"));
+        assert!(e.to_string().contains("body_force"), "{e}");
+    }
+}

@@ -25,6 +25,7 @@ pub fn binary_pair(r_mm: f64, v: f64, omega: f64) -> ChainSpec {
         contact: hertzchain_core::ContactSpec::HERTZ,
         disorder: None,
         load: None,
+        body_force: None,
     }
 }
 
@@ -42,6 +43,7 @@ pub fn grain_on_wall(r_mm: f64, v: f64, omega: f64) -> ChainSpec {
         contact: hertzchain_core::ContactSpec::HERTZ,
         disorder: None,
         load: None,
+        body_force: None,
     }
 }
 

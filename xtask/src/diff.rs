@@ -158,6 +158,7 @@ pub fn scene(seed: u64, index: u64) -> ChainSpec {
         contact,
         disorder,
         load: None,
+        body_force: None,
     };
     // A precompression on half the lossless chains that can hold one
     // (walls at both ends, no gaps), from its own generator so the other
@@ -176,6 +177,25 @@ pub fn scene(seed: u64, index: u64) -> ChainSpec {
         let k = (0.5 * r_min).sqrt() / 0.003266;
         spec.load = Some(hertzchain_core::Load::Force {
             force_kn: k * delta0.powf(spec.contact.exponent),
+        });
+    }
+    // A body force on a fifth of the lossless gap-free chains that rest on
+    // a wall at one end (its own generator again): the column's weight up
+    // to ~10 % of the struck pair's peak force scale (k (0.01 r)^n).
+    let mut b = Rng(l.next() ^ 0xB0D1_F0CE_B0D1_F0CE);
+    let floor_right = spec.right.is_wall();
+    if spec.omega == 0.0
+        && spec.gaps_mm.is_none()
+        && (spec.left.is_wall() || spec.right.is_wall())
+        && b.chance(0.2)
+        && let (Ok(radii), Ok(chain)) = (spec.radii_mm(), spec.build())
+    {
+        let r_min = radii.iter().copied().fold(f64::INFINITY, f64::min);
+        let k = (0.5 * r_min).sqrt() / 0.003266;
+        let weight = k * (0.01 * r_min).powf(spec.contact.exponent) * 10f64.powf(b.range(-4.0, -1.0));
+        let g = weight / chain.mass_mg().iter().sum::<f64>();
+        spec.body_force = Some(hertzchain_core::BodyForce {
+            acceleration_mm_per_us2: if floor_right { g } else { -g },
         });
     }
     spec

@@ -170,6 +170,7 @@ pub(crate) fn chain_from_flags(a: &RunArgs) -> Result<ChainSpec> {
         },
         disorder: None,
         load: a.load_kn.map(|f| hertzchain_core::Load::Force { force_kn: f }),
+        body_force: None,
     })
 }
 
@@ -367,6 +368,10 @@ pub(crate) fn describe(spec: &ChainSpec) -> String {
         Some(hertzchain_core::Load::RightWallDisplacement { displacement_mm }) => {
             format!("{shape}, right wall pushed in by {displacement_mm} mm")
         }
+        None => shape,
+    };
+    let shape = match spec.body_force {
+        Some(b) => format!("{shape}, body force {} mm/µs²", b.acceleration_mm_per_us2),
         None => shape,
     };
     let law = &spec.contact;

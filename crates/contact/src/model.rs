@@ -55,6 +55,18 @@ pub enum Error {
         /// "grains" or "wall".
         bodies: &'static str,
     },
+    /// A wall displacement smaller than the column's settlement under its
+    /// own weight.
+    #[error(
+        "load right_wall_displacement_mm = {displacement_mm} is not allowed: the column already settles by \
+         {settled_mm:e} mm under its own weight; give a larger displacement"
+    )]
+    DisplacementBelowSettlement {
+        /// The displacement asked for, mm.
+        displacement_mm: f64,
+        /// The settlement under the body force alone, mm.
+        settled_mm: f64,
+    },
 }
 
 /// A chain with its contact table: the one value every integrator steps.
@@ -136,41 +148,114 @@ impl Model {
             chain,
             table,
         };
-        if let Some(load) = model.chain.load() {
-            model.precompress(load)?;
-        }
+        model.equilibrium()?;
         Ok(model)
     }
 
-    /// The equilibrium of a chain held compressed between its walls: with
-    /// no body force every contact carries the same force F0 (the static
-    /// balance f_{c−1} = f_c of every grain), so δ0_c = (F0/k_c)^{1/n}; a
-    /// wall displacement d fixes F0 by Σ_c δ0_c = d, i.e.
-    /// F0 = (d / Σ_c k_c^{−1/n})^n. The contacts start at δ0 by a negative
-    /// gap, so displacements are measured from the equilibrium.
-    fn precompress(&mut self, load: Load) -> Result<(), Error> {
+    /// The static equilibrium a chain starts in, under a precompression
+    /// and/or a body force g. Grain i between contacts i − 1 and i balances
+    /// f_{i−1} − f_i + m_i g = 0, so f_c = f_top + g S_c − (g < 0 ? g M : 0)
+    /// with S_c the mass of grains 1…c and M the chain's: the tridiagonal
+    /// static balance solved exactly, from the top contact (the end away
+    /// from the wall g points to), whose force is the load's F0 (0 without
+    /// one, or where that end is free). A wall displacement d fixes f_top by
+    /// Σ_c δ0_c = d (monotone in f_top: bracketed Newton to rounding). Each
+    /// contact then starts at δ0_c = (f_c/k_c)^{1/n} through a negative gap,
+    /// so displacements are measured from the equilibrium.
+    fn equilibrium(&mut self) -> Result<(), Error> {
+        let g = self.chain.body_acceleration();
+        let load = self.chain.load();
+        if load.is_none() && g == 0.0 {
+            return Ok(());
+        }
         let law = self.table.law();
-        let present: Vec<usize> = (0..self.table.len())
+        let n_exp = law.exponent();
+        let len = self.table.len();
+        let present: Vec<usize> = (0..len)
             .filter(|&c| self.chain.contact_ends(c) != ContactEnds::None)
             .collect();
-        let f0 = match load {
-            Load::Force { force_kn } => force_kn,
-            Load::RightWallDisplacement { displacement_mm } => {
-                let n = law.exponent();
-                let compliance: f64 = present.iter().map(|&c| self.table.k()[c].powf(-1.0 / n)).sum();
-                (displacement_mm / compliance).powf(n)
+        let m = self.chain.mass_mg();
+        let mut s = vec![0.0; len];
+        for c in 1..len {
+            s[c] = s[c - 1] + m[c - 1];
+        }
+        let total = s[len - 1];
+        let offset = if g < 0.0 { g * total } else { 0.0 };
+        let k = self.table.k().to_vec();
+        let force = |f_top: f64, c: usize| f_top + g * s[c] - offset;
+        let overlaps = |f_top: f64| -> f64 {
+            present
+                .iter()
+                .map(|&c| {
+                    let f = force(f_top, c);
+                    if f > 0.0 { law.overlap_at(k[c], f) } else { 0.0 }
+                })
+                .sum()
+        };
+        let f_top = match load {
+            None => 0.0,
+            Some(Load::Force { force_kn }) => force_kn,
+            Some(Load::RightWallDisplacement { displacement_mm: d }) => {
+                let settled = overlaps(0.0);
+                if !(settled < d) {
+                    return Err(Error::DisplacementBelowSettlement {
+                        displacement_mm: d,
+                        settled_mm: settled,
+                    });
+                }
+                // Bracket, then Newton kept inside the bracket (bisection
+                // where a step leaves it).
+                let compliance: f64 = present.iter().map(|&c| k[c].powf(-1.0 / n_exp)).sum();
+                let mut hi = (d / compliance).powf(n_exp).max(f64::MIN_POSITIVE);
+                while overlaps(hi) < d && hi < f64::MAX / 4.0 {
+                    hi *= 2.0;
+                }
+                let (mut lo, mut x) = (0.0f64, hi);
+                for _ in 0..200 {
+                    let h = overlaps(x) - d;
+                    if h > 0.0 {
+                        hi = x;
+                    } else {
+                        lo = x;
+                    }
+                    let slope: f64 = present
+                        .iter()
+                        .map(|&c| {
+                            let f = force(x, c);
+                            if f > 0.0 {
+                                law.overlap_at(k[c], f) / (n_exp * f)
+                            } else {
+                                0.0
+                            }
+                        })
+                        .sum();
+                    let mut next = x - h / slope;
+                    if !(next > lo && next < hi) {
+                        next = 0.5 * (lo + hi);
+                    }
+                    if (next - x).abs() <= 1e-16 * x.abs() || hi - lo <= 1e-16 * hi {
+                        x = next;
+                        break;
+                    }
+                    x = next;
+                }
+                x
             }
         };
-        let mut delta0 = vec![0.0; self.table.len()];
+        let mut delta0 = vec![0.0; len];
         for &c in &present {
-            let k = self.table.k()[c];
-            let mut d = law.overlap_at(k, f0);
+            let f = force(f_top, c);
+            if f == 0.0 && load.is_none() {
+                continue; // the top wall just touches
+            }
+            let kc = k[c];
+            let mut d = law.overlap_at(kc, f);
             // Two Newton steps on the law's own force evaluation, so the
-            // force pass meets F0 to rounding (the static balance holds).
+            // force pass meets the static force to rounding.
             for _ in 0..2 {
-                let slope = law.exponent() * law.force(k, d) / d;
+                let slope = n_exp * law.force(kc, d) / d;
                 if slope > 0.0 && slope.is_finite() {
-                    d -= (law.force(k, d) - f0) / slope;
+                    d -= (law.force(kc, d) - f) / slope;
                 }
             }
             let (r, what) = match self.chain.contact_ends(c) {
@@ -179,10 +264,10 @@ impl Model {
                 ContactEnds::RightWall => (self.chain.radius_mm()[self.chain.len() - 1], "wall"),
                 ContactEnds::None => continue,
             };
-            if !(f0.is_finite() && f0 > 0.0 && d.is_finite() && d > 0.0 && d < 0.1 * r) {
+            if !(f.is_finite() && f > 0.0 && d.is_finite() && d > 0.0 && d < 0.1 * r) {
                 return Err(Error::LoadOutOfRange {
                     contact: self.chain.describe_contact(c),
-                    force_kn: f0,
+                    force_kn: f,
                     delta_mm: d,
                     radius_mm: r,
                     bodies: what,
@@ -192,7 +277,7 @@ impl Model {
         }
         self.table.preload(&delta0);
         self.static_overlap_mm = delta0;
-        self.static_force_kn = f0;
+        self.static_force_kn = f_top;
         Ok(())
     }
 
@@ -202,17 +287,19 @@ impl Model {
         &self.static_overlap_mm
     }
 
-    /// The static force every contact carries at t = 0 (0 without a
+    /// The static force of the top contact at t = 0 (a precompression's
+    /// F0, which every contact carries without a body force; 0 without a
     /// load), kN.
     #[inline]
     pub fn static_force_kn(&self) -> f64 {
         self.static_force_kn
     }
 
-    /// Whether the chain starts precompressed (its contacts loaded at rest).
+    /// Whether the chain starts in a loaded equilibrium (precompressed or
+    /// under a body force): forces act ahead of any pulse.
     #[inline]
     pub fn preloaded(&self) -> bool {
-        self.static_force_kn > 0.0
+        self.chain.load().is_some() || self.chain.body_acceleration() != 0.0
     }
 
     /// Elastic energy stored at t = 0, Σ_c V(δ0_c), J.

@@ -34,6 +34,7 @@ pub struct Chain {
     gap_mm: Vec<f64>,
     contact: ContactSpec,
     load: Option<Load>,
+    body_acceleration: f64,
 }
 
 impl Chain {
@@ -147,6 +148,7 @@ impl Chain {
             gap_mm: vec![0.0; n + 1],
             contact: law,
             load: spec.load,
+            body_acceleration: 0.0,
         };
         if let Some(gaps) = &spec.gaps_mm {
             let present: Vec<usize> = (0..=n)
@@ -200,7 +202,40 @@ impl Chain {
                 ));
             }
         }
+        if let Some(b) = spec.body_force {
+            let g = b.acceleration_mm_per_us2;
+            let name = "body_force acceleration_mm_per_us2";
+            if !(g.is_finite() && g != 0.0) {
+                return Err(Error::invalid(
+                    name,
+                    g,
+                    "a body force must be finite and non-zero (mm/µs²)",
+                ));
+            }
+            let floor = if g > 0.0 { &chain.right } else { &chain.left };
+            if !floor.is_wall() {
+                return Err(Error::invalid(
+                    name,
+                    g,
+                    "the chain must rest on a wall at the end the body force points to (right for g > 0, left for g < 0)",
+                ));
+            }
+            if !chain.gap_mm.iter().all(|&x| x == 0.0) {
+                return Err(Error::invalid(
+                    name,
+                    g,
+                    "a chain under a body force starts in its static equilibrium, with every contact closed: drop gaps_mm",
+                ));
+            }
+            chain.body_acceleration = g;
+        }
         Ok(chain)
+    }
+
+    /// The uniform body acceleration along the chain (gravity), mm/µs²;
+    /// 0 without one.
+    pub fn body_acceleration(&self) -> f64 {
+        self.body_acceleration
     }
 
     /// The static precompression, if any.

@@ -299,6 +299,22 @@ pub struct ChainSpec {
     /// grains just touch: a "sonic vacuum").
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub load: Option<Load>,
+    /// A uniform body force along the chain (gravity on a vertical column);
+    /// default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub body_force: Option<BodyForce>,
+}
+
+/// A uniform acceleration of every grain along the chain: gravity on a
+/// vertical column. The chain starts in its static equilibrium, resting on
+/// the wall the force points to (each contact carries the weight on its
+/// far side, plus a precompression's force at the top).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodyForce {
+    /// Acceleration, mm/µs², positive towards grain N (9.81 m/s² =
+    /// 9.81e-9 mm/µs²); finite, non-zero.
+    pub acceleration_mm_per_us2: f64,
 }
 
 impl ChainSpec {
@@ -317,6 +333,7 @@ impl ChainSpec {
             contact: ContactSpec::HERTZ,
             disorder: None,
             load: None,
+            body_force: None,
         }
     }
 

@@ -56,3 +56,12 @@ pub(crate) fn solve_held_runs(
         }
     }
 }
+
+/// The part of contact c's relative acceleration a_c − a_{c+1} that a
+/// uniform body acceleration `g` gives (padded bodies: 1…n grains, 0 and
+/// n + 1 walls): −g at the left wall, +g at the right, 0 between grains.
+#[inline]
+pub(crate) fn body_relative_accel(c: usize, n: usize, g: f64) -> f64 {
+    let on = |p: usize| if (1..=n).contains(&p) { g } else { 0.0 };
+    on(c) - on(c + 1)
+}

@@ -189,6 +189,8 @@ pub struct Rk45<'c> {
     settings: Rk45Settings,
     n: usize,
     inv_mass_p: Vec<f64>,
+    /// Uniform body acceleration (gravity), mm/µs²; 0 without one.
+    g: f64,
     branch: Vec<Branch>,
     active: Vec<bool>,
     /// Contacts whose loss branch matters (k > 0 and ω > 0).
@@ -291,6 +293,7 @@ impl<'c> Rk45<'c> {
             settings,
             n,
             inv_mass_p,
+            g: chain.body_acceleration(),
             branch: vec![Branch::Loading; n + 1],
             active: table.k().iter().map(|&k| k > 0.0).collect(),
             side: vec![0.0; n + 1],
@@ -426,7 +429,7 @@ impl<'c> Rk45<'c> {
             n,
             |c| branch[c] == Branch::Sliding,
             &self.inv_mass_p,
-            |_| 0.0,
+            |c| -crate::held::body_relative_accel(c, n, self.g),
             cp,
             dp,
         );
@@ -444,7 +447,7 @@ impl<'c> Rk45<'c> {
         let mut k = std::mem::replace(&mut self.k[out], DVector::zeros(0));
         for i in 0..n {
             k[i] = y[n + i];
-            k[n + i] = (f[i] - f[i + 1]) * self.inv_mass_p[i + 1];
+            k[n + i] = (f[i] - f[i + 1]) * self.inv_mass_p[i + 1] + self.g;
         }
         self.k[out] = k;
         self.f = f;
@@ -471,6 +474,7 @@ impl<'c> Rk45<'c> {
             self.table,
         );
         view.modes = &self.branch;
+        view.g = self.g;
         view
     }
 
@@ -679,7 +683,7 @@ impl<'c> Rk45<'c> {
             if p == 0 || p == self.n + 1 {
                 0.0
             } else {
-                (f[p - 1] - f[p]) * im[p]
+                (f[p - 1] - f[p]) * im[p] + self.g
             }
         };
         let r = a(c) - a(c + 1);
@@ -813,7 +817,7 @@ impl<'c> Rk45<'c> {
                             if p == 0 || p == n + 1 {
                                 0.0
                             } else {
-                                (f[p - 1] - f[p]) * im[p]
+                                (f[p - 1] - f[p]) * im[p] + self.g
                             }
                         };
                         let ra = acc(c) - acc(c + 1);
@@ -983,7 +987,7 @@ impl<'c> Rk45<'c> {
                 for i in 0..n {
                     self.u_p[i + 1] = self.y_dense[i];
                     self.v_p[i + 1] = self.y_dense[n + i];
-                    self.a_p[i + 1] = (self.f[i] - self.f[i + 1]) * self.inv_mass_p[i + 1];
+                    self.a_p[i + 1] = (self.f[i] - self.f[i + 1]) * self.inv_mass_p[i + 1] + self.g;
                 }
                 let mut view = self.view();
                 view.t_us = self.t + th * h;
@@ -1057,7 +1061,8 @@ impl<'c> Rk45<'c> {
                         .potential(self.table.k()[c], self.overlap_of(&self.y, c))
             })
             .sum();
-        let e = ke + pe;
+        // The body force's potential, −g Σ m_i u_i (0 at the start).
+        let e = ke + pe - self.g * (0..n).map(|i| self.mass_mg[i] * self.y[i]).sum::<f64>();
         if !e.is_finite() {
             return Err(self.unstable("a non-finite state"));
         }

@@ -45,6 +45,8 @@ pub struct Verlet<'c> {
     a: Vec<f64>,
     f: Vec<f64>,
     rate_prev: Vec<f64>,
+    /// Uniform body acceleration (gravity), mm/µs²; 0 without one.
+    g: f64,
     dt_us: f64,
     step: u64,
     e0_j: f64,
@@ -118,12 +120,14 @@ impl<'c> Verlet<'c> {
             a: vec![0.0; n + 2],
             f: vec![0.0; n + 1],
             rate_prev: vec![0.0; n + 1],
+            g: chain.body_acceleration(),
             dt_us,
             step: 0,
             e0_j: model.initial_guarded_energy_j(),
             scales,
             plain_switch: false,
-            // A loaded chain has forces ahead of the pulse: no active window.
+            // A loaded chain (precompression, body force) has forces ahead
+            // of the pulse: no active window.
             full_width: model.preloaded(),
             held: vec![false; n + 1],
             bound: vec![Bound::None; n + 1],
@@ -194,6 +198,7 @@ impl<'c> Verlet<'c> {
     pub fn view(&self) -> StepView<'_> {
         let mut view = StepView::new(self.t_us(), self.step, &self.u, &self.v, &self.a, &self.f, self.table);
         view.held = &self.held;
+        view.g = self.g;
         view
     }
 
@@ -205,7 +210,7 @@ impl<'c> Verlet<'c> {
         }
         let n = self.u.len() - 2;
         for i in 1..=n {
-            self.a[i] = (self.f[i - 1] - self.f[i]) * self.inv_mass[i];
+            self.a[i] = (self.f[i - 1] - self.f[i]) * self.inv_mass[i] + self.g;
         }
     }
 
@@ -264,9 +269,19 @@ impl<'c> Verlet<'c> {
             {
                 let (v, a, im) = (&mut self.v[1..=m], &mut self.a[1..=m], &self.inv_mass[1..=m]);
                 let (fl, fr) = (&self.f[0..m], &self.f[1..=m]);
-                for i in 0..m {
-                    a[i] = (fl[i] - fr[i]) * im[i];
-                    v[i] += h * a[i];
+                let g = self.g;
+                // Two loops, so a chain without a body force runs exactly the
+                // operations it always did.
+                if g == 0.0 {
+                    for i in 0..m {
+                        a[i] = (fl[i] - fr[i]) * im[i];
+                        v[i] += h * a[i];
+                    }
+                } else {
+                    for i in 0..m {
+                        a[i] = (fl[i] - fr[i]) * im[i] + g;
+                        v[i] += h * a[i];
+                    }
                 }
             }
             while front < n && (self.v[front + 1] != 0.0 || self.u[front + 1] != 0.0) {
@@ -337,11 +352,18 @@ impl<'c> Verlet<'c> {
                 -1.0
             }
         };
+        // The relative acceleration of contact c without its own force: its
+        // neighbours' forces and, at a wall, the body force.
+        let g = self.g;
         let neighbours = |f: &[f64], c: usize| {
             let left = if c > 0 { im[c] * f[c - 1] } else { 0.0 };
             let right = if c < n { im[c + 1] * f[c + 1] } else { 0.0 };
-            left + right
+            left + right + crate::held::body_relative_accel(c, n, g)
         };
+        // A held contact's relative acceleration from its own and its
+        // neighbours' forces: the one that brings its rate to 0 at the next
+        // half step, less the body force's share.
+        let held_target = |c: usize| -(v[c] - v[c + 1]) / dt - crate::held::body_relative_accel(c, n, g);
         // Entry: the held force, and the one that holds it at rest, both
         // lie inside the branch interval.
         for &c in &self.candidates {
@@ -377,7 +399,7 @@ impl<'c> Verlet<'c> {
         let bound = &mut self.bound;
         let mut solved = false;
         for _round in 0..4 * self.candidates.len() + 8 {
-            solve_held(f, n, &self.held, im, v, dt, &mut self.thomas);
+            solve_held(f, n, &self.held, im, held_target, &mut self.thomas);
             let mut flip = None;
             for &c in &self.candidates {
                 let fl = hertz(c);
@@ -418,7 +440,7 @@ impl<'c> Verlet<'c> {
             // Murty's rule terminates in exact arithmetic; rounding can make
             // it cycle. Solve once more for the contacts held now and keep
             // their forces inside the branch interval; the outcome counts it.
-            solve_held(f, n, &self.held, im, v, dt, &mut self.thomas);
+            solve_held(f, n, &self.held, im, held_target, &mut self.thomas);
             for &c in &self.candidates {
                 if self.held[c] {
                     let fl = hertz(c);
@@ -471,11 +493,18 @@ impl<'c> Verlet<'c> {
                 worst = (i, e);
             }
         }
+        // The body force's potential, −g Σ m_i u_i (0 at the start).
+        let pe = pe
+            - if self.g != 0.0 {
+                self.g * self.mass_mg.iter().zip(&self.u[1..]).map(|(m, u)| m * u).sum::<f64>()
+            } else {
+                0.0
+            };
         if !pe.is_finite() || ke + pe > self.e0_j * (1.0 + ENERGY_SLACK) {
             return Err(self.unstable(
                 worst.0,
                 format!(
-                    "the energy KE + (1 − ω)V = {:.6e} J exceeds the initial energy {:.6e} J (fastest grain)",
+                    "the energy KE + (1 − ω)V (− g Σ m u) = {:.6e} J exceeds the initial energy {:.6e} J (fastest grain)",
                     ke + pe,
                     self.e0_j
                 ),
@@ -512,19 +541,10 @@ fn solve_held(
     n: usize,
     held: &[bool],
     im: &[f64],
-    v: &[f64],
-    dt: f64,
+    target: impl Fn(usize) -> f64,
     thomas: &mut (Vec<f64>, Vec<f64>),
 ) {
-    crate::held::solve_held_runs(
-        f,
-        n,
-        |c| held[c],
-        im,
-        |c| -(v[c] - v[c + 1]) / dt,
-        &mut thomas.0,
-        &mut thomas.1,
-    );
+    crate::held::solve_held_runs(f, n, |c| held[c], im, target, &mut thomas.0, &mut thomas.1);
 }
 
 #[cfg(test)]

@@ -105,6 +105,8 @@ pub struct StepView<'a> {
     pub(crate) f: &'a [f64],
     /// The contact table the run uses.
     pub table: &'a ContactTable,
+    /// The uniform body acceleration (gravity), mm/µs²; 0 without one.
+    pub g: f64,
 }
 
 impl<'a> StepView<'a> {
@@ -131,6 +133,7 @@ impl<'a> StepView<'a> {
             a,
             f,
             table,
+            g: 0.0,
         }
     }
     /// Number of grains N.
@@ -221,6 +224,14 @@ impl<'a> StepView<'a> {
     /// Stored elastic energy along each contact's current branch, J.
     pub fn potential_energy_j(&self) -> f64 {
         self.table.potential_energy_j(self.u, self.v)
+    }
+    /// Potential energy of the body force, −g Σ m_i u_i (0 at the start and
+    /// without a body force), J.
+    pub fn body_potential_j(&self, mass_mg: &[f64]) -> f64 {
+        if self.g == 0.0 {
+            return 0.0;
+        }
+        -self.g * mass_mg.iter().zip(&self.u[1..]).map(|(m, u)| m * u).sum::<f64>()
     }
 }
 

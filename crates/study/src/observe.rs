@@ -464,7 +464,7 @@ impl EnergyProbe {
 
 impl Observer for EnergyProbe {
     fn observe(&mut self, s: &StepView<'_>) -> Flow {
-        let e = s.kinetic_energy_j(&self.mass_mg) + s.potential_energy_j();
+        let e = s.kinetic_energy_j(&self.mass_mg) + s.potential_energy_j() + s.body_potential_j(&self.mass_mg);
         if s.step == 0 {
             self.initial_j = e;
         }
@@ -616,7 +616,7 @@ impl Observer for SeriesRecorder {
         }
         if self.energy {
             let ke = s.kinetic_energy_j(&self.mass_mg);
-            let pe = s.potential_energy_j();
+            let pe = s.potential_energy_j() + s.body_potential_j(&self.mass_mg);
             for x in [ke, pe, ke + pe] {
                 self.row.push(x.to_string());
             }

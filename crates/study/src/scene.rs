@@ -39,6 +39,9 @@
 //! force_kn = 0.01                 # every contact carries F0 at t = 0 …
 //! # right_wall_displacement_mm = 0.002   # … or the right wall is pushed in by d
 //!
+//! [body_force]                    # gravity along the chain (optional): the column
+//! acceleration_mm_per_us2 = 9.81e-9   # rests on the wall it points to (right for g > 0)
+//!
 //! [impulse]                       # velocity_mm_per_us (grain 1) or velocities_mm_per_us (all)
 //! velocity_mm_per_us = 0.01
 //!
@@ -92,6 +95,7 @@ struct SceneFile {
     contact: ContactSpec,
     disorder: Option<DisorderDef>,
     load: Option<LoadDef>,
+    body_force: Option<hertzchain_core::BodyForce>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -630,6 +634,7 @@ impl SceneFile {
                 contact: self.contact,
                 disorder,
                 load,
+                body_force: self.body_force,
             },
             run: self.run.unwrap_or_default(),
             ensemble,
