@@ -1054,3 +1054,52 @@ fn ensemble_sweeps_summarise_their_realisations_and_shard() {
         &["sweep the seed or give `ensemble`"],
     );
 }
+
+#[test]
+fn an_ensemble_sweep_survives_sigkill() {
+    // 11 tapers × 150 realisations: killed mid-way, resumed, the bytes of
+    // results.csv and ensemble.csv are those of an uninterrupted run.
+    let base = scene(
+        "ens-kill.toml",
+        "[chain]\nkind = \"tapered\"\ngrains = 16\ntaper = 0.05\n\
+         [disorder]\nradius_rel = 0.03\ndistribution = \"uniform\"\nseed = 11\nensemble = 150\n",
+    );
+    let grid = ["--scene", base.as_str(), "--set", "chain.taper=0:0.1:0.01"];
+    let full = tmp("ens-kill-full");
+    let _ = std::fs::remove_dir_all(&full);
+    let fs_ = full.to_string_lossy().into_owned();
+    let mut args = vec!["sweep", "--quiet", "--out", &fs_];
+    args.extend(grid);
+    assert!(hertzchain(&args).status.success());
+    let killed = tmp("ens-killed");
+    let _ = std::fs::remove_dir_all(&killed);
+    let k = killed.to_string_lossy().into_owned();
+    let mut args = vec!["sweep", "--quiet", "--threads", "1", "--out", &k];
+    args.extend(grid);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hertzchain"))
+        .args(&args)
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while !killed.join("checkpoint.bin").exists() && t0.elapsed().as_secs() < 30 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    assert!(
+        !killed.join("results.csv").exists(),
+        "the sweep finished before it was killed"
+    );
+    let mut resume = vec!["sweep", "--quiet", "--resume", "--out", &k];
+    resume.extend(grid);
+    let out = hertzchain(&resume);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for f in ["results.csv", "ensemble.csv"] {
+        assert_eq!(
+            std::fs::read(killed.join(f)).unwrap(),
+            std::fs::read(full.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+}
