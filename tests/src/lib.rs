@@ -26,6 +26,7 @@ pub fn binary_pair(r_mm: f64, v: f64, omega: f64) -> ChainSpec {
         disorder: None,
         load: None,
         body_force: None,
+        dissipation: None,
     }
 }
 
@@ -44,6 +45,7 @@ pub fn grain_on_wall(r_mm: f64, v: f64, omega: f64) -> ChainSpec {
         disorder: None,
         load: None,
         body_force: None,
+        dissipation: None,
     }
 }
 

@@ -171,6 +171,7 @@ pub(crate) fn chain_from_flags(a: &RunArgs) -> Result<ChainSpec> {
         disorder: None,
         load: a.load_kn.map(|f| hertzchain_core::Load::Force { force_kn: f }),
         body_force: None,
+        dissipation: None,
     })
 }
 

@@ -31,7 +31,7 @@ mod table;
 pub use binary::{BinaryCollision, CONTACT_TIME_FACTOR};
 pub use law::ContactLaw;
 pub use model::{Error, Model};
-pub use table::ContactTable;
+pub use table::{ContactTable, Dashpot};
 
 /// Hertz force F = k δ^{3/2} for δ > 0, else 0 (kN, with k in kN/mm^{3/2}, δ in mm).
 #[inline(always)]

@@ -295,6 +295,12 @@ impl Model {
         self.static_force_kn
     }
 
+    /// Whether the chain has viscous dissipation (dashpots or drag).
+    #[inline]
+    pub fn viscous(&self) -> bool {
+        self.chain.dissipation().is_some()
+    }
+
     /// Whether the chain starts in a loaded equilibrium (precompressed or
     /// under a body force): forces act ahead of any pulse.
     #[inline]

@@ -20,6 +20,39 @@ pub struct ContactTable {
     r_eff_mm: Vec<f64>,
     lossy: bool,
     law: ContactLaw,
+    dashpot: Option<Dashpot>,
+}
+
+/// The dashpot in parallel with every contact (see
+/// `hertzchain_core::Dissipation`): γ dδ/dt (viscous) or γ δ^{1/2} dδ/dt
+/// (Kuwabara–Kono), while δ > 0, the total force clipped at 0.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Dashpot {
+    /// γ, kN·µs/mm (viscous) or kN·µs/mm^{3/2} (Kuwabara–Kono).
+    pub gamma: f64,
+    /// Kuwabara–Kono (δ^{1/2} factor) rather than viscous.
+    pub kuwabara_kono: bool,
+}
+
+impl Dashpot {
+    /// The total force of a closed contact (δ > 0) whose elastic force
+    /// (branch factor included) is `elastic`: elastic + dashpot, never
+    /// negative.
+    #[inline(always)]
+    pub fn total(&self, elastic: f64, delta_mm: f64, rate: f64) -> f64 {
+        self.unclipped(elastic, delta_mm, rate).max(0.0)
+    }
+    /// elastic + dashpot before the clip (negative where the dashpot would
+    /// pull).
+    #[inline(always)]
+    pub fn unclipped(&self, elastic: f64, delta_mm: f64, rate: f64) -> f64 {
+        let damp = if self.kuwabara_kono {
+            self.gamma * delta_mm.sqrt() * rate
+        } else {
+            self.gamma * rate
+        };
+        elastic + damp
+    }
 }
 
 impl ContactTable {
@@ -88,6 +121,12 @@ impl ContactTable {
             r_eff_mm: vec![0.0; slots],
             lossy: chain.omega() > 0.0,
             law: ContactLaw::new(chain.contact().exponent),
+            dashpot: chain.dissipation().and_then(|d| {
+                d.model.filter(|_| d.gamma > 0.0).map(|m| Dashpot {
+                    gamma: d.gamma,
+                    kuwabara_kono: m == hertzchain_core::DashpotModel::KuwabaraKono,
+                })
+            }),
         };
         let k_common = chain.contact().stiffness_kn_per_mm_n;
         let wall_material = |e: End| match e {
@@ -117,6 +156,12 @@ impl ContactTable {
             t.r_eff_mm[c] = r_eff;
         }
         t
+    }
+
+    /// The contacts' dashpot, if the chain has one.
+    #[inline]
+    pub fn dashpot(&self) -> Option<Dashpot> {
+        self.dashpot
     }
 
     /// Number of contact slots, N + 1.

@@ -1,6 +1,6 @@
 use std::f64::consts::PI;
 
-use crate::{ChainSpec, ContactSpec, End, Error, Initial, Load, Material, Result};
+use crate::{ChainSpec, ContactSpec, Dissipation, End, Error, Initial, Load, Material, Result};
 
 /// What a contact joins: the bodies on either side of contact `c`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -35,6 +35,7 @@ pub struct Chain {
     contact: ContactSpec,
     load: Option<Load>,
     body_acceleration: f64,
+    dissipation: Option<Dissipation>,
 }
 
 impl Chain {
@@ -149,6 +150,7 @@ impl Chain {
             contact: law,
             load: spec.load,
             body_acceleration: 0.0,
+            dissipation: None,
         };
         if let Some(gaps) = &spec.gaps_mm {
             let present: Vec<usize> = (0..=n)
@@ -229,7 +231,33 @@ impl Chain {
             }
             chain.body_acceleration = g;
         }
+        if let Some(d) = spec.dissipation {
+            for (name, v) in [("dissipation gamma", d.gamma), ("dissipation drag", d.drag)] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(Error::invalid(
+                        name,
+                        v,
+                        "a dissipation coefficient must be finite and ≥ 0",
+                    ));
+                }
+            }
+            if d.gamma > 0.0 && d.model.is_none() {
+                return Err(Error::invalid(
+                    "dissipation gamma",
+                    d.gamma,
+                    "a dashpot needs its model: model = \"viscous\" or \"kuwabara-kono\"",
+                ));
+            }
+            if d.gamma > 0.0 || d.drag > 0.0 {
+                chain.dissipation = Some(d);
+            }
+        }
         Ok(chain)
+    }
+
+    /// The viscous dissipation (dashpots, drag), if any coefficient is > 0.
+    pub fn dissipation(&self) -> Option<Dissipation> {
+        self.dissipation
     }
 
     /// The uniform body acceleration along the chain (gravity), mm/µs²;

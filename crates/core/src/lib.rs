@@ -40,7 +40,10 @@ mod spec;
 pub use chain::{Chain, ContactEnds};
 pub use error::Error;
 pub use material::{Material, pair_d_coef};
-pub use spec::{BodyForce, ChainSpec, ContactSpec, Disorder, Distribution, End, Initial, Load, MAX_GRAINS, Shape};
+pub use spec::{
+    BodyForce, ChainSpec, ContactSpec, DashpotModel, Disorder, Dissipation, Distribution, End, Initial, Load,
+    MAX_GRAINS, Shape,
+};
 
 /// Result type of this crate.
 pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -303,6 +303,39 @@ pub struct ChainSpec {
     /// default none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub body_force: Option<BodyForce>,
+    /// Viscous dissipation: a dashpot in every contact and/or a drag on
+    /// every grain; default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dissipation: Option<Dissipation>,
+}
+
+/// The dashpot in parallel with each contact's elastic force.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DashpotModel {
+    /// F = k δ^n + γ dδ/dt (γ in kN·µs/mm).
+    Viscous,
+    /// Kuwabara & Kono (1987), Brilliantov et al., PRE 53, 5382 (1996):
+    /// F = k δ^n + γ δ^{1/2} dδ/dt (γ in kN·µs/mm^{3/2}).
+    KuwabaraKono,
+}
+
+/// Viscous dissipation. The dashpot acts only while a contact is closed
+/// (δ > 0) and never pulls: the total contact force is clipped at 0. It
+/// combines with the restitutive loss ω (which scales the elastic part).
+/// The drag is an on-site force −η v on every grain.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Dissipation {
+    /// The dashpot model (needed with γ > 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<DashpotModel>,
+    /// Dashpot coefficient γ ≥ 0 (units by model).
+    #[serde(default)]
+    pub gamma: f64,
+    /// Drag coefficient η ≥ 0, kN·µs/mm.
+    #[serde(default)]
+    pub drag: f64,
 }
 
 /// A uniform acceleration of every grain along the chain: gravity on a
@@ -334,6 +367,7 @@ impl ChainSpec {
             disorder: None,
             load: None,
             body_force: None,
+            dissipation: None,
         }
     }
 

@@ -86,12 +86,13 @@ pub enum Error {
         /// The chain's exponent.
         exponent: f64,
     },
-    /// The SIMD lanes step chains that start at rest and unloaded only.
+    /// The SIMD lanes step chains that start unloaded, without body force
+    /// or viscous dissipation, only.
     #[error(
-        "the SIMD lanes step chains that start unloaded (their active window skips grains at rest); a \
-         precompressed chain runs on the scalar integrator (--kernel scalar)"
+        "the SIMD lanes step chains that start unloaded, without a body force, dashpots or drag; this \
+         chain runs on the scalar integrator (--kernel scalar)"
     )]
-    LanesNeedUnloaded,
+    LanesNeedPlainChain,
     /// Nothing moves, so there is no time scale and nothing to simulate.
     #[error(
         "no grain moves initially (v0 = 0): give the struck grain a non-zero velocity \

@@ -197,8 +197,8 @@ impl VerletLanes {
                 exponent: table.law().exponent(),
             });
         }
-        if model.preloaded() {
-            return Err(Error::LanesNeedUnloaded);
+        if model.preloaded() || model.viscous() {
+            return Err(Error::LanesNeedPlainChain);
         }
         // The scalar integrator validates the step and computes the t = 0
         // forces; the lane starts from exactly its state.

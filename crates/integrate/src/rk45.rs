@@ -191,6 +191,8 @@ pub struct Rk45<'c> {
     inv_mass_p: Vec<f64>,
     /// Uniform body acceleration (gravity), mm/µs²; 0 without one.
     g: f64,
+    /// Drag coefficient η, kN·µs/mm; 0 without one.
+    drag: f64,
     branch: Vec<Branch>,
     active: Vec<bool>,
     /// Contacts whose loss branch matters (k > 0 and ω > 0).
@@ -294,6 +296,7 @@ impl<'c> Rk45<'c> {
             n,
             inv_mass_p,
             g: chain.body_acceleration(),
+            drag: chain.dissipation().map_or(0.0, |d| d.drag),
             branch: vec![Branch::Loading; n + 1],
             active: table.k().iter().map(|&k| k > 0.0).collect(),
             side: vec![0.0; n + 1],
@@ -419,6 +422,18 @@ impl<'c> Rk45<'c> {
                 Branch::Loading | Branch::Sliding | Branch::Open => fl,
             };
         }
+        // The dashpot of each closed contact, the total clipped at 0 (a
+        // kink in the force that the step-size control resolves; not an
+        // event).
+        if let Some(dp) = self.table.dashpot() {
+            for c in 0..=n {
+                let d = self.overlap_of(y, c);
+                // (Only contacts that exist: a free end's slot has k = 0.)
+                if d > 0.0 && self.table.k()[c] > 0.0 {
+                    f[c] = dp.total(f[c], d, self.rate_of(y, c));
+                }
+            }
+        }
         // Sliding contacts: im_c F_{c−1} − (im_c + im_{c+1}) F_c + im_{c+1} F_{c+1} = 0
         // (padded bodies c and c + 1 keep equal accelerations), solved by the
         // Thomas algorithm over each run of consecutive sliding contacts.
@@ -429,7 +444,11 @@ impl<'c> Rk45<'c> {
             n,
             |c| branch[c] == Branch::Sliding,
             &self.inv_mass_p,
-            |c| -crate::held::body_relative_accel(c, n, self.g),
+            |c| {
+                let im = &self.inv_mass_p;
+                let drag = self.drag * (self.v_of(y, c) * im[c] - self.v_of(y, c + 1) * im[c + 1]);
+                drag - crate::held::body_relative_accel(c, n, self.g)
+            },
             cp,
             dp,
         );
@@ -447,7 +466,7 @@ impl<'c> Rk45<'c> {
         let mut k = std::mem::replace(&mut self.k[out], DVector::zeros(0));
         for i in 0..n {
             k[i] = y[n + i];
-            k[n + i] = (f[i] - f[i + 1]) * self.inv_mass_p[i + 1] + self.g;
+            k[n + i] = (f[i] - f[i + 1] - self.drag * y[n + i]) * self.inv_mass_p[i + 1] + self.g;
         }
         self.k[out] = k;
         self.f = f;
@@ -683,7 +702,7 @@ impl<'c> Rk45<'c> {
             if p == 0 || p == self.n + 1 {
                 0.0
             } else {
-                (f[p - 1] - f[p]) * im[p] + self.g
+                (f[p - 1] - f[p] - self.drag * self.v_of(&self.y, p)) * im[p] + self.g
             }
         };
         let r = a(c) - a(c + 1);
@@ -817,7 +836,7 @@ impl<'c> Rk45<'c> {
                             if p == 0 || p == n + 1 {
                                 0.0
                             } else {
-                                (f[p - 1] - f[p]) * im[p] + self.g
+                                (f[p - 1] - f[p] - self.drag * self.v_of(y, p)) * im[p] + self.g
                             }
                         };
                         let ra = acc(c) - acc(c + 1);
@@ -987,7 +1006,8 @@ impl<'c> Rk45<'c> {
                 for i in 0..n {
                     self.u_p[i + 1] = self.y_dense[i];
                     self.v_p[i + 1] = self.y_dense[n + i];
-                    self.a_p[i + 1] = (self.f[i] - self.f[i + 1]) * self.inv_mass_p[i + 1] + self.g;
+                    self.a_p[i + 1] =
+                        (self.f[i] - self.f[i + 1] - self.drag * self.y_dense[n + i]) * self.inv_mass_p[i + 1] + self.g;
                 }
                 let mut view = self.view();
                 view.t_us = self.t + th * h;

@@ -47,6 +47,18 @@ pub struct Verlet<'c> {
     rate_prev: Vec<f64>,
     /// Uniform body acceleration (gravity), mm/µs²; 0 without one.
     g: f64,
+    /// The contacts' dashpot, if any.
+    dashpot: Option<hertzchain_contact::Dashpot>,
+    /// Drag η/m_i per padded grain (empty without drag), 1/µs.
+    drag_im: Vec<f64>,
+    /// With a dashpot: each contact's half-step rate of the last step, and
+    /// the rate predicted at the force's time t_{n+1}.
+    rate_hist: Vec<f64>,
+    rate_pred: Vec<f64>,
+    /// With a dashpot: each contact's unclipped total force at the last
+    /// step (0 while open), and its overlap then.
+    total_prev: Vec<f64>,
+    delta_prev: Vec<f64>,
     dt_us: f64,
     step: u64,
     e0_j: f64,
@@ -121,6 +133,31 @@ impl<'c> Verlet<'c> {
             f: vec![0.0; n + 1],
             rate_prev: vec![0.0; n + 1],
             g: chain.body_acceleration(),
+            dashpot: table.dashpot(),
+            drag_im: match chain.dissipation() {
+                Some(d) if d.drag > 0.0 => pad(chain.inv_mass()).iter().map(|im| d.drag * im).collect(),
+                _ => Vec::new(),
+            },
+            rate_hist: if table.dashpot().is_some() {
+                vec![0.0; n + 1]
+            } else {
+                Vec::new()
+            },
+            rate_pred: if table.dashpot().is_some() {
+                vec![0.0; n + 1]
+            } else {
+                Vec::new()
+            },
+            total_prev: if table.dashpot().is_some() {
+                vec![0.0; n + 1]
+            } else {
+                Vec::new()
+            },
+            delta_prev: if table.dashpot().is_some() {
+                vec![0.0; n + 1]
+            } else {
+                Vec::new()
+            },
             dt_us,
             step: 0,
             e0_j: model.initial_guarded_energy_j(),
@@ -129,6 +166,7 @@ impl<'c> Verlet<'c> {
             // A loaded chain (precompression, body force) has forces ahead
             // of the pulse: no active window.
             full_width: model.preloaded(),
+            // (Viscous terms vanish at rest: the active window holds.)
             held: vec![false; n + 1],
             bound: vec![Bound::None; n + 1],
             thomas: (vec![0.0; n + 1], vec![0.0; n + 1]),
@@ -142,6 +180,9 @@ impl<'c> Verlet<'c> {
         s.update_forces();
         for c in 0..=n {
             s.rate_prev[c] = s.v[c] - s.v[c + 1];
+        }
+        if s.dashpot.is_some() {
+            s.rate_hist.copy_from_slice(&s.rate_prev);
         }
         Ok(s)
     }
@@ -208,9 +249,70 @@ impl<'c> Verlet<'c> {
         } else {
             self.table.forces::<false>(&self.u, &self.v, &mut self.f);
         }
+        if let Some(dp) = self.dashpot {
+            for c in 0..self.f.len() {
+                let d = self.table.overlap_mm(c, &self.u);
+                // (Only contacts that exist: a free end's slot has k = 0.)
+                // A contact that touches and closes at t = 0 carries its
+                // dashpot over the whole first half kick.
+                let r = self.v[c] - self.v[c + 1];
+                self.delta_prev[c] = d;
+                if (d > hertzchain_contact::OPEN_BELOW_MM || (d >= 0.0 && r > 0.0)) && self.table.k()[c] > 0.0 {
+                    let total = dp.unclipped(self.f[c], d, r);
+                    self.total_prev[c] = total;
+                    self.f[c] = total.max(0.0);
+                }
+            }
+        }
         let n = self.u.len() - 2;
         for i in 1..=n {
-            self.a[i] = (self.f[i - 1] - self.f[i]) * self.inv_mass[i] + self.g;
+            let drag = self.drag_im.get(i).map_or(0.0, |d| d * self.v[i]);
+            self.a[i] = (self.f[i - 1] - self.f[i]) * self.inv_mass[i] + self.g - drag;
+        }
+    }
+
+    /// Adds each closed contact's dashpot to its elastic force, at the rate
+    /// predicted for the force's time t_{n+1} from the half-step rates,
+    /// r_{n+1/2} + (r_{n+1/2} − r_{n−1/2})/2 (second order). The clip at 0
+    /// is averaged over the kick interval [t_{n+1/2}, t_{n+3/2}] as the
+    /// loss switch is: the unclipped total F is taken linear in time
+    /// through its values at t_n and t_{n+1}, and the kick gets the mean of
+    /// max(0, F) over the interval, so the impulse stays second order where
+    /// the force reaches 0 inside a step.
+    fn add_dashpots(&mut self, dp: hertzchain_contact::Dashpot, m: usize) {
+        let m = m.min(self.f.len());
+        for c in 0..m {
+            let d = self.table.overlap_mm(c, &self.u);
+            // (Only contacts that exist: a free end's slot has k = 0.)
+            let before = self.delta_prev[c];
+            self.delta_prev[c] = d;
+            if d > hertzchain_contact::OPEN_BELOW_MM && self.table.k()[c] > 0.0 {
+                // The viscous dashpot jumps on at closing: where the contact
+                // closed since the last step (δ linear between the steps),
+                // it acts on the part of the kick interval after the close.
+                let closed = if before > hertzchain_contact::OPEN_BELOW_MM {
+                    1.0
+                } else {
+                    (0.5 + d / (d - before.min(0.0))).min(1.0)
+                };
+                let total = dp.unclipped(self.f[c], d, closed * self.rate_pred[c]);
+                let prev = self.total_prev[c];
+                self.f[c] = positive_mean(0.5 * (total + prev), 1.5 * total - 0.5 * prev);
+                self.total_prev[c] = total;
+            } else {
+                self.total_prev[c] = 0.0;
+            }
+        }
+    }
+
+    /// Records the half-step rates and predicts those at t_{n+1} (before
+    /// the force pass, which needs the prediction).
+    fn predict_rates(&mut self, m: usize) {
+        let m = m.min(self.f.len());
+        for c in 0..m {
+            let r = self.v[c] - self.v[c + 1];
+            self.rate_pred[c] = 1.5 * r - 0.5 * self.rate_hist[c];
+            self.rate_hist[c] = r;
         }
     }
 
@@ -250,6 +352,10 @@ impl<'c> Verlet<'c> {
                     u[i] += dt * v[i];
                 }
             }
+            let dashpot = self.dashpot;
+            if dashpot.is_some() {
+                self.predict_rates(m + 1);
+            }
             if LOSSY && !self.plain_switch {
                 let switched = self.table.forces_blended_first_marked(
                     m + 1,
@@ -259,27 +365,38 @@ impl<'c> Verlet<'c> {
                     &mut self.f,
                     &mut self.switched,
                 );
+                if let Some(dp) = dashpot {
+                    self.add_dashpots(dp, m + 1);
+                }
                 if self.sliding_solve && (switched || self.n_held > 0) {
                     self.mark_candidates(m + 1);
                     self.hold_sliding();
                 }
             } else {
                 self.table.forces_first::<LOSSY>(m + 1, &self.u, &self.v, &mut self.f);
+                if let Some(dp) = dashpot {
+                    self.add_dashpots(dp, m + 1);
+                }
             }
             {
                 let (v, a, im) = (&mut self.v[1..=m], &mut self.a[1..=m], &self.inv_mass[1..=m]);
                 let (fl, fr) = (&self.f[0..m], &self.f[1..=m]);
                 let g = self.g;
-                // Two loops, so a chain without a body force runs exactly the
-                // operations it always did.
-                if g == 0.0 {
+                // Two loops, so a chain without a body force or drag runs
+                // exactly the operations it always did.
+                if g == 0.0 && self.drag_im.is_empty() {
                     for i in 0..m {
                         a[i] = (fl[i] - fr[i]) * im[i];
                         v[i] += h * a[i];
                     }
                 } else {
+                    // Drag at the velocity predicted for t_{n+1},
+                    // v_{n+1/2} + (dt/2) a_n (second order).
+                    let zeros = [0.0];
+                    let drag = |i: usize| self.drag_im.get(i + 1).unwrap_or(&zeros[0]);
                     for i in 0..m {
-                        a[i] = (fl[i] - fr[i]) * im[i] + g;
+                        let vp = v[i] + h * a[i];
+                        a[i] = (fl[i] - fr[i]) * im[i] + g - drag(i) * vp;
                         v[i] += h * a[i];
                     }
                 }
@@ -355,15 +472,26 @@ impl<'c> Verlet<'c> {
         // The relative acceleration of contact c without its own force: its
         // neighbours' forces and, at a wall, the body force.
         let g = self.g;
+        // The drag's share at the velocities predicted for t_{n+1} (as in
+        // the kick), zero without drag.
+        let (a_old, drag_im) = (&self.a, &self.drag_im);
+        let drag = |c: usize| {
+            if drag_im.is_empty() {
+                return 0.0;
+            }
+            let d = |p: usize| drag_im[p] * (v[p] + 0.5 * dt * a_old[p]);
+            d(c + 1) - d(c)
+        };
+        let extra = |c: usize| crate::held::body_relative_accel(c, n, g) + drag(c);
         let neighbours = |f: &[f64], c: usize| {
             let left = if c > 0 { im[c] * f[c - 1] } else { 0.0 };
             let right = if c < n { im[c + 1] * f[c + 1] } else { 0.0 };
-            left + right + crate::held::body_relative_accel(c, n, g)
+            left + right + extra(c)
         };
         // A held contact's relative acceleration from its own and its
         // neighbours' forces: the one that brings its rate to 0 at the next
-        // half step, less the body force's share.
-        let held_target = |c: usize| -(v[c] - v[c + 1]) / dt - crate::held::body_relative_accel(c, n, g);
+        // half step, less the body force's and the drag's share.
+        let held_target = |c: usize| -(v[c] - v[c + 1]) / dt - extra(c);
         // Entry: the held force, and the one that holds it at rest, both
         // lie inside the branch interval.
         for &c in &self.candidates {
@@ -536,6 +664,20 @@ impl<'c> Verlet<'c> {
 
 /// The forces of the held contacts that bring their rates dδ/dt to zero at
 /// the next half step (relative acceleration −r / dt), the others fixed.
+/// The mean of max(0, F) over an interval on which F runs linearly from
+/// `a` to `b`.
+#[inline]
+fn positive_mean(a: f64, b: f64) -> f64 {
+    if a >= 0.0 && b >= 0.0 {
+        0.5 * (a + b)
+    } else if a <= 0.0 && b <= 0.0 {
+        0.0
+    } else {
+        let (pos, neg) = if a > b { (a, b) } else { (b, a) };
+        pos * pos / (2.0 * (pos - neg))
+    }
+}
+
 fn solve_held(
     f: &mut [f64],
     n: usize,

@@ -71,8 +71,8 @@ pub fn run_verlet_batch(
             let Some(model) = &built[job] else {
                 continue;
             };
-            if !model.table().law().is_hertz() || model.preloaded() {
-                // The lanes step unloaded Hertz chains only.
+            if !model.table().law().is_hertz() || model.preloaded() || model.viscous() {
+                // The lanes step unloaded, undamped Hertz chains only.
                 done(job, rerun_scalar(&specs[job], dt_us, t_end_us));
                 continue;
             }

@@ -42,6 +42,11 @@
 //! [body_force]                    # gravity along the chain (optional): the column
 //! acceleration_mm_per_us2 = 9.81e-9   # rests on the wall it points to (right for g > 0)
 //!
+//! [dissipation]                   # viscous losses (optional), with or without ω:
+//! model = "viscous"               # dashpot γ dδ/dt, or "kuwabara-kono": γ δ^{1/2} dδ/dt
+//! gamma = 0.05                    # kN·µs/mm (kuwabara-kono: kN·µs/mm^{3/2})
+//! drag = 0.0                      # on-site drag −η v on every grain, kN·µs/mm
+//!
 //! [impulse]                       # velocity_mm_per_us (grain 1) or velocities_mm_per_us (all)
 //! velocity_mm_per_us = 0.01
 //!
@@ -96,6 +101,7 @@ struct SceneFile {
     disorder: Option<DisorderDef>,
     load: Option<LoadDef>,
     body_force: Option<hertzchain_core::BodyForce>,
+    dissipation: Option<hertzchain_core::Dissipation>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -635,6 +641,7 @@ impl SceneFile {
                 disorder,
                 load,
                 body_force: self.body_force,
+                dissipation: self.dissipation,
             },
             run: self.run.unwrap_or_default(),
             ensemble,
