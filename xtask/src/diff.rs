@@ -159,6 +159,7 @@ pub fn scene(seed: u64, index: u64) -> ChainSpec {
         disorder,
         load: None,
         body_force: None,
+        dissipation: None,
     };
     // A precompression on half the lossless chains that can hold one
     // (walls at both ends, no gaps), from its own generator so the other
@@ -197,6 +198,40 @@ pub fn scene(seed: u64, index: u64) -> ChainSpec {
         spec.body_force = Some(hertzchain_core::BodyForce {
             acceleration_mm_per_us2: if floor_right { g } else { -g },
         });
+    }
+    // Viscous dissipation on 15 % of the chains (its own generator): a
+    // dashpot of damping ratio ζ = 0.001…0.2 on the first contact's peak
+    // stiffness K and reduced mass μ (γ = 2ζ√(Kμ), over √δ_max for
+    // Kuwabara–Kono), and on a third of those a drag decaying a grain's
+    // speed by ~0.1…5 % per contact time.
+    let mut v = Rng(b.next() ^ 0xDA5B_0D1A_DA5B_0D1A);
+    if v.chance(0.15)
+        && let Ok(chain) = spec.build()
+        && let Ok(model) = hertzchain_contact::Model::new(chain)
+    {
+        let t = model.table();
+        let speed = model.chain().velocity0().iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        if let Some(c) = (0..t.len()).find(|&c| t.k()[c] > 0.0)
+            && let Some(bc) = t.binary(c, speed)
+        {
+            let scale = 2.0 * (bc.peak_stiffness_kn_per_mm() * t.mu_mg()[c]).sqrt() * v.range(0.001, 0.2);
+            let kk = v.chance(0.5);
+            let m_min = model.chain().mass_mg().iter().copied().fold(f64::INFINITY, f64::min);
+            let drag = if v.chance(0.33) {
+                m_min / bc.contact_time_us() * v.range(0.001, 0.05)
+            } else {
+                0.0
+            };
+            spec.dissipation = Some(hertzchain_core::Dissipation {
+                model: Some(if kk {
+                    hertzchain_core::DashpotModel::KuwabaraKono
+                } else {
+                    hertzchain_core::DashpotModel::Viscous
+                }),
+                gamma: if kk { scale / bc.delta_max_mm().sqrt() } else { scale },
+                drag,
+            });
+        }
     }
     spec
 }
@@ -319,6 +354,20 @@ fn case(spec: &ChainSpec) -> Verdict {
     {
         return Verdict::Uncompared("near-noise".into());
     }
+    // A value that is the largest before t_end rather than a peak (a free
+    // last grain settling into its drift, sooner with damping) is not a
+    // first peak: where runs differ over one, they are not compared.
+    let unconfirmed = [
+        def.t_n_flag,
+        def.f_n_flag,
+        reference.t_n_flag,
+        reference.f_n_flag,
+        verlet.t_n_flag,
+        verlet.f_n_flag,
+    ]
+    .iter()
+    .flatten()
+    .any(|f| *f == hertzchain_study::PeakFlag::Unconfirmed);
     // Whether the default run's error estimate covers its distance from
     // the tight run (to a factor 3, above rounding).
     let bracketed = |x: Option<f64>, err: Option<f64>, truth: Option<f64>| match (x, err, truth) {
@@ -328,6 +377,9 @@ fn case(spec: &ChainSpec) -> Verdict {
     };
     let honest = bracketed(def.t_n, def.t_n_err, reference.t_n) && bracketed(def.f_n, def.f_n_err, reference.f_n);
     if let Some(d) = compare("rk45 default vs 1e-12", &def, &reference, TOL_RK45) {
+        if unconfirmed {
+            return Verdict::Uncompared(format!("unconfirmed peak: {d}"));
+        }
         // Conditioning: does RK45 itself converge between 1e-11 and 1e-12?
         let mid = run(spec, &config(Method::Rk45(Rk45Settings::with_rtol(1e-11))));
         return match mid {
@@ -339,6 +391,9 @@ fn case(spec: &ChainSpec) -> Verdict {
         };
     }
     if let Some(d) = compare("verlet vs rk45 1e-12", &verlet, &reference, TOL_VERLET) {
+        if unconfirmed {
+            return Verdict::Uncompared(format!("unconfirmed peak: {d}"));
+        }
         let mid = run(spec, &config(Method::Rk45(Rk45Settings::with_rtol(1e-11))));
         return match mid {
             Ok(m) if compare("", &m, &reference, 1e-7).is_some() => {
