@@ -411,9 +411,16 @@ fn case(spec: &ChainSpec) -> Verdict {
         if let (Some(x), Some(err), Some(truth)) = (x, err, truth) {
             let actual = (x - truth).abs();
             if actual > 3.0 * err + 1e-8 * truth.abs() {
-                return Verdict::Disagree(format!(
-                    "error estimate of {name}: ±{err:.2e}, actual {actual:.2e} (rk45 default vs 1e-12)"
-                ));
+                let d = format!("error estimate of {name}: ±{err:.2e}, actual {actual:.2e} (rk45 default vs 1e-12)");
+                // Is the reference itself converged? (On a flat maximum of a
+                // tiny precursor, rtol 1e-11 to 1e-13 can move the value
+                // more than the default run is off.)
+                let mid = run(spec, &config(Method::Rk45(Rk45Settings::with_rtol(1e-11))));
+                let moved = mid.ok().and_then(|m| if name == "T_N" { m.t_n } else { m.f_n });
+                return match moved {
+                    Some(m) if (m - truth).abs() > 0.3 * actual => Verdict::Uncompared(format!("ill-conditioned: {d}")),
+                    _ => Verdict::Disagree(d),
+                };
             }
         }
     }
