@@ -23,6 +23,8 @@
 //!   scenes through RK45 at two tolerances and Verlet; see `diff.rs`).
 //! - `fuzz [--cases N] [--seed S]`: structured fuzzing of scene files
 //!   through parsing, validation and a capped run (see `fuzz.rs`).
+//! - `gallery`: one figure per feature beyond the paper (precompression,
+//!   dashpots, gravity, a sweep over the preload) into `data/gallery/`.
 //! - `ci`: runs `.ci/run`.
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -30,6 +32,7 @@ use std::process::Command;
 
 mod diff;
 mod fuzz;
+mod gallery;
 mod harness;
 mod reproduce;
 mod speed;
@@ -54,6 +57,7 @@ fn main() -> Result<()> {
         Some("speed") => speed::speed(&root()),
         Some("diff") => diff::diff(&root(), &args[1..]),
         Some("fuzz") => fuzz::fuzz(&args[1..]),
+        Some("gallery") => gallery::gallery(&root()),
         Some("reproduce") => reproduce::reproduce(
             &root(),
             args.iter().any(|a| a == "--quick"),

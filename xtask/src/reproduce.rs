@@ -12,13 +12,13 @@ use anyhow::{Context, Result, bail};
 use hertzchain_core::ChainSpec;
 use serde_json::Value;
 
-struct Bin {
-    path: PathBuf,
-    out: PathBuf,
+pub(crate) struct Bin {
+    pub(crate) path: PathBuf,
+    pub(crate) out: PathBuf,
 }
 
 impl Bin {
-    fn run(&self, args: &[&str]) -> Result<String> {
+    pub(crate) fn run(&self, args: &[&str]) -> Result<String> {
         let o = Command::new(&self.path)
             .args(args)
             .output()
@@ -33,7 +33,7 @@ impl Bin {
         a.extend(["--format", "json"]);
         Ok(serde_json::from_str(&self.run(&a)?)?)
     }
-    fn p(&self, name: &str) -> String {
+    pub(crate) fn p(&self, name: &str) -> String {
         self.out.join(name).to_string_lossy().into_owned()
     }
 }

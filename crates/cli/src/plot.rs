@@ -404,23 +404,46 @@ pub fn line(ckpt: &hertzchain_study::sweep::Checkpoint, out: &Path, x: &str, y: 
         "f_n" => false,
         other => bail!("--y {other}: give t_n or f_n"),
     };
-    sw.others_fixed(&[Some(kx), kb].into_iter().flatten().collect::<Vec<_>>())?;
     let axes = &ckpt.config.axes;
+    // An ensemble sweep's realisations (its last axis) are averaged: the
+    // curve is the mean, with bars of ± one standard deviation.
+    let ens = ckpt.config.ensemble.then(|| axes.len() - 1);
+    if ens.is_some() && (ens == Some(kx) || ens == kb) {
+        bail!("the realisations of an ensemble sweep are averaged, not drawn as an axis");
+    }
+    sw.others_fixed(&[Some(kx), kb, ens].into_iter().flatten().collect::<Vec<_>>())?;
     let groups: Vec<Option<usize>> = match kb {
         Some(k) => (0..axes[k].values.len()).map(Some).collect(),
         None => vec![None],
     };
     let mut curves: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    let mut bars: Vec<Vec<(f64, f64, f64)>> = Vec::new();
     for g in &groups {
-        let mut pts: Vec<(f64, f64)> = sw
+        let mut by_x: std::collections::BTreeMap<usize, Vec<f64>> = std::collections::BTreeMap::new();
+        for (co, t, f) in sw
             .rows()
             .filter(|(co, _, _)| kb.zip(*g).is_none_or(|(k, j)| co[k] == j))
-            .filter_map(|(co, t, f)| {
-                let v = if take_t { t } else { f }?;
-                (v > 0.0).then_some((axes[kx].values.real(co[kx]), v))
-            })
-            .collect();
+        {
+            if let Some(v) = if take_t { t } else { f } {
+                by_x.entry(co[kx]).or_default().push(v);
+            }
+        }
+        let mut pts = Vec::new();
+        let mut bar = Vec::new();
+        for (j, vals) in by_x {
+            let x = axes[kx].values.real(j);
+            let Some(st) = hertzchain_study::ensemble::Stats::of(&vals) else {
+                continue;
+            };
+            if st.mean > 0.0 {
+                pts.push((x, st.mean));
+                if ens.is_some() {
+                    bar.push((x, (st.mean - st.sd).max(st.mean * 1e-3), st.mean + st.sd));
+                }
+            }
+        }
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        bars.push(bar);
         let name = match (kb, g) {
             (Some(k), Some(j)) => format!("{} = {}", axis_label(axes[k].column()), axes[k].values.text(*j)),
             _ => y.to_uppercase(),
@@ -436,6 +459,13 @@ pub fn line(ckpt: &hertzchain_study::sweep::Checkpoint, out: &Path, x: &str, y: 
         .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.0), b.max(p.0)));
     let (y0, y1) = all
         .iter()
+        .chain(
+            bars.iter()
+                .flatten()
+                .flat_map(|&(x, lo, hi)| [(x, lo), (x, hi)])
+                .collect::<Vec<_>>()
+                .iter(),
+        )
         .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.1), b.max(p.1)));
     let pad = if x1 > x0 { 0.02 * (x1 - x0) } else { 0.5 };
     let root = BitMapBackend::new(out, (1000, 700)).into_drawing_area();
@@ -468,6 +498,13 @@ pub fn line(ckpt: &hertzchain_study::sweep::Checkpoint, out: &Path, x: &str, y: 
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
         chart
             .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
+            .map_err(|e| anyhow!("{e}"))?;
+        chart
+            .draw_series(
+                bars[i]
+                    .iter()
+                    .map(|&(x, lo, hi)| PathElement::new(vec![(x, lo), (x, hi)], color.stroke_width(2))),
+            )
             .map_err(|e| anyhow!("{e}"))?;
     }
     chart
@@ -538,7 +575,7 @@ fn column_label(column: &str) -> (String, String) {
         ("force_kn_c", "contact force", "kN"),
         ("mode_c", "branch (0 open, 1 loading, 2 unloading, 3 sliding)", "code"),
         ("ke_total_j", "total kinetic energy", "J"),
-        ("pe_j", "stored elastic energy", "J"),
+        ("pe_j", "stored energy (elastic, and a body force's)", "J"),
         ("e_total_j", "total energy", "J"),
         ("t_us", "time", "µs"),
     ];

@@ -1040,6 +1040,12 @@ fn ensemble_sweeps_summarise_their_realisations_and_shard() {
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let json = String::from_utf8_lossy(&run.stdout);
     assert!(json.contains(&format!("\"mean\": {},", row[2])), "{json} vs {ens}");
+    // Plotted by key, the realisations are averaged (mean ± sd bars).
+    let png = tmp("ens-line.png");
+    let pngs = png.to_string_lossy().into_owned();
+    let o = hertzchain(&["plot", "line", "--input", &one, "--x", "taper", "--out", &pngs]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(std::fs::metadata(&png).unwrap().len() > 10_000);
     // A swept seed and an ensemble do not mix.
     check_error(
         &[

@@ -447,7 +447,8 @@ pub enum ErrorBasis {
     /// An RK45 rerun at a tighter tolerance (100×, or what is left above
     /// rtol = 1e-14): f/(f − 1) |X(tol) − X(tol/f)| for a refinement f; at
     /// least 100 rtol |X| where contacts slid (a sliding entry at a grazing
-    /// touch can flip at a tolerance below the rerun's).
+    /// touch can flip at a tolerance below the rerun's) or a dashpot acts
+    /// (its clip at 0 is not located).
     TighterTolerance,
     /// rtol is at its floor (f < 10 left): |X(rtol) − X(100 rtol)|, an upper
     /// bound rather than an estimate.
@@ -527,8 +528,12 @@ pub fn run_with_error_estimate_observed<X: Observer>(
     // grains, 22 sliding entries) found T_N 1e-7 off at rtol 1e-9 while the
     // rerun at 1e-11 agreed to 7e-9. Where a run slid, its estimate is at
     // least 100 rtol |X|.
+    // Likewise where a dashpot's force is clipped at 0: RK45 does not
+    // locate that kink, and its error there need not fall with the
+    // tolerance (diff seed 7, case 7018: F_N 1e-7 off, estimate 8.5e-9).
+    let clipped = spec.dissipation.is_some_and(|d| d.gamma > 0.0);
     let floor = match cfg.method {
-        Method::Rk45(s) if basis == ErrorBasis::TighterTolerance && first_order => 100.0 * s.rtol,
+        Method::Rk45(s) if basis == ErrorBasis::TighterTolerance && (first_order || clipped) => 100.0 * s.rtol,
         _ => 0.0,
     };
     let est = |a: Option<f64>, b: Option<f64>| Some((factor * (a? - b?).abs()).max(floor * a?.abs()));
