@@ -186,3 +186,37 @@ fn bad_dissipation_is_refused() {
         velocity_mm_per_us: 0.0,
     };
 }
+
+#[test]
+fn a_viscous_jump_at_a_located_close_does_not_stall_rk45() {
+    // Found by `cargo xtask diff` (seed 7, case 3591): grains 1–2 close at
+    // 27.248 µs at 3.4e-3 mm/µs, the viscous dashpot jumps to 0.21 kN. The
+    // close was located a hair before δ = 0, so the jump fell inside the
+    // next step, which rtol 1e-11 (the error estimate's rerun) could not
+    // pass: "step size fell to 1.9e-15 µs".
+    let mut spec = ChainSpec::doney_sen_tapered(8, 0.2937486469278129, 0.13722069778429768);
+    spec.shape = hertzchain_core::Shape::Tapered {
+        grains: 8,
+        taper: 0.2937486469278129,
+        radius_mm: 5.316424937716602,
+    };
+    spec.initial = Initial::Struck {
+        velocity_mm_per_us: 0.0077041636508870595,
+    };
+    let spec = damped(spec, DashpotModel::Viscous, 61.31053536381143, 0.0);
+    let cfg = RunConfig {
+        method: Method::Rk45(Rk45Settings::default()),
+        ..RunConfig::default()
+    };
+    let est = hertzchain_study::run_with_error_estimate(&spec, &cfg).unwrap();
+    let tight = run(
+        &spec,
+        &RunConfig {
+            method: Method::Rk45(Rk45Settings::with_rtol(1e-12)),
+            ..RunConfig::default()
+        },
+    )
+    .unwrap();
+    let actual = (est.t_n.unwrap() - tight.t_n.unwrap()).abs();
+    assert!(actual <= 3.0 * est.t_n_err.unwrap(), "±{:?} vs {actual:e}", est.t_n_err);
+}

@@ -429,8 +429,13 @@ impl<'c> Rk45<'c> {
             for c in 0..=n {
                 let d = self.overlap_of(y, c);
                 // (Only contacts that exist: a free end's slot has k = 0.)
-                if d > 0.0 && self.table.k()[c] > 0.0 {
-                    f[c] = dp.total(f[c], d, self.rate_of(y, c));
+                // A contact whose close was just located counts as closed
+                // within d_tiny of δ = 0, so the viscous dashpot's jump
+                // falls on the event and not inside the next step (which
+                // the step control could not pass at tight tolerances).
+                let closed = d > 0.0 || (self.side[c] > 0.0 && d > -self.d_tiny);
+                if closed && self.table.k()[c] > 0.0 {
+                    f[c] = dp.total(f[c], d.max(0.0), self.rate_of(y, c));
                 }
             }
         }
