@@ -317,3 +317,30 @@ fn body_forces_the_chain_cannot_rest_on_are_refused() {
         assert!(e.to_string().contains("body_force"), "{e}");
     }
 }
+
+#[test]
+fn a_vanishing_impulse_on_a_loaded_chain_gives_no_infinite_ratio() {
+    // Found by `cargo xtask fuzz` (seed 3, case 57489): 1e-23 mm/µs on a
+    // chain under 0.01 kN; F(δ0 + y) − F0 rounded to 0 at the struck
+    // contact and F_N came out as inf. The dynamic force now follows its
+    // Taylor series where y ≪ δ0, and a ratio over a zero peak is none.
+    let mut spec = ChainSpec::doney_sen_tapered(10, 0.05, 0.0);
+    spec.load = Some(Load::Force { force_kn: 0.01 });
+    for v0 in [1e-23, 1e-12, 1e-8] {
+        spec.initial = Initial::Struck { velocity_mm_per_us: v0 };
+        let o = run(
+            &spec,
+            &RunConfig {
+                max_steps: Some(400),
+                ..RunConfig::default()
+            },
+        )
+        .unwrap();
+        for x in [o.f_n, o.f_n_compression, o.f_in_kn, o.f_out_kn].into_iter().flatten() {
+            assert!(x.is_finite(), "v0 = {v0}: {o:?}");
+        }
+        if let Some(f_in) = o.f_in_kn {
+            assert!(f_in > 0.0, "v0 = {v0}: dynamic F_in {f_in}");
+        }
+    }
+}

@@ -24,7 +24,7 @@ use toml::Value;
 use crate::harness::{Rng, flag_u64};
 
 /// Valid scenes the mutations start from.
-const BASES: [&str; 4] = [
+const BASES: [&str; 6] = [
     "omega = 0.05\n[chain]\nkind = \"tapered\"\ngrains = 20\ntaper = 0.1\n",
     r#"omega = 0.02
 [chain]
@@ -69,6 +69,42 @@ radius_mm = 3.0
 [run]
 integrator = "rk45"
 rtol = 1e-8
+"#,
+    r#"[chain]
+kind = "tapered"
+grains = 10
+taper = 0.05
+[contact]
+exponent = 1.5
+[load]
+force_kn = 0.01
+[dissipation]
+model = "kuwabara-kono"
+gamma = 1.0
+drag = 0.01
+[disorder]
+radius_rel = 0.02
+distribution = "normal"
+seed = 3
+[impulse]
+velocity_mm_per_us = 0.01
+"#,
+    r#"[chain]
+kind = "monodisperse"
+grains = 6
+radius_mm = 3.0
+[left]
+kind = "free"
+[body_force]
+acceleration_mm_per_us2 = 1e-4
+[dissipation]
+model = "viscous"
+gamma = 0.5
+[impulse]
+velocity_mm_per_us = 0.005
+[run]
+until = "t-end"
+t_end_us = 20.0
 "#,
 ];
 

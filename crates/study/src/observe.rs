@@ -201,7 +201,19 @@ impl ForcePeak {
     fn force(&self, p: Peak) -> Peak {
         Peak {
             t_us: p.t_us,
-            value: self.loading(p.value) - self.f0,
+            value: self.dynamic(p.value),
+        }
+    }
+
+    /// The dynamic force F(δ0 + y) − F(δ0), kN: by its Taylor series where
+    /// y ≪ δ0 (the difference would cancel to rounding, even to 0).
+    fn dynamic(&self, y: f64) -> f64 {
+        if self.delta0 > 0.0 && y.abs() < 1e-4 * self.delta0 {
+            let n = self.law.exponent();
+            let x = y / self.delta0;
+            self.f0 * n * x * (1.0 + 0.5 * (n - 1.0) * x * (1.0 + (n - 2.0) * x / 3.0))
+        } else {
+            self.loading(y) - self.f0
         }
     }
 
@@ -220,8 +232,15 @@ impl ForcePeak {
 
     /// The noise floor in force units, kN.
     fn floor_kn(&self) -> f64 {
-        self.loading(self.delta.threshold()) - self.f0
+        self.dynamic(self.delta.threshold())
     }
+}
+
+/// out / input where that is a finite number (an input peak that rounds
+/// to 0 gives no ratio).
+fn ratio(out: f64, input: f64) -> Option<f64> {
+    let r = out / input;
+    (input > 0.0 && r.is_finite()).then_some(r)
 }
 
 /// First-peak finders for T_out, F_in and F_out (and the compression
@@ -338,11 +357,11 @@ impl RatioProbe {
     }
     /// F_N = F_out / F_in.
     pub fn f_n(&self) -> Option<f64> {
-        Some(self.f_out()?.value / self.f_in()?.value)
+        ratio(self.f_out()?.value, self.f_in()?.value)
     }
     /// F_out / F_in from the compression maxima.
     pub fn f_n_compression(&self) -> Option<f64> {
-        Some(self.f_out_compression()?.value / self.f_in_compression()?.value)
+        ratio(self.f_out_compression()?.value, self.f_in_compression()?.value)
     }
     /// The caveat on T_N, if any.
     pub fn t_n_flag(&self) -> Option<PeakFlag> {
