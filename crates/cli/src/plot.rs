@@ -260,7 +260,7 @@ impl Swept<'_> {
     /// The axis of `key` (path or short name), or an error listing the axes.
     fn axis(&self, key: &str) -> Result<usize> {
         let axes = &self.ckpt.config.axes;
-        let want = hertzchain_study::sweep::Axis::new(key, hertzchain_study::sweep::AxisValues::Int(vec![])).key;
+        let want = hertzchain_study::sweep::Axis::path(key);
         axes.iter().position(|a| a.key == want).ok_or_else(|| {
             anyhow!(
                 "`{key}` is not an axis of this sweep; its axes: {}",

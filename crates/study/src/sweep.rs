@@ -117,14 +117,17 @@ const SHORT_NAMES: [(&str, &str); 3] = [("chain.grains", "grains"), ("chain.tape
 impl Axis {
     /// An axis on `key` (a full path, or a short name of [`SHORT_NAMES`]).
     pub fn new(key: &str, values: AxisValues) -> Axis {
-        let key = SHORT_NAMES
-            .iter()
-            .find(|(_, short)| *short == key)
-            .map_or(key, |(path, _)| path);
         Axis {
-            key: key.to_string(),
+            key: Axis::path(key).to_string(),
             values,
         }
+    }
+    /// The full path of `key` (itself, or the path of a short name).
+    pub fn path(key: &str) -> &str {
+        SHORT_NAMES
+            .iter()
+            .find(|(_, short)| *short == key)
+            .map_or(key, |(path, _)| path)
     }
     /// Its results.csv column: the key's path (the paper's axes by their
     /// short names).
@@ -314,7 +317,7 @@ impl SweepConfig {
     }
     /// The axis on `key` (a path, or a short name).
     pub fn axis(&self, key: &str) -> Option<&Axis> {
-        let key = Axis::new(key, AxisValues::Int(vec![])).key;
+        let key = Axis::path(key);
         self.axes.iter().find(|a| a.key == key)
     }
     /// The values a paper key (`grains`, `taper`, `omega`) takes: its
@@ -326,11 +329,11 @@ impl SweepConfig {
         }
     }
     fn base_number(&self, key: &str) -> f64 {
-        let path = Axis::new(key, AxisValues::Int(vec![])).key;
+        let path = Axis::path(key);
         self.tree()
             .ok()
             .and_then(|t| {
-                crate::scene::get_key(&t, &path).and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
+                crate::scene::get_key(&t, path).and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
             })
             .unwrap_or(0.0)
     }
