@@ -2,6 +2,7 @@
 //! scale invariance and the integrator's order. One test binary.
 
 mod damping;
+mod drive;
 mod laws;
 mod load;
 mod offpath;

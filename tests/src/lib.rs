@@ -27,6 +27,7 @@ pub fn binary_pair(r_mm: f64, v: f64, omega: f64) -> ChainSpec {
         load: None,
         body_force: None,
         dissipation: None,
+        drive: None,
     }
 }
 
@@ -46,6 +47,7 @@ pub fn grain_on_wall(r_mm: f64, v: f64, omega: f64) -> ChainSpec {
         load: None,
         body_force: None,
         dissipation: None,
+        drive: None,
     }
 }
 

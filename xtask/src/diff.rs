@@ -160,6 +160,7 @@ pub fn scene(seed: u64, index: u64) -> ChainSpec {
         load: None,
         body_force: None,
         dissipation: None,
+        drive: None,
     };
     // A precompression on half the lossless chains that can hold one
     // (walls at both ends, no gaps), from its own generator so the other

@@ -172,6 +172,7 @@ pub(crate) fn chain_from_flags(a: &RunArgs) -> Result<ChainSpec> {
         load: a.load_kn.map(|f| hertzchain_core::Load::Force { force_kn: f }),
         body_force: None,
         dissipation: None,
+        drive: None,
     })
 }
 
@@ -406,8 +407,8 @@ pub(crate) fn print_table(spec: &ChainSpec, o: &RunOutcome) {
     let flag = |x: Option<hertzchain_study::PeakFlag>| x.map_or(String::new(), |f| format!("   [{f}]"));
     println!("chain          {}", describe(spec));
     if o.t_in_j == 0.0 {
-        // A loaded chain started at rest: there is no input to compare with.
-        println!("T_N, F_N       none: nothing was struck (T_in = 0; a loaded chain at rest)");
+        // A loaded or driven chain started at rest: no input to compare with.
+        println!("T_N, F_N       none: nothing was struck (T_in = 0: the chain starts at rest)");
         return print_rest(o);
     }
     println!(
@@ -489,6 +490,21 @@ fn print_rest(o: &RunOutcome) {
         println!(
             "energy         E0 = {:.9} J, E_final = {:.9} J, dissipated = {:.9} J, max |E − E0| = {:.3e} J",
             e.energy_initial_j, e.energy_final_j, e.dissipated_j, e.energy_max_deviation_j
+        );
+        let l = &e.ledger;
+        println!(
+            "ledger         work in = {:.9} J; lost to ω = {:.9} J, dashpots = {:.9} J, drag = {:.9} J; \
+             residual = {:.3e} J",
+            l.work_in_j, l.dissipated_omega_j, l.dissipated_dashpot_j, l.dissipated_drag_j, l.balance_residual_j
+        );
+    }
+    if let Some(t) = &o.transmission {
+        println!(
+            "transmission   {} (RMS dynamic force: far end {} kN, driven wall {} kN, over the last {:.4} µs)",
+            t.ratio.map_or("none".to_string(), sig9),
+            sig9(t.far_rms_kn),
+            sig9(t.drive_rms_kn),
+            t.window_us
         );
     }
 }

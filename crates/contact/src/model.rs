@@ -295,6 +295,52 @@ impl Model {
         self.static_force_kn
     }
 
+    /// Whether walls move or forces act on grains.
+    #[inline]
+    pub fn driven(&self) -> bool {
+        self.chain.drive().is_some()
+    }
+
+    /// An energy scale of the drive, J (0 without one): what the time
+    /// scales and the error norm size a driven run by. A moving wall
+    /// counts ½ M (2 v_w)² (the chain's mass M thrown at twice the wall's
+    /// top speed) plus the energy of pressing its contact by the motion's
+    /// largest displacement; a force F on a grain the energy 2 F δ(F) of
+    /// pressing the grain's stiffer contact by the force, plus J²/(2m)
+    /// for its impulse J. An overestimate only shortens the default step.
+    pub fn drive_energy_scale_j(&self) -> f64 {
+        let Some(drive) = self.chain.drive() else {
+            return 0.0;
+        };
+        let t = &self.table;
+        let law = t.law();
+        let m = self.chain.mass_mg();
+        let total: f64 = m.iter().sum();
+        let mut e = 0.0;
+        for (motion, c) in [(&drive.left, 0), (&drive.right, t.len() - 1)] {
+            if let Some(w) = motion {
+                let v = 2.0 * w.max_speed_mm_per_us();
+                e += 0.5 * total * v * v + law.potential(t.k()[c], w.max_displacement_mm());
+            }
+        }
+        for f in &drive.forces {
+            let i = f.grain_index();
+            let k = [i, i + 1]
+                .iter()
+                .map(|&c| t.k()[c])
+                .filter(|&k| k > 0.0)
+                .fold(0.0, f64::max);
+            let fmax = f.max_abs_kn();
+            if k > 0.0 {
+                e += 2.0 * fmax * law.overlap_at(k, fmax);
+            }
+            if let Some(j) = f.total_impulse() {
+                e += j * j / (2.0 * m[i]);
+            }
+        }
+        e
+    }
+
     /// Whether the chain has viscous dissipation (dashpots or drag).
     #[inline]
     pub fn viscous(&self) -> bool {

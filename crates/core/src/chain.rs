@@ -36,6 +36,7 @@ pub struct Chain {
     load: Option<Load>,
     body_acceleration: f64,
     dissipation: Option<Dissipation>,
+    drive: Option<crate::Drive>,
 }
 
 impl Chain {
@@ -151,6 +152,7 @@ impl Chain {
             load: spec.load,
             body_acceleration: 0.0,
             dissipation: None,
+            drive: None,
         };
         if let Some(gaps) = &spec.gaps_mm {
             let present: Vec<usize> = (0..=n)
@@ -252,7 +254,33 @@ impl Chain {
                 chain.dissipation = Some(d);
             }
         }
+        if let Some(d) = &spec.drive
+            && !d.is_empty()
+        {
+            d.validate(n)?;
+            for (name, motion, end) in [
+                ("left.motion", &d.left, &chain.left),
+                ("right.motion", &d.right, &chain.right),
+            ] {
+                if let Some(m) = motion
+                    && !end.is_wall()
+                {
+                    return Err(Error::invalid(
+                        name,
+                        m.max_displacement_mm(),
+                        "only a wall can be moved: that end is free (kind = \"wall\")",
+                    ));
+                }
+            }
+            chain.drive = Some(d.clone());
+        }
         Ok(chain)
+    }
+
+    /// What drives the chain from outside (moving walls, forces on
+    /// grains), if anything.
+    pub fn drive(&self) -> Option<&crate::Drive> {
+        self.drive.as_ref()
     }
 
     /// The viscous dissipation (dashpots, drag), if any coefficient is > 0.

@@ -33,11 +33,13 @@
 //! alignments of elastic spheres", Phys. Rev. E 72, 041304 (2005).
 
 mod chain;
+mod drive;
 mod error;
 mod material;
 mod spec;
 
 pub use chain::{Chain, ContactEnds};
+pub use drive::{Drive, Forcing, Motion, WallState};
 pub use error::Error;
 pub use material::{Material, pair_d_coef};
 pub use spec::{

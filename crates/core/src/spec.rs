@@ -307,6 +307,9 @@ pub struct ChainSpec {
     /// every grain; default none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dissipation: Option<Dissipation>,
+    /// Moving walls and forces on grains; default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drive: Option<crate::Drive>,
 }
 
 /// The dashpot in parallel with each contact's elastic force.
@@ -368,6 +371,7 @@ impl ChainSpec {
             load: None,
             body_force: None,
             dissipation: None,
+            drive: None,
         }
     }
 

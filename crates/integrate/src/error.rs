@@ -89,8 +89,8 @@ pub enum Error {
     /// The SIMD lanes step chains that start unloaded, without body force
     /// or viscous dissipation, only.
     #[error(
-        "the SIMD lanes step chains that start unloaded, without a body force, dashpots or drag; this \
-         chain runs on the scalar integrator (--kernel scalar)"
+        "the SIMD lanes step chains that start unloaded, without a body force, dashpots, drag or a drive; \
+         this chain runs on the scalar integrator (--kernel scalar)"
     )]
     LanesNeedPlainChain,
     /// Nothing moves, so there is no time scale and nothing to simulate.

@@ -197,7 +197,7 @@ impl VerletLanes {
                 exponent: table.law().exponent(),
             });
         }
-        if model.preloaded() || model.viscous() {
+        if model.preloaded() || model.viscous() || model.driven() {
             return Err(Error::LanesNeedPlainChain);
         }
         // The scalar integrator validates the step and computes the t = 0

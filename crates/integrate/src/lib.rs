@@ -11,6 +11,7 @@
 //!
 //! This crate knows nothing about which observables a study wants.
 
+mod drive;
 mod error;
 mod held;
 mod lanes;

@@ -111,7 +111,6 @@ const MAX_RETRIES: u32 = 8;
 /// Observers see each step at this many equal parts (dense output).
 const SUBSTEPS: usize = 4;
 
-// The chain's equations are autonomous, so the nodes c_i are not needed.
 const A: [[f64; 6]; 7] = [
     [0.0; 6],
     [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
@@ -234,7 +233,32 @@ pub struct Rk45<'c> {
     /// Width of the smooth loss switch in relative velocity, mm/µs
     /// ([`Rk45::with_regularized_loss`]); `None`: the exact switch.
     regularized: Option<f64>,
+    /// Moving walls and external forces, if any.
+    driver: Option<crate::drive::Driver>,
+    /// The walls at the time the state being evaluated belongs to
+    /// ([`Self::clock`]); at rest at 0 without a drive.
+    walls: [hertzchain_core::WallState; 2],
+    /// With a drive: the prescribed acceleration of each padded body at
+    /// that time (a forced grain's external force / m, a moving wall's
+    /// acceleration); empty without one.
+    drive_acc: Vec<f64>,
+    /// With a drive: the external forces on the grains then, kN (padded).
+    ext_kn: Vec<f64>,
+    /// The step of the last trial and of the dense output, µs.
+    h_trial: f64,
+    h_dense: f64,
+    /// Where the drive is not smooth: steps end there (sorted, µs), and
+    /// the next one ahead.
+    breaks: Vec<f64>,
+    next_break: usize,
+    /// The drive's power at the last state shown to observers, J/µs, and
+    /// the positive work it did so far (the energy guard's allowance), J.
+    drive_power: f64,
+    work_bound: f64,
 }
+
+/// The nodes c_i of the tableau (the times of the stages in a step).
+const C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
 
 impl<'c> Rk45<'c> {
     /// Prepares a run; validates the tolerances.
@@ -273,7 +297,12 @@ impl<'c> Rk45<'c> {
         // mass (the only scales of a loaded chain left at rest).
         let stored = model.initial_potential_j();
         let v_load = (2.0 * stored / chain.mass_mg().iter().sum::<f64>()).sqrt();
-        let v0 = chain.velocity0().iter().fold(v_load, |a, v| a.max(v.abs()));
+        // A drive's: the speed its energy scale would give the chain.
+        let v_drive = (2.0 * model.drive_energy_scale_j() / chain.mass_mg().iter().sum::<f64>()).sqrt();
+        let v0 = chain
+            .velocity0()
+            .iter()
+            .fold(v_load.max(v_drive), |a, v| a.max(v.abs()));
         let d_scale = (0..table.len())
             .filter_map(|c| table.binary(c, v0))
             .map(|b| b.delta_max_mm())
@@ -332,7 +361,23 @@ impl<'c> Rk45<'c> {
             regularized: None,
             thetas: Vec::with_capacity(SUBSTEPS + 8),
             next_sample: 1,
+            driver: crate::drive::Driver::new(model),
+            walls: Default::default(),
+            drive_acc: Vec::new(),
+            ext_kn: Vec::new(),
+            h_trial: 0.0,
+            h_dense: 0.0,
+            breaks: Vec::new(),
+            next_break: 0,
+            drive_power: 0.0,
+            work_bound: 0.0,
         };
+        if let Some(d) = &s.driver {
+            s.drive_acc = vec![0.0; n + 2];
+            s.ext_kn = vec![0.0; n + 2];
+            s.breaks = d.breakpoints();
+            s.clock(0.0, false);
+        }
         // Initial branches: the branch of a contact follows the sign of
         // dδ/dt only while it is closed; an open contact (δ ≤ 0, every
         // contact of a chain that starts touching) is on loading, the branch
@@ -383,14 +428,47 @@ impl<'c> Rk45<'c> {
         &self.scales
     }
 
+    /// Sets the drive to time `t` (`left`: its left limit, for a state at
+    /// the end of a step): the walls and the prescribed accelerations that
+    /// the force and acceleration evaluations of a state at `t` use. A
+    /// no-op without a drive.
+    #[inline]
+    fn clock(&mut self, t: f64, left: bool) {
+        if let Some(d) = &self.driver {
+            self.walls = d.walls(t, left);
+            d.force_accel(t, left, &mut self.drive_acc);
+            self.drive_acc[0] = self.walls[0].a_mm_per_us2;
+            self.drive_acc[self.n + 1] = self.walls[1].a_mm_per_us2;
+        }
+    }
+
+    /// The prescribed acceleration of padded body `p` at the clock's time
+    /// (0 without a drive).
+    #[inline]
+    fn driven_accel(&self, p: usize) -> f64 {
+        if self.drive_acc.is_empty() {
+            0.0
+        } else {
+            self.drive_acc[p]
+        }
+    }
+
     #[inline]
     fn u_of(&self, y: &DVector<f64>, p: usize) -> f64 {
-        if p == 0 || p == self.n + 1 { 0.0 } else { y[p - 1] }
+        if p == 0 {
+            self.walls[0].u_mm
+        } else if p == self.n + 1 {
+            self.walls[1].u_mm
+        } else {
+            y[p - 1]
+        }
     }
     #[inline]
     fn v_of(&self, y: &DVector<f64>, p: usize) -> f64 {
-        if p == 0 || p == self.n + 1 {
-            0.0
+        if p == 0 {
+            self.walls[0].v_mm_per_us
+        } else if p == self.n + 1 {
+            self.walls[1].v_mm_per_us
         } else {
             y[self.n + p - 1]
         }
@@ -453,6 +531,7 @@ impl<'c> Rk45<'c> {
                 let im = &self.inv_mass_p;
                 let drag = self.drag * (self.v_of(y, c) * im[c] - self.v_of(y, c + 1) * im[c + 1]);
                 drag - crate::held::body_relative_accel(c, n, self.g)
+                    - (self.driven_accel(c) - self.driven_accel(c + 1))
             },
             cp,
             dp,
@@ -462,6 +541,9 @@ impl<'c> Rk45<'c> {
     /// dy/dt at `y` for `branch`; also leaves the contact forces in `f`.
     fn rhs(&mut self, y_is_stage: bool, out: usize) {
         let n = self.n;
+        if !y_is_stage {
+            self.clock(self.t, false);
+        }
         let mut f = std::mem::take(&mut self.f);
         {
             let y = if y_is_stage { &self.y_stage } else { &self.y };
@@ -472,6 +554,11 @@ impl<'c> Rk45<'c> {
         for i in 0..n {
             k[i] = y[n + i];
             k[n + i] = (f[i] - f[i + 1] - self.drag * y[n + i]) * self.inv_mass_p[i + 1] + self.g;
+        }
+        if !self.drive_acc.is_empty() {
+            for i in 0..n {
+                k[n + i] += self.drive_acc[i + 1];
+            }
         }
         self.k[out] = k;
         self.f = f;
@@ -484,6 +571,24 @@ impl<'c> Rk45<'c> {
             self.u_p[i + 1] = self.y[i];
             self.v_p[i + 1] = self.y[n + i];
             self.a_p[i + 1] = self.k[0][n + i];
+        }
+        self.pad_walls();
+    }
+
+    /// The walls (and, with a drive, the external forces and the drive's
+    /// power) in the observers' padded arrays, at the clock's time.
+    fn pad_walls(&mut self) {
+        let n = self.n;
+        for (p, w) in [(0, self.walls[0]), (n + 1, self.walls[1])] {
+            self.u_p[p] = w.u_mm;
+            self.v_p[p] = w.v_mm_per_us;
+            self.a_p[p] = w.a_mm_per_us2;
+        }
+        if let Some(d) = &self.driver {
+            for p in 1..=n {
+                self.ext_kn[p] = self.drive_acc[p] * self.mass_mg[p - 1];
+            }
+            self.drive_power = d.power(&self.f, &self.v_p, &self.ext_kn);
         }
     }
 
@@ -499,13 +604,22 @@ impl<'c> Rk45<'c> {
         );
         view.modes = &self.branch;
         view.g = self.g;
+        view.ext = &self.ext_kn;
+        view.drive_power = self.drive_power;
         view
     }
 
     /// One trial step of size h from (t, y) with k[0] = f(y); fills y_new, k[1..7], err.
     fn trial(&mut self, h: f64) -> f64 {
         let dim = 2 * self.n;
+        self.h_trial = h;
         for s in 1..7 {
+            // (The stages at the step's end see the drive's left limit: a
+            // step never straddles a breakpoint, and one ending on it
+            // belongs to the interval before.)
+            if self.driver.is_some() {
+                self.clock(self.t + C[s] * h, C[s] == 1.0);
+            }
             for i in 0..dim {
                 let mut acc = self.y[i];
                 for (j, a) in A[s].iter().enumerate().take(s) {
@@ -539,6 +653,7 @@ impl<'c> Rk45<'c> {
 
     fn prepare_dense(&mut self, h: f64) {
         let dim = 2 * self.n;
+        self.h_dense = h;
         for i in 0..dim {
             let y0 = self.y[i];
             let y1 = self.y_new[i];
@@ -566,6 +681,9 @@ impl<'c> Rk45<'c> {
     }
 
     fn dense_state(&mut self, th: f64) {
+        if self.driver.is_some() {
+            self.clock(self.t + th * self.h_dense, th >= 1.0);
+        }
         for i in 0..2 * self.n {
             self.y_dense[i] = self.dense(i, th);
         }
@@ -597,6 +715,7 @@ impl<'c> Rk45<'c> {
         let n = self.n;
         let sliding = self.any_sliding();
         let mut f_buf = std::mem::take(&mut self.f_scratch);
+        self.clock(self.t, false);
         if sliding {
             self.forces(&self.y, &self.branch, &mut f_buf);
         }
@@ -699,15 +818,16 @@ impl<'c> Rk45<'c> {
     fn relative_accel(&mut self, c: usize, trial: Branch) -> f64 {
         let saved = self.branch[c];
         self.branch[c] = trial;
+        self.clock(self.t, false);
         let mut f = std::mem::take(&mut self.f_scratch);
         self.forces(&self.y, &self.branch, &mut f);
         self.branch[c] = saved;
         let im = &self.inv_mass_p;
         let a = |p: usize| {
             if p == 0 || p == self.n + 1 {
-                0.0
+                self.driven_accel(p)
             } else {
-                (f[p - 1] - f[p] - self.drag * self.v_of(&self.y, p)) * im[p] + self.g
+                (f[p - 1] - f[p] - self.drag * self.v_of(&self.y, p)) * im[p] + self.g + self.driven_accel(p)
             }
         };
         let r = a(c) - a(c + 1);
@@ -725,6 +845,7 @@ impl<'c> Rk45<'c> {
     }
 
     fn switch(&mut self, c: usize, w: usize) {
+        self.clock(self.t, false);
         if w == 0 {
             self.counts.open_close_events += 1;
             // A contact that closes is loading; one that opens carries no
@@ -809,6 +930,11 @@ impl<'c> Rk45<'c> {
     fn inconsistent(&mut self, at_trial_end: bool) -> Option<(usize, usize)> {
         let n = self.n;
         let margin = SETTLE_MARGIN.max(100.0 * self.settings.rtol.max(self.settings.atol));
+        if at_trial_end {
+            self.clock(self.t + self.h_trial, true);
+        } else {
+            self.clock(self.t, false);
+        }
         let mut f = std::mem::take(&mut self.f_scratch);
         {
             let y = if at_trial_end { &self.y_new } else { &self.y };
@@ -839,9 +965,9 @@ impl<'c> Rk45<'c> {
                         let im = &self.inv_mass_p;
                         let acc = |p: usize| {
                             if p == 0 || p == n + 1 {
-                                0.0
+                                self.driven_accel(p)
                             } else {
-                                (f[p - 1] - f[p] - self.drag * self.v_of(y, p)) * im[p] + self.g
+                                (f[p - 1] - f[p] - self.drag * self.v_of(y, p)) * im[p] + self.g + self.driven_accel(p)
                             }
                         };
                         let ra = acc(c) - acc(c + 1);
@@ -875,6 +1001,11 @@ impl<'c> Rk45<'c> {
     /// A violation that grew over a step is a crossing missed inside it; one
     /// that did not was already there and is settled, not retried.
     fn violation(&mut self, at_trial_end: bool, c: usize) -> f64 {
+        if at_trial_end {
+            self.clock(self.t + self.h_trial, true);
+        } else {
+            self.clock(self.t, false);
+        }
         let y = if at_trial_end { &self.y_new } else { &self.y };
         match self.branch[c] {
             Branch::Loading | Branch::Open => (-self.rate_of(y, c)).max(0.0),
@@ -910,7 +1041,17 @@ impl<'c> Rk45<'c> {
         let mut retries = 0u32;
         let h_min = 1e-14 * self.h_max;
         while self.t < t_end_us {
-            let h_full = self.h.min(self.h_max).min(t_end_us - self.t);
+            let mut h_full = self.h.min(self.h_max).min(t_end_us - self.t);
+            // A step ends on the drive's next breakpoint, never across it.
+            while self.next_break < self.breaks.len() && self.breaks[self.next_break] <= self.t {
+                self.next_break += 1;
+            }
+            let to_break = self.breaks.get(self.next_break).map(|b| b - self.t);
+            if let Some(dt) = to_break
+                && dt <= h_full
+            {
+                h_full = dt;
+            }
             let mut h = h_full;
             let err = self.trial(h);
             if !err.is_finite() {
@@ -1001,6 +1142,7 @@ impl<'c> Rk45<'c> {
                 }
                 self.thetas.sort_by(|a, b| a.0.total_cmp(&b.0));
             }
+            let mut theta_prev = 0.0;
             for j in 0..self.thetas.len() {
                 let (th, sample) = self.thetas[j];
                 self.dense_state(th);
@@ -1011,8 +1153,16 @@ impl<'c> Rk45<'c> {
                 for i in 0..n {
                     self.u_p[i + 1] = self.y_dense[i];
                     self.v_p[i + 1] = self.y_dense[n + i];
-                    self.a_p[i + 1] =
-                        (self.f[i] - self.f[i + 1] - self.drag * self.y_dense[n + i]) * self.inv_mass_p[i + 1] + self.g;
+                    self.a_p[i + 1] = (self.f[i] - self.f[i + 1] - self.drag * self.y_dense[n + i])
+                        * self.inv_mass_p[i + 1]
+                        + self.g
+                        + self.driven_accel(i + 1);
+                }
+                let power_before = self.drive_power;
+                self.pad_walls();
+                if self.driver.is_some() {
+                    self.work_bound += (0.5 * (power_before + self.drive_power) * (th - theta_prev) * h).max(0.0);
+                    theta_prev = th;
                 }
                 let mut view = self.view();
                 view.t_us = self.t + th * h;
@@ -1022,8 +1172,17 @@ impl<'c> Rk45<'c> {
             }
             // Advance.
             std::mem::swap(&mut self.y, &mut self.y_new);
-            self.t += h;
+            let on_break = event.is_none() && to_break.is_some_and(|dt| h >= dt);
+            self.t = if on_break {
+                self.breaks[self.next_break]
+            } else {
+                self.t + h
+            };
             self.counts.accepted += 1;
+            // Observers see the step's end as the step reached it: at a
+            // breakpoint, the drive's left limit (the restart below shows
+            // the right one).
+            self.clock(self.t, true);
             let k6 = std::mem::replace(&mut self.k[6], DVector::zeros(0));
             self.k[0].copy_from(&k6);
             self.k[6] = k6;
@@ -1031,9 +1190,14 @@ impl<'c> Rk45<'c> {
             let mut f = std::mem::take(&mut self.f);
             self.forces(&self.y, &self.branch, &mut f);
             self.f = f;
+            let power_before = self.drive_power;
             self.fill_view();
+            if self.driver.is_some() {
+                self.work_bound += (0.5 * (power_before + self.drive_power) * (1.0 - theta_prev) * h).max(0.0);
+            }
             flow = flow.most_urgent(observer.observe(&self.view()));
-            let mut switched = false;
+            // Past a breakpoint the drive's right-hand side jumps: restart.
+            let mut switched = on_break;
             if let Some((_, c, w)) = event {
                 self.switch(c, w);
                 switched = w != 0;
@@ -1091,11 +1255,12 @@ impl<'c> Rk45<'c> {
         if !e.is_finite() {
             return Err(self.unstable("a non-finite state"));
         }
-        if e > self.e0_j * (1.0 + self.energy_slack()) {
+        let given = self.e0_j + self.work_bound;
+        if e > given * (1.0 + self.energy_slack()) {
             return Err(self.unstable(&format!(
-                "the energy E = KE + (1 − ω)V = {e:.9e} J exceeds the initial energy {:.9e} J by {:.2e}                  (allowed {:.1e} at this tolerance)",
-                self.e0_j,
-                e / self.e0_j - 1.0,
+                "the energy E = KE + (1 − ω)V = {e:.9e} J exceeds what the chain was given, {given:.9e} J \
+                 (initial energy + work by a drive), by {:.2e} (allowed {:.1e} at this tolerance)",
+                e / given - 1.0,
                 self.energy_slack()
             )));
         }
@@ -1106,6 +1271,11 @@ impl<'c> Rk45<'c> {
     /// the tolerance (DP5 is not symplectic: its energy drifts with the
     /// number of steps), at most 5 %.
     fn energy_slack(&self) -> f64 {
+        if self.driver.is_some() {
+            // The drive's work is a quadrature over the dense output: the
+            // guard only catches blow-ups.
+            return 0.05;
+        }
         (1e-4 + 1e4 * self.settings.rtol.max(self.settings.atol)).min(0.05)
     }
 
@@ -1146,7 +1316,7 @@ mod tests {
         s.y[1] = 0.02;
         let e = s.check().unwrap_err();
         assert!(matches!(e, Error::Rk45Unstable { .. }), "{e}");
-        assert!(e.to_string().contains("exceeds the initial energy"), "{e}");
+        assert!(e.to_string().contains("exceeds what the chain was given"), "{e}");
         // Kinetic energy unchanged throughout.
         assert_eq!(s.y[n], chain.velocity0()[0]);
     }

@@ -34,7 +34,7 @@ impl TimeScales {
     /// The time scales of `chain`.
     pub fn new(model: &Model) -> Result<Self> {
         let (chain, table) = (model.chain(), model.table());
-        let e0 = chain.initial_kinetic_energy_j() + model.initial_potential_j();
+        let e0 = chain.initial_kinetic_energy_j() + model.initial_potential_j() + model.drive_energy_scale_j();
         if !(e0 > 0.0) {
             return Err(Error::NothingMoves);
         }

@@ -83,6 +83,18 @@ pub struct Verlet<'c> {
     switched: Vec<bool>,
     /// Whether held contacts are solved for ([`Self::without_sliding_solve`]).
     sliding_solve: bool,
+    /// Moving walls and external forces, if any.
+    driver: Option<crate::drive::Driver>,
+    /// With a drive: each padded body's prescribed acceleration this kick
+    /// (a forced grain's mean external force over its kick interval / m;
+    /// a moving wall's discrete acceleration); empty without one.
+    drive_acc: Vec<f64>,
+    /// With a drive: the external forces at the current time, kN (padded).
+    ext_kn: Vec<f64>,
+    /// With a drive: its power now, J/µs, and the positive work it has
+    /// done so far (the energy guard's allowance), J.
+    drive_power: f64,
+    work_bound: f64,
 }
 
 /// Where a contact released from the sliding mode sits this step
@@ -176,8 +188,30 @@ impl<'c> Verlet<'c> {
             n_held: 0,
             hold_unsolved: 0,
             switched: vec![false; n + 1],
+            driver: crate::drive::Driver::new(model),
+            drive_acc: Vec::new(),
+            ext_kn: Vec::new(),
+            drive_power: 0.0,
+            work_bound: 0.0,
         };
+        if let Some(d) = &s.driver {
+            // Walls at t = 0 (u = 0), moving at their initial speed; forced
+            // grains get the mean force of the first half kick [0, dt/2].
+            s.full_width |= !d.left_only();
+            s.drive_acc = vec![0.0; n + 2];
+            s.ext_kn = vec![0.0; n + 2];
+            let [l, r] = d.walls(0.0, false);
+            s.v[0] = l.v_mm_per_us;
+            s.v[n + 1] = r.v_mm_per_us;
+            d.force_accel_mean(0.0, 0.5 * dt_us, &mut s.drive_acc);
+            for p in 1..=n {
+                s.ext_kn[p] = s.drive_acc[p] * s.mass_mg[p - 1];
+            }
+        }
         s.update_forces();
+        if let Some(d) = &s.driver {
+            s.drive_power = d.power(&s.f, &s.v, &s.ext_kn);
+        }
         for c in 0..=n {
             s.rate_prev[c] = s.v[c] - s.v[c + 1];
         }
@@ -240,6 +274,8 @@ impl<'c> Verlet<'c> {
         let mut view = StepView::new(self.t_us(), self.step, &self.u, &self.v, &self.a, &self.f, self.table);
         view.held = &self.held;
         view.g = self.g;
+        view.ext = &self.ext_kn;
+        view.drive_power = self.drive_power;
         view
     }
 
@@ -267,7 +303,8 @@ impl<'c> Verlet<'c> {
         let n = self.u.len() - 2;
         for i in 1..=n {
             let drag = self.drag_im.get(i).map_or(0.0, |d| d * self.v[i]);
-            self.a[i] = (self.f[i - 1] - self.f[i]) * self.inv_mass[i] + self.g - drag;
+            let ext = self.drive_acc.get(i).copied().unwrap_or(0.0);
+            self.a[i] = (self.f[i - 1] - self.f[i]) * self.inv_mass[i] + self.g - drag + ext;
         }
     }
 
@@ -352,6 +389,7 @@ impl<'c> Verlet<'c> {
                     u[i] += dt * v[i];
                 }
             }
+            let walls = self.drive_walls();
             let dashpot = self.dashpot;
             if dashpot.is_some() {
                 self.predict_rates(m + 1);
@@ -382,9 +420,9 @@ impl<'c> Verlet<'c> {
                 let (v, a, im) = (&mut self.v[1..=m], &mut self.a[1..=m], &self.inv_mass[1..=m]);
                 let (fl, fr) = (&self.f[0..m], &self.f[1..=m]);
                 let g = self.g;
-                // Two loops, so a chain without a body force or drag runs
-                // exactly the operations it always did.
-                if g == 0.0 && self.drag_im.is_empty() {
+                // Two loops, so a chain without a body force, drag or drive
+                // runs exactly the operations it always did.
+                if g == 0.0 && self.drag_im.is_empty() && self.drive_acc.is_empty() {
                     for i in 0..m {
                         a[i] = (fl[i] - fr[i]) * im[i];
                         v[i] += h * a[i];
@@ -394,12 +432,19 @@ impl<'c> Verlet<'c> {
                     // v_{n+1/2} + (dt/2) a_n (second order).
                     let zeros = [0.0];
                     let drag = |i: usize| self.drag_im.get(i + 1).unwrap_or(&zeros[0]);
+                    let ext = |i: usize| self.drive_acc.get(i + 1).unwrap_or(&zeros[0]);
                     for i in 0..m {
                         let vp = v[i] + h * a[i];
-                        a[i] = (fl[i] - fr[i]) * im[i] + g - drag(i) * vp;
+                        a[i] = (fl[i] - fr[i]) * im[i] + g - drag(i) * vp + ext(i);
                         v[i] += h * a[i];
                     }
                 }
+            }
+            if let Some([l, r]) = walls {
+                // The walls' velocities at t_{n+1} (observers, the guard).
+                self.v[0] = l.v_mm_per_us;
+                self.v[n + 1] = r.v_mm_per_us;
+                self.drive_observe();
             }
             while front < n && (self.v[front + 1] != 0.0 || self.u[front + 1] != 0.0) {
                 front += 1;
@@ -415,6 +460,47 @@ impl<'c> Verlet<'c> {
         }
         self.check()?;
         Ok(self.stats(StopReason::TimeReached))
+    }
+
+    /// Moves the walls to t_{n+1} = (step + 1) dt before the force pass:
+    /// positions at t_{n+1}, velocities the half-step ones
+    /// (u(t_{n+1}) − u(t_n))/dt that the contact rates use; the walls'
+    /// discrete accelerations and the forced grains' mean external force
+    /// over the kick interval [t_{n+1} − dt/2, t_{n+1} + dt/2] (exact
+    /// impulses: a force that switches on inside a step gives the step
+    /// exactly its share). Returns the walls' states at t_{n+1}.
+    fn drive_walls(&mut self) -> Option<[hertzchain_core::WallState; 2]> {
+        let d = self.driver.as_ref()?;
+        let n = self.u.len() - 2;
+        let dt = self.dt_us;
+        let t1 = (self.step + 1) as f64 * dt;
+        let (l0, r0) = (self.u[0], self.u[n + 1]);
+        let [l1, r1] = d.walls(t1, false);
+        let [l2, r2] = d.walls(t1 + dt, false);
+        self.u[0] = l1.u_mm;
+        self.u[n + 1] = r1.u_mm;
+        self.v[0] = (l1.u_mm - l0) / dt;
+        self.v[n + 1] = (r1.u_mm - r0) / dt;
+        self.drive_acc[0] = (l2.u_mm - 2.0 * l1.u_mm + l0) / (dt * dt);
+        self.drive_acc[n + 1] = (r2.u_mm - 2.0 * r1.u_mm + r0) / (dt * dt);
+        d.force_accel_mean(t1 - 0.5 * dt, t1 + 0.5 * dt, &mut self.drive_acc);
+        Some([l1, r1])
+    }
+
+    /// After the kick: the external forces and the drive's power at
+    /// t_{n+1}, and the guard's allowance (the positive part of the work,
+    /// trapezoidal in time).
+    fn drive_observe(&mut self) {
+        let Some(d) = &self.driver else { return };
+        // The external forces as the kick applied them: their means over
+        // the kick interval (what the chain's energy changes by).
+        let n = self.mass_mg.len();
+        for p in 1..=n {
+            self.ext_kn[p] = self.drive_acc[p] * self.mass_mg[p - 1];
+        }
+        let p = d.power(&self.f, &self.v, &self.ext_kn);
+        self.work_bound += (0.5 * (p + self.drive_power) * self.dt_us).max(0.0);
+        self.drive_power = p;
     }
 
     /// Lists the contacts among the first `m` that [`Self::hold_sliding`]
@@ -482,7 +568,15 @@ impl<'c> Verlet<'c> {
             let d = |p: usize| drag_im[p] * (v[p] + 0.5 * dt * a_old[p]);
             d(c + 1) - d(c)
         };
-        let extra = |c: usize| crate::held::body_relative_accel(c, n, g) + drag(c);
+        let drive_acc = &self.drive_acc;
+        let driven = |c: usize| {
+            if drive_acc.is_empty() {
+                0.0
+            } else {
+                drive_acc[c] - drive_acc[c + 1]
+            }
+        };
+        let extra = |c: usize| crate::held::body_relative_accel(c, n, g) + drag(c) + driven(c);
         let neighbours = |f: &[f64], c: usize| {
             let left = if c > 0 { im[c] * f[c - 1] } else { 0.0 };
             let right = if c < n { im[c + 1] * f[c + 1] } else { 0.0 };
@@ -628,13 +722,14 @@ impl<'c> Verlet<'c> {
             } else {
                 0.0
             };
-        if !pe.is_finite() || ke + pe > self.e0_j * (1.0 + ENERGY_SLACK) {
+        let allowed = self.e0_j + self.work_bound;
+        if !pe.is_finite() || ke + pe > allowed * (1.0 + ENERGY_SLACK) {
             return Err(self.unstable(
                 worst.0,
                 format!(
-                    "the energy KE + (1 − ω)V (− g Σ m u) = {:.6e} J exceeds the initial energy {:.6e} J (fastest grain)",
+                    "the energy KE + (1 − ω)V (− g Σ m u) = {:.6e} J exceeds what the chain was given, {:.6e} J (initial energy + work by a drive; fastest grain)",
                     ke + pe,
-                    self.e0_j
+                    allowed
                 ),
             ));
         }

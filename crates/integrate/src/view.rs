@@ -107,6 +107,11 @@ pub struct StepView<'a> {
     pub table: &'a ContactTable,
     /// The uniform body acceleration (gravity), mm/µs²; 0 without one.
     pub g: f64,
+    /// External forces on the grains, kN (padded; empty without any).
+    pub(crate) ext: &'a [f64],
+    /// The power the drive (moving walls, external forces) puts into the
+    /// chain at this instant, J/µs; 0 without a drive.
+    pub drive_power: f64,
 }
 
 impl<'a> StepView<'a> {
@@ -134,7 +139,21 @@ impl<'a> StepView<'a> {
             f,
             table,
             g: 0.0,
+            ext: &[],
+            drive_power: 0.0,
         }
+    }
+    /// The external force on grain `i` (a `[[force]]` entry), kN; 0
+    /// without one.
+    #[inline]
+    pub fn external_force_kn(&self, i: usize) -> f64 {
+        self.ext.get(i + 1).copied().unwrap_or(0.0)
+    }
+    /// Displacement of the left (`right = false`) or right wall from its
+    /// start, mm (0 for a fixed wall).
+    #[inline]
+    pub fn wall_displacement_mm(&self, right: bool) -> f64 {
+        if right { self.u[self.u.len() - 1] } else { self.u[0] }
     }
     /// Number of grains N.
     #[inline]

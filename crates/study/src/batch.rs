@@ -71,7 +71,7 @@ pub fn run_verlet_batch(
             let Some(model) = &built[job] else {
                 continue;
             };
-            if !model.table().law().is_hertz() || model.preloaded() || model.viscous() {
+            if !model.table().law().is_hertz() || model.preloaded() || model.viscous() || model.driven() {
                 // The lanes step unloaded, undamped Hertz chains only.
                 done(job, rerun_scalar(&specs[job], dt_us, t_end_us));
                 continue;
@@ -227,6 +227,7 @@ fn outcome(lanes: &VerletLanes, lane: usize, f: &InFlight, reason: crate::Stop) 
         stop_reason: reason,
         grains: f.chain_len,
         energy: None,
+        transmission: None,
     }
 }
 

@@ -256,6 +256,8 @@ pub struct RatioProbe {
     f_out: ForcePeak,
     /// Input kinetic energy T_in, J.
     pub t_in_j: f64,
+    /// The work a drive did on the chain so far, J (over the states seen).
+    work: Quadrature<1>,
 }
 
 impl RatioProbe {
@@ -317,7 +319,19 @@ impl RatioProbe {
             f_in: finder(c_in),
             f_out: finder(c_out),
             t_in_j: t_in,
+            work: Quadrature::new(),
         })
+    }
+
+    /// The work a drive did on the chain up to the last state seen, J.
+    pub fn work_j(&self) -> f64 {
+        self.work.sum()[0]
+    }
+
+    /// T_in: the initial kinetic energy plus the work a drive did by the
+    /// last state seen, J.
+    pub fn input_energy_j(&self) -> f64 {
+        self.t_in_j + self.work_j()
     }
     /// Whether all the peaks are known.
     pub fn done(&self) -> bool {
@@ -353,7 +367,8 @@ impl RatioProbe {
     }
     /// T_N = T_out / T_in.
     pub fn t_n(&self) -> Option<f64> {
-        self.t_out().map(|p| p.value / self.t_in_j)
+        let t_in = self.input_energy_j();
+        self.t_out().and_then(|p| ratio(p.value, t_in))
     }
     /// F_N = F_out / F_in.
     pub fn f_n(&self) -> Option<f64> {
@@ -439,6 +454,7 @@ impl Observer for RatioProbe {
             force_kn: s.contact_force_kn(c),
             held: s.contact_mode(c) == hertzchain_integrate::ContactMode::Sliding,
         };
+        self.work.push(s, [s.drive_power]);
         let done = self.push(
             s.t_us,
             s.velocity_mm_per_us(self.last),
@@ -457,6 +473,15 @@ impl Observer for RatioProbe {
 /// potential V while loading, (1 − ω) V while unloading (what it will give
 /// back). So `dissipated = E₀ − KE − PE` is exact whenever contacts are open,
 /// and at ω = 0 the deviation measures the integrator's energy error.
+///
+/// Beside it the probe keeps a ledger by mechanism, each a trapezoidal
+/// quadrature over the states seen of its power: the work of a drive
+/// (walls' contact forces × their velocities, external forces × their
+/// grains' velocities), the loss to ω (the loading force less the
+/// unloading branch's, times |dδ/dt|, while a contact opens), to dashpots (the applied force less the elastic one,
+/// times dδ/dt) and to drag (η Σ v²). With the mechanical energy
+/// E = KE + Σ V(δ) (− g Σ m u), E(t) = E(0) + W − L_ω − L_dashpot − L_drag
+/// up to the integrator's and the quadrature's error: the residual.
 #[derive(Clone, Debug)]
 pub struct EnergyProbe {
     mass_mg: Vec<f64>,
@@ -466,6 +491,28 @@ pub struct EnergyProbe {
     pub current_j: f64,
     /// Largest |E − E₀| seen, J.
     pub max_deviation_j: f64,
+    /// The ledger's terms so far, J.
+    pub ledger: Ledger,
+    drag: f64,
+    mechanical0_j: f64,
+    seen: bool,
+    quadrature: Quadrature<4>,
+}
+
+/// Energy by mechanism over a run, J ([`EnergyProbe`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Ledger {
+    /// Work a drive did on the chain.
+    pub work_in_j: f64,
+    /// Lost to the restitutive loss ω.
+    pub dissipated_omega_j: f64,
+    /// Lost in the contacts' dashpots.
+    pub dissipated_dashpot_j: f64,
+    /// Lost to drag.
+    pub dissipated_drag_j: f64,
+    /// E(end) − [E(0) + W − losses], with E = KE + Σ V(δ) (− g Σ m u): the
+    /// integrator's and the quadrature's error.
+    pub balance_residual_j: f64,
 }
 
 impl EnergyProbe {
@@ -477,18 +524,84 @@ impl EnergyProbe {
             initial_j: e0,
             current_j: e0,
             max_deviation_j: 0.0,
+            ledger: Ledger::default(),
+            drag: chain.dissipation().map_or(0.0, |d| d.drag),
+            mechanical0_j: 0.0,
+            seen: false,
+            quadrature: Quadrature::new(),
         }
+    }
+
+    /// The powers of the ledger at one state: (work in, ω, dashpot, drag),
+    /// J/µs, and the mechanical energy KE + Σ V(δ) (− g Σ m u), J.
+    fn powers(&self, s: &StepView<'_>) -> ([f64; 4], f64) {
+        let t = s.table;
+        let law = t.law();
+        let dashpot = t.dashpot().is_some();
+        let (mut p_omega, mut p_dash, mut elastic) = (0.0, 0.0, 0.0);
+        for c in 0..t.len() {
+            let d = s.overlap_mm(c);
+            if !(d > hertzchain_contact::OPEN_BELOW_MM) || t.k()[c] == 0.0 {
+                continue;
+            }
+            elastic += law.potential(t.k()[c], d);
+            let r = s.overlap_rate(c);
+            let fl = t.loading_force(c, d);
+            let f = s.contact_force_kn(c);
+            // The contacts' loss rate (f − F_l) dδ/dt: ω's share is the
+            // unloading branch's reduction while the contact opens, the
+            // dashpot's the rest (each all of it where the other is absent).
+            let keep = t.keep()[c];
+            if !dashpot {
+                p_omega += (f - fl) * r;
+            } else if keep == 1.0 {
+                p_dash += (f - fl) * r;
+            } else {
+                let f_el = if r < 0.0 { keep * fl } else { fl };
+                p_omega += (f_el - fl) * r;
+                p_dash += (f - f_el) * r;
+            }
+        }
+        let p_drag = if self.drag > 0.0 {
+            (0..s.grains())
+                .map(|i| self.drag * s.velocity_mm_per_us(i).powi(2))
+                .sum()
+        } else {
+            0.0
+        };
+        let e = s.kinetic_energy_j(&self.mass_mg) + elastic + s.body_potential_j(&self.mass_mg);
+        ([s.drive_power, p_omega, p_dash, p_drag], e)
     }
 }
 
 impl Observer for EnergyProbe {
     fn observe(&mut self, s: &StepView<'_>) -> Flow {
         let e = s.kinetic_energy_j(&self.mass_mg) + s.potential_energy_j() + s.body_potential_j(&self.mass_mg);
-        if s.step == 0 {
+        // (The first state seen: an adaptive integrator's dense output
+        // inside its first step also counts step 0.)
+        if !self.seen {
             self.initial_j = e;
         }
         self.current_j = e;
         self.max_deviation_j = self.max_deviation_j.max((e - self.initial_j).abs());
+        let (p, mech) = self.powers(s);
+        if !self.seen {
+            self.mechanical0_j = mech;
+            self.seen = true;
+        }
+        if !self.quadrature.push(s, p) {
+            return Flow::Continue;
+        }
+        let [w, lo, ld, lr] = self.quadrature.sum();
+        let l = &mut self.ledger;
+        (
+            l.work_in_j,
+            l.dissipated_omega_j,
+            l.dissipated_dashpot_j,
+            l.dissipated_drag_j,
+        ) = (w, lo, ld, lr);
+        l.balance_residual_j = mech
+            - (self.mechanical0_j + l.work_in_j - l.dissipated_omega_j - l.dissipated_dashpot_j - l.dissipated_drag_j);
         // A recorder never has "everything it needs": it never ends a run.
         Flow::Continue
     }
@@ -646,5 +759,162 @@ impl Observer for SeriesRecorder {
         self.rows += 1;
         // A recorder never has "everything it needs": it never ends a run.
         Flow::Continue
+    }
+}
+
+/// The steady response of a chain driven by a sine wall motion: the RMS of
+/// the dynamic force (less its value at t = 0) on the far end's contact and
+/// on the driven wall's contact, over the last periods of the run (the last
+/// five, at most the run's second half). Their ratio is the transmission
+/// that a frequency sweep turns into a spectrum.
+#[derive(Clone, Debug)]
+pub struct TransmissionProbe {
+    c_far: usize,
+    c_drive: usize,
+    start_us: f64,
+    f0: [f64; 2],
+    sums: [f64; 2],
+    last: Option<(f64, [f64; 2])>,
+    span_us: f64,
+}
+
+/// What [`TransmissionProbe`] measured.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Transmission {
+    /// RMS dynamic force on the far end's contact, kN.
+    pub far_rms_kn: f64,
+    /// RMS dynamic force on the driven wall's contact, kN.
+    pub drive_rms_kn: f64,
+    /// far / drive (none where the drive's force is 0).
+    pub ratio: Option<f64>,
+    /// The window the RMS covers, µs.
+    pub window_us: f64,
+}
+
+impl TransmissionProbe {
+    /// A probe for a run of `model` to `t_end_us`, if a wall is driven by
+    /// a sine.
+    pub fn new(model: &Model, t_end_us: f64) -> Option<Self> {
+        let chain = model.chain();
+        let d = chain.drive()?;
+        let n = chain.len();
+        let period = d.period_us()?;
+        let left_driven = d.left.as_ref().is_some_and(|m| m.period_us().is_some());
+        let (c_drive, c_far) = if left_driven {
+            (0, if chain.right().is_wall() { n } else { n - 1 })
+        } else {
+            (n, if chain.left().is_wall() { 0 } else { 1 })
+        };
+        let window = (5.0 * period).min(0.5 * t_end_us);
+        Some(TransmissionProbe {
+            c_far,
+            c_drive,
+            start_us: t_end_us - window,
+            f0: [0.0; 2],
+            sums: [0.0; 2],
+            last: None,
+            span_us: 0.0,
+        })
+    }
+
+    /// The result, once the run covered part of the window.
+    pub fn result(&self) -> Option<Transmission> {
+        if !(self.span_us > 0.0) {
+            return None;
+        }
+        let far = (self.sums[0] / self.span_us).sqrt();
+        let drive = (self.sums[1] / self.span_us).sqrt();
+        Some(Transmission {
+            far_rms_kn: far,
+            drive_rms_kn: drive,
+            ratio: ratio(far, drive),
+            window_us: self.span_us,
+        })
+    }
+}
+
+impl Observer for TransmissionProbe {
+    fn observe(&mut self, s: &StepView<'_>) -> Flow {
+        let f = [s.contact_force_kn(self.c_far), s.contact_force_kn(self.c_drive)];
+        if s.step == 0 && !s.substep {
+            self.f0 = f;
+        }
+        let sq = [(f[0] - self.f0[0]).powi(2), (f[1] - self.f0[1]).powi(2)];
+        if s.t_us >= self.start_us
+            && let Some((t0, q0)) = self.last
+        {
+            let dt = s.t_us - t0.max(self.start_us);
+            if dt > 0.0 {
+                for k in 0..2 {
+                    self.sums[k] += 0.5 * (q0[k] + sq[k]) * dt;
+                }
+                self.span_us += dt;
+            }
+        }
+        self.last = Some((s.t_us, sq));
+        Flow::Continue
+    }
+}
+
+/// Time integrals of K powers over the states of a run: composite Simpson
+/// over an adaptive step's three interior dense-output points where it
+/// shows them (RK45: θ = 1/4, 1/2, 3/4), the trapezoid rule between step
+/// ends otherwise (a fixed-step integrator's every step).
+#[derive(Clone, Debug)]
+pub(crate) struct Quadrature<const K: usize> {
+    sum: [f64; K],
+    start: Option<(f64, [f64; K])>,
+    inner: Vec<(f64, [f64; K])>,
+}
+
+impl<const K: usize> Quadrature<K> {
+    pub(crate) fn new() -> Self {
+        Quadrature {
+            sum: [0.0; K],
+            start: None,
+            inner: Vec::with_capacity(4),
+        }
+    }
+
+    /// The integrals up to the last step end seen.
+    pub(crate) fn sum(&self) -> [f64; K] {
+        self.sum
+    }
+
+    /// Feeds one state; returns whether it ended a step (the sums then
+    /// reach its time).
+    pub(crate) fn push(&mut self, s: &StepView<'_>, p: [f64; K]) -> bool {
+        if s.sample && s.substep {
+            return false;
+        }
+        if s.substep {
+            self.inner.push((s.t_us, p));
+            return false;
+        }
+        if let Some((t0, p0)) = self.start {
+            let h = s.t_us - t0;
+            let uniform = self.inner.len() == 3
+                && h > 0.0
+                && self
+                    .inner
+                    .iter()
+                    .enumerate()
+                    .all(|(j, (t, _))| (t - (t0 + (j + 1) as f64 * 0.25 * h)).abs() <= 1e-9 * h);
+            for k in 0..K {
+                if uniform {
+                    let q = &self.inner;
+                    self.sum[k] += h / 12.0 * (p0[k] + 4.0 * q[0].1[k] + 2.0 * q[1].1[k] + 4.0 * q[2].1[k] + p[k]);
+                } else {
+                    let mut prev = (t0, p0[k]);
+                    for &(t, v) in self.inner.iter().chain(std::iter::once(&(s.t_us, p))) {
+                        self.sum[k] += 0.5 * (prev.1 + v[k]) * (t - prev.0);
+                        prev = (t, v[k]);
+                    }
+                }
+            }
+        }
+        self.inner.clear();
+        self.start = Some((s.t_us, p));
+        true
     }
 }

@@ -86,6 +86,9 @@ pub struct EnergyReport {
     pub dissipated_j: f64,
     /// Largest |E(t) − E₀| over the run, J (the integrator's error at ω = 0).
     pub energy_max_deviation_j: f64,
+    /// The energy by mechanism ([`crate::observe::EnergyProbe`]).
+    #[serde(flatten)]
+    pub ledger: crate::observe::Ledger,
 }
 
 /// The result of one run.
@@ -167,11 +170,16 @@ pub struct RunOutcome {
     /// Energy bookkeeping, when requested.
     #[serde(flatten, default, skip_serializing_if = "Option::is_none")]
     pub energy: Option<EnergyReport>,
+    /// The steady transmission of a sine wall drive
+    /// ([`crate::observe::TransmissionProbe`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub transmission: Option<crate::observe::Transmission>,
 }
 
 struct Probes<'x, X: Observer> {
     ratios: Option<RatioProbe>,
     energy: Option<EnergyProbe>,
+    transmission: Option<crate::observe::TransmissionProbe>,
     series: Option<SeriesRecorder>,
     stop_when_known: bool,
     max_steps: Option<u64>,
@@ -191,6 +199,9 @@ impl<X: Observer> Observer for Probes<'_, X> {
         }
         if let Some(e) = &mut self.energy {
             e.observe(s);
+        }
+        if let Some(t) = &mut self.transmission {
+            t.observe(s);
         }
         if let Some(w) = &mut self.series {
             w.observe(s);
@@ -273,7 +284,8 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
     let chain = model.chain();
     // A loaded chain may start at rest (no impulse): it runs to t_end and
     // has no ratios (T_in = 0).
-    let at_rest = model.preloaded() && chain.initial_kinetic_energy_j() == 0.0;
+    // So may a driven one; with an impulse, a drive's work counts into T_in.
+    let at_rest = (model.preloaded() || model.driven()) && chain.initial_kinetic_energy_j() == 0.0;
     let ratios = if cfg.ratios && !at_rest {
         Some(RatioProbe::with_noise_amplitude(&model, noise_amplitude(cfg.method))?)
     } else {
@@ -283,14 +295,18 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
         Some(s) => Some(SeriesRecorder::create(s, chain, cfg.energy)?),
         None => None,
     };
+    let transmission = crate::observe::TransmissionProbe::new(&model, cfg.t_end_us);
     let stop_when_known = match cfg.until {
-        Until::Auto => series.is_none() && ratios.is_some(),
+        // (A sine-driven chain runs to t_end: its transmission is measured
+        // over the last periods.)
+        Until::Auto => series.is_none() && ratios.is_some() && transmission.is_none(),
         Until::FirstPeaks => !at_rest,
         Until::TEnd => false,
     };
     let mut probes = Probes {
         ratios,
         energy: cfg.energy.then(|| EnergyProbe::new(chain)),
+        transmission,
         series,
         stop_when_known,
         max_steps: cfg.max_steps,
@@ -322,7 +338,7 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
     Ok(RunOutcome {
         t_n: r.and_then(|r| r.t_n()),
         f_n: r.and_then(|r| r.f_n()),
-        t_in_j: chain.initial_kinetic_energy_j(),
+        t_in_j: r.map_or(chain.initial_kinetic_energy_j(), |r| r.input_energy_j()),
         t_out_j: t_out.map(|p| p.value),
         t_out_time_us: t_out.map(|p| p.t_us),
         f_in_kn: f_in.map(|p| p.value),
@@ -350,9 +366,11 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
         energy: probes.energy.map(|e| EnergyReport {
             energy_initial_j: e.initial_j,
             energy_final_j: e.current_j,
-            dissipated_j: e.initial_j - e.current_j,
+            dissipated_j: e.initial_j + e.ledger.work_in_j - e.current_j,
             energy_max_deviation_j: e.max_deviation_j,
+            ledger: e.ledger,
         }),
+        transmission: probes.transmission.and_then(|t| t.result()),
     })
 }
 

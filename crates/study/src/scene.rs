@@ -47,7 +47,20 @@
 //! gamma = 0.05                    # kN·µs/mm (kuwabara-kono: kN·µs/mm^{3/2})
 //! drag = 0.0                      # on-site drag −η v on every grain, kN·µs/mm
 //!
-//! [impulse]                       # velocity_mm_per_us (grain 1) or velocities_mm_per_us (all)
+//! [left.motion]                   # a moving wall (optional; left or right, the end a wall):
+//! kind = "sine"                   # u = A sin(2π f t); or "ramp" (u = A t/T, then A), "pulse"
+//! amplitude_mm = 1e-5             # (u = A sin²(π t/T), then 0), "table" (t_us, u_mm from (0, 0))
+//! frequency_khz = 20.0            # sine only; duration_us: how long (ramp, pulse; optional for sine)
+//!
+//! [[force]]                       # a force on a grain (optional, repeatable), + towards grain N:
+//! grain = 1                       # counted from 1
+//! kind = "half-sine"              # F = A sin(π (t − t0)/T) on [t0, t0 + T]; or "step" (A on
+//! amplitude_kn = 2.0              # [t0, t0 + T), T optional) or "table" (t_us, f_kn; 0 outside)
+//! duration_us = 10.0
+//! start_us = 0.0                  # t0, default 0
+//!
+//! [impulse]                       # velocity_mm_per_us (grain 1) or velocities_mm_per_us (all);
+//!                                 # a loaded, weighed or driven chain without one starts at rest
 //! velocity_mm_per_us = 0.01
 //!
 //! [run]
@@ -70,6 +83,12 @@
 //! taper = 0.05                    # each unit (1 − q) × the one before; default 0
 //! tail = [{ radius_mm = 2.0 }]    # optional grains after the last unit
 //! ```
+//!
+//! With a drive, T_in of the ratios is the initial kinetic energy plus the
+//! work the drive did by the end of the run (a force pulse that is over
+//! before the first peaks counts whole); a chain driven from rest reports
+//! no ratios. A sine wall drive runs to t_end under `until = "auto"` and
+//! reports its transmission ([`crate::TransmissionProbe`]).
 //!
 //! Unknown keys are errors.
 
@@ -102,6 +121,8 @@ struct SceneFile {
     load: Option<LoadDef>,
     body_force: Option<hertzchain_core::BodyForce>,
     dissipation: Option<hertzchain_core::Dissipation>,
+    #[serde(default)]
+    force: Vec<hertzchain_core::Forcing>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -127,6 +148,10 @@ struct DisorderDef {
 struct UnitGrain {
     radius_mm: f64,
     material: Option<String>,
+}
+
+fn wall_kind() -> EndKind {
+    EndKind::Wall
 }
 
 fn paper_radius() -> f64 {
@@ -187,8 +212,10 @@ enum EndKind {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct EndDef {
+    #[serde(default = "wall_kind")]
     kind: EndKind,
     material: Option<String>,
+    motion: Option<hertzchain_core::Motion>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -542,13 +569,20 @@ impl SceneFile {
                 Some(EndDef {
                     kind: EndKind::Free,
                     material: Some(_),
+                    ..
                 }) => Err("a free end has no material".to_string()),
+                Some(EndDef {
+                    kind: EndKind::Free,
+                    motion: Some(_),
+                    ..
+                }) => Err("a free end cannot be moved: only a wall has a [left.motion] or [right.motion]".to_string()),
                 Some(EndDef {
                     kind: EndKind::Free, ..
                 }) => Ok(End::Free),
                 Some(EndDef {
                     kind: EndKind::Wall,
                     material,
+                    ..
                 }) => Ok(End::Wall {
                     material: match material {
                         Some(n) => lookup(n)?,
@@ -577,9 +611,16 @@ impl SceneFile {
                 );
             }
         };
+        let drive = hertzchain_core::Drive {
+            left: self.left.as_ref().and_then(|e| e.motion.clone()),
+            right: self.right.as_ref().and_then(|e| e.motion.clone()),
+            forces: self.force.clone(),
+        };
+        let drive = (!drive.is_empty()).then_some(drive);
         let initial = match self.impulse {
-            // A loaded chain without an [impulse] starts at rest.
-            None if load.is_some() => Initial::Struck {
+            // A loaded, weighed or driven chain without an [impulse] starts
+            // at rest.
+            None if load.is_some() || self.body_force.is_some() || drive.is_some() => Initial::Struck {
                 velocity_mm_per_us: 0.0,
             },
             None => Initial::Struck {
@@ -642,6 +683,7 @@ impl SceneFile {
                 load,
                 body_force: self.body_force,
                 dissipation: self.dissipation,
+                drive,
             },
             run: self.run.unwrap_or_default(),
             ensemble,

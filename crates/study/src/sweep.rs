@@ -419,7 +419,14 @@ impl SweepConfig {
             }
         }
         set("run.t_end_us", toml::Value::Float(self.t_end_us))?;
-        set("run.until", toml::Value::String("first-peaks".into()))?;
+        // (A driven scene's rule is "auto": a sine drive runs to t_end.)
+        let driven = ["left", "right"]
+            .iter()
+            .any(|e| t.get(*e).and_then(|v| v.get("motion")).is_some())
+            || t.contains_key("force");
+        let until = if driven { "auto" } else { "first-peaks" };
+        crate::scene::set_key(&mut t, "run.until", toml::Value::String(until.into()))
+            .map_err(|message| Error::InvalidScene { message })?;
         toml::to_string(&t).map_err(|e| Error::InvalidScene { message: e.to_string() })
     }
 }
@@ -449,6 +456,9 @@ pub struct PointResult {
     pub steps: u64,
     /// Step (last step for RK45), µs.
     pub dt_us: f64,
+    /// The transmission of a sine wall drive
+    /// ([`crate::observe::Transmission::ratio`]), if the scene has one.
+    pub transmission: Option<f64>,
     /// Whether the point gave its ratios, and if not why.
     pub status: PointStatus,
 }
@@ -535,7 +545,7 @@ pub struct Checkpoint {
     pub results: Vec<Option<PointResult>>,
 }
 
-const CHECKPOINT_VERSION: u32 = 3;
+const CHECKPOINT_VERSION: u32 = 4;
 
 fn io_err(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::Output {
@@ -696,7 +706,8 @@ fn compute_batch(
 fn point_result(config: &SweepConfig, index: usize, r: Result<crate::RunOutcome>) -> PointResult {
     match r {
         Ok(o) => {
-            let status = if o.t_n.is_some() && o.f_n.is_some() {
+            let transmission = o.transmission.and_then(|t| t.ratio);
+            let status = if (o.t_n.is_some() && o.f_n.is_some()) || transmission.is_some() {
                 PointStatus::Ok
             } else {
                 PointStatus::NoFirstPeak {
@@ -715,6 +726,7 @@ fn point_result(config: &SweepConfig, index: usize, r: Result<crate::RunOutcome>
                 f_out_time_us: o.f_out_time_us,
                 steps: o.steps,
                 dt_us: o.dt_us,
+                transmission,
                 status,
             }
         }
@@ -730,6 +742,7 @@ fn point_result(config: &SweepConfig, index: usize, r: Result<crate::RunOutcome>
             f_out_time_us: None,
             steps: 0,
             dt_us: 0.0,
+            transmission: None,
             status: PointStatus::Failed { error: e.to_string() },
         },
     }
@@ -848,24 +861,35 @@ pub fn write_results(ckpt: &Checkpoint, dir: &Path) -> Result<()> {
         "status",
     ];
     let axes = &ckpt.config.axes;
-    let header = axes.iter().map(|a| a.column()).chain(outputs);
+    // A sweep of driven scenes has a transmission column too.
+    let transmission = ckpt.results.iter().flatten().any(|r| r.transmission.is_some());
+    let header = axes
+        .iter()
+        .map(|a| a.column())
+        .chain(outputs)
+        .chain(transmission.then_some("transmission"));
     w.write_record(header).map_err(|e| io_err(&path, e))?;
     for r in ckpt.results.iter().flatten() {
         let c = ckpt.config.coords(r.index);
         let coords = axes.iter().zip(&c).map(|(a, &j)| a.values.text(j));
-        w.write_record(coords.chain([
-            fmt_opt(r.t_n),
-            fmt_opt(r.f_n),
-            fmt_opt(r.f_n_compression),
-            fmt_opt(r.t_out_time_us),
-            fmt_opt(r.f_in_time_us),
-            fmt_opt(r.f_out_time_us),
-            r.steps.to_string(),
-            r.dt_us.to_string(),
-            r.t_n_flag.map_or(String::new(), |f| f.to_string()),
-            r.f_n_flag.map_or(String::new(), |f| f.to_string()),
-            r.status.to_string(),
-        ]))
+        let extra = transmission.then(|| fmt_opt(r.transmission));
+        w.write_record(
+            coords
+                .chain([
+                    fmt_opt(r.t_n),
+                    fmt_opt(r.f_n),
+                    fmt_opt(r.f_n_compression),
+                    fmt_opt(r.t_out_time_us),
+                    fmt_opt(r.f_in_time_us),
+                    fmt_opt(r.f_out_time_us),
+                    r.steps.to_string(),
+                    r.dt_us.to_string(),
+                    r.t_n_flag.map_or(String::new(), |f| f.to_string()),
+                    r.f_n_flag.map_or(String::new(), |f| f.to_string()),
+                    r.status.to_string(),
+                ])
+                .chain(extra),
+        )
         .map_err(|e| io_err(&path, e))?;
     }
     let bytes = w.into_inner().map_err(|e| io_err(&path, e))?;

@@ -1,0 +1,323 @@
+//! Driven chains (`[left.motion]`, `[right.motion]`, `[[force]]`): exact
+//! solutions, the linear dispersion cutoff, the energy ledger, and the two
+//! integrators against each other.
+
+use hertzchain_contact::Model;
+use hertzchain_core::ChainSpec;
+use hertzchain_integrate::{Flow, Method, Observer, Rk45Settings, StepView, run_method};
+use hertzchain_study::scene::Scene;
+use hertzchain_study::{RunConfig, run};
+use hertzchain_tests::rel;
+
+fn scene(text: &str) -> ChainSpec {
+    Scene::parse(text).unwrap().chain
+}
+
+fn rk45(rtol: f64) -> Method {
+    Method::Rk45(Rk45Settings::with_rtol(rtol))
+}
+
+/// Calls `f` on every state at a step's end.
+struct Each<F: FnMut(&StepView<'_>)>(F);
+
+impl<F: FnMut(&StepView<'_>)> Observer for Each<F> {
+    fn observe(&mut self, s: &StepView<'_>) -> Flow {
+        if !s.substep {
+            (self.0)(s);
+        }
+        Flow::Continue
+    }
+}
+
+#[test]
+fn a_force_pulse_gives_two_free_grains_its_exact_impulse_and_centroid() {
+    // F = A sin(π t / T) on grain 1 of a free pair at rest: afterwards the
+    // momentum is J = 2 A T / π and Σ m u = J (t − T/2), whatever the
+    // contact does (internal forces cancel).
+    let (a, dur) = (0.5, 6.0);
+    let spec = scene(&format!(
+        "[chain]\nkind = \"monodisperse\"\ngrains = 2\n[left]\nkind = \"free\"\n[right]\nkind = \"free\"\n\
+         [[force]]\ngrain = 1\nkind = \"half-sine\"\namplitude_kn = {a}\nduration_us = {dur}\n"
+    ));
+    let model = Model::new(spec.build().unwrap()).unwrap();
+    let m = model.chain().mass_mg().to_vec();
+    let j = 2.0 * a * dur / std::f64::consts::PI;
+    let t_end = 40.0;
+    for (method, tol) in [(rk45(1e-11), 1e-8), (Method::Verlet { dt_us: None }, 1e-9)] {
+        let mut last = (0.0, 0.0, 0.0);
+        let mut obs = Each(|s: &StepView<'_>| {
+            let p: f64 = (0..2).map(|i| m[i] * s.velocity_mm_per_us(i)).sum();
+            let x: f64 = (0..2).map(|i| m[i] * s.displacement_mm(i)).sum();
+            last = (s.t_us, p, x);
+        });
+        run_method(&model, method, t_end, &mut obs).unwrap();
+        let (t, p, x) = last;
+        assert!((t - t_end).abs() < 0.01, "{method:?} stopped at {t}");
+        assert!(rel(p, j) < tol, "{method:?}: momentum {p} vs J = {j}");
+        assert!(rel(x, j * (t - 0.5 * dur)) < tol.max(1e-6), "{method:?}: Σ m u = {x}");
+    }
+}
+
+#[test]
+fn a_wall_driven_pair_of_linear_oscillators_follows_its_exact_solution() {
+    // Two grains between three linear springs k (n = 1, precompressed so
+    // that none opens), the left wall at u_w = A sin(ω t). The modes
+    // q± = (u1 ± u2)/√2 have Ω+² = k/m and Ω−² = 3k/m and both feel
+    // (k A / (m √2)) sin ω t, so from rest
+    // q = (k A / (m √2)) / (Ω² − ω²) (sin ω t − (ω/Ω) sin Ω t).
+    let (k, amp, f_khz) = (100.0, 1e-4, 20.0);
+    let spec = scene(&format!(
+        "[chain]\nkind = \"monodisperse\"\ngrains = 2\n[contact]\nexponent = 1.0\nstiffness_kn_per_mm_n = {k}\n\
+         [load]\nforce_kn = 1.0\n[left.motion]\nkind = \"sine\"\namplitude_mm = {amp}\nfrequency_khz = {f_khz}\n"
+    ));
+    let model = Model::new(spec.build().unwrap()).unwrap();
+    let m = model.chain().mass_mg()[0];
+    let w = 2.0 * std::f64::consts::PI * f_khz * 1e-3;
+    let g = k * amp / (m * 2f64.sqrt());
+    let mode = |big: f64, t: f64| g / (big * big - w * w) * ((w * t).sin() - w / big * (big * t).sin());
+    let (sym, anti) = ((k / m).sqrt(), (3.0 * k / m).sqrt());
+    let exact = |t: f64| {
+        [
+            (mode(sym, t) + mode(anti, t)) / 2f64.sqrt(),
+            (mode(sym, t) - mode(anti, t)) / 2f64.sqrt(),
+        ]
+    };
+    let scale = 2.0 * g / (sym * sym - w * w);
+    for (method, tol) in [(rk45(1e-11), 1e-7), (Method::Verlet { dt_us: None }, 1e-5)] {
+        let mut worst = 0.0f64;
+        let mut obs = Each(|s: &StepView<'_>| {
+            let e = exact(s.t_us);
+            for (i, ei) in e.iter().enumerate() {
+                worst = worst.max((s.displacement_mm(i) - ei).abs());
+            }
+            // The wall is where the drive puts it.
+            assert!((s.wall_displacement_mm(false) - amp * (w * s.t_us).sin()).abs() < 1e-15);
+        });
+        run_method(&model, method, 300.0, &mut obs).unwrap();
+        assert!(
+            worst < tol * scale,
+            "{method:?}: |u − exact| up to {worst:e} of {scale:e}"
+        );
+    }
+}
+
+/// RMS of each contact's dynamic force over [t0, ∞), from step ends.
+struct Rms {
+    t0: f64,
+    f0: Vec<f64>,
+    sums: Vec<f64>,
+    last: Option<(f64, Vec<f64>)>,
+    span: f64,
+}
+
+impl Observer for Rms {
+    fn observe(&mut self, s: &StepView<'_>) -> Flow {
+        if s.substep {
+            return Flow::Continue;
+        }
+        let f: Vec<f64> = (0..self.f0.len()).map(|c| s.contact_force_kn(c)).collect();
+        if self.last.is_none() {
+            self.f0 = f.clone();
+        }
+        let sq: Vec<f64> = f.iter().zip(&self.f0).map(|(a, b)| (a - b) * (a - b)).collect();
+        if let Some((t, q)) = &self.last
+            && s.t_us > self.t0
+        {
+            let dt = s.t_us - t.max(self.t0);
+            for c in 0..sq.len() {
+                self.sums[c] += 0.5 * (q[c] + sq[c]) * dt;
+            }
+            self.span += dt;
+        }
+        self.last = Some((s.t_us, sq));
+        Flow::Continue
+    }
+}
+
+#[test]
+fn above_the_cutoff_a_driven_wall_excites_an_evanescent_wave() {
+    // A precompressed chain of equal spheres is, for small amplitudes, the
+    // monatomic lattice ω(κ) = 2 √(K2/m) |sin(κa/2)|, K2 = n k δ0^{n−1}.
+    // Above the cutoff ω_c = 2 √(K2/m) a wall driven at ω excites a wave
+    // that decays by e^{−κa} per grain, cosh(κa/2) = ω/ω_c; below it the
+    // chain transmits. A light drag lets the start-up transient die out.
+    let n = 16;
+    let base = |f_khz: f64| {
+        scene(&format!(
+            "[chain]\nkind = \"monodisperse\"\ngrains = {n}\n[load]\nforce_kn = 0.5\n\
+             [dissipation]\ndrag = 20.0\n\
+             [left.motion]\nkind = \"sine\"\namplitude_mm = 1e-6\nfrequency_khz = {f_khz}\n"
+        ))
+    };
+    let model = Model::new(base(10.0).build().unwrap()).unwrap();
+    let (k, d0) = (model.table().k()[1], model.static_overlap_mm()[1]);
+    let m = model.chain().mass_mg()[0];
+    let k2 = 1.5 * k * d0.sqrt();
+    let f_c = 2.0 * (k2 / m).sqrt() / (2.0 * std::f64::consts::PI) * 1e3; // kHz
+    let rms = |f_khz: f64| {
+        let model = Model::new(base(f_khz).build().unwrap()).unwrap();
+        let mut obs = Rms {
+            t0: 1500.0,
+            f0: vec![0.0; n + 1],
+            sums: vec![0.0; n + 1],
+            last: None,
+            span: 0.0,
+        };
+        run_method(&model, rk45(1e-10), 1600.0, &mut obs).unwrap();
+        obs.sums.iter().map(|s| (s / obs.span).sqrt()).collect::<Vec<f64>>()
+    };
+    let above = rms(1.4 * f_c);
+    let decay = 2.0 * 1.4f64.acosh();
+    for c in 1..5 {
+        let measured = (above[c] / above[c + 1]).ln();
+        assert!(
+            (measured - decay).abs() < 0.03 * decay,
+            "contact {c}: κa = {measured}, lattice {decay}"
+        );
+    }
+    // (Far down the chain a floor of ~1e-5 remains: the Hertz law's
+    // rectified, zero-frequency part, which propagates.)
+    assert!(above[n] < 1e-4 * above[0], "{above:?}");
+    let below = rms(0.5 * f_c);
+    assert!(below[n] > 0.1 * below[0], "below the cutoff: {below:?}");
+}
+
+fn driven_mix(omega: f64) -> String {
+    format!(
+        "omega = {omega}\n[chain]\nkind = \"tapered\"\ngrains = 12\ntaper = 0.05\n\
+         [load]\nforce_kn = 0.02\n[dissipation]\nmodel = \"viscous\"\ngamma = 0.3\ndrag = 0.5\n\
+         [left.motion]\nkind = \"pulse\"\namplitude_mm = 2e-4\nduration_us = 15.0\n\
+         [right.motion]\nkind = \"ramp\"\namplitude_mm = -5e-5\nduration_us = 30.0\n\
+         [[force]]\ngrain = 5\nkind = \"step\"\namplitude_kn = 0.05\nstart_us = 4.0\nduration_us = 10.0\n\
+         [[force]]\ngrain = 9\nkind = \"table\"\nt_us = [2.0, 6.0, 12.0]\nf_kn = [0.0, -0.04, 0.0]\n"
+    )
+}
+
+#[test]
+fn the_energy_ledger_balances_and_both_integrators_agree_on_it() {
+    // Two moving walls, a step force and a table force on a precompressed
+    // chain with dashpots and drag, with and without ω. Measured here
+    // (2-core EPYC): residuals ≤ 5e-11 J of 2.5e-4 J; RK45 against Verlet
+    // 3e-7 on the work, 1e-5 on the dashpot's loss at ω = 0, 5e-5 on the
+    // work at ω = 0.1 (Verlet is first order where contacts slide).
+    for (omega, agree) in [(0.0, 2e-5), (0.1, 1e-4)] {
+        let mut ledgers = Vec::new();
+        for method in [rk45(1e-10), Method::Verlet { dt_us: None }] {
+            let cfg = RunConfig {
+                method,
+                t_end_us: 120.0,
+                until: hertzchain_study::Until::TEnd,
+                energy: true,
+                ..RunConfig::default()
+            };
+            let o = run(&scene(&driven_mix(omega)), &cfg).unwrap();
+            assert!(o.t_n.is_none(), "a chain at rest reports no ratios");
+            let e = o.energy.unwrap();
+            let l = e.ledger;
+            let lossy = omega == 0.0 || l.dissipated_omega_j > 0.0;
+            assert!(
+                lossy && l.work_in_j > 0.0 && l.dissipated_dashpot_j > 0.0 && l.dissipated_drag_j > 0.0,
+                "{l:?}"
+            );
+            let scale = e.energy_initial_j + l.work_in_j;
+            assert!(
+                l.balance_residual_j.abs() < 1e-6 * scale,
+                "{method:?}: {l:?}, scale {scale}"
+            );
+            ledgers.push(l);
+        }
+        let (a, b) = (ledgers[0], ledgers[1]);
+        for (x, y, what) in [
+            (a.work_in_j, b.work_in_j, "work"),
+            (a.dissipated_omega_j, b.dissipated_omega_j, "ω loss"),
+            (a.dissipated_dashpot_j, b.dissipated_dashpot_j, "dashpot loss"),
+            (a.dissipated_drag_j, b.dissipated_drag_j, "drag loss"),
+        ] {
+            assert!(
+                x == y || rel(x, y) < agree,
+                "ω = {omega}, {what}: rk45 {x} vs verlet {y}"
+            );
+        }
+    }
+}
+
+#[test]
+fn rk45_and_verlet_agree_on_a_struck_and_pushed_chain() {
+    // An impulse plus a force pulse on grain 1: T_in is the initial
+    // kinetic energy plus the pulse's work.
+    let text = "omega = 0.05\n[chain]\nkind = \"tapered\"\ngrains = 20\ntaper = 0.1\n\
+                [[force]]\ngrain = 1\nkind = \"half-sine\"\namplitude_kn = 2.0\nduration_us = 10.0\n\
+                [impulse]\nvelocity_mm_per_us = 0.001\n";
+    let out = |method| {
+        run(
+            &scene(text),
+            &RunConfig {
+                method,
+                ..RunConfig::default()
+            },
+        )
+        .unwrap()
+    };
+    let (a, b) = (out(rk45(1e-12)), out(Method::Verlet { dt_us: None }));
+    let ke0 = 0.5 * scene(text).build().unwrap().mass_mg()[0] * 1e-6;
+    assert!(a.t_in_j > 10.0 * ke0, "the pulse's work counts into T_in: {}", a.t_in_j);
+    assert!(rel(a.t_in_j, b.t_in_j) < 1e-6, "T_in {} vs {}", a.t_in_j, b.t_in_j);
+    assert!(
+        rel(a.t_n.unwrap(), b.t_n.unwrap()) < 1e-6,
+        "T_N {:?} vs {:?}",
+        a.t_n,
+        b.t_n
+    );
+    assert!(
+        rel(a.f_n.unwrap(), b.f_n.unwrap()) < 1e-6,
+        "F_N {:?} vs {:?}",
+        a.f_n,
+        b.f_n
+    );
+}
+
+#[test]
+fn a_sine_driven_run_reports_its_transmission_with_either_integrator() {
+    let text = "[chain]\nkind = \"monodisperse\"\ngrains = 10\n[load]\nforce_kn = 0.5\n\
+                [left.motion]\nkind = \"sine\"\namplitude_mm = 1e-5\nfrequency_khz = 20.0\n\
+                [run]\nt_end_us = 300.0\n";
+    let s = Scene::parse(text).unwrap();
+    let mut got = Vec::new();
+    for method in [rk45(1e-11), Method::Verlet { dt_us: None }] {
+        let cfg = RunConfig {
+            method,
+            ..s.run.to_config(None, false).unwrap()
+        };
+        let o = run(&s.chain, &cfg).unwrap();
+        // "auto" runs a sine drive to t_end.
+        assert_eq!(o.stop_reason, hertzchain_study::Stop::TEnd);
+        let t = o.transmission.unwrap();
+        assert!((t.window_us - 150.0).abs() < 0.02, "{t:?}");
+        got.push(t.ratio.unwrap());
+    }
+    assert!(rel(got[0], got[1]) < 1e-4, "{got:?}");
+}
+
+#[test]
+fn bad_drives_are_refused_with_the_key_and_the_reason() {
+    let base = "[chain]\nkind = \"monodisperse\"\ngrains = 3\n";
+    let err = |extra: &str| -> String {
+        match Scene::parse(&format!("{base}{extra}")) {
+            Err(e) => e.to_string(),
+            Ok(s) => match s.chain.build() {
+                Err(e) => e.to_string(),
+                Ok(c) => format!("accepted {:?}", c.drive()),
+            },
+        }
+    };
+    let e = err("[left]\nkind = \"free\"\n[left.motion]\nkind = \"ramp\"\namplitude_mm = 1e-3\nduration_us = 1.0\n");
+    assert!(e.contains("free end cannot be moved"), "{e}");
+    let e = err("[[force]]\ngrain = 4\nkind = \"step\"\namplitude_kn = 1.0\n");
+    assert!(e.contains("force[1] grain") && e.contains("has 3"), "{e}");
+    let e = err("[right.motion]\nkind = \"table\"\nt_us = [0.0, 2.0, 1.0]\nu_mm = [0.0, 1e-3, 0.0]\n");
+    assert!(e.contains("right.motion t_us[2]"), "{e}");
+    let e = err("[right.motion]\nkind = \"sine\"\namplitude_mm = 1e-3\nfrequency_khz = -1.0\n");
+    assert!(e.contains("right.motion frequency_khz"), "{e}");
+    let e = err("[[force]]\ngrain = 1\nkind = \"half-sine\"\namplitude_kn = 1.0\nduration_us = 1.0\nwidth = 2\n");
+    assert!(e.contains("width"), "{e}");
+}
