@@ -18,7 +18,7 @@ struct Figure {
     columns: &'static str,
 }
 
-const FIGURES: [Figure; 4] = [
+const FIGURES: [Figure; 5] = [
     Figure {
         name: "precompressed_pulse",
         caption: "A small impulse (10⁻⁴ mm/µs) on 40 SiC spheres under 0.5 kN travels as a linear, dispersive \
@@ -56,6 +56,15 @@ const FIGURES: [Figure; 4] = [
                 gamma = 2.0\n[run]\nuntil = \"t-end\"\nt_end_us = 120.0\n",
         run: &["--grains-out", "1,N", "--every", "50"],
         columns: "ke_j_g1,ke_j_g15",
+    },
+    Figure {
+        name: "force_pulse",
+        caption: "A half-sine force (2 kN for 10 µs) pushes grain 1 of the paper's N = 20, q = 0.1 chain at rest \
+                  (ω = 0.05): the work it does (ledger) against what is kinetic, stored and lost to ω.",
+        scene: "omega = 0.05\n[chain]\nkind = \"tapered\"\ngrains = 20\ntaper = 0.1\n[[force]]\ngrain = 1\n\
+                kind = \"half-sine\"\namplitude_kn = 2.0\nduration_us = 10.0\n[run]\nuntil = \"t-end\"\nt_end_us = 80.0\n",
+        run: &["--energy", "--grains-out", "1,N", "--every", "50"],
+        columns: "work_in_j,ke_total_j,pe_j,dissipated_omega_j",
     },
 ];
 
@@ -143,6 +152,51 @@ pub fn gallery(root: &Path) -> Result<()> {
          (F_N is the ratio of the dynamic forces F − F0): `hertzchain sweep --scene preload_sweep.toml --set \
          load.force_kn=0.001,0.003,0.01,0.03,0.1,0.3,1 --set chain.taper=0,0.05,0.1 --out preload_sweep`, then \
          `hertzchain plot line --input preload_sweep --x load.force_kn --y t_n --by taper`.\n",
+    );
+    // A frequency sweep of a wall-driven, precompressed chain: the
+    // transmission spectrum and its cutoff.
+    let spec = b.p("transmission_spectrum");
+    let base = b.p("transmission_spectrum.toml");
+    std::fs::write(
+        &base,
+        "[chain]\nkind = \"monodisperse\"\ngrains = 16\n[load]\nforce_kn = 0.5\n[dissipation]\ndrag = 20.0\n\
+         [left.motion]\nkind = \"sine\"\namplitude_mm = 1e-6\nfrequency_khz = 20.0\n",
+    )?;
+    b.run(&[
+        "sweep",
+        "--quiet",
+        "--force",
+        "--scene",
+        &base,
+        "--set",
+        "left.motion.frequency_khz=2.5:120:2.5",
+        "--t-end",
+        "1600",
+        "--out",
+        &spec,
+    ])?;
+    b.run(&[
+        "plot",
+        "line",
+        "--input",
+        &spec,
+        "--x",
+        "left.motion.frequency_khz",
+        "--y",
+        "transmission",
+        "--out",
+        &b.p("transmission_spectrum.png"),
+    ])?;
+    readme.push_str(
+        "\n## transmission_spectrum\n\n![transmission](transmission_spectrum.png)\n\n\
+         16 SiC spheres (R = 5 mm) under F0 = 0.5 kN, the left wall shaken at 1 nm and a light drag (η = 20 \
+         kN·µs/mm) so the start-up transient dies: the RMS dynamic force on the far wall over the driven wall's, \
+         in the last five periods of 1.6 ms. The chain passes frequencies below the lattice cutoff \
+         f_c = 2 √(K2/m) / 2π = 66.6 kHz (K2 = (3/2) k δ0^{1/2}) and above it the wave is evanescent \
+         (e^{−κa} per grain, cosh(κa/2) = f/f_c; tested in `tests/it/drive.rs`); the floor near 1e-5 is the \
+         Hertz law's rectified, zero-frequency response. `hertzchain sweep --scene transmission_spectrum.toml \
+         --set left.motion.frequency_khz=2.5:120:2.5 --t-end 1600 --out transmission_spectrum`, then \
+         `hertzchain plot line --input transmission_spectrum --x left.motion.frequency_khz --y transmission`.\n",
     );
     std::fs::write(out.join("README.md"), readme)?;
     eprintln!("wrote {}", out.display());

@@ -96,8 +96,8 @@ enum PlotCommand {
         /// The swept key along the x axis.
         #[arg(long, value_name = "KEY")]
         x: String,
-        /// The ratio drawn: t_n or f_n.
-        #[arg(long, value_name = "t_n|f_n", default_value = "t_n")]
+        /// The output drawn: t_n, f_n, or transmission (sine-driven scenes).
+        #[arg(long, value_name = "t_n|f_n|transmission", default_value = "t_n")]
         y: String,
         /// One curve per value of this swept key.
         #[arg(long, value_name = "KEY")]

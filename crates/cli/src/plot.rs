@@ -293,6 +293,18 @@ impl Swept<'_> {
             .flatten()
             .map(|r| (self.ckpt.config.coords(r.index), r.t_n, r.f_n))
     }
+    /// Each point's coordinates and the output `y` (t_n, f_n or
+    /// transmission).
+    fn outputs<'a>(&'a self, y: &'a str) -> impl Iterator<Item = (Vec<usize>, Option<f64>)> + 'a {
+        self.ckpt.results.iter().flatten().map(move |r| {
+            let v = match y {
+                "t_n" => r.t_n,
+                "f_n" => r.f_n,
+                _ => r.transmission,
+            };
+            (self.ckpt.config.coords(r.index), v)
+        })
+    }
 }
 
 /// An axis label: the paper's symbols for its three axes, else the key.
@@ -399,11 +411,9 @@ pub fn line(ckpt: &hertzchain_study::sweep::Checkpoint, out: &Path, x: &str, y: 
     if kb == Some(kx) {
         bail!("--x and --by must be different axes");
     }
-    let take_t = match y {
-        "t_n" => true,
-        "f_n" => false,
-        other => bail!("--y {other}: give t_n or f_n"),
-    };
+    if !matches!(y, "t_n" | "f_n" | "transmission") {
+        bail!("--y {y}: give t_n, f_n or transmission (a sweep of sine-driven scenes)");
+    }
     let axes = &ckpt.config.axes;
     // An ensemble sweep's realisations (its last axis) are averaged: the
     // curve is the mean, with bars of ± one standard deviation.
@@ -420,11 +430,11 @@ pub fn line(ckpt: &hertzchain_study::sweep::Checkpoint, out: &Path, x: &str, y: 
     let mut bars: Vec<Vec<(f64, f64, f64)>> = Vec::new();
     for g in &groups {
         let mut by_x: std::collections::BTreeMap<usize, Vec<f64>> = std::collections::BTreeMap::new();
-        for (co, t, f) in sw
-            .rows()
-            .filter(|(co, _, _)| kb.zip(*g).is_none_or(|(k, j)| co[k] == j))
+        for (co, v) in sw
+            .outputs(y)
+            .filter(|(co, _)| kb.zip(*g).is_none_or(|(k, j)| co[k] == j))
         {
-            if let Some(v) = if take_t { t } else { f } {
+            if let Some(v) = v {
                 by_x.entry(co[kx]).or_default().push(v);
             }
         }
@@ -470,7 +480,11 @@ pub fn line(ckpt: &hertzchain_study::sweep::Checkpoint, out: &Path, x: &str, y: 
     let pad = if x1 > x0 { 0.02 * (x1 - x0) } else { 0.5 };
     let root = BitMapBackend::new(out, (1000, 700)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-    let label = if take_t { "T_N" } else { "F_N" };
+    let label = match y {
+        "t_n" => "T_N",
+        "f_n" => "F_N",
+        _ => "transmission (RMS far-end / driven-wall force)",
+    };
     let mut chart = ChartBuilder::on(&root)
         .caption(
             format!("{label} against {}", axis_label(axes[kx].column())),

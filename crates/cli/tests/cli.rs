@@ -170,7 +170,7 @@ fn series_csv_has_units_in_its_columns() {
     let header = lines.next().unwrap();
     assert_eq!(
         header,
-        "t_us,u_mm_g1,v_mm_per_us_g1,ke_j_g1,f_net_kn_g1,u_mm_g5,v_mm_per_us_g5,ke_j_g5,f_net_kn_g5,ke_total_j,pe_j,e_total_j"
+        "t_us,u_mm_g1,v_mm_per_us_g1,ke_j_g1,f_net_kn_g1,u_mm_g5,v_mm_per_us_g5,ke_j_g5,f_net_kn_g5,ke_total_j,pe_j,e_total_j,work_in_j,dissipated_omega_j,dissipated_dashpot_j,dissipated_drag_j"
     );
     let rows: Vec<Vec<f64>> = lines
         .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())

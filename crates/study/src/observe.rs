@@ -613,7 +613,10 @@ impl Observer for EnergyProbe {
 /// j + 1, N = right end) `delta_mm_cj`, `rate_mm_per_us_cj`, `force_kn_cj`
 /// (the force as applied, branch factor included) and `mode_cj`
 /// (0 open, 1 loading, 2 unloading, 3 sliding, [`hertzchain_integrate::ContactMode::code`]), and
-/// with energy `ke_total_j`, `pe_j`, `e_total_j`.
+/// with energy `ke_total_j`, `pe_j`, `e_total_j` and the ledger's
+/// `work_in_j`, `dissipated_omega_j`, `dissipated_dashpot_j`,
+/// `dissipated_drag_j` ([`EnergyProbe`]; on an adaptive integrator's samples,
+/// as of the last step's end).
 ///
 /// Rows are every `every`-th step of a fixed-step integrator, or, when
 /// `sampled`, the uniform samples an adaptive integrator hands over
@@ -630,6 +633,7 @@ pub struct SeriesRecorder {
     contacts: Vec<usize>,
     mass_mg: Vec<f64>,
     energy: bool,
+    ledger: Option<EnergyProbe>,
     error: Option<String>,
     row: Vec<String>,
     rows: u64,
@@ -683,7 +687,18 @@ impl SeriesRecorder {
             }
         }
         if energy {
-            header.extend(["ke_total_j", "pe_j", "e_total_j"].map(String::from));
+            header.extend(
+                [
+                    "ke_total_j",
+                    "pe_j",
+                    "e_total_j",
+                    "work_in_j",
+                    "dissipated_omega_j",
+                    "dissipated_dashpot_j",
+                    "dissipated_drag_j",
+                ]
+                .map(String::from),
+            );
         }
         writer.write_record(&header).map_err(|e| out_err(&e))?;
         Ok(SeriesRecorder {
@@ -695,6 +710,7 @@ impl SeriesRecorder {
             contacts: spec.contacts.clone(),
             mass_mg: chain.mass_mg().to_vec(),
             energy,
+            ledger: energy.then(|| EnergyProbe::new(chain)),
             error: None,
             row: Vec::new(),
             rows: 0,
@@ -723,6 +739,9 @@ impl SeriesRecorder {
 
 impl Observer for SeriesRecorder {
     fn observe(&mut self, s: &StepView<'_>) -> Flow {
+        if let Some(l) = &mut self.ledger {
+            l.observe(s);
+        }
         let due = if self.sampled {
             s.sample
         } else {
@@ -751,6 +770,17 @@ impl Observer for SeriesRecorder {
             let pe = s.potential_energy_j() + s.body_potential_j(&self.mass_mg);
             for x in [ke, pe, ke + pe] {
                 self.row.push(x.to_string());
+            }
+            if let Some(l) = &self.ledger {
+                let l = l.ledger;
+                for x in [
+                    l.work_in_j,
+                    l.dissipated_omega_j,
+                    l.dissipated_dashpot_j,
+                    l.dissipated_drag_j,
+                ] {
+                    self.row.push(x.to_string());
+                }
             }
         }
         if let Err(e) = self.writer.write_record(&self.row) {
