@@ -234,6 +234,45 @@ pub fn scene(seed: u64, index: u64) -> ChainSpec {
             });
         }
     }
+    // A drive on 15 % of the chains (its own generator): a half-sine force
+    // on grain 1 whose impulse is 0.1…2 × the struck grain's momentum over
+    // 0.2…3 contact times, or, where the left end is a wall, a wall pulse
+    // of 0.1…1 × the first collision's δ_max over as long.
+    let mut d = Rng(v.next() ^ 0xD21E_D21E_D21E_D21E);
+    if d.chance(0.15)
+        && let Ok(chain) = spec.build()
+        && let Ok(model) = hertzchain_contact::Model::new(chain)
+    {
+        let t = model.table();
+        let speed = model.chain().velocity0().iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let m1 = model.chain().mass_mg()[0];
+        if let Some(c) = (0..t.len()).find(|&c| t.k()[c] > 0.0)
+            && let Some(bc) = t.binary(c, speed)
+        {
+            let duration = bc.contact_time_us() * d.range(0.2, 3.0);
+            let wall = spec.left.is_wall() && d.chance(0.5);
+            spec.drive = Some(if wall {
+                hertzchain_core::Drive {
+                    left: Some(hertzchain_core::Motion::Pulse {
+                        amplitude_mm: bc.delta_max_mm() * d.range(0.1, 1.0),
+                        duration_us: duration,
+                    }),
+                    ..Default::default()
+                }
+            } else {
+                let impulse = m1 * speed * d.range(0.1, 2.0);
+                hertzchain_core::Drive {
+                    forces: vec![hertzchain_core::Forcing::HalfSine {
+                        grain: 1,
+                        amplitude_kn: impulse * std::f64::consts::PI / (2.0 * duration),
+                        duration_us: duration,
+                        start_us: 0.0,
+                    }],
+                    ..Default::default()
+                }
+            });
+        }
+    }
     spec
 }
 

@@ -25,11 +25,15 @@
 //!   through parsing, validation and a capped run (see `fuzz.rs`).
 //! - `gallery`: one figure per feature beyond the paper (precompression,
 //!   dashpots, gravity, a sweep over the preload) into `data/gallery/`.
+//! - `design`: the worked design study of `hertzchain optimize` (N = 20,
+//!   the paper's impact and mass, minimise F_N; SiC, then SiC or steel per
+//!   grain) into `data/design/`.
 //! - `ci`: runs `.ci/run`.
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod design;
 mod diff;
 mod fuzz;
 mod gallery;
@@ -58,6 +62,7 @@ fn main() -> Result<()> {
         Some("diff") => diff::diff(&root(), &args[1..]),
         Some("fuzz") => fuzz::fuzz(&args[1..]),
         Some("gallery") => gallery::gallery(&root()),
+        Some("design") => design::design(&root()),
         Some("reproduce") => reproduce::reproduce(
             &root(),
             args.iter().any(|a| a == "--quick"),
@@ -104,7 +109,7 @@ fn main() -> Result<()> {
         }
         _ => {
             eprintln!(
-                "usage: cargo xtask <reproduce [--quick] [--check] | diff [--cases N] [--seed S] | fuzz [--cases N] [--seed S] | accuracy [--check] | bench [--quick] | stress | speed | slurm | hardsphere | ci>"
+                "usage: cargo xtask <reproduce [--quick] [--check] | diff [--cases N] [--seed S] | fuzz [--cases N] [--seed S] | accuracy [--check] | bench [--quick] | stress | speed | slurm | hardsphere | gallery | design | ci>"
             );
             std::process::exit(2);
         }

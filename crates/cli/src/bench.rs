@@ -35,13 +35,24 @@ pub(crate) fn bench_command(a: &BenchArgs) -> Result<()> {
          peaks (the paper's protocol runs to 1 ms). One machine, one run: compare ratios within it.\n\n\
          ![work-precision](work_precision.png)\n\n",
     );
-    for (integrator, what) in [("verlet", "Verlet"), ("rk45", "RK45")] {
-        match cheapest_meeting(&points, integrator, 1e-6) {
-            Some((s, t)) => writeln!(
-                md,
-                "- Cheapest {what} setting meeting 1e-6 on T_N and F_N in every scene: `{s}` ({t:.3e} s over all scenes)."
-            )?,
-            None => writeln!(md, "- No {what} setting met 1e-6 on T_N and F_N in every scene.")?,
+    for (group, which) in [
+        ("paper", "the paper's scenes"),
+        (
+            "physics",
+            "the scenes beyond the paper (other exponents, a load, dashpots, gravity, a force)",
+        ),
+    ] {
+        for (integrator, what) in [("verlet", "Verlet"), ("rk45", "RK45")] {
+            match cheapest_meeting(&points, group, integrator, 1e-6) {
+                Some((s, t)) => writeln!(
+                    md,
+                    "- Cheapest {what} setting meeting 1e-6 on T_N and F_N in every one of {which}: `{s}` ({t:.3e} s over them)."
+                )?,
+                None => writeln!(
+                    md,
+                    "- No {what} setting met 1e-6 on T_N and F_N in every one of {which}."
+                )?,
+            }
         }
     }
     md.push_str(

@@ -3,6 +3,7 @@ mod axes;
 mod bench;
 mod fit;
 mod hardsphere;
+mod optimize;
 mod plot;
 mod run;
 mod sweep;
@@ -60,6 +61,10 @@ enum Command {
     Plot(PlotCommand),
     /// Fit the Weibull law of Eqs. (16)–(17) to a sweep at one N.
     Fit(FitArgs),
+    /// Search the chain that lets the least force or energy through: the
+    /// radii (and materials) of every grain, or any scene keys, under a
+    /// mass or length budget; resumable.
+    Optimize(Box<optimize::OptimizeArgs>),
 }
 
 #[derive(Subcommand, Debug)]
@@ -205,6 +210,7 @@ fn main() -> ExitCode {
             .and_then(|c| plot::line(&c, out, x, y, by.as_deref())),
         Command::Plot(PlotCommand::Series { input, columns, out }) => plot::series(input, columns.as_deref(), out),
         Command::Fit(a) => fit_command(a),
+        Command::Optimize(a) => optimize::optimize_command(a),
         Command::Plot(PlotCommand::Chain {
             grains,
             taper,

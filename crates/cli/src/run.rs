@@ -101,6 +101,12 @@ pub(crate) struct RunArgs {
     /// Also report total energy and the energy dissipated.
     #[arg(long)]
     energy: bool,
+    /// Also report the largest forces on contacts 1, N − 1 and N and the
+    /// largest kinetic energy of grain N over the whole run (f_n_max,
+    /// t_n_max, the far wall's force: what `optimize` minimises with those
+    /// objectives; add --until t-end to cover the whole event).
+    #[arg(long)]
+    maxima: bool,
     /// Write a time series CSV of the --grains-out grains.
     #[arg(long, value_name = "FILE.csv")]
     series: Option<PathBuf>,
@@ -217,7 +223,7 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
         }),
         max_steps: a.max_steps,
     };
-    let cfg = file_run
+    let mut cfg = file_run
         .overlay(&flags)
         .to_config(series, a.energy)
         .map_err(|e| match e {
@@ -225,6 +231,7 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
             hertzchain_study::Error::InvalidSetting { allowed, .. } => anyhow::anyhow!(allowed),
             e => e.into(),
         })?;
+    cfg.maxima = a.maxima;
     if let Some(m) = ensemble {
         if cfg.series.is_some() || a.estimate_error {
             bail!("an ensemble ([disorder] ensemble = M) reports ratios: drop --series and --estimate-error");
@@ -496,6 +503,20 @@ fn print_rest(o: &RunOutcome) {
             "ledger         work in = {:.9} J; lost to ω = {:.9} J, dashpots = {:.9} J, drag = {:.9} J; \
              residual = {:.3e} J",
             l.work_in_j, l.dissipated_omega_j, l.dissipated_dashpot_j, l.dissipated_drag_j, l.balance_residual_j
+        );
+    }
+    if let Some(m) = &o.maxima {
+        let r = |x: Option<f64>| x.map_or("none".to_string(), sig9);
+        println!(
+            "maxima         F_N max = {}, T_N max = {}; forces F_in {} kN, F_out {} kN, far wall {} kN at {:.4} µs \
+             (the largest over the run, to {:.4} µs)",
+            r(m.f_n_max),
+            r(m.t_n_max),
+            sig9(m.f_in_max_kn),
+            sig9(m.f_out_max_kn),
+            sig9(m.f_wall_max_kn),
+            m.f_wall_max_time_us,
+            o.stopped_at_us
         );
     }
     if let Some(t) = &o.transmission {

@@ -1,7 +1,7 @@
 //! The real `hertzchain` binary: output keys, files, and clear errors for
 //! bad input (stderr, non-zero exit, never a panic).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn hertzchain(args: &[&str]) -> Output {
@@ -307,10 +307,11 @@ fn quick_work_precision_benchmark_writes_its_files() {
         lines
             .next()
             .unwrap()
-            .starts_with("scene,integrator,setting,parameter,wall_s,steps,t_n_rel_err")
+            .starts_with("scene,group,integrator,setting,parameter,wall_s,steps,t_n_rel_err")
     );
-    // 5 scenes × (default + 3 Verlet steps + 3 RK45 tolerances).
-    assert_eq!(lines.count(), 5 * 7);
+    // (5 paper + 7 physics scenes) × (default + 3 Verlet steps + 3 RK45
+    // tolerances).
+    assert_eq!(lines.count(), 12 * 7);
     let md = std::fs::read_to_string(dir.join("work_precision.md")).unwrap();
     assert!(md.contains("Cheapest Verlet setting") || md.contains("No Verlet setting"));
     let png = std::fs::read(dir.join("work_precision.png")).unwrap();
@@ -1108,4 +1109,216 @@ fn an_ensemble_sweep_survives_sigkill() {
             "{f}"
         );
     }
+}
+
+fn optimize(out: &Path, extra: &[&str]) -> Output {
+    let base = scene(
+        "optimize-base.toml",
+        "omega = 0.05\n[chain]\nkind = \"tapered\"\ngrains = 8\ntaper = 0.1\n",
+    );
+    let o = out.to_string_lossy().into_owned();
+    let mut args = vec![
+        "optimize",
+        "--quiet",
+        "--scene",
+        &base,
+        "--vary",
+        "radii",
+        "--radius-mm",
+        "1:6",
+        "--mass-mg",
+        "4000",
+        "--out",
+        &o,
+    ];
+    args.extend(extra);
+    hertzchain(&args)
+}
+
+#[test]
+fn optimize_beats_the_taper_reproduces_its_best_and_resumes_after_sigkill() {
+    let a = tmp("opt-a");
+    let _ = std::fs::remove_dir_all(&a);
+    let small = [
+        "--evaluations",
+        "240",
+        "--particles",
+        "12",
+        "--restarts",
+        "2",
+        "--seed",
+        "3",
+    ];
+    let out = optimize(&a, &small);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for f in [
+        "best.toml",
+        "history.csv",
+        "report.md",
+        "convergence.png",
+        "best_chain.png",
+    ] {
+        assert!(a.join(f).exists(), "{f} missing");
+    }
+    // The same seed gives the same search, byte for byte.
+    let b = tmp("opt-b");
+    let _ = std::fs::remove_dir_all(&b);
+    assert!(optimize(&b, &small).status.success());
+    for f in ["best.toml", "history.csv"] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    // Every feasible design meets the mass budget; the best is no worse
+    // than the uniform taper of that mass (the first swarm starts from it).
+    let history = std::fs::read_to_string(a.join("history.csv")).unwrap();
+    let mut lines = history.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (mass, obj, status) = (col("mass_mg"), col("objective"), col("status"));
+    let mut best = f64::INFINITY;
+    let mut rows = 0;
+    for l in lines {
+        let v: Vec<&str> = l.split(',').collect();
+        if v[status] == "ok" {
+            let m: f64 = v[mass].parse().unwrap();
+            assert!((m - 4000.0).abs() < 1e-9 * 4000.0, "mass {m}");
+            best = best.min(v[obj].parse().unwrap());
+        }
+        rows += 1;
+    }
+    assert!(rows >= 200, "{rows} evaluations");
+    let report = std::fs::read_to_string(a.join("report.md")).unwrap();
+    let taper: f64 = report
+        .lines()
+        .find(|l| l.starts_with("| best uniform taper"))
+        .and_then(|l| l.split('|').nth(2))
+        .and_then(|x| x.trim().parse().ok())
+        .expect("the report gives the taper's objective");
+    assert!(best <= taper, "optimum {best} vs taper {taper}");
+    // `run --scene best.toml` repeats the best design's F_N exactly.
+    let run = hertzchain(&[
+        "run",
+        "--scene",
+        &a.join("best.toml").to_string_lossy(),
+        "--format",
+        "json",
+    ]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(j["f_n"].as_f64().unwrap(), best);
+    // A second search in the same folder is refused without --resume.
+    check_error(
+        &[
+            "optimize",
+            "--scene",
+            &tmp("optimize-base.toml").to_string_lossy(),
+            "--vary",
+            "radii",
+            "--radius-mm",
+            "1:6",
+            "--mass-mg",
+            "4000",
+            "--out",
+            &a.to_string_lossy(),
+        ],
+        &["--resume", "--force"],
+    );
+
+    // SIGKILL in the middle of a longer search, then --resume: the same
+    // history and best as an uninterrupted search.
+    let long = [
+        "--evaluations",
+        "6000",
+        "--particles",
+        "30",
+        "--restarts",
+        "1",
+        "--seed",
+        "5",
+    ];
+    let full = tmp("opt-full");
+    let _ = std::fs::remove_dir_all(&full);
+    assert!(optimize(&full, &long).status.success());
+    let killed = tmp("opt-killed");
+    let _ = std::fs::remove_dir_all(&killed);
+    let base = tmp("optimize-base.toml").to_string_lossy().into_owned();
+    let k = killed.to_string_lossy().into_owned();
+    let mut args = vec![
+        "optimize",
+        "--quiet",
+        "--scene",
+        &base,
+        "--vary",
+        "radii",
+        "--radius-mm",
+        "1:6",
+        "--mass-mg",
+        "4000",
+        "--out",
+        &k,
+    ];
+    args.extend(long);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hertzchain"))
+        .args(&args)
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while !killed.join("evaluations.bin").exists() && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    assert!(
+        !killed.join("history.csv").exists(),
+        "the search finished before it was killed"
+    );
+    let out = optimize(&killed, &[&long[..], &["--resume"]].concat());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for f in ["best.toml", "history.csv"] {
+        assert_eq!(
+            std::fs::read(full.join(f)).unwrap(),
+            std::fs::read(killed.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+}
+
+#[test]
+fn bad_searches_get_clear_errors() {
+    let d = tmp("opt-bad");
+    let ds = d.to_string_lossy().into_owned();
+    let base = scene(
+        "optimize-bad.toml",
+        "[chain]\nkind = \"tapered\"\ngrains = 6\ntaper = 0.1\n",
+    );
+    let run = |extra: &[&str]| {
+        let mut a = vec!["optimize", "--scene", &base, "--out", &ds, "--force"];
+        a.extend(extra);
+        a.iter().map(|s| s.to_string()).collect::<Vec<_>>()
+    };
+    let check = |extra: &[&str], needles: &[&str]| {
+        let a = run(extra);
+        check_error(&a.iter().map(String::as_str).collect::<Vec<_>>(), needles);
+    };
+    check(
+        &["--vary", "radii", "--radius-mm", "5:1"],
+        &["radius bounds", "MIN < MAX"],
+    );
+    check(&["--vary", "radii", "--objective", "g_n"], &["objective", "wall_force"]);
+    check(
+        &["--vary", "radii", "--mass-mg", "1e9"],
+        &["no design gave the objective"],
+    );
+    check(&["--vary", "chain.tapr=0:0.3"], &["tapr"]);
+    check(
+        &["--vary", "radii", "--materials", "gold"],
+        &["gold", "[materials.NAME]"],
+    );
+    check(
+        &["--vary", "radii", "--evaluations", "5"],
+        &["evaluations", "particles × restarts"],
+    );
 }

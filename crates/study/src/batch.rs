@@ -228,6 +228,7 @@ fn outcome(lanes: &VerletLanes, lane: usize, f: &InFlight, reason: crate::Stop) 
         grains: f.chain_len,
         energy: None,
         transmission: None,
+        maxima: None,
     }
 }
 

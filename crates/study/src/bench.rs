@@ -19,6 +19,9 @@ pub struct BenchScene {
     pub name: String,
     /// The chain.
     pub spec: ChainSpec,
+    /// "paper" (the paper's chains, which choose the defaults) or
+    /// "physics" (a force law or scene beyond the paper).
+    pub group: &'static str,
 }
 
 /// The benchmark's scenes (the paper's chains plus one inverse chain).
@@ -26,6 +29,7 @@ pub fn standard_scenes() -> Vec<BenchScene> {
     let s = |name: &str, spec| BenchScene {
         name: name.to_string(),
         spec,
+        group: "paper",
     };
     vec![
         s("N=20 q=0 ω=0", ChainSpec::doney_sen_tapered(20, 0.0, 0.0)),
@@ -36,11 +40,56 @@ pub fn standard_scenes() -> Vec<BenchScene> {
     ]
 }
 
+/// One scene per force law and scene feature beyond the paper: the
+/// exponents n = 1 and 2.5, a precompression, a viscous and a
+/// Kuwabara–Kono dashpot, a column under gravity and a force pulse.
+pub fn physics_scenes() -> Vec<BenchScene> {
+    let s = |name: &str, text: &str| BenchScene {
+        name: name.to_string(),
+        spec: crate::scene::Scene::parse(text).expect("a valid built-in scene").chain,
+        group: "physics",
+    };
+    let paper = "[chain]\nkind = \"tapered\"\ngrains = 20\ntaper = 0.1\n";
+    vec![
+        s(
+            "n=1 N=20 q=0.1 ω=0.05",
+            &format!("omega = 0.05\n{paper}[contact]\nexponent = 1.0\n"),
+        ),
+        s("n=2.5 N=20 q=0.1 ω=0", &format!("{paper}[contact]\nexponent = 2.5\n")),
+        s(
+            "F0=0.01 kN N=20 q=0.1 ω=0.05",
+            &format!("omega = 0.05\n{paper}[load]\nforce_kn = 0.01\n[impulse]\nvelocity_mm_per_us = 0.01\n"),
+        ),
+        s(
+            "viscous γ=0.2 N=20 q=0.1",
+            &format!("{paper}[dissipation]\nmodel = \"viscous\"\ngamma = 0.2\n"),
+        ),
+        s(
+            "Kuwabara–Kono γ=2 N=15 q=0.05",
+            "[chain]\nkind = \"tapered\"\ngrains = 15\ntaper = 0.05\n[dissipation]\nmodel = \"kuwabara-kono\"\ngamma = 2.0\n",
+        ),
+        s(
+            "column g=1e-4 N=10",
+            "[chain]\nkind = \"monodisperse\"\ngrains = 10\n[left]\nkind = \"free\"\n[body_force]\n\
+             acceleration_mm_per_us2 = 1e-4\n[impulse]\nvelocity_mm_per_us = 0.001\n",
+        ),
+        s(
+            "force pulse N=20 q=0.1 ω=0.05",
+            &format!(
+                "omega = 0.05\n{paper}[[force]]\ngrain = 1\nkind = \"half-sine\"\namplitude_kn = 2.0\n\
+                 duration_us = 10.0\n[impulse]\nvelocity_mm_per_us = 0.001\n"
+            ),
+        ),
+    ]
+}
+
 /// One measured point of the diagram.
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchPoint {
     /// Scene name.
     pub scene: String,
+    /// The scene's group ([`BenchScene::group`]).
+    pub group: &'static str,
     /// "verlet" or "rk45".
     pub integrator: String,
     /// The setting: "dt=…" (µs), "rtol=…", "default" or "paper protocol".
@@ -124,7 +173,7 @@ pub fn work_precision(size: BenchSize, mut progress: impl FnMut(&BenchPoint)) ->
         ),
     };
     let mut points = Vec::new();
-    for scene in standard_scenes() {
+    for scene in standard_scenes().into_iter().chain(physics_scenes()) {
         let reference = run(
             &scene.spec,
             &cfg(Method::Rk45(Rk45Settings::with_rtol(1e-13)), Until::Auto, false),
@@ -147,7 +196,7 @@ pub fn work_precision(size: BenchSize, mut progress: impl FnMut(&BenchPoint)) ->
                 Until::Auto,
             ));
         }
-        if size == BenchSize::Full {
+        if size == BenchSize::Full && scene.group == "paper" {
             // Doney & Sen's protocol: Verlet, dt = 10 ps, 10⁸ steps to 1 ms.
             settings.push((
                 "paper protocol".into(),
@@ -184,6 +233,7 @@ pub fn work_precision(size: BenchSize, mut progress: impl FnMut(&BenchPoint)) ->
             };
             let p = BenchPoint {
                 scene: scene.name.clone(),
+                group: scene.group,
                 integrator: integrator.into(),
                 setting,
                 parameter: if parameter.is_nan() { out.dt_us } else { parameter },
@@ -203,8 +253,11 @@ pub fn work_precision(size: BenchSize, mut progress: impl FnMut(&BenchPoint)) ->
 }
 
 /// The cheapest setting of `integrator` (by total wall time over all
-/// scenes) whose T_N and F_N errors are ≤ `target` in every scene.
-pub fn cheapest_meeting(points: &[BenchPoint], integrator: &str, target: f64) -> Option<(String, f64)> {
+/// scenes of `group`) whose T_N and F_N errors are ≤ `target` in every
+/// scene of the group.
+pub fn cheapest_meeting(points: &[BenchPoint], group: &str, integrator: &str, target: f64) -> Option<(String, f64)> {
+    let points: Vec<BenchPoint> = points.iter().filter(|p| p.group == group).cloned().collect();
+    let points = &points[..];
     let mut settings: Vec<&str> = points
         .iter()
         .filter(|p| p.integrator == integrator && p.setting != "default" && p.setting != "paper protocol")

@@ -59,6 +59,9 @@ pub struct RunConfig {
     /// Stop cleanly after this many steps (stop reason `max-steps`),
     /// reporting what was measured; none by default.
     pub max_steps: Option<u64>,
+    /// Also take the largest forces and energy over the whole run
+    /// ([`RunOutcome::maxima`], [`crate::observe::MaxProbe`]).
+    pub maxima: bool,
 }
 
 impl Default for RunConfig {
@@ -71,6 +74,7 @@ impl Default for RunConfig {
             energy: false,
             series: None,
             max_steps: None,
+            maxima: false,
         }
     }
 }
@@ -174,12 +178,17 @@ pub struct RunOutcome {
     /// ([`crate::observe::TransmissionProbe`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub transmission: Option<crate::observe::Transmission>,
+    /// The largest forces and energy over the run, when asked for
+    /// ([`RunConfig::maxima`]).
+    #[serde(flatten, default, skip_serializing_if = "Option::is_none")]
+    pub maxima: Option<crate::observe::Maxima>,
 }
 
 struct Probes<'x, X: Observer> {
     ratios: Option<RatioProbe>,
     energy: Option<EnergyProbe>,
     transmission: Option<crate::observe::TransmissionProbe>,
+    maxima: Option<crate::observe::MaxProbe>,
     series: Option<SeriesRecorder>,
     stop_when_known: bool,
     max_steps: Option<u64>,
@@ -202,6 +211,9 @@ impl<X: Observer> Observer for Probes<'_, X> {
         }
         if let Some(t) = &mut self.transmission {
             t.observe(s);
+        }
+        if let Some(m) = &mut self.maxima {
+            m.observe(s);
         }
         if let Some(w) = &mut self.series {
             w.observe(s);
@@ -307,6 +319,7 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
         ratios,
         energy: cfg.energy.then(|| EnergyProbe::new(chain)),
         transmission,
+        maxima: (cfg.maxima && chain.len() >= 2).then(|| crate::observe::MaxProbe::new(chain)),
         series,
         stop_when_known,
         max_steps: cfg.max_steps,
@@ -371,6 +384,9 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
             ledger: e.ledger,
         }),
         transmission: probes.transmission.and_then(|t| t.result()),
+        maxima: probes
+            .maxima
+            .map(|m| m.result(r.map_or(chain.initial_kinetic_energy_j(), |r| r.input_energy_j()))),
     })
 }
 

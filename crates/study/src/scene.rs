@@ -341,6 +341,7 @@ impl RunDef {
             energy,
             series,
             max_steps: self.max_steps,
+            maxima: false,
         })
     }
 }
