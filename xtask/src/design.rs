@@ -114,6 +114,33 @@ pub fn design(root: &Path) -> Result<()> {
         )?;
         writeln!(readme, "\n![convergence]({name}/convergence.png)")?;
     }
+    // The material search covers the all-SiC designs too: say how its
+    // optimum compares within the same budget.
+    let best = |name: &str| -> Option<f64> {
+        let text = std::fs::read_to_string(out.join(name).join("best.toml")).ok()?;
+        text.lines()
+            .next()?
+            .split(" = ")
+            .nth(1)?
+            .split(' ')
+            .next()?
+            .parse()
+            .ok()
+    };
+    if let (Some(a), Some(b)) = (best("sic"), best("sic_steel")) {
+        writeln!(
+            readme,
+            "\nThe SiC-or-steel search includes every all-SiC design, yet within the same 6000 evaluations its optimum \
+             ({b:.6}) is {} the all-SiC search's ({a:.6}): {}",
+            if b < a { "below" } else { "above" },
+            if b < a {
+                "the second material helps."
+            } else {
+                "with twice the dimensions (38) the swarm has not converged in this budget, so the study does not show \
+                 whether steel helps; a larger budget, or a search started from the all-SiC optimum, would."
+            }
+        )?;
+    }
     std::fs::write(out.join("README.md"), readme)?;
     eprintln!("wrote {}", out.display());
     Ok(())

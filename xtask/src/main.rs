@@ -28,6 +28,9 @@
 //! - `design`: the worked design study of `hertzchain optimize` (N = 20,
 //!   the paper's impact and mass, minimise F_N; SiC, then SiC or steel per
 //!   grain) into `data/design/`.
+//! - `test`: the test suite — `cargo nextest run --workspace` (installing
+//!   cargo-nextest first when it is missing) and the documentation's
+//!   examples (`cargo test --doc`); arguments after `test` go to nextest.
 //! - `ci`: runs `.ci/run`.
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -100,6 +103,7 @@ fn main() -> Result<()> {
             }
             Ok(())
         }
+        Some("test") => test(&args[1..]),
         Some("ci") => {
             let status = Command::new("bash").arg(root().join(".ci/run")).status()?;
             if !status.success() {
@@ -109,11 +113,49 @@ fn main() -> Result<()> {
         }
         _ => {
             eprintln!(
-                "usage: cargo xtask <reproduce [--quick] [--check] | diff [--cases N] [--seed S] | fuzz [--cases N] [--seed S] | accuracy [--check] | bench [--quick] | stress | speed | slurm | hardsphere | gallery | design | ci>"
+                "usage: cargo xtask <reproduce [--quick] [--check] | diff [--cases N] [--seed S] | fuzz [--cases N] [--seed S] | accuracy [--check] | bench [--quick] | stress | speed | slurm | hardsphere | gallery | design | test | ci>"
             );
             std::process::exit(2);
         }
     }
+}
+
+/// The test suite on a machine with only the Rust toolchain: installs
+/// cargo-nextest when it is missing, runs every test of the workspace
+/// through it, then the documentation's examples (which nextest does not
+/// run).
+fn test(extra: &[String]) -> Result<()> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let have = Command::new(&cargo)
+        .args(["nextest", "--version"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !have {
+        eprintln!("cargo-nextest is missing: installing it (cargo install cargo-nextest --locked)");
+        if !Command::new(&cargo)
+            .args(["install", "cargo-nextest", "--locked"])
+            .status()?
+            .success()
+        {
+            bail!("cargo install cargo-nextest failed; `cargo test --workspace` runs the same tests without it");
+        }
+    }
+    let mut args = vec!["nextest".to_string(), "run".into(), "--workspace".into()];
+    args.extend(extra.iter().cloned());
+    if !Command::new(&cargo).current_dir(root()).args(&args).status()?.success() {
+        bail!("tests failed");
+    }
+    if !Command::new(&cargo)
+        .current_dir(root())
+        .args(["test", "--doc", "--workspace", "--quiet"])
+        .status()?
+        .success()
+    {
+        bail!("documentation examples failed");
+    }
+    Ok(())
 }
 
 fn ratios(spec: &ChainSpec, dt: Option<f64>) -> Result<RunOutcome> {

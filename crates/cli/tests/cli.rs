@@ -1322,3 +1322,21 @@ fn bad_searches_get_clear_errors() {
         &["evaluations", "particles × restarts"],
     );
 }
+
+#[test]
+fn maxima_cover_the_whole_run_and_bound_the_first_peaks() {
+    let out = hertzchain(&[
+        "run", "--maxima", "--until", "t-end", "--t-end", "300", "--format", "json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let f = |k: &str| j[k].as_f64().unwrap_or_else(|| panic!("{k} missing: {j}"));
+    // The largest values over the run are at least the first peaks, and the
+    // ratios are theirs.
+    assert!(f("f_out_max_kn") >= f("f_out_kn") * (1.0 - 1e-9));
+    assert!(f("t_out_max_j") >= f("t_out_j") * (1.0 - 1e-9));
+    assert!((f("f_n_max") - f("f_out_max_kn") / f("f_in_max_kn")).abs() < 1e-15);
+    assert!((f("t_n_max") - f("t_out_max_j") / f("t_in_j")).abs() < 1e-15);
+    assert!(f("f_wall_max_kn") > 0.0 && f("f_wall_max_time_us") > f("f_out_time_us"));
+    assert_eq!(f("stopped_at_us"), 300.0);
+}
