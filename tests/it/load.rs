@@ -344,3 +344,86 @@ fn a_vanishing_impulse_on_a_loaded_chain_gives_no_infinite_ratio() {
         }
     }
 }
+
+/// Records the force of two contacts at every state (dense output
+/// included) and finds each one's largest value and its time, refined by
+/// a parabola through the three samples around it.
+struct TwoContacts {
+    c: [usize; 2],
+    samples: [Vec<(f64, f64)>; 2],
+}
+
+impl Observer for TwoContacts {
+    fn observe(&mut self, s: &StepView<'_>) -> Flow {
+        for k in 0..2 {
+            let last = self.samples[k].last().map_or(f64::NEG_INFINITY, |p| p.0);
+            if s.t_us > last {
+                self.samples[k].push((s.t_us, s.contact_force_kn(self.c[k])));
+            }
+        }
+        Flow::Continue
+    }
+}
+
+fn peak(samples: &[(f64, f64)]) -> (f64, f64) {
+    let i = (1..samples.len() - 1)
+        .max_by(|&a, &b| samples[a].1.total_cmp(&samples[b].1))
+        .unwrap();
+    let [(t0, f0), (t1, f1), (t2, f2)] = [samples[i - 1], samples[i], samples[i + 1]];
+    // The vertex of the parabola f = f1 + b (t − t1) + c (t − t1)² through
+    // the three samples.
+    let (h0, h2) = (t0 - t1, t2 - t1);
+    let c = ((f2 - f1) / h2 - (f0 - f1) / h0) / (h2 - h0);
+    let b = (f2 - f1) / h2 - c * h2;
+    if c < 0.0 {
+        let dt = (-b / (2.0 * c)).clamp(h0, h2);
+        (t1 + dt, f1 + b * dt + c * dt * dt)
+    } else {
+        (t1, f1)
+    }
+}
+
+#[test]
+fn a_strong_pulse_on_a_precompressed_chain_travels_at_nesterenkos_speed() {
+    // Nesterenko's long-wave solitary wave of a precompressed Hertz chain
+    // (Dynamics of Heterogeneous Materials, 2001; Daraio et al., PRE 73,
+    // 026610 (2006), Eq. 1): with f_r = F_m / F0 (the largest contact force
+    // in the wave over the static one),
+    // V_s = c0 (f_r^{2/3} − 1)^{−1} [(4/15)(3 + 2 f_r^{5/3} − 5 f_r^{2/3})]^{1/2},
+    // c0 = a √(K2/m), K2 = (3/2) k δ0^{1/2}. The discrete chain's wave is
+    // close to the continuum's (0.78 % slower at the same velocity
+    // amplitude in the sonic vacuum, Chatterjee 1999; English & Pego 2005;
+    // at the same force amplitude the relation shifts too): the measured
+    // speed must lie within 2 % of the formula, for a moderately (f_r ≈ 7)
+    // and a strongly (f_r ≈ 115) nonlinear wave. (Measured here: +0.3 % and
+    // +0.9 %.)
+    let (f0, r) = (0.05, 5.0);
+    for v0 in [0.002, 0.02] {
+        let mut spec = ChainSpec::doney_sen_monodisperse(80, 0.0);
+        spec.load = Some(Load::Force { force_kn: f0 });
+        spec.initial = Initial::Struck { velocity_mm_per_us: v0 };
+        let model = Model::new(spec.build().unwrap()).unwrap();
+        let (k, d0) = (model.table().k()[1], model.static_overlap_mm()[1]);
+        let m = model.chain().mass_mg()[0];
+        let c0 = 2.0 * r * (1.5 * k * d0.sqrt() / m).sqrt();
+        let mut obs = TwoContacts {
+            c: [40, 60],
+            samples: [Vec::new(), Vec::new()],
+        };
+        run_method(&model, Method::Rk45(Rk45Settings::with_rtol(1e-10)), 400.0, &mut obs).unwrap();
+        let (ta, fa) = peak(&obs.samples[0]);
+        let (tb, fb) = peak(&obs.samples[1]);
+        // A stationary wave by then: the same peak force at both contacts.
+        assert!(rel(fa, fb) < 0.02, "v0 = {v0}: peak forces {fa} and {fb} kN");
+        let fr = 0.5 * (fa + fb) / f0;
+        let x = fr.powf(2.0 / 3.0);
+        let v_theory = c0 / (x - 1.0) * (4.0 / 15.0 * (3.0 + 2.0 * fr.powf(5.0 / 3.0) - 5.0 * x)).sqrt();
+        let v = 20.0 * 2.0 * r / (tb - ta);
+        let ratio = v / v_theory;
+        assert!(
+            (0.98..=1.02).contains(&ratio),
+            "v0 = {v0}: f_r = {fr:.3}, V = {v:.5} mm/µs, Nesterenko {v_theory:.5} (ratio {ratio:.5}), c0 = {c0:.5}"
+        );
+        assert!(v > c0, "a solitary wave is supersonic");
+    }
+}

@@ -434,6 +434,16 @@ impl<'c> Rk45<'c> {
     /// no-op without a drive.
     #[inline]
     fn clock(&mut self, t: f64, left: bool) {
+        if self.driver.is_some() {
+            self.set_drive_time(t, left);
+        }
+    }
+
+    /// [`Self::clock`]'s work, kept out of line: inlined into the step's
+    /// loops it slowed undriven chains by up to 1.8× (N = 1000).
+    #[cold]
+    #[inline(never)]
+    fn set_drive_time(&mut self, t: f64, left: bool) {
         if let Some(d) = &self.driver {
             self.walls = d.walls(t, left);
             d.force_accel(t, left, &mut self.drive_acc);
@@ -614,12 +624,6 @@ impl<'c> Rk45<'c> {
         let dim = 2 * self.n;
         self.h_trial = h;
         for s in 1..7 {
-            // (The stages at the step's end see the drive's left limit: a
-            // step never straddles a breakpoint, and one ending on it
-            // belongs to the interval before.)
-            if self.driver.is_some() {
-                self.clock(self.t + C[s] * h, C[s] == 1.0);
-            }
             for i in 0..dim {
                 let mut acc = self.y[i];
                 for (j, a) in A[s].iter().enumerate().take(s) {
@@ -628,6 +632,12 @@ impl<'c> Rk45<'c> {
                     }
                 }
                 self.y_stage[i] = acc;
+            }
+            // (The stages at the step's end see the drive's left limit: a
+            // step never straddles a breakpoint, and one ending on it
+            // belongs to the interval before.)
+            if self.driver.is_some() {
+                self.clock(self.t + C[s] * h, C[s] == 1.0);
             }
             self.rhs(true, s);
             if s == 6 {
@@ -673,19 +683,23 @@ impl<'c> Rk45<'c> {
         }
     }
 
-    #[inline]
-    fn dense(&self, i: usize, th: f64) -> f64 {
-        let r = &self.rcont;
-        let th1 = 1.0 - th;
-        r[0][i] + th * (r[1][i] + th1 * (r[2][i] + th * (r[3][i] + th1 * r[4][i])))
-    }
-
     fn dense_state(&mut self, th: f64) {
         if self.driver.is_some() {
             self.clock(self.t + th * self.h_dense, th >= 1.0);
         }
-        for i in 0..2 * self.n {
-            self.y_dense[i] = self.dense(i, th);
+        // (Through plain slices: the same loop written on `self` after the
+        // drive's `&mut self` call ran 1.8× slower on long chains.)
+        let th1 = 1.0 - th;
+        let [r0, r1, r2, r3, r4] = &self.rcont;
+        let (r0, r1, r2, r3, r4) = (
+            r0.as_slice(),
+            r1.as_slice(),
+            r2.as_slice(),
+            r3.as_slice(),
+            r4.as_slice(),
+        );
+        for (i, y) in self.y_dense.as_mut_slice().iter_mut().enumerate() {
+            *y = r0[i] + th * (r1[i] + th1 * (r2[i] + th * (r3[i] + th1 * r4[i])));
         }
     }
 
@@ -1158,9 +1172,9 @@ impl<'c> Rk45<'c> {
                         + self.g
                         + self.driven_accel(i + 1);
                 }
-                let power_before = self.drive_power;
-                self.pad_walls();
                 if self.driver.is_some() {
+                    let power_before = self.drive_power;
+                    self.pad_walls();
                     self.work_bound += (0.5 * (power_before + self.drive_power) * (th - theta_prev) * h).max(0.0);
                     theta_prev = th;
                 }
