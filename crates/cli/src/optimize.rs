@@ -214,10 +214,17 @@ pub(crate) fn optimize_command(a: &OptimizeArgs) -> Result<()> {
         rows.push((format!("best uniform taper q = {q:.4}: {:.6}", e.objective), e));
     }
     if !best.radii_mm.is_empty() {
+        // Each design's force between grains N − 1 and N over the run, to
+        // draw beside the chains.
+        let series = rows
+            .iter()
+            .map(|(_, e)| force_series(&design, e))
+            .collect::<Result<Vec<_>>>()?;
         plot::chains(
             &rows
                 .iter()
-                .map(|(l, e)| (l.clone(), e.radii_mm.clone(), e.materials.clone()))
+                .zip(series)
+                .map(|((l, e), s)| (l.clone(), e.radii_mm.clone(), e.materials.clone(), s))
                 .collect::<Vec<_>>(),
             &a.out.join("best_chain.png"),
         )?;
@@ -238,6 +245,31 @@ pub(crate) fn optimize_command(a: &OptimizeArgs) -> Result<()> {
         }
     );
     Ok(())
+}
+
+/// The force between grains N − 1 and N of design `e` at every step to
+/// the search's end time (the first condition).
+fn force_series(design: &Design, e: &Evaluation) -> Result<Vec<(f64, f64)>> {
+    use hertzchain_integrate::{Flow, Observer, StepView};
+    struct Record(Vec<(f64, f64)>);
+    impl Observer for Record {
+        fn observe(&mut self, s: &StepView<'_>) -> Flow {
+            if !s.substep {
+                self.0.push((s.t_us, s.contact_force_kn(s.grains() - 1)));
+            }
+            Flow::Continue
+        }
+    }
+    let spec = hertzchain_design::scene_of_radii(design, &e.radii_mm, &e.materials)?.chain;
+    let cfg = hertzchain_study::RunConfig {
+        method: design.config().method,
+        t_end_us: design.config().t_end_us,
+        until: hertzchain_study::Until::TEnd,
+        ..Default::default()
+    };
+    let mut rec = Record(Vec::new());
+    hertzchain_study::run_observed(&spec, &cfg, &mut rec)?;
+    Ok(rec.0)
 }
 
 fn omega_of(design: &Design) -> f64 {

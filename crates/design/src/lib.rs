@@ -1163,6 +1163,18 @@ pub fn best_taper(design: &Design, q_max: f64) -> Option<(f64, Evaluation)> {
     Some(best)
 }
 
+/// The scene of the base with its chain replaced by an explicit chain of
+/// `radii` (the base's materials, or `materials` when given), under the
+/// first robust condition.
+pub fn scene_of_radii(design: &Design, radii: &[f64], materials: &[String]) -> Result<Scene> {
+    let mut t = design.tree.clone();
+    set_chain(&mut t, radii, materials)?;
+    for (k, v) in &design.conditions[0] {
+        set_key(&mut t, k, toml::Value::Float(*v)).map_err(|why| invalid(k, v, why))?;
+    }
+    Ok(Scene::from_tree(t)?)
+}
+
 /// The hard-sphere estimate of T_N for grain masses `masses_mg` and loss ω
 /// (independent binary collisions, `hertzchain_hardsphere`).
 pub fn hard_sphere_t_n(masses_mg: &[f64], omega: f64) -> Option<f64> {
@@ -1270,6 +1282,42 @@ mod tests {
         for bad in ["", "g_n", "-1*f_n", "x*f_n", "f_n+"] {
             assert!(Objective::parse(bad).is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn the_swarm_finds_the_best_taper_that_the_one_dimensional_search_finds() {
+        // A problem with a known optimum: T_N of an N = 10 chain over its
+        // taper q in [0, 0.15] (T_N falls smoothly with q there, so
+        // q = 0.15; nearer 0.3 it has fine structure), searched by
+        // the swarm through the scene key and by best_taper's grid and
+        // golden section on the radii.
+        let config = DesignConfig {
+            base: "omega = 0.02\n[chain]\nkind = \"tapered\"\ngrains = 10\ntaper = 0.1\n".into(),
+            variables: Variables::Keys(vec![KeyRange {
+                key: "chain.taper".into(),
+                lo: 0.0,
+                hi: 0.15,
+            }]),
+            materials: Vec::new(),
+            objective: Objective::parse("t_n").unwrap(),
+            robust: Vec::new(),
+            constraint: Constraint::None,
+            evaluations: 120,
+            particles: 8,
+            restarts: 1,
+            seed: 7,
+            method: Method::Rk45(hertzchain_integrate::Rk45Settings::default()),
+            t_end_us: 1000.0,
+        };
+        let design = Design::new(config).unwrap();
+        let dir = std::env::temp_dir().join(format!("hertzchain-design-{}", std::process::id()));
+        let found = search(&design, &dir, Start::Over, None, &|_, _| {}).unwrap();
+        let (q, taper) = best_taper(&design, 0.15).unwrap();
+        assert!((found.best.x[0] - 0.15).abs() < 1e-6, "swarm: q = {}", found.best.x[0]);
+        assert!((q - 0.15).abs() < 1e-4, "1-D search: q = {q}");
+        let rel = (found.best.objective - taper.objective).abs() / taper.objective;
+        assert!(rel < 1e-3, "swarm {} vs 1-D {}", found.best.objective, taper.objective);
+        let _ = std::fs::remove_dir_all(dir);
     }
 
     #[test]
