@@ -860,10 +860,14 @@ pub fn convergence(objectives: &[f64], what: &str, taper: Option<f64>, out: &Pat
     Ok(())
 }
 
+/// One row of [`chains`]: a label, radii (mm), materials, and the force
+/// between grains N − 1 and N over time (µs, kN).
+pub type ChainRow = (String, Vec<f64>, Vec<String>, Vec<(f64, f64)>);
+
 /// Chains drawn to scale, one row each (a label, radii in mm, and the
 /// material of each grain when they differ: one colour per material), and
 /// below them each chain's force between grains N − 1 and N over time.
-pub fn chains(rows: &[(String, Vec<f64>, Vec<String>, Vec<(f64, f64)>)], out: &Path) -> Result<()> {
+pub fn chains(rows: &[ChainRow], out: &Path) -> Result<()> {
     register_fonts();
     let length = rows
         .iter()
