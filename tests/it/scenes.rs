@@ -111,3 +111,58 @@ fn ensemble_statistics_are_those_of_its_realisations() {
     assert!(t.windows(2).any(|w| w[0] != w[1]));
     assert!(run_ensemble(&ChainSpec::doney_sen_tapered(10, 0.05, 0.05), &cfg, 3).is_err());
 }
+
+/// The TOML blocks of a Markdown or module-doc text.
+fn toml_blocks(text: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut cur: Option<String> = None;
+    for line in text.lines() {
+        let l = line
+            .strip_prefix("//! ")
+            .or_else(|| line.strip_prefix("//!"))
+            .unwrap_or(line);
+        match (&mut cur, l.trim_start()) {
+            (None, "```toml") => cur = Some(String::new()),
+            (Some(b), "```") => {
+                out.push(std::mem::take(b));
+                cur = None;
+            }
+            (Some(b), _) => {
+                b.push_str(l);
+                b.push('\n');
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+#[test]
+fn the_guides_scene_reference_is_the_parsers() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let module = std::fs::read_to_string(root.join("crates/study/src/scene.rs")).unwrap();
+    let reference = std::fs::read_to_string(root.join("docs/scenes.md")).unwrap();
+    // The guide's annotated file is the module documentation's, verbatim.
+    assert_eq!(
+        toml_blocks(&reference)[0],
+        toml_blocks(&module)[0],
+        "docs/scenes.md drifted from scene.rs"
+    );
+    // Every TOML block of the guide and the README is a scene the parser
+    // takes, every key known.
+    let mut checked = 0;
+    for dir in [root.join("docs"), root.clone()] {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "md") {
+                for block in toml_blocks(&std::fs::read_to_string(&path).unwrap()) {
+                    if let Err(e) = Scene::parse(&block) {
+                        panic!("{}: a scene block does not parse: {e}\n{block}", path.display());
+                    }
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked >= 3, "{checked} blocks");
+}

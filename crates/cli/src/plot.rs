@@ -579,7 +579,7 @@ pub fn fit(points: &[hertzchain_fit::Point], law: &hertzchain_fit::Fit, grains: 
 /// unit and the grain or contact it belongs to (`ke_j_g20` → "kinetic
 /// energy of grain 20", "kinetic energy (J)").
 fn column_label(column: &str) -> (String, String) {
-    const NAMES: [(&str, &str, &str); 12] = [
+    const NAMES: [(&str, &str, &str); 16] = [
         ("u_mm_g", "displacement", "mm"),
         ("v_mm_per_us_g", "velocity", "mm/µs"),
         ("ke_j_g", "kinetic energy", "J"),
@@ -591,6 +591,10 @@ fn column_label(column: &str) -> (String, String) {
         ("ke_total_j", "total kinetic energy", "J"),
         ("pe_j", "stored energy (elastic, and a body force's)", "J"),
         ("e_total_j", "total energy", "J"),
+        ("work_in_j", "work done by the drive", "J"),
+        ("dissipated_omega_j", "energy lost to ω", "J"),
+        ("dissipated_dashpot_j", "energy lost to dashpots", "J"),
+        ("dissipated_drag_j", "energy lost to drag", "J"),
         ("t_us", "time", "µs"),
     ];
     for (prefix, name, unit) in NAMES {
