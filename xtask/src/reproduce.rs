@@ -402,6 +402,20 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
             let png = csv.replace(".csv", ".png");
             b.run(&["plot", "series", "--input", &csv, "--out", &png])?;
         }
+        // The three tapers on one log axis, as the paper draws them.
+        let fig = if n == 15 { 2 } else { 3 };
+        let inputs: Vec<String> = qs
+            .iter()
+            .map(|q| format!("{}:ke_j_g{n}:q = {q}", b.p(&format!("fig{fig}_n{n}_q{q}.csv"))))
+            .collect();
+        let mut args = vec!["plot", "overlay", "--log-y"];
+        for i in &inputs {
+            args.extend(["--input", i.as_str()]);
+        }
+        let title = format!("Fig. {fig}: kinetic energy of grain {n}, N = {n}, ω = 0.05");
+        let png = b.p(&format!("fig{fig}_n{n}_overlay.png"));
+        args.extend(["--title", title.as_str(), "--out", png.as_str()]);
+        b.run(&args)?;
     }
     for q in ["0", "0.1"] {
         let csv = b.p(&format!("fig4_q{q}.csv"));
@@ -703,12 +717,12 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     for (name, caption) in [
         ("fig1_chain.png", "Fig. 1 analogue: the N = 10, q = 8 % chain"),
         (
-            "fig2_n15_q0.1.png",
-            "Fig. 2 analogue: last-grain kinetic energy, N = 15, q = 0.1, ω = 0.05",
+            "fig2_n15_overlay.png",
+            "Fig. 2 analogue: last-grain kinetic energy, N = 15, q = 0, 0.05, 0.1, ω = 0.05",
         ),
         (
-            "fig3_n20_q0.1.png",
-            "Fig. 3 analogue: last-grain kinetic energy, N = 20, q = 0.1, ω = 0.05",
+            "fig3_n20_overlay.png",
+            "Fig. 3 analogue: last-grain kinetic energy, N = 20, q = 0, 0.05, 0.1, ω = 0.05",
         ),
         ("fig4_q0.png", "Fig. 4(a)–(c) analogue: grains 11–15, N = 15, q = 0"),
         ("fig4_q0.1.png", "Fig. 4(d)–(f) analogue: grains 11–15, N = 15, q = 0.1"),

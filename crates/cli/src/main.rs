@@ -69,6 +69,22 @@ enum Command {
 
 #[derive(Subcommand, Debug)]
 enum PlotCommand {
+    /// Columns of several series on one axis (e.g. the last grain's kinetic
+    /// energy for q = 0, 0.05, 0.1, as in the paper's Figs. 2–3).
+    Overlay {
+        /// A curve: FILE.csv:COLUMN[:LABEL] (repeatable).
+        #[arg(long = "input", value_name = "FILE:COLUMN[:LABEL]", required = true)]
+        inputs: Vec<String>,
+        /// Log-scale the y axis (values ≤ 0 are dropped).
+        #[arg(long)]
+        log_y: bool,
+        /// The figure's title [default: the first column's quantity].
+        #[arg(long)]
+        title: Option<String>,
+        /// PNG to write.
+        #[arg(long, value_name = "FILE.png")]
+        out: PathBuf,
+    },
     /// T_N and F_N heatmaps of a sweep over two swept keys, one row per value
     /// of a third (default: T_N(N, q), one row per ω: Figs. 6–7).
     Phase {
@@ -209,6 +225,24 @@ fn main() -> ExitCode {
             .map_err(anyhow::Error::from)
             .and_then(|c| plot::line(&c, out, x, y, by.as_deref())),
         Command::Plot(PlotCommand::Series { input, columns, out }) => plot::series(input, columns.as_deref(), out),
+        Command::Plot(PlotCommand::Overlay {
+            inputs,
+            log_y,
+            title,
+            out,
+        }) => inputs
+            .iter()
+            .map(|i| {
+                let mut parts = i.splitn(3, ':');
+                let (file, column) = (parts.next().unwrap_or_default(), parts.next());
+                let Some(column) = column else {
+                    anyhow::bail!("--input {i}: give FILE.csv:COLUMN[:LABEL]");
+                };
+                let label = parts.next().unwrap_or(column).to_string();
+                Ok((PathBuf::from(file), column.to_string(), label))
+            })
+            .collect::<Result<Vec<_>>>()
+            .and_then(|c| plot::overlay(&c, *log_y, title.as_deref(), out)),
         Command::Fit(a) => fit_command(a),
         Command::Optimize(a) => optimize::optimize_command(a),
         Command::Plot(PlotCommand::Chain {
