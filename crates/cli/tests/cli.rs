@@ -1340,3 +1340,61 @@ fn maxima_cover_the_whole_run_and_bound_the_first_peaks() {
     assert!(f("f_wall_max_kn") > 0.0 && f("f_wall_max_time_us") > f("f_out_time_us"));
     assert_eq!(f("stopped_at_us"), 300.0);
 }
+
+#[test]
+fn overlay_draws_several_series_and_names_a_missing_column() {
+    let a = tmp("overlay-a.csv");
+    let b = tmp("overlay-b.csv");
+    for (p, q) in [(&a, "0"), (&b, "0.1")] {
+        let out = hertzchain(&[
+            "run",
+            "--grains",
+            "6",
+            "--taper",
+            q,
+            "--series",
+            &p.to_string_lossy(),
+            "--every",
+            "50",
+            "--grains-out",
+            "N",
+            "--t-end",
+            "100",
+        ]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    let png = tmp("overlay.png");
+    let (ia, ib) = (
+        format!("{}:ke_j_g6:q = 0", a.to_string_lossy()),
+        format!("{}:ke_j_g6:q = 0.1", b.to_string_lossy()),
+    );
+    let out = hertzchain(&[
+        "plot",
+        "overlay",
+        "--log-y",
+        "--input",
+        &ia,
+        "--input",
+        &ib,
+        "--out",
+        &png.to_string_lossy(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
+    let bad = format!("{}:ke_j_g7", a.to_string_lossy());
+    check_error(
+        &["plot", "overlay", "--input", &bad, "--out", &png.to_string_lossy()],
+        &["no column ke_j_g7"],
+    );
+    check_error(
+        &[
+            "plot",
+            "overlay",
+            "--input",
+            &a.to_string_lossy(),
+            "--out",
+            &png.to_string_lossy(),
+        ],
+        &["FILE.csv:COLUMN"],
+    );
+}
