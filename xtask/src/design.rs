@@ -5,9 +5,8 @@
 //! all SiC, then each grain SiC or steel.
 use std::fmt::Write as _;
 use std::path::Path;
-use std::process::Command;
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 
 use crate::reproduce::Bin;
 
@@ -19,21 +18,8 @@ fn paper_mass_mg() -> f64 {
 }
 
 pub fn design(root: &Path) -> Result<()> {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    if !Command::new(cargo)
-        .current_dir(root)
-        .args(["build", "-q", "--release", "-p", "hertzchain-cli"])
-        .status()?
-        .success()
-    {
-        bail!("building hertzchain failed");
-    }
     let out = root.join("data/design");
-    std::fs::create_dir_all(&out)?;
-    let b = Bin {
-        path: root.join("target/release/hertzchain"),
-        out: out.clone(),
-    };
+    let b = Bin::release(root, out.clone())?;
     let mass = format!("{:.6}", paper_mass_mg());
     let studies = [
         (

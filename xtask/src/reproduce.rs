@@ -18,6 +18,25 @@ pub(crate) struct Bin {
 }
 
 impl Bin {
+    /// Builds the release binary under `root` and writes into `out`
+    /// (created if missing).
+    pub(crate) fn release(root: &Path, out: PathBuf) -> Result<Bin> {
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        if !Command::new(cargo)
+            .current_dir(root)
+            .args(["build", "-q", "--release", "-p", "hertzchain-cli"])
+            .status()?
+            .success()
+        {
+            bail!("building hertzchain failed");
+        }
+        std::fs::create_dir_all(&out)?;
+        Ok(Bin {
+            path: root.join("target/release/hertzchain"),
+            out,
+        })
+    }
+
     pub(crate) fn run(&self, args: &[&str]) -> Result<String> {
         let o = Command::new(&self.path)
             .args(args)
