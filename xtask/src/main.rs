@@ -29,8 +29,13 @@
 //!   the paper's impact and mass, minimise F_N; SiC, then SiC or steel per
 //!   grain) into `data/design/`.
 //! - `test`: the test suite — `cargo nextest run --workspace` (installing
-//!   cargo-nextest first when it is missing) and the documentation's
-//!   examples (`cargo test --doc`); arguments after `test` go to nextest.
+//!   cargo-nextest first when it is missing), the documentation's
+//!   examples (`cargo test --doc`) and the Python package's tests
+//!   (`pytest`, below); arguments after `test` go to nextest.
+//! - `pytest`: the Python package alone — a virtual environment in
+//!   `target/python-venv` with numpy, pandas, pytest and maturin, `pip
+//!   install ./crates/python`, the release CLI it is compared with, then
+//!   `pytest tests/python`.
 //! - `ci`: runs `.ci/run`.
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -104,6 +109,7 @@ fn main() -> Result<()> {
             Ok(())
         }
         Some("test") => test(&args[1..]),
+        Some("pytest") => pytest(),
         Some("ci") => {
             let status = Command::new("bash").arg(root().join(".ci/run")).status()?;
             if !status.success() {
@@ -113,7 +119,7 @@ fn main() -> Result<()> {
         }
         _ => {
             eprintln!(
-                "usage: cargo xtask <reproduce [--quick] [--check] | diff [--cases N] [--seed S] | fuzz [--cases N] [--seed S] | accuracy [--check] | bench [--quick] | stress | speed | slurm | hardsphere | gallery | design | test | ci>"
+                "usage: cargo xtask <reproduce [--quick] [--check] | diff [--cases N] [--seed S] | fuzz [--cases N] [--seed S] | accuracy [--check] | bench [--quick] | stress | speed | slurm | hardsphere | gallery | design | test | pytest | ci>"
             );
             std::process::exit(2);
         }
@@ -142,20 +148,95 @@ fn test(extra: &[String]) -> Result<()> {
             bail!("cargo install cargo-nextest failed; `cargo test --workspace` runs the same tests without it");
         }
     }
-    let mut args = vec!["nextest".to_string(), "run".into(), "--workspace".into()];
+    // (The Python extension is built by maturin and tested by pytest.)
+    let mut args = vec![
+        "nextest".to_string(),
+        "run".into(),
+        "--workspace".into(),
+        "--exclude".into(),
+        "hertzchain-python".into(),
+    ];
     args.extend(extra.iter().cloned());
     if !Command::new(&cargo).current_dir(root()).args(&args).status()?.success() {
         bail!("tests failed");
     }
     if !Command::new(&cargo)
         .current_dir(root())
-        .args(["test", "--doc", "--workspace", "--quiet"])
+        .args([
+            "test",
+            "--doc",
+            "--workspace",
+            "--exclude",
+            "hertzchain-python",
+            "--quiet",
+        ])
         .status()?
         .success()
     {
         bail!("documentation examples failed");
     }
-    Ok(())
+    pytest()
+}
+
+/// The Python package's tests in a virtual environment of their own
+/// (`target/python-venv`): installs the test requirements and the package
+/// from `crates/python` (maturin builds it, release), builds the release
+/// CLI the tests compare with, runs `pytest tests/python`.
+fn pytest() -> Result<()> {
+    let root = root();
+    let venv = root.join("target/python-venv");
+    let python = venv.join("bin/python");
+    let run = |what: &str, cmd: &mut Command| -> Result<()> {
+        let status = cmd
+            .current_dir(&root)
+            .status()
+            .with_context(|| format!("{what}: could not start"))?;
+        if !status.success() {
+            bail!("{what} failed");
+        }
+        Ok(())
+    };
+    if !python.exists() {
+        let py = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
+        run(
+            "creating the virtual environment",
+            Command::new(&py).args(["-m", "venv"]).arg(&venv),
+        )?;
+    }
+    run(
+        "installing the test requirements",
+        Command::new(&python).args([
+            "-m",
+            "pip",
+            "install",
+            "-q",
+            "--disable-pip-version-check",
+            "maturin>=1.9,<2",
+            "numpy",
+            "pandas",
+            "pytest",
+        ]),
+    )?;
+    run(
+        "pip install ./crates/python",
+        Command::new(&python).args([
+            "-m",
+            "pip",
+            "install",
+            "-q",
+            "--disable-pip-version-check",
+            "--force-reinstall",
+            "--no-deps",
+            "./crates/python",
+        ]),
+    )?;
+    let cli = reproduce::Bin::release(&root, root.join("target"))?.path;
+    run(
+        "pytest tests/python",
+        Command::new(&python)
+            .args(["-m", "pytest", "-q", "tests/python"])
+            .env("HERTZCHAIN_BIN", &cli),
+    )
 }
 
 fn ratios(spec: &ChainSpec, dt: Option<f64>) -> Result<RunOutcome> {

@@ -193,7 +193,7 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
     let n = spec.grains();
     let series = match &a.series {
         Some(path) => Some(SeriesSpec {
-            path: path.clone(),
+            path: Some(path.clone()),
             every: a.every,
             grains: parse_numbers_out("grains-out", "grain", &a.grains_out, 1, n)?,
             contacts: match &a.contacts_out {

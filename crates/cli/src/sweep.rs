@@ -262,6 +262,8 @@ pub(crate) fn sweep_command(a: &SweepArgs) -> Result<()> {
         shard,
         checkpoint_every: std::time::Duration::from_millis(200),
         lanes: a.kernel.lanes()?,
+        interrupt: None,
+        threads: None,
     };
     let mut info = build_info();
     info["lane_kernel"] = match (opts.lanes, &config.method) {

@@ -229,6 +229,7 @@ fn outcome(lanes: &VerletLanes, lane: usize, f: &InFlight, reason: crate::Stop) 
         energy: None,
         transmission: None,
         maxima: None,
+        series: None,
     }
 }
 

@@ -57,4 +57,13 @@ pub enum Error {
         /// What is allowed.
         allowed: String,
     },
+    /// Work stopped on request (an interrupt flag); what was finished is
+    /// kept (a sweep's checkpoint holds every completed point).
+    #[error("interrupted: {done} of {total} points done and saved; resume to compute the rest")]
+    Interrupted {
+        /// Points done.
+        done: usize,
+        /// Points of the sweep (or shard).
+        total: usize,
+    },
 }

@@ -47,7 +47,7 @@ pub mod sweep;
 pub use error::Error;
 pub use observe::{
     ContactSample, EnergyProbe, Ledger, MaxProbe, Maxima, NEAR_NOISE_FACTOR, NOISE_AMPLITUDE, NOISE_FRACTION, PeakFlag,
-    RatioProbe, SeriesRecorder, Transmission, TransmissionProbe,
+    RatioProbe, SeriesRecorder, SeriesTable, Transmission, TransmissionProbe,
 };
 pub use run::{
     EnergyReport, ErrorBasis, Integrator, NoWatch, RunConfig, RunOutcome, SeriesSpec, Stop, Until, estimate_cost,

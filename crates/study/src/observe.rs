@@ -607,7 +607,8 @@ impl Observer for EnergyProbe {
     }
 }
 
-/// Writes a CSV time series of chosen grains and contacts: `t_us`, then
+/// Records a time series of chosen grains and contacts, to a CSV file or
+/// in memory ([`SeriesTable`]): `t_us`, then
 /// per grain g `u_mm_g`, `v_mm_per_us_g`, `ke_j_g`, `f_net_kn_g` (net force,
 /// positive towards grain N), per contact j (0 = left end, j = grains j and
 /// j + 1, N = right end) `delta_mm_cj`, `rate_mm_per_us_cj`, `force_kn_cj`
@@ -620,13 +621,14 @@ impl Observer for EnergyProbe {
 ///
 /// Rows are every `every`-th step of a fixed-step integrator, or, when
 /// `sampled`, the uniform samples an adaptive integrator hands over
-/// ([`StepView::sample`]). Rows are written through a buffer: a run that
+/// ([`StepView::sample`]). File rows are written through a buffer: a run that
 /// stops early (an error, an interrupt) still leaves every row up to its
 /// last complete one once the recorder is finished or dropped.
 #[derive(Debug)]
 pub struct SeriesRecorder {
-    path: PathBuf,
-    writer: csv::Writer<BufWriter<File>>,
+    path: Option<PathBuf>,
+    writer: Option<csv::Writer<BufWriter<File>>>,
+    table: Option<SeriesTable>,
     every: u64,
     sampled: bool,
     grains: Vec<usize>,
@@ -635,12 +637,44 @@ pub struct SeriesRecorder {
     energy: bool,
     ledger: Option<EnergyProbe>,
     error: Option<String>,
-    row: Vec<String>,
+    row: Vec<f64>,
+    text: Vec<String>,
     rows: u64,
 }
 
+/// A time series kept in memory: the columns of [`SeriesRecorder`]'s CSV,
+/// row by row (`SeriesSpec::path = None`; [`crate::RunOutcome::series`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SeriesTable {
+    /// Column names, as in the CSV header.
+    pub columns: Vec<String>,
+    /// The values, row-major: row r, column c at `r * columns.len() + c`.
+    pub values: Vec<f64>,
+}
+
+impl SeriesTable {
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        self.values.len().checked_div(self.columns.len()).unwrap_or(0)
+    }
+
+    /// The column called `name`, if there is one.
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let c = self.columns.iter().position(|x| x == name)?;
+        Some(
+            self.values
+                .iter()
+                .skip(c)
+                .step_by(self.columns.len())
+                .copied()
+                .collect(),
+        )
+    }
+}
+
 impl SeriesRecorder {
-    /// A recorder writing `spec` for `chain`.
+    /// A recorder of `spec` for `chain`: to the CSV file `spec.path`, or in
+    /// memory without one.
     pub fn create(spec: &SeriesSpec, chain: &Chain, energy: bool) -> Result<Self> {
         let n = chain.len();
         if spec.every == 0 {
@@ -668,13 +702,6 @@ impl SeriesRecorder {
                 });
             }
         }
-        let path = &spec.path;
-        let out_err = |e: &dyn std::fmt::Display| Error::Output {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        };
-        let file = File::create(path).map_err(|e| out_err(&e))?;
-        let mut writer = csv::Writer::from_writer(BufWriter::new(file));
         let mut header = vec!["t_us".to_string()];
         for g in &spec.grains {
             for col in ["u_mm", "v_mm_per_us", "ke_j", "f_net_kn"] {
@@ -700,10 +727,29 @@ impl SeriesRecorder {
                 .map(String::from),
             );
         }
-        writer.write_record(&header).map_err(|e| out_err(&e))?;
+        let (writer, table) = match &spec.path {
+            Some(path) => {
+                let out_err = |e: &dyn std::fmt::Display| Error::Output {
+                    path: path.to_path_buf(),
+                    message: e.to_string(),
+                };
+                let file = File::create(path).map_err(|e| out_err(&e))?;
+                let mut writer = csv::Writer::from_writer(BufWriter::new(file));
+                writer.write_record(&header).map_err(|e| out_err(&e))?;
+                (Some(writer), None)
+            }
+            None => (
+                None,
+                Some(SeriesTable {
+                    columns: header,
+                    values: Vec::new(),
+                }),
+            ),
+        };
         Ok(SeriesRecorder {
-            path: path.to_path_buf(),
+            path: spec.path.clone(),
             writer,
+            table,
             every: spec.every,
             sampled: spec.sample_us.is_some(),
             grains: spec.grains.iter().map(|g| g - 1).collect(),
@@ -713,27 +759,30 @@ impl SeriesRecorder {
             ledger: energy.then(|| EnergyProbe::new(chain)),
             error: None,
             row: Vec::new(),
+            text: Vec::new(),
             rows: 0,
         })
     }
 
-    /// Rows written so far.
+    /// Rows recorded so far.
     pub fn rows(&self) -> u64 {
         self.rows
     }
 
-    /// Flushes the file; reports the first write error, if any.
-    pub fn finish(mut self) -> Result<()> {
+    /// Flushes the file, or hands over the table kept in memory; reports
+    /// the first write error, if any.
+    pub fn finish(mut self) -> Result<Option<SeriesTable>> {
+        let path = self.path.clone().unwrap_or_default();
         if let Some(e) = self.error.take() {
-            return Err(Error::Output {
-                path: self.path,
-                message: e,
-            });
+            return Err(Error::Output { path, message: e });
         }
-        self.writer.flush().map_err(|e| Error::Output {
-            path: self.path.clone(),
-            message: e.to_string(),
-        })
+        if let Some(w) = &mut self.writer {
+            w.flush().map_err(|e| Error::Output {
+                path,
+                message: e.to_string(),
+            })?;
+        }
+        Ok(self.table.take())
     }
 }
 
@@ -751,40 +800,45 @@ impl Observer for SeriesRecorder {
             return Flow::Continue;
         }
         self.row.clear();
-        self.row.push(s.t_us.to_string());
+        self.row.push(s.t_us);
         for &i in &self.grains {
             let v = s.velocity_mm_per_us(i);
-            self.row.push(s.displacement_mm(i).to_string());
-            self.row.push(v.to_string());
-            self.row.push((0.5 * self.mass_mg[i] * v * v).to_string());
-            self.row.push(s.net_force_kn(i).to_string());
+            self.row.push(s.displacement_mm(i));
+            self.row.push(v);
+            self.row.push(0.5 * self.mass_mg[i] * v * v);
+            self.row.push(s.net_force_kn(i));
         }
         for &c in &self.contacts {
-            self.row.push(s.overlap_mm(c).to_string());
-            self.row.push(s.overlap_rate(c).to_string());
-            self.row.push(s.contact_force_kn(c).to_string());
-            self.row.push(s.contact_mode(c).code().to_string());
+            self.row.push(s.overlap_mm(c));
+            self.row.push(s.overlap_rate(c));
+            self.row.push(s.contact_force_kn(c));
+            self.row.push(f64::from(s.contact_mode(c).code()));
         }
         if self.energy {
             let ke = s.kinetic_energy_j(&self.mass_mg);
             let pe = s.potential_energy_j() + s.body_potential_j(&self.mass_mg);
-            for x in [ke, pe, ke + pe] {
-                self.row.push(x.to_string());
-            }
+            self.row.extend([ke, pe, ke + pe]);
             if let Some(l) = &self.ledger {
                 let l = l.ledger;
-                for x in [
+                self.row.extend([
                     l.work_in_j,
                     l.dissipated_omega_j,
                     l.dissipated_dashpot_j,
                     l.dissipated_drag_j,
-                ] {
-                    self.row.push(x.to_string());
-                }
+                ]);
             }
         }
-        if let Err(e) = self.writer.write_record(&self.row) {
-            self.error = Some(e.to_string());
+        if let Some(t) = &mut self.table {
+            t.values.extend_from_slice(&self.row);
+        }
+        if let Some(w) = &mut self.writer {
+            // Rust's shortest round-trip text of each value (a mode code
+            // prints as its integer).
+            self.text.clear();
+            self.text.extend(self.row.iter().map(f64::to_string));
+            if let Err(e) = w.write_record(&self.text) {
+                self.error = Some(e.to_string());
+            }
         }
         self.rows += 1;
         // A recorder never has "everything it needs": it never ends a run.

@@ -22,11 +22,12 @@ pub enum Until {
     TEnd,
 }
 
-/// A time series to write ([`crate::SeriesRecorder`]).
+/// A time series to record ([`crate::SeriesRecorder`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SeriesSpec {
-    /// CSV file to write.
-    pub path: PathBuf,
+    /// CSV file to write; `None` keeps the series in memory
+    /// ([`RunOutcome::series`]).
+    pub path: Option<PathBuf>,
     /// Write every K-th step of a fixed-step integrator (K ≥ 1).
     pub every: u64,
     /// Grains to record, numbered from 1.
@@ -182,6 +183,10 @@ pub struct RunOutcome {
     /// ([`RunConfig::maxima`]).
     #[serde(flatten, default, skip_serializing_if = "Option::is_none")]
     pub maxima: Option<crate::observe::Maxima>,
+    /// The time series kept in memory (a [`SeriesSpec`] without a path);
+    /// not part of the serialised outcome.
+    #[serde(skip)]
+    pub series: Option<crate::observe::SeriesTable>,
 }
 
 struct Probes<'x, X: Observer> {
@@ -341,9 +346,10 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
     };
     let ms = run_method(&model, method, cfg.t_end_us, &mut probes)?;
     let stats = ms.run;
-    if let Some(w) = probes.series.take() {
-        w.finish()?;
-    }
+    let series_table = match probes.series.take() {
+        Some(w) => w.finish()?,
+        None => None,
+    };
     let r = probes.ratios.as_ref();
     let t_out = r.and_then(|r| r.t_out());
     let f_in = r.and_then(|r| r.f_in());
@@ -387,6 +393,7 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
         maxima: probes
             .maxima
             .map(|m| m.result(r.map_or(chain.initial_kinetic_energy_j(), |r| r.input_energy_j()))),
+        series: series_table,
     })
 }
 

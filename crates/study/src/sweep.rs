@@ -11,7 +11,8 @@
 use std::fs;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant, SystemTime};
 
 use hertzchain_core::ChainSpec;
@@ -648,6 +649,14 @@ pub struct SweepOptions {
     /// ([`crate::batch`], bit-identical results); `None` runs chains one
     /// by one.
     pub lanes: Option<LaneKernel>,
+    /// Set from elsewhere (a signal, a notebook's Ctrl-C) to stop soon:
+    /// points not yet started are skipped, the checkpoint keeps what was
+    /// done and the call returns [`Error::Interrupted`]; `None` never
+    /// stops.
+    pub interrupt: Option<Arc<AtomicBool>>,
+    /// Worker threads of a pool of the sweep's own; `None` uses rayon's
+    /// global pool (all cores unless configured).
+    pub threads: Option<usize>,
 }
 
 /// What a finished sweep reports.
@@ -795,20 +804,52 @@ pub fn run_sweep(
     let mut last_save = Instant::now();
     let mut save_error = None;
     let tree = config.tree()?;
+    let pool = match opts.threads {
+        Some(0) => {
+            return Err(Error::InvalidSetting {
+                name: "threads".into(),
+                value: "0".into(),
+                allowed: "give at least one thread".into(),
+            });
+        }
+        Some(t) => Some(
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .map_err(|e| Error::InvalidSetting {
+                    name: "threads".into(),
+                    value: t.to_string(),
+                    allowed: format!("a pool of that size could not start: {e}"),
+                })?,
+        ),
+        None => None,
+    };
     std::thread::scope(|scope| {
         let cfg = config.clone();
         let pend = pending.clone();
         let lanes = opts.lanes.filter(|_| matches!(cfg.method, SweepMethod::Verlet { .. }));
         let tree = &tree;
-        scope.spawn(move || match lanes {
+        let stop = opts.interrupt.clone();
+        let stopped = move || stop.as_ref().is_some_and(|f| f.load(Ordering::Relaxed));
+        let work = move || match lanes {
             Some(kernel) => pend.par_chunks(BATCH_CHAINS).for_each_with(tx, |tx, chunk| {
+                if stopped() {
+                    return;
+                }
                 compute_batch(&cfg, tree, chunk, kernel, |r| {
                     let _ = tx.send(r);
                 });
             }),
             None => pend.par_iter().for_each_with(tx, |tx, &i| {
+                if stopped() {
+                    return;
+                }
                 let _ = tx.send(compute(&cfg, tree, i));
             }),
+        };
+        scope.spawn(move || match pool {
+            Some(p) => p.install(work),
+            None => work(),
         });
         for r in rx {
             let i = r.index;
@@ -827,6 +868,9 @@ pub fn run_sweep(
         return Err(e);
     }
     ckpt.save(&opts.out)?;
+    if done < owned {
+        return Err(Error::Interrupted { done, total: owned });
+    }
     write_results(&ckpt, &opts.out)?;
     let failed = ckpt.results.iter().flatten().filter(|r| !r.status.is_ok()).count();
     let wall_s = start.elapsed().as_secs_f64();

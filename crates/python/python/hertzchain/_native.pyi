@@ -1,0 +1,63 @@
+"""Type stubs of the compiled module hertzchain._native (crates/python/src/lib.rs).
+
+The public API is hertzchain/__init__.py; these are the calls it makes.
+"""
+
+from typing import List, Optional, Sequence, Tuple
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+def scene_text(json: str) -> str:
+    """Scene TOML from a JSON object of the scene file's tables and keys (checked by the parser)."""
+
+def scene_grains(text: str) -> int:
+    """Parses scene text and returns its number of grains."""
+
+def paper_scene(inverse: bool) -> str:
+    """The base scene of the paper's sweeps."""
+
+def run(
+    scene: str,
+    run: str,
+    energy: bool,
+    maxima: bool,
+    estimate_error: bool,
+    series: bool,
+    every: int,
+    grains: Optional[Sequence[int]],
+    contacts: Sequence[int],
+    sample_us: Optional[float],
+) -> Tuple[str, Optional[Tuple[List[str], npt.NDArray[np.float64]]]]:
+    """One run: the outcome's JSON (the CLI's) and the series (columns, rows x columns) when asked."""
+
+def sweep(
+    scene: str,
+    axes: str,
+    run: str,
+    t_end_us: float,
+    out: str,
+    resume: bool,
+    force: bool,
+    threads: Optional[int],
+    kernel: str,
+) -> str:
+    """A sweep into `out`; the summary as JSON."""
+
+def hardsphere(grains: int, taper: float, loss: float, inverse: bool) -> float:
+    """T_N of the hard-sphere model (Eqs. 12, 15, inverse chains)."""
+
+def fit(taper: Sequence[float], omega: Sequence[float], t_n: Sequence[float], form: str) -> str:
+    """The Weibull law fitted to the points; its JSON."""
+
+def published_eq17(
+    taper: Optional[Sequence[float]] = None,
+    omega: Optional[Sequence[float]] = None,
+    t_n: Optional[Sequence[float]] = None,
+) -> str:
+    """Eq. (17) as published, scored on the points when given; its JSON."""
+
+def fit_eval(fit: str, taper: Sequence[float], omega: Sequence[float]) -> List[float]:
+    """A fitted law evaluated at (q, omega) pairs."""

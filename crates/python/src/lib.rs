@@ -1,0 +1,377 @@
+//! `hertzchain._native`: the compiled half of the Python package.
+//!
+//! The Python side (`python/hertzchain/__init__.py`) turns keyword
+//! arguments into scene text and run settings and wraps the answers; this
+//! module runs them through the same library calls as the CLI, so a run's
+//! JSON is the CLI's JSON byte for byte (serde_json writes both). Work runs
+//! with the GIL released on a worker thread while the calling thread checks
+//! for signals every 50 ms: Ctrl-C in a notebook stops a run or a sweep
+//! within about a step chunk, and raises `KeyboardInterrupt`. Bad input
+//! raises `ValueError` with the library's message (the CLI's, without its
+//! `error: ` prefix).
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use hertzchain_integrate::{Flow, Halt, LaneKernel, Method, Observer, StepView};
+use hertzchain_study::scene::{RunDef, Scene};
+use hertzchain_study::sweep::{Axis, SweepConfig, SweepMethod, SweepOptions};
+use hertzchain_study::{Error, SeriesSpec};
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray2};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+
+fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// Runs `work` on a worker thread with the GIL released; the calling thread
+/// checks Python's signals meanwhile and, on one (Ctrl-C), sets the flag
+/// `work` watches and re-raises the signal's exception once `work` has
+/// returned.
+fn interruptible<T: Send>(py: Python<'_>, work: impl FnOnce(&Arc<AtomicBool>) -> T + Send) -> PyResult<T> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let mut signal: Option<PyErr> = None;
+    let out = py.detach(|| {
+        std::thread::scope(|s| {
+            let caller = std::thread::current();
+            let flag = &flag;
+            let handle = s.spawn(move || {
+                let out = work(flag);
+                caller.unpark();
+                out
+            });
+            while !handle.is_finished() {
+                std::thread::park_timeout(Duration::from_millis(50));
+                if signal.is_none()
+                    && !handle.is_finished()
+                    && let Err(e) = Python::attach(|py| py.check_signals())
+                {
+                    signal = Some(e);
+                    flag.store(true, Ordering::Relaxed);
+                }
+            }
+            handle.join()
+        })
+    });
+    match (out, signal) {
+        (_, Some(e)) => Err(e),
+        (Ok(v), None) => Ok(v),
+        (Err(_), None) => Err(PyRuntimeError::new_err(
+            "hertzchain: the worker thread panicked (a bug: please report the call that caused it)",
+        )),
+    }
+}
+
+/// Halts a run when the flag is set.
+struct Interrupt<'f>(&'f AtomicBool);
+
+impl Observer for Interrupt<'_> {
+    fn observe(&mut self, _: &StepView<'_>) -> Flow {
+        if self.0.load(Ordering::Relaxed) {
+            Flow::Halt(Halt::Interrupted)
+        } else {
+            Flow::Continue
+        }
+    }
+}
+
+/// Scene text from a JSON object of the scene file's tables and keys,
+/// checked by the scene parser.
+#[pyfunction]
+fn scene_text(json: &str) -> PyResult<String> {
+    let value: serde_json::Value = serde_json::from_str(json).map_err(value_error)?;
+    let tree: toml::Table =
+        serde_json::from_value(value).map_err(|e| value_error(format!("scene: not a table of scene keys ({e})")))?;
+    let text = toml::to_string(&tree).map_err(value_error)?;
+    Scene::parse(&text).map_err(value_error)?;
+    Ok(text)
+}
+
+/// The number of grains of scene text (parsing it: a scene the parser
+/// refuses raises its message).
+#[pyfunction]
+fn scene_grains(text: &str) -> PyResult<usize> {
+    Ok(Scene::parse(text).map_err(value_error)?.chain.grains())
+}
+
+/// The base scene of the paper's sweeps (tapered or inverse SiC chains).
+#[pyfunction]
+fn paper_scene(inverse: bool) -> String {
+    SweepConfig::paper(
+        vec![],
+        vec![],
+        vec![],
+        inverse,
+        SweepMethod::Verlet { dt_us: None },
+        1.0,
+    )
+    .scene
+}
+
+/// A series in memory: column names and a (rows × columns) array.
+type Table<'py> = (Vec<String>, Bound<'py, PyArray2<f64>>);
+
+/// One run of a scene: the outcome's JSON (the CLI's `--format json`), or
+/// an ensemble's for a scene with `[disorder] ensemble`, and the series
+/// when asked.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (scene, run, energy, maxima, estimate_error, series, every, grains, contacts, sample_us))]
+fn run<'py>(
+    py: Python<'py>,
+    scene: &str,
+    run: &str,
+    energy: bool,
+    maxima: bool,
+    estimate_error: bool,
+    series: bool,
+    every: u64,
+    grains: Option<Vec<usize>>,
+    contacts: Vec<usize>,
+    sample_us: Option<f64>,
+) -> PyResult<(String, Option<Table<'py>>)> {
+    let scene = Scene::parse(scene).map_err(value_error)?;
+    let flags: RunDef = serde_json::from_str(run).map_err(|e| value_error(format!("run settings: {e}")))?;
+    let n = scene.chain.grains();
+    let spec = series.then(|| SeriesSpec {
+        path: None,
+        every,
+        grains: grains.unwrap_or_else(|| (1..=n).collect()),
+        contacts,
+        sample_us,
+    });
+    let mut cfg = scene.run.overlay(&flags).to_config(spec, energy).map_err(|e| match e {
+        Error::InvalidSetting { allowed, .. } => PyValueError::new_err(allowed),
+        e => value_error(e),
+    })?;
+    cfg.maxima = maxima;
+    if let Some(m) = scene.ensemble {
+        if series || estimate_error {
+            return Err(value_error(
+                "an ensemble ([disorder] ensemble = M) reports ratios: drop series and estimate_error",
+            ));
+        }
+        let e = interruptible(py, |_| hertzchain_study::ensemble::run_ensemble(&scene.chain, &cfg, m))?
+            .map_err(value_error)?;
+        return Ok((serde_json::to_string(&e).map_err(value_error)?, None));
+    }
+    let out = interruptible(py, |flag| {
+        let mut watch = Interrupt(flag);
+        if estimate_error {
+            hertzchain_study::run_with_error_estimate_observed(&scene.chain, &cfg, &mut watch)
+        } else {
+            hertzchain_study::run_observed(&scene.chain, &cfg, &mut watch)
+        }
+    })?
+    .map_err(value_error)?;
+    let json = serde_json::to_string(&out).map_err(value_error)?;
+    let table = match out.series {
+        Some(t) => {
+            let rows = t.rows();
+            let array = Array2::from_shape_vec((rows, t.columns.len()), t.values).map_err(value_error)?;
+            Some((t.columns, array.into_pyarray(py)))
+        }
+        None => None,
+    };
+    Ok((json, table))
+}
+
+/// A sweep into `out`; returns the summary as JSON.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (scene, axes, run, t_end_us, out, resume, force, threads, kernel))]
+fn sweep(
+    py: Python<'_>,
+    scene: String,
+    axes: &str,
+    run: &str,
+    t_end_us: f64,
+    out: PathBuf,
+    resume: bool,
+    force: bool,
+    threads: Option<usize>,
+    kernel: &str,
+) -> PyResult<String> {
+    // Each axis through `Axis::new`, which knows the short names
+    // (`grains`, `taper`, `omega`).
+    let axes: Vec<Axis> = serde_json::from_str::<Vec<Axis>>(axes)
+        .map_err(|e| value_error(format!("axes: {e}")))?
+        .into_iter()
+        .map(|a| Axis::new(&a.key, a.values))
+        .collect();
+    let flags: RunDef = serde_json::from_str(run).map_err(|e| value_error(format!("run settings: {e}")))?;
+    if flags.integrator == Some(hertzchain_study::Integrator::VerletPlain) {
+        return Err(value_error(
+            "integrator = \"verlet-plain\" is for single runs and comparisons; sweeps use verlet or rk45",
+        ));
+    }
+    let method = match flags.to_config(None, false).map_err(|e| match e {
+        Error::InvalidSetting { allowed, .. } => PyValueError::new_err(allowed),
+        e => value_error(e),
+    })? {
+        hertzchain_study::RunConfig {
+            method: Method::Rk45(s),
+            ..
+        } => SweepMethod::Rk45 {
+            rtol: s.rtol,
+            atol: s.atol,
+        },
+        _ => SweepMethod::Verlet { dt_us: flags.dt_us },
+    };
+    let mut config = SweepConfig {
+        scene,
+        axes,
+        method,
+        t_end_us,
+        ensemble: false,
+    };
+    config.expand_ensemble().map_err(value_error)?;
+    config.validate().map_err(value_error)?;
+    let lanes = match kernel {
+        "auto" => Some(LaneKernel::detect()),
+        "scalar" => None,
+        other => {
+            let k = [
+                LaneKernel::Portable,
+                LaneKernel::Avx2,
+                LaneKernel::Avx512,
+                LaneKernel::Avx512Fast,
+            ]
+            .into_iter()
+            .find(|k| k.name() == other)
+            .ok_or_else(|| {
+                value_error(format!(
+                    "kernel = {other:?} is not allowed: auto, scalar, portable, avx2, avx512 or avx512-fast"
+                ))
+            })?;
+            if !k.available() {
+                return Err(value_error(format!(
+                    "kernel = {other:?}: this CPU does not support it (the widest it runs is {}; use auto)",
+                    LaneKernel::detect().name()
+                )));
+            }
+            Some(k)
+        }
+    };
+    let mut info = serde_json::json!({
+        "hertzchain_version": env!("CARGO_PKG_VERSION"),
+        "front_end": "python",
+    });
+    info["lane_kernel"] = match (lanes, &config.method) {
+        (Some(k), SweepMethod::Verlet { .. }) => k.name().into(),
+        _ => "none".into(),
+    };
+    let summary = interruptible(py, |flag| {
+        let opts = SweepOptions {
+            out,
+            resume,
+            force,
+            shard: hertzchain_study::sweep::Shard::ALL,
+            checkpoint_every: Duration::from_millis(200),
+            lanes,
+            interrupt: Some(Arc::clone(flag)),
+            threads,
+        };
+        hertzchain_study::sweep::run_sweep(&config, &opts, info, |_, _| {})
+    })?
+    .map_err(value_error)?;
+    Ok(serde_json::json!({
+        "computed": summary.computed,
+        "reused": summary.reused,
+        "failed": summary.failed,
+        "wall_s": summary.wall_s,
+    })
+    .to_string())
+}
+
+/// T_N of the hard-sphere model: Eq. (12) at E_L = 0, Eq. (15), or the
+/// inverse chain.
+#[pyfunction]
+fn hardsphere(grains: usize, taper: f64, loss: f64, inverse: bool) -> PyResult<f64> {
+    if inverse {
+        hertzchain_hardsphere::inverse(grains, taper, loss)
+    } else {
+        hertzchain_hardsphere::eq15(grains, taper, loss)
+    }
+    .map_err(value_error)
+}
+
+/// The Weibull law (Eqs. 16–17) fitted to points (q, ω, T_N); the fit's JSON.
+#[pyfunction]
+fn fit(taper: Vec<f64>, omega: Vec<f64>, t_n: Vec<f64>, form: &str) -> PyResult<String> {
+    use hertzchain_fit::{Form, Point};
+    if taper.len() != omega.len() || taper.len() != t_n.len() {
+        return Err(value_error(format!(
+            "taper, omega and t_n need one value per point: got {}, {} and {}",
+            taper.len(),
+            omega.len(),
+            t_n.len()
+        )));
+    }
+    let form = match form {
+        "paper" => Form::Paper,
+        "weibull" => Form::Weibull,
+        "free" => Form::Free,
+        other => {
+            return Err(value_error(format!(
+                "form = {other:?} is not allowed: paper (Eq. 17), weibull (Eq. 16, C = 3/2, E = 1) or free"
+            )));
+        }
+    };
+    let points: Vec<Point> = (0..taper.len())
+        .map(|i| Point {
+            taper: taper[i],
+            omega: omega[i],
+            t_n: t_n[i],
+        })
+        .collect();
+    let f = hertzchain_fit::fit(&points, form).map_err(value_error)?;
+    serde_json::to_string(&f).map_err(value_error)
+}
+
+/// Eq. (17) as published (N = 20), scored against points when given.
+#[pyfunction]
+#[pyo3(signature = (taper=None, omega=None, t_n=None))]
+fn published_eq17(taper: Option<Vec<f64>>, omega: Option<Vec<f64>>, t_n: Option<Vec<f64>>) -> PyResult<String> {
+    let mut f = hertzchain_fit::Fit::published_eq17();
+    if let (Some(q), Some(w), Some(t)) = (taper, omega, t_n) {
+        let points: Vec<_> = (0..q.len().min(w.len()).min(t.len()))
+            .map(|i| hertzchain_fit::Point {
+                taper: q[i],
+                omega: w[i],
+                t_n: t[i],
+            })
+            .collect();
+        f.score(&points);
+    }
+    serde_json::to_string(&f).map_err(value_error)
+}
+
+/// A fitted law (its JSON) evaluated at (q, ω) pairs.
+#[pyfunction]
+fn fit_eval(fit: &str, taper: Vec<f64>, omega: Vec<f64>) -> PyResult<Vec<f64>> {
+    let f: hertzchain_fit::Fit = serde_json::from_str(fit).map_err(value_error)?;
+    if taper.len() != omega.len() {
+        return Err(value_error("taper and omega need the same length"));
+    }
+    Ok(taper.iter().zip(&omega).map(|(&q, &w)| f.eval(q, w)).collect())
+}
+
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_function(wrap_pyfunction!(scene_text, m)?)?;
+    m.add_function(wrap_pyfunction!(scene_grains, m)?)?;
+    m.add_function(wrap_pyfunction!(paper_scene, m)?)?;
+    m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(hardsphere, m)?)?;
+    m.add_function(wrap_pyfunction!(fit, m)?)?;
+    m.add_function(wrap_pyfunction!(published_eq17, m)?)?;
+    m.add_function(wrap_pyfunction!(fit_eval, m)?)?;
+    Ok(())
+}
