@@ -35,19 +35,24 @@ fn value_error(e: impl std::fmt::Display) -> PyErr {
 fn interruptible<T: Send>(py: Python<'_>, work: impl FnOnce(&Arc<AtomicBool>) -> T + Send) -> PyResult<T> {
     let flag = Arc::new(AtomicBool::new(false));
     let mut signal: Option<PyErr> = None;
+    let done = AtomicBool::new(false);
     let out = py.detach(|| {
         std::thread::scope(|s| {
             let caller = std::thread::current();
             let flag = &flag;
+            let done = &done;
             let handle = s.spawn(move || {
                 let out = work(flag);
+                // Set before the wake-up, so the caller never parks again
+                // after the work is over.
+                done.store(true, Ordering::Release);
                 caller.unpark();
                 out
             });
-            while !handle.is_finished() {
+            while !done.load(Ordering::Acquire) {
                 std::thread::park_timeout(Duration::from_millis(50));
                 if signal.is_none()
-                    && !handle.is_finished()
+                    && !done.load(Ordering::Acquire)
                     && let Err(e) = Python::attach(|py| py.check_signals())
                 {
                     signal = Some(e);
