@@ -36,6 +36,9 @@
 //!   `target/python-venv` with numpy, pandas, pytest and maturin, `pip
 //!   install ./crates/python`, the release CLI it is compared with, then
 //!   `pytest tests/python`.
+//! - `peers [--repeat R]`: hertzchain against a hand-written numba
+//!   velocity Verlet (`bench/peers/vv_numba.py`) on the same chains at
+//!   equal work, in one run (`data/bench/peers.md`; not run by CI).
 //! - `ci`: runs `.ci/run`.
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -46,6 +49,7 @@ mod diff;
 mod fuzz;
 mod gallery;
 mod harness;
+mod peers;
 mod reproduce;
 mod speed;
 
@@ -110,6 +114,7 @@ fn main() -> Result<()> {
         }
         Some("test") => test(&args[1..]),
         Some("pytest") => pytest(),
+        Some("peers") => peers::peers(&root(), &args[1..]),
         Some("ci") => {
             let status = Command::new("bash").arg(root().join(".ci/run")).status()?;
             if !status.success() {
@@ -119,7 +124,7 @@ fn main() -> Result<()> {
         }
         _ => {
             eprintln!(
-                "usage: cargo xtask <reproduce [--quick] [--check] | diff [--cases N] [--seed S] | fuzz [--cases N] [--seed S] | accuracy [--check] | bench [--quick] | stress | speed | slurm | hardsphere | gallery | design | test | pytest | ci>"
+                "usage: cargo xtask <reproduce [--quick] [--check] | diff [--cases N] [--seed S] | fuzz [--cases N] [--seed S] | accuracy [--check] | bench [--quick] | stress | speed | slurm | hardsphere | gallery | design | test | pytest | peers [--repeat R] | ci>"
             );
             std::process::exit(2);
         }

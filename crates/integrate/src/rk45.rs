@@ -1141,8 +1141,12 @@ impl<'c> Rk45<'c> {
             self.facold = err.max(1e-4);
             last_reject = false;
             // Observers see the dense output inside the step too, so peaks
-            // are located on a fine grid however long the step.
-            self.prepare_dense(h);
+            // are located on a fine grid however long the step. (Without an
+            // event the step is the one `locate` searched, its dense output
+            // already prepared.)
+            if event.is_some() {
+                self.prepare_dense(h);
+            }
             let mut flow = Flow::Continue;
             // The substeps, and the uniform samples asked for, in time order.
             self.thetas.clear();
