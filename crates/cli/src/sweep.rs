@@ -120,12 +120,7 @@ impl KernelArg {
 
 /// Build facts for metadata.json.
 pub(crate) fn build_info() -> serde_json::Value {
-    let git = std::process::Command::new("git")
-        .args(["rev-parse", "HEAD"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
+    let git = Some(env!("HERTZCHAIN_GIT_COMMIT")).filter(|c| !c.is_empty());
     serde_json::json!({
         "hertzchain_version": env!("CARGO_PKG_VERSION"),
         "rustc": env!("HERTZCHAIN_RUSTC_VERSION"),

@@ -797,7 +797,12 @@ pub fn run_sweep(
     let pending = ckpt.missing();
     let owned = (0..config.len()).filter(|&i| opts.shard.owns(i)).count();
     let reused = owned - pending.len();
-    ckpt.save(&opts.out)?;
+    // A new sweep in a folder without a checkpoint has nothing to keep yet:
+    // its first checkpoint is the first periodic one (or the last). Any
+    // other folder is marked as this sweep's at once.
+    if reused > 0 || opts.out.join(CHECKPOINT).exists() {
+        ckpt.save(&opts.out)?;
+    }
     let (tx, rx) = mpsc::channel::<PointResult>();
     let mut done = reused;
     progress(done, owned);
