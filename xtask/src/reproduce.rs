@@ -474,13 +474,19 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
             "--t-end",
             "150",
         ])?;
+        // Head and tail on one axis, as the paper draws them.
+        let head = format!("{csv5}:f_net_kn_g1:grain 1 (struck)");
+        let tail = format!("{csv5}:f_net_kn_g15:grain 15 (last)");
+        let title = format!("Fig. 5: net force on the first and last grains, N = 15, q = {q}, ω = 0.05");
         b.run(&[
             "plot",
-            "series",
+            "overlay",
             "--input",
-            &csv5,
-            "--columns",
-            "f_net_kn_g1,f_net_kn_g15",
+            &head,
+            "--input",
+            &tail,
+            "--title",
+            &title,
             "--out",
             &csv5.replace(".csv", ".png"),
         ])?;
@@ -508,6 +514,8 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     b.run(&[&["sweep", "--quiet", "--force"][..], &grid, &["--out", &sweep]].concat())?;
     let sweep_wall = t_sweep.elapsed().as_secs_f64();
     b.run(&["plot", "phase", "--input", &sweep, "--out", &b.p("fig6_fig7_phase.png")])?;
+    // The heatmaps also as SVG, for a paper's vector figures.
+    b.run(&["plot", "phase", "--input", &sweep, "--out", &b.p("fig6_fig7_phase.svg")])?;
     let grid_rows = read_results(&out.join("sweep/results.csv"))?;
     let tight = b.p("sweep_rtol1e-12");
     b.run(
@@ -692,6 +700,15 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
         "--plot",
         &b.p("fig10_fit.png"),
     ])?;
+    b.run(&[
+        "fit",
+        "--input",
+        &s20,
+        "--grains",
+        "20",
+        "--plot",
+        &b.p("fig10_fit.svg"),
+    ])?;
     let a = num(&fit, "a")?;
     claim("eq17-a", format!("{a:.5}"), (a - 0.35544).abs() < 5e-4);
     let pr = fit["published_eq17"]["rms_log_residual"]
@@ -764,7 +781,12 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
             "Fig. 10 analogue: simulation, Eq. 17 form refitted, difference (N = 20)",
         ),
     ] {
-        writeln!(md, "### {caption}\n\n![{caption}]({name})\n")?;
+        let svg = name.replace(".png", ".svg");
+        if out.join(&svg).exists() {
+            writeln!(md, "### {caption}\n\n![{caption}]({name})\n\n(also as [SVG]({svg}))\n")?;
+        } else {
+            writeln!(md, "### {caption}\n\n![{caption}]({name})\n")?;
+        }
     }
     md.push_str(
         "The data behind the figures are the CSVs beside them (regenerated, not committed); the hard-sphere \

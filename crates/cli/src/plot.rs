@@ -1,10 +1,29 @@
-//! PNG figures (plotters, bitmap backend, embedded DejaVu Sans).
+//! Figures (plotters): PNG through the bitmap backend with the embedded
+//! DejaVu Sans, or SVG when the output's name ends in `.svg`.
 use std::path::Path;
 
 use anyhow::{Context, Result, anyhow, bail};
 use hertzchain_study::bench::BenchPoint;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
+
+/// Draws `$body` on a canvas `$root` of `$size` pixels writing `$out`: an
+/// SVG file when its name ends in `.svg`, else a PNG. The body is expanded
+/// once per backend (it is generic code), so `?` and `return` act on the
+/// enclosing function.
+macro_rules! on_canvas {
+    ($out:expr, $size:expr, |$root:ident| $body:block) => {{
+        let out: &std::path::Path = $out;
+        let size: (u32, u32) = $size;
+        if out.extension().is_some_and(|e| e.eq_ignore_ascii_case("svg")) {
+            let $root = SVGBackend::new(out, size).into_drawing_area();
+            $body
+        } else {
+            let $root = BitMapBackend::new(out, size).into_drawing_area();
+            $body
+        }
+    }};
+}
 
 /// Registers the embedded font once; text then needs no system fonts.
 pub fn register_fonts() {
@@ -30,88 +49,91 @@ pub fn work_precision(points: &[BenchPoint], out: &Path) -> Result<()> {
     scenes.dedup();
     let cols = 3;
     let rows = scenes.len().div_ceil(cols);
-    let root = BitMapBackend::new(out, (1500, 480 * rows as u32)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-    let root = root
-        .titled(
-            "Work–precision: relative error of T_N and F_N (max of the two) vs wall time",
-            ("sans-serif", 26),
-        )
-        .map_err(|e| anyhow!("{e}"))?;
-    let panels = root.split_evenly((rows, cols));
-    let floor = 1e-13;
-    for (panel, scene) in panels.iter().zip(&scenes) {
-        let pts: Vec<&BenchPoint> = points.iter().filter(|p| p.scene == *scene).collect();
-        let (tmin, tmax) = pts
-            .iter()
-            .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.wall_s), b.max(p.wall_s)));
-        let emax = pts.iter().map(|p| p.ratio_err().max(floor)).fold(f64::MIN, f64::max);
-        let mut chart = ChartBuilder::on(panel)
-            .caption(*scene, ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(45)
-            .y_label_area_size(70)
-            .build_cartesian_2d(
-                (decade_floor(tmin)..decade_ceil(tmax)).log_scale(),
-                (floor..decade_ceil(emax.max(1e-6))).log_scale(),
+    on_canvas!(out, (1500, 480 * rows as u32), |root| {
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        let root = root
+            .titled(
+                "Work–precision: relative error of T_N and F_N (max of the two) vs wall time",
+                ("sans-serif", 26),
             )
             .map_err(|e| anyhow!("{e}"))?;
-        chart
-            .configure_mesh()
-            .x_desc("wall time per run (s)")
-            .y_desc("relative error")
-            .x_label_formatter(&|x| format!("{x:.0e}"))
-            .y_label_formatter(&|y| format!("{y:.0e}"))
-            .label_style(("sans-serif", 15))
-            .draw()
-            .map_err(|e| anyhow!("{e}"))?;
-        for (integrator, color) in [("verlet", BLUE), ("rk45", RED)] {
-            let mut line: Vec<(f64, f64)> = pts
+        let panels = root.split_evenly((rows, cols));
+        let floor = 1e-13;
+        for (panel, scene) in panels.iter().zip(&scenes) {
+            let pts: Vec<&BenchPoint> = points.iter().filter(|p| p.scene == *scene).collect();
+            let (tmin, tmax) = pts
                 .iter()
-                .filter(|p| p.integrator == integrator && p.setting.starts_with(['d', 'r']) && p.setting != "default")
-                .map(|p| (p.wall_s, p.ratio_err().max(floor)))
-                .collect();
-            line.sort_by(|a, b| a.0.total_cmp(&b.0));
+                .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.wall_s), b.max(p.wall_s)));
+            let emax = pts.iter().map(|p| p.ratio_err().max(floor)).fold(f64::MIN, f64::max);
+            let mut chart = ChartBuilder::on(panel)
+                .caption(*scene, ("sans-serif", 22))
+                .margin(12)
+                .x_label_area_size(45)
+                .y_label_area_size(70)
+                .build_cartesian_2d(
+                    (decade_floor(tmin)..decade_ceil(tmax)).log_scale(),
+                    (floor..decade_ceil(emax.max(1e-6))).log_scale(),
+                )
+                .map_err(|e| anyhow!("{e}"))?;
             chart
-                .draw_series(LineSeries::new(line.clone(), color.stroke_width(2)))
-                .map_err(|e| anyhow!("{e}"))?
-                .label(if integrator == "verlet" {
-                    "velocity Verlet (dt)"
-                } else {
-                    "RK45 (rtol)"
-                })
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+                .configure_mesh()
+                .x_desc("wall time per run (s)")
+                .y_desc("relative error")
+                .x_label_formatter(&|x| format!("{x:.0e}"))
+                .y_label_formatter(&|y| format!("{y:.0e}"))
+                .label_style(("sans-serif", 15))
+                .draw()
+                .map_err(|e| anyhow!("{e}"))?;
+            for (integrator, color) in [("verlet", BLUE), ("rk45", RED)] {
+                let mut line: Vec<(f64, f64)> = pts
+                    .iter()
+                    .filter(|p| {
+                        p.integrator == integrator && p.setting.starts_with(['d', 'r']) && p.setting != "default"
+                    })
+                    .map(|p| (p.wall_s, p.ratio_err().max(floor)))
+                    .collect();
+                line.sort_by(|a, b| a.0.total_cmp(&b.0));
+                chart
+                    .draw_series(LineSeries::new(line.clone(), color.stroke_width(2)))
+                    .map_err(|e| anyhow!("{e}"))?
+                    .label(if integrator == "verlet" {
+                        "velocity Verlet (dt)"
+                    } else {
+                        "RK45 (rtol)"
+                    })
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+                chart
+                    .draw_series(line.iter().map(|&(x, y)| Circle::new((x, y), 4, color.filled())))
+                    .map_err(|e| anyhow!("{e}"))?;
+            }
+            for (setting, color, label) in [
+                ("default", GREEN, "Verlet default step"),
+                ("paper protocol", BLACK, "paper: dt = 10 ps to 1 ms"),
+            ] {
+                if let Some(p) = pts.iter().find(|p| p.setting == setting) {
+                    chart
+                        .draw_series(std::iter::once(TriangleMarker::new(
+                            (p.wall_s, p.ratio_err().max(floor)),
+                            9,
+                            color.filled(),
+                        )))
+                        .map_err(|e| anyhow!("{e}"))?
+                        .label(label)
+                        .legend(move |(x, y)| TriangleMarker::new((x + 10, y), 6, color.filled()));
+                }
+            }
             chart
-                .draw_series(line.iter().map(|&(x, y)| Circle::new((x, y), 4, color.filled())))
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 14))
+                .position(SeriesLabelPosition::UpperRight)
+                .draw()
                 .map_err(|e| anyhow!("{e}"))?;
         }
-        for (setting, color, label) in [
-            ("default", GREEN, "Verlet default step"),
-            ("paper protocol", BLACK, "paper: dt = 10 ps to 1 ms"),
-        ] {
-            if let Some(p) = pts.iter().find(|p| p.setting == setting) {
-                chart
-                    .draw_series(std::iter::once(TriangleMarker::new(
-                        (p.wall_s, p.ratio_err().max(floor)),
-                        9,
-                        color.filled(),
-                    )))
-                    .map_err(|e| anyhow!("{e}"))?
-                    .label(label)
-                    .legend(move |(x, y)| TriangleMarker::new((x + 10, y), 6, color.filled()));
-            }
-        }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(|e| anyhow!("{e}"))?;
-    }
-    root.present().with_context(|| format!("write {}", out.display()))?;
-    Ok(())
+        root.present().with_context(|| format!("write {}", out.display()))?;
+        Ok(())
+    })
 }
 
 /// Smallest positive spacing of a set of axis values (0.01 if there is one value).
@@ -132,6 +154,7 @@ fn spacing(v: &[f64]) -> f64 {
 fn heatmap<DB: DrawingBackend>(
     panel: &DrawingArea<DB, plotters::coord::Shift>,
     title: &str,
+    bar_desc: &str,
     x_desc: &str,
     y_desc: &str,
     cells: &[(f64, f64, Option<f64>)],
@@ -144,7 +167,7 @@ where
 {
     use plotters::style::colors::colormaps::ViridisRGB;
     let width = panel.dim_in_pixel().0;
-    let (area, bar) = panel.split_horizontally(width - 120);
+    let (area, bar) = panel.split_horizontally(width - 110);
     let (x0, x1) = cells
         .iter()
         .fold((f64::MAX, f64::MIN), |(a, b), c| (a.min(c.0), b.max(c.0)));
@@ -201,11 +224,12 @@ where
         }))
         .map_err(|e| anyhow!("{e}"))?;
     let mut cb = ChartBuilder::on(&bar)
-        .margin_top(40)
+        .caption(bar_desc, ("sans-serif", 14))
+        .margin_top(14)
         .margin_bottom(55)
         .margin_right(10)
         .margin_left(10)
-        .right_y_label_area_size(85)
+        .right_y_label_area_size(78)
         .build_cartesian_2d(0.0..1.0, vmin..vmax)
         .map_err(|e| anyhow!("{e}"))?;
     // The bar first, then its labels, so no rectangle covers a label.
@@ -223,6 +247,7 @@ where
     cb.configure_mesh()
         .disable_mesh()
         .disable_x_axis()
+        .set_tick_mark_size(LabelAreaPosition::Right, 6)
         .y_labels(6)
         .y_label_formatter(&|y| ticks(*y))
         .label_style(("sans-serif", 14))
@@ -345,57 +370,59 @@ pub fn phase(
         None => vec![None],
     };
     let rows = facets.len();
-    let root = BitMapBackend::new(out, (1400, 60 + 400 * rows as u32)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-    let title = if (axes[kx].column(), axes[ky].column()) == ("taper", "grains") {
-        let kind = if ckpt.config.is_inverse() {
-            "inverse chains"
+    on_canvas!(out, (1400, 60 + 400 * rows as u32), |root| {
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        let title = if (axes[kx].column(), axes[ky].column()) == ("taper", "grains") {
+            let kind = if ckpt.config.is_inverse() {
+                "inverse chains"
+            } else {
+                "tapered chains"
+            };
+            format!("Transmitted kinetic energy T_N and force F_N, {kind}")
         } else {
-            "tapered chains"
+            format!(
+                "T_N and F_N over {} and {}",
+                axis_label(axes[kx].column()),
+                axis_label(axes[ky].column())
+            )
         };
-        format!("Transmitted kinetic energy T_N and force F_N, {kind}")
-    } else {
-        format!(
-            "T_N and F_N over {} and {}",
-            axis_label(axes[kx].column()),
-            axis_label(axes[ky].column())
-        )
-    };
-    let root = root.titled(&title, ("sans-serif", 28)).map_err(|e| anyhow!("{e}"))?;
-    let panels = root.split_evenly((rows, 2));
-    let (dx, dy) = (spacing(&sw.values(kx)), spacing(&sw.values(ky)));
-    let integer_y = matches!(axes[ky].values, hertzchain_study::sweep::AxisValues::Int(_));
-    for (r, f) in facets.iter().enumerate() {
-        let at = match (kf, f) {
-            (Some(k), Some(j)) => format!(" at {} = {}", axis_label(axes[k].column()), axes[k].values.text(*j)),
-            _ => String::new(),
-        };
-        for (c, which) in ["T_N", "F_N"].into_iter().enumerate() {
-            let cells: Vec<(f64, f64, Option<f64>)> = sw
-                .rows()
-                .filter(|(co, _, _)| kf.zip(*f).is_none_or(|(k, j)| co[k] == j))
-                .map(|(co, t, fv)| {
-                    (
-                        axes[kx].values.real(co[kx]),
-                        axes[ky].values.real(co[ky]),
-                        if c == 0 { t } else { fv },
-                    )
-                })
-                .collect();
-            heatmap(
-                &panels[r * 2 + c],
-                &format!("{which}{at}"),
-                &axis_label(axes[kx].column()),
-                &axis_label(axes[ky].column()),
-                &cells,
-                dx,
-                dy,
-                integer_y,
-            )?;
+        let root = root.titled(&title, ("sans-serif", 28)).map_err(|e| anyhow!("{e}"))?;
+        let panels = root.split_evenly((rows, 2));
+        let (dx, dy) = (spacing(&sw.values(kx)), spacing(&sw.values(ky)));
+        let integer_y = matches!(axes[ky].values, hertzchain_study::sweep::AxisValues::Int(_));
+        for (r, f) in facets.iter().enumerate() {
+            let at = match (kf, f) {
+                (Some(k), Some(j)) => format!(" at {} = {}", axis_label(axes[k].column()), axes[k].values.text(*j)),
+                _ => String::new(),
+            };
+            for (c, which) in ["T_N", "F_N"].into_iter().enumerate() {
+                let cells: Vec<(f64, f64, Option<f64>)> = sw
+                    .rows()
+                    .filter(|(co, _, _)| kf.zip(*f).is_none_or(|(k, j)| co[k] == j))
+                    .map(|(co, t, fv)| {
+                        (
+                            axes[kx].values.real(co[kx]),
+                            axes[ky].values.real(co[ky]),
+                            if c == 0 { t } else { fv },
+                        )
+                    })
+                    .collect();
+                heatmap(
+                    &panels[r * 2 + c],
+                    &format!("{which}{at}"),
+                    which,
+                    &axis_label(axes[kx].column()),
+                    &axis_label(axes[ky].column()),
+                    &cells,
+                    dx,
+                    dy,
+                    integer_y,
+                )?;
+            }
         }
-    }
-    root.present().with_context(|| format!("write {}", out.display()))?;
-    Ok(())
+        root.present().with_context(|| format!("write {}", out.display()))?;
+        Ok(())
+    })
 }
 
 /// T_N or F_N of a sweep against one swept key, one curve per value of
@@ -478,99 +505,129 @@ pub fn line(ckpt: &hertzchain_study::sweep::Checkpoint, out: &Path, x: &str, y: 
         )
         .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.1), b.max(p.1)));
     let pad = if x1 > x0 { 0.02 * (x1 - x0) } else { 0.5 };
-    let root = BitMapBackend::new(out, (1000, 700)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-    let label = match y {
-        "t_n" => "T_N",
-        "f_n" => "F_N",
-        _ => "transmission (RMS far-end / driven-wall force)",
-    };
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            format!("{label} against {}", axis_label(axes[kx].column())),
-            ("sans-serif", 26),
-        )
-        .margin(16)
-        .x_label_area_size(50)
-        .y_label_area_size(80)
-        .build_cartesian_2d((x0 - pad)..(x1 + pad), (decade_floor(y0)..decade_ceil(y1)).log_scale())
-        .map_err(|e| anyhow!("{e}"))?;
-    chart
-        .configure_mesh()
-        .x_desc(axis_label(axes[kx].column()))
-        .y_desc(label)
-        .y_label_formatter(&|v| format!("{v:.0e}"))
-        .label_style(("sans-serif", 16))
-        .draw()
-        .map_err(|e| anyhow!("{e}"))?;
-    for (i, (name, pts)) in curves.iter().enumerate() {
-        let color = Palette99::pick(i).to_rgba();
-        chart
-            .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
-            .map_err(|e| anyhow!("{e}"))?
-            .label(name.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
-        chart
-            .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
-            .map_err(|e| anyhow!("{e}"))?;
-        chart
-            .draw_series(
-                bars[i]
-                    .iter()
-                    .map(|&(x, lo, hi)| PathElement::new(vec![(x, lo), (x, hi)], color.stroke_width(2))),
+    on_canvas!(out, (1000, 700), |root| {
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        let label = match y {
+            "t_n" => "T_N",
+            "f_n" => "F_N",
+            _ => "transmission (RMS far-end / driven-wall force)",
+        };
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                format!("{label} against {}", axis_label(axes[kx].column())),
+                ("sans-serif", 26),
             )
+            .margin(16)
+            .x_label_area_size(50)
+            .y_label_area_size(80)
+            .build_cartesian_2d((x0 - pad)..(x1 + pad), (decade_floor(y0)..decade_ceil(y1)).log_scale())
             .map_err(|e| anyhow!("{e}"))?;
-    }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .draw()
-        .map_err(|e| anyhow!("{e}"))?;
-    root.present().with_context(|| format!("write {}", out.display()))?;
-    Ok(())
+        chart
+            .configure_mesh()
+            .x_desc(axis_label(axes[kx].column()))
+            .y_desc(label)
+            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .label_style(("sans-serif", 16))
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+        for (i, (name, pts)) in curves.iter().enumerate() {
+            let color = Palette99::pick(i).to_rgba();
+            chart
+                .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+                .map_err(|e| anyhow!("{e}"))?
+                .label(name.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+            chart
+                .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
+                .map_err(|e| anyhow!("{e}"))?;
+            chart
+                .draw_series(
+                    bars[i]
+                        .iter()
+                        .map(|&(x, lo, hi)| PathElement::new(vec![(x, lo), (x, hi)], color.stroke_width(2))),
+                )
+                .map_err(|e| anyhow!("{e}"))?;
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+        root.present().with_context(|| format!("write {}", out.display()))?;
+        Ok(())
+    })
 }
 
 /// The analogue of Fig. 10: simulated T_N(q, ω), the fit, and their
 /// difference at one N.
 pub fn fit(points: &[hertzchain_fit::Point], law: &hertzchain_fit::Fit, grains: usize, out: &Path) -> Result<()> {
     register_fonts();
-    let root = BitMapBackend::new(out, (1500, 480)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-    let root = root
-        .titled(
-            &format!("T_N at N = {grains}: simulation, {:?} fit and difference", law.form),
-            ("sans-serif", 26),
-        )
-        .map_err(|e| anyhow!("{e}"))?;
-    let panels = root.split_evenly((1, 3));
-    let qs: Vec<f64> = points.iter().map(|p| p.taper).collect();
-    let ws: Vec<f64> = points.iter().map(|p| p.omega).collect();
-    let (dq, dw) = (spacing(&qs), spacing(&ws));
-    let sim: Vec<_> = points.iter().map(|p| (p.taper, p.omega, Some(p.t_n))).collect();
-    let fitted: Vec<_> = points
-        .iter()
-        .map(|p| (p.taper, p.omega, Some(law.eval(p.taper, p.omega))))
-        .collect();
-    let diff: Vec<_> = points
-        .iter()
-        .map(|p| (p.taper, p.omega, Some(p.t_n - law.eval(p.taper, p.omega))))
-        .collect();
-    heatmap(&panels[0], "simulation", "taper q", "loss ω", &sim, dq, dw, false)?;
-    heatmap(&panels[1], "fit", "taper q", "loss ω", &fitted, dq, dw, false)?;
-    heatmap(
-        &panels[2],
-        "simulation − fit",
-        "taper q",
-        "loss ω",
-        &diff,
-        dq,
-        dw,
-        false,
-    )?;
-    root.present().with_context(|| format!("write {}", out.display()))?;
-    Ok(())
+    on_canvas!(out, (1500, 480), |root| {
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        let root = root
+            .titled(
+                &format!(
+                    "T_N at N = {grains}: simulation, the {} fit and their difference",
+                    match law.form {
+                        hertzchain_fit::Form::Paper => "Eq. (17)-form",
+                        hertzchain_fit::Form::Weibull => "Weibull (Eq. 16)",
+                        hertzchain_fit::Form::Free => "free-exponent Eq. (16)",
+                    }
+                ),
+                ("sans-serif", 26),
+            )
+            .map_err(|e| anyhow!("{e}"))?;
+        let panels = root.split_evenly((1, 3));
+        let qs: Vec<f64> = points.iter().map(|p| p.taper).collect();
+        let ws: Vec<f64> = points.iter().map(|p| p.omega).collect();
+        let (dq, dw) = (spacing(&qs), spacing(&ws));
+        let sim: Vec<_> = points.iter().map(|p| (p.taper, p.omega, Some(p.t_n))).collect();
+        let fitted: Vec<_> = points
+            .iter()
+            .map(|p| (p.taper, p.omega, Some(law.eval(p.taper, p.omega))))
+            .collect();
+        let diff: Vec<_> = points
+            .iter()
+            .map(|p| (p.taper, p.omega, Some(p.t_n - law.eval(p.taper, p.omega))))
+            .collect();
+        heatmap(
+            &panels[0],
+            "simulation",
+            "T_N",
+            "taper q",
+            "loss ω",
+            &sim,
+            dq,
+            dw,
+            false,
+        )?;
+        heatmap(
+            &panels[1],
+            "fit",
+            "T_N of the fit",
+            "taper q",
+            "loss ω",
+            &fitted,
+            dq,
+            dw,
+            false,
+        )?;
+        heatmap(
+            &panels[2],
+            "simulation − fit",
+            "ΔT_N",
+            "taper q",
+            "loss ω",
+            &diff,
+            dq,
+            dw,
+            false,
+        )?;
+        root.present().with_context(|| format!("write {}", out.display()))?;
+        Ok(())
+    })
 }
 
 /// Time series of a `hertzchain run --series` CSV (the analogue of Figs.
@@ -652,39 +709,41 @@ pub fn series(input: &Path, columns: Option<&str>, out: &Path) -> Result<()> {
             data[k].push((t, y));
         }
     }
-    let root = BitMapBackend::new(out, (1200, 60 + 300 * wanted.len() as u32)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-    let panels = root.split_evenly((wanted.len(), 1));
-    for ((panel, &i), pts) in panels.iter().zip(&wanted).zip(&data) {
-        let (t0, t1) = pts
-            .iter()
-            .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.0), b.max(p.0)));
-        let (y0, y1) = pts
-            .iter()
-            .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.1), b.max(p.1)));
-        let pad = ((y1 - y0) * 0.05).max(1e-300);
-        let (title, quantity) = column_label(&header[i]);
-        let mut chart = ChartBuilder::on(panel)
-            .caption(&title, ("sans-serif", 20))
-            .margin(10)
-            .x_label_area_size(40)
-            .y_label_area_size(90)
-            .build_cartesian_2d(t0..t1.max(t0 + 1e-12), y0 - pad..y1 + pad)
-            .map_err(|e| anyhow!("{e}"))?;
-        chart
-            .configure_mesh()
-            .x_desc("time (µs)")
-            .y_desc(quantity.as_str())
-            .y_label_formatter(&|y| format!("{y:.3e}"))
-            .label_style(("sans-serif", 14))
-            .draw()
-            .map_err(|e| anyhow!("{e}"))?;
-        chart
-            .draw_series(LineSeries::new(pts.iter().copied(), BLUE.stroke_width(2)))
-            .map_err(|e| anyhow!("{e}"))?;
-    }
-    root.present().with_context(|| format!("write {}", out.display()))?;
-    Ok(())
+    on_canvas!(out, (1200, 60 + 300 * wanted.len() as u32), |root| {
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        let panels = root.split_evenly((wanted.len(), 1));
+        for ((panel, &i), pts) in panels.iter().zip(&wanted).zip(&data) {
+            let (t0, t1) = pts
+                .iter()
+                .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.0), b.max(p.0)));
+            let (y0, y1) = pts
+                .iter()
+                .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.1), b.max(p.1)));
+            let pad = ((y1 - y0) * 0.05).max(1e-300);
+            let (title, quantity) = column_label(&header[i]);
+            let yticks = tick_decimals(y0 - pad, y1 + pad, 10);
+            let mut chart = ChartBuilder::on(panel)
+                .caption(&title, ("sans-serif", 20))
+                .margin(10)
+                .x_label_area_size(40)
+                .y_label_area_size(90)
+                .build_cartesian_2d(t0..t1.max(t0 + 1e-12), y0 - pad..y1 + pad)
+                .map_err(|e| anyhow!("{e}"))?;
+            chart
+                .configure_mesh()
+                .x_desc("time (µs)")
+                .y_desc(quantity.as_str())
+                .y_label_formatter(&|y| yticks(*y))
+                .label_style(("sans-serif", 14))
+                .draw()
+                .map_err(|e| anyhow!("{e}"))?;
+            chart
+                .draw_series(LineSeries::new(pts.iter().copied(), BLUE.stroke_width(2)))
+                .map_err(|e| anyhow!("{e}"))?;
+        }
+        root.present().with_context(|| format!("write {}", out.display()))?;
+        Ok(())
+    })
 }
 
 /// Several series' columns on one axis (the paper's Figs. 2–3 overlay the
@@ -732,77 +791,79 @@ pub fn overlay(
         .iter()
         .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.1), b.max(p.1)));
     let (name, quantity) = column_label(&curves[0].1);
-    let root = BitMapBackend::new(out, (1100, 700)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-    let caption = title.map_or(name, String::from);
-    let colors = [BLUE, RED, RGBColor(0, 140, 0), MAGENTA, RGBColor(200, 120, 0)];
-    macro_rules! draw {
-        ($chart:expr, $yfmt:expr) => {{
-            let mut chart = $chart;
-            chart
-                .configure_mesh()
-                .x_desc("time (µs)")
-                .y_desc(quantity.as_str())
-                .y_label_formatter($yfmt)
-                .label_style(("sans-serif", 15))
-                .draw()
-                .map_err(|e| anyhow!("{e}"))?;
-            for (k, (label, pts)) in data.iter().enumerate() {
-                let c = colors[k % colors.len()];
+    on_canvas!(out, (1100, 700), |root| {
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        let caption = title.map_or(name, String::from);
+        let colors = [BLUE, RED, RGBColor(0, 140, 0), MAGENTA, RGBColor(200, 120, 0)];
+        macro_rules! draw {
+            ($chart:expr, $yfmt:expr) => {{
+                let mut chart = $chart;
                 chart
-                    // (1 px: thicker polylines get miter spikes at the sharp
-                    // dips a log axis makes of near-zero values.)
-                    .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(1)))
-                    .map_err(|e| anyhow!("{e}"))?
-                    .label(label.clone())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
-            }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 16))
-                .draw()
-                .map_err(|e| anyhow!("{e}"))?;
-        }};
-    }
-    let mut builder = ChartBuilder::on(&root);
-    builder
-        .caption(caption, ("sans-serif", 24))
-        .margin(20)
-        .x_label_area_size(50)
-        .y_label_area_size(100);
-    if log_y {
-        let lo = (y1 * 1e-6).max(y0);
-        // Values far below the axis would be drawn as lines through it:
-        // hold them at its bottom.
-        let floor = decade_floor(lo);
-        for d in &mut data {
-            for p in &mut d.1 {
-                p.1 = p.1.max(floor);
-            }
+                    .configure_mesh()
+                    .x_desc("time (µs)")
+                    .y_desc(quantity.as_str())
+                    .y_label_formatter($yfmt)
+                    .label_style(("sans-serif", 15))
+                    .draw()
+                    .map_err(|e| anyhow!("{e}"))?;
+                for (k, (label, pts)) in data.iter().enumerate() {
+                    let c = colors[k % colors.len()];
+                    chart
+                        // (1 px: thicker polylines get miter spikes at the sharp
+                        // dips a log axis makes of near-zero values.)
+                        .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(1)))
+                        .map_err(|e| anyhow!("{e}"))?
+                        .label(label.clone())
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+                }
+                chart
+                    .configure_series_labels()
+                    .position(SeriesLabelPosition::UpperRight)
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(BLACK)
+                    .label_font(("sans-serif", 16))
+                    .draw()
+                    .map_err(|e| anyhow!("{e}"))?;
+            }};
         }
-        // Decades as 1e-5, not the rounding of their logarithm.
-        let fmt = |v: &f64| format!("{:.0e}", v);
-        draw!(
-            builder
-                .build_cartesian_2d(x0..x1, (decade_floor(lo)..decade_ceil(y1)).log_scale())
-                .map_err(|e| anyhow!("{e}"))?,
-            &fmt
-        );
-    } else {
-        let pad = 0.05 * (y1 - y0).max(1e-300);
-        let fmt = |v: &f64| format!("{v:.3e}");
-        draw!(
-            builder
-                .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
-                .map_err(|e| anyhow!("{e}"))?,
-            &fmt
-        );
-    }
-    root.present().with_context(|| format!("write {}", out.display()))?;
-    Ok(())
+        let mut builder = ChartBuilder::on(&root);
+        builder
+            .caption(caption, ("sans-serif", 24))
+            .margin(20)
+            .x_label_area_size(50)
+            .y_label_area_size(100);
+        if log_y {
+            let lo = (y1 * 1e-6).max(y0);
+            // Values far below the axis would be drawn as lines through it:
+            // hold them at its bottom.
+            let floor = decade_floor(lo);
+            for d in &mut data {
+                for p in &mut d.1 {
+                    p.1 = p.1.max(floor);
+                }
+            }
+            // Decades as 1e-5, not the rounding of their logarithm.
+            let fmt = |v: &f64| format!("{:.0e}", v);
+            draw!(
+                builder
+                    .build_cartesian_2d(x0..x1, (decade_floor(lo)..decade_ceil(y1)).log_scale())
+                    .map_err(|e| anyhow!("{e}"))?,
+                &fmt
+            );
+        } else {
+            let pad = 0.05 * (y1 - y0).max(1e-300);
+            let ticks = tick_decimals(y0 - pad, y1 + pad, 10);
+            let fmt = |v: &f64| ticks(*v);
+            draw!(
+                builder
+                    .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
+                    .map_err(|e| anyhow!("{e}"))?,
+                &fmt
+            );
+        }
+        root.present().with_context(|| format!("write {}", out.display()))?;
+        Ok(())
+    })
 }
 
 /// Hard-sphere T_N(N, q) heatmaps, one panel per loss E_L (Figs. 8–9).
@@ -812,38 +873,40 @@ pub fn hardsphere(rows: &[(usize, f64, f64, f64)], inverse: bool, out: &Path) ->
     losses.sort_by(f64::total_cmp);
     losses.dedup();
     let n = losses.len();
-    let root = BitMapBackend::new(out, (700 * n.min(3) as u32, 60 + 450 * n.div_ceil(3) as u32)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-    let kind = if inverse {
-        "inverse chain, impulse at the small end"
-    } else {
-        "tapered chain"
-    };
-    let root = root
-        .titled(&format!("Hard-sphere T_N(N, q), {kind}"), ("sans-serif", 26))
-        .map_err(|e| anyhow!("{e}"))?;
-    let panels = root.split_evenly((n.div_ceil(3), n.min(3)));
-    let qs: Vec<f64> = rows.iter().map(|r| r.1).collect();
-    let dq = spacing(&qs);
-    for (panel, &e_l) in panels.iter().zip(&losses) {
-        let cells: Vec<(f64, f64, Option<f64>)> = rows
-            .iter()
-            .filter(|r| r.2 == e_l)
-            .map(|r| (r.1, r.0 as f64, Some(r.3)))
-            .collect();
-        heatmap(
-            panel,
-            &format!("E_L = {e_l}"),
-            "taper q",
-            "grains N",
-            &cells,
-            dq,
-            1.0,
-            true,
-        )?;
-    }
-    root.present().with_context(|| format!("write {}", out.display()))?;
-    Ok(())
+    on_canvas!(out, (700 * n.min(3) as u32, 60 + 450 * n.div_ceil(3) as u32), |root| {
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        let kind = if inverse {
+            "inverse chain, impulse at the small end"
+        } else {
+            "tapered chain"
+        };
+        let root = root
+            .titled(&format!("Hard-sphere T_N(N, q), {kind}"), ("sans-serif", 26))
+            .map_err(|e| anyhow!("{e}"))?;
+        let panels = root.split_evenly((n.div_ceil(3), n.min(3)));
+        let qs: Vec<f64> = rows.iter().map(|r| r.1).collect();
+        let dq = spacing(&qs);
+        for (panel, &e_l) in panels.iter().zip(&losses) {
+            let cells: Vec<(f64, f64, Option<f64>)> = rows
+                .iter()
+                .filter(|r| r.2 == e_l)
+                .map(|r| (r.1, r.0 as f64, Some(r.3)))
+                .collect();
+            heatmap(
+                panel,
+                &format!("E_L = {e_l}"),
+                "T_N (hard spheres)",
+                "taper q",
+                "grains N",
+                &cells,
+                dq,
+                1.0,
+                true,
+            )?;
+        }
+        root.present().with_context(|| format!("write {}", out.display()))?;
+        Ok(())
+    })
 }
 
 /// The chain itself (Fig. 1): grains as circles between two walls.
@@ -851,62 +914,63 @@ pub fn chain(radii: &[f64], out: &Path) -> Result<()> {
     register_fonts();
     let length: f64 = radii.iter().map(|r| 2.0 * r).sum();
     let rmax = radii.iter().copied().fold(0.0f64, f64::max);
-    let root = BitMapBackend::new(out, (1400, 420)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-    let pad = 0.08 * length;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            format!(
-                "N = {}, L = {length:.1} mm, R1 = {:.2} mm, R_N = {:.2} mm",
-                radii.len(),
-                radii[0],
-                radii[radii.len() - 1]
-            ),
-            ("sans-serif", 24),
-        )
-        .margin(20)
-        .x_label_area_size(45)
-        .build_cartesian_2d(-pad..length + pad, -1.6 * rmax..1.6 * rmax)
-        .map_err(|e| anyhow!("{e}"))?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .disable_y_axis()
-        .x_desc("z (mm)")
-        .label_style(("sans-serif", 15))
-        .draw()
-        .map_err(|e| anyhow!("{e}"))?;
-    let scale = {
-        // Pixels per mm on the x axis, so circles keep their aspect.
-        let (w, _) = chart.plotting_area().dim_in_pixel();
-        w as f64 / (length + 2.0 * pad)
-    };
-    let mut z = 0.0;
-    for (i, &r) in radii.iter().enumerate() {
-        let c = z + r;
-        let color = if i == 0 { RED } else { BLUE };
-        chart
-            .draw_series(std::iter::once(Circle::new(
-                (c, 0.0),
-                (r * scale) as i32,
-                color.stroke_width(2),
-            )))
+    on_canvas!(out, (1400, 420), |root| {
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        let pad = 0.08 * length;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                format!(
+                    "N = {}, L = {length:.1} mm, R1 = {:.2} mm, R_N = {:.2} mm",
+                    radii.len(),
+                    radii[0],
+                    radii[radii.len() - 1]
+                ),
+                ("sans-serif", 24),
+            )
+            .margin(20)
+            .x_label_area_size(45)
+            .build_cartesian_2d(-pad..length + pad, -1.6 * rmax..1.6 * rmax)
             .map_err(|e| anyhow!("{e}"))?;
-        z += 2.0 * r;
-    }
-    for x in [0.0, length] {
         chart
-            .draw_series(std::iter::once(Rectangle::new(
-                [
-                    (x - 0.01 * length * if x == 0.0 { 1.0 } else { -1.0 }, -1.4 * rmax),
-                    (x, 1.4 * rmax),
-                ],
-                BLACK.filled(),
-            )))
+            .configure_mesh()
+            .disable_mesh()
+            .disable_y_axis()
+            .x_desc("z (mm)")
+            .label_style(("sans-serif", 15))
+            .draw()
             .map_err(|e| anyhow!("{e}"))?;
-    }
-    root.present().with_context(|| format!("write {}", out.display()))?;
-    Ok(())
+        let scale = {
+            // Pixels per mm on the x axis, so circles keep their aspect.
+            let (w, _) = chart.plotting_area().dim_in_pixel();
+            w as f64 / (length + 2.0 * pad)
+        };
+        let mut z = 0.0;
+        for (i, &r) in radii.iter().enumerate() {
+            let c = z + r;
+            let color = if i == 0 { RED } else { BLUE };
+            chart
+                .draw_series(std::iter::once(Circle::new(
+                    (c, 0.0),
+                    (r * scale) as i32,
+                    color.stroke_width(2),
+                )))
+                .map_err(|e| anyhow!("{e}"))?;
+            z += 2.0 * r;
+        }
+        for x in [0.0, length] {
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [
+                        (x - 0.01 * length * if x == 0.0 { 1.0 } else { -1.0 }, -1.4 * rmax),
+                        (x, 1.4 * rmax),
+                    ],
+                    BLACK.filled(),
+                )))
+                .map_err(|e| anyhow!("{e}"))?;
+        }
+        root.present().with_context(|| format!("write {}", out.display()))?;
+        Ok(())
+    })
 }
 
 /// A design search's convergence: every evaluation's objective (grey) and
@@ -937,49 +1001,50 @@ pub fn convergence(objectives: &[f64], what: &str, taper: Option<f64>, out: &Pat
         .fold(f64::INFINITY, f64::min)
         .min(taper.unwrap_or(f64::INFINITY));
     let hi = ok.iter().map(|p| p.1).fold(0.0, f64::max).max(taper.unwrap_or(0.0));
-    let root = BitMapBackend::new(out, (1000, 640)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-    let n = objectives.len() as f64;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(format!("design search: {what}"), ("sans-serif", 26))
-        .margin(20)
-        .x_label_area_size(50)
-        .y_label_area_size(90)
-        .build_cartesian_2d(0.0..n, (decade_floor(lo)..decade_ceil(hi)).log_scale())
-        .map_err(|e| anyhow!("{e}"))?;
-    chart
-        .configure_mesh()
-        .x_desc("evaluation")
-        .y_desc(what.to_string())
-        .label_style(("sans-serif", 15))
-        .draw()
-        .map_err(|e| anyhow!("{e}"))?;
-    chart
-        .draw_series(ok.iter().map(|&p| Circle::new(p, 2, RGBColor(170, 170, 170).filled())))
-        .map_err(|e| anyhow!("{e}"))?
-        .label("every evaluation")
-        .legend(|(x, y)| Circle::new((x + 10, y), 3, RGBColor(170, 170, 170).filled()));
-    chart
-        .draw_series(LineSeries::new(running, BLUE.stroke_width(3)))
-        .map_err(|e| anyhow!("{e}"))?
-        .label("best so far")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE.stroke_width(3)));
-    if let Some(t) = taper {
+    on_canvas!(out, (1000, 640), |root| {
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        let n = objectives.len() as f64;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(format!("design search: {what}"), ("sans-serif", 26))
+            .margin(20)
+            .x_label_area_size(50)
+            .y_label_area_size(90)
+            .build_cartesian_2d(0.0..n, (decade_floor(lo)..decade_ceil(hi)).log_scale())
+            .map_err(|e| anyhow!("{e}"))?;
         chart
-            .draw_series(DashedLineSeries::new(vec![(0.0, t), (n, t)], 8, 6, RED.stroke_width(2)))
+            .configure_mesh()
+            .x_desc("evaluation")
+            .y_desc(what.to_string())
+            .label_style(("sans-serif", 15))
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+        chart
+            .draw_series(ok.iter().map(|&p| Circle::new(p, 2, RGBColor(170, 170, 170).filled())))
             .map_err(|e| anyhow!("{e}"))?
-            .label("best uniform taper")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
-    }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 16))
-        .draw()
-        .map_err(|e| anyhow!("{e}"))?;
-    root.present().with_context(|| format!("write {}", out.display()))?;
-    Ok(())
+            .label("every evaluation")
+            .legend(|(x, y)| Circle::new((x + 10, y), 3, RGBColor(170, 170, 170).filled()));
+        chart
+            .draw_series(LineSeries::new(running, BLUE.stroke_width(3)))
+            .map_err(|e| anyhow!("{e}"))?
+            .label("best so far")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE.stroke_width(3)));
+        if let Some(t) = taper {
+            chart
+                .draw_series(DashedLineSeries::new(vec![(0.0, t), (n, t)], 8, 6, RED.stroke_width(2)))
+                .map_err(|e| anyhow!("{e}"))?
+                .label("best uniform taper")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 16))
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+        root.present().with_context(|| format!("write {}", out.display()))?;
+        Ok(())
+    })
 }
 
 /// One row of [`chains`]: a label, radii (mm), materials, and the force
@@ -996,98 +1061,99 @@ pub fn chains(rows: &[ChainRow], out: &Path) -> Result<()> {
         .map(|r| r.1.iter().map(|x| 2.0 * x).sum::<f64>())
         .fold(0.0, f64::max);
     let rmax = rows.iter().flat_map(|r| r.1.iter().copied()).fold(0.0, f64::max);
-    let root = BitMapBackend::new(out, (1400, 260 * rows.len() as u32 + 420)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-    let (top, bottom) = root.split_vertically(260 * rows.len() as u32);
-    let palette = [BLUE, RED, RGBColor(0, 140, 0), RGBColor(200, 120, 0), MAGENTA];
-    let line_colors = [BLUE, RED, RGBColor(0, 140, 0), MAGENTA];
-    let mut names: Vec<String> = rows.iter().flat_map(|r| r.2.iter().cloned()).collect();
-    names.sort();
-    names.dedup();
-    for (area, (label, radii, mats, _)) in top.split_evenly((rows.len(), 1)).iter().zip(rows) {
-        let pad = 0.04 * length;
-        let mut chart = ChartBuilder::on(area)
-            .caption(
-                if names.len() > 1 {
-                    format!("{label} (colours: {})", names.join(", "))
-                } else {
-                    label.clone()
-                },
-                ("sans-serif", 20),
-            )
-            .margin(12)
-            .x_label_area_size(35)
-            .build_cartesian_2d(-pad..length + pad, -1.3 * rmax..1.3 * rmax)
+    on_canvas!(out, (1400, 260 * rows.len() as u32 + 420), |root| {
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        let (top, bottom) = root.split_vertically(260 * rows.len() as u32);
+        let palette = [BLUE, RED, RGBColor(0, 140, 0), RGBColor(200, 120, 0), MAGENTA];
+        let line_colors = [BLUE, RED, RGBColor(0, 140, 0), MAGENTA];
+        let mut names: Vec<String> = rows.iter().flat_map(|r| r.2.iter().cloned()).collect();
+        names.sort();
+        names.dedup();
+        for (area, (label, radii, mats, _)) in top.split_evenly((rows.len(), 1)).iter().zip(rows) {
+            let pad = 0.04 * length;
+            let mut chart = ChartBuilder::on(area)
+                .caption(
+                    if names.len() > 1 {
+                        format!("{label} (colours: {})", names.join(", "))
+                    } else {
+                        label.clone()
+                    },
+                    ("sans-serif", 20),
+                )
+                .margin(12)
+                .x_label_area_size(35)
+                .build_cartesian_2d(-pad..length + pad, -1.3 * rmax..1.3 * rmax)
+                .map_err(|e| anyhow!("{e}"))?;
+            chart
+                .configure_mesh()
+                .disable_mesh()
+                .disable_y_axis()
+                .x_desc("position along the chain (mm)")
+                .label_style(("sans-serif", 14))
+                .draw()
+                .map_err(|e| anyhow!("{e}"))?;
+            let scale = {
+                let (w, _) = chart.plotting_area().dim_in_pixel();
+                w as f64 / (length + 2.0 * pad)
+            };
+            let mut z = 0.0;
+            for (i, &r) in radii.iter().enumerate() {
+                let color = mats
+                    .get(i)
+                    .and_then(|m| names.iter().position(|n| n == m))
+                    .map_or(BLUE, |k| palette[k % palette.len()]);
+                chart
+                    .draw_series(std::iter::once(Circle::new(
+                        (z + r, 0.0),
+                        (r * scale).max(1.0) as i32,
+                        color.stroke_width(2),
+                    )))
+                    .map_err(|e| anyhow!("{e}"))?;
+                z += 2.0 * r;
+            }
+        }
+        let t_max = rows
+            .iter()
+            .flat_map(|r| r.3.iter().map(|p| p.0))
+            .fold(0.0, f64::max)
+            .max(1e-9);
+        let f_max = rows
+            .iter()
+            .flat_map(|r| r.3.iter().map(|p| p.1))
+            .fold(0.0, f64::max)
+            .max(1e-12);
+        let mut chart = ChartBuilder::on(&bottom)
+            .caption("force between grains N − 1 and N", ("sans-serif", 20))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(80)
+            .build_cartesian_2d(0.0..t_max, 0.0..1.05 * f_max)
             .map_err(|e| anyhow!("{e}"))?;
         chart
             .configure_mesh()
-            .disable_mesh()
-            .disable_y_axis()
-            .x_desc("position along the chain (mm)")
+            .x_desc("time (µs)")
+            .y_desc("force (kN)")
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(|e| anyhow!("{e}"))?;
-        let scale = {
-            let (w, _) = chart.plotting_area().dim_in_pixel();
-            w as f64 / (length + 2.0 * pad)
-        };
-        let mut z = 0.0;
-        for (i, &r) in radii.iter().enumerate() {
-            let color = mats
-                .get(i)
-                .and_then(|m| names.iter().position(|n| n == m))
-                .map_or(BLUE, |k| palette[k % palette.len()]);
+        for (k, (label, _, _, series)) in rows.iter().enumerate() {
+            let c = line_colors[k % line_colors.len()];
             chart
-                .draw_series(std::iter::once(Circle::new(
-                    (z + r, 0.0),
-                    (r * scale).max(1.0) as i32,
-                    color.stroke_width(2),
-                )))
-                .map_err(|e| anyhow!("{e}"))?;
-            z += 2.0 * r;
+                .draw_series(LineSeries::new(series.iter().copied(), c.stroke_width(2)))
+                .map_err(|e| anyhow!("{e}"))?
+                .label(label.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
         }
-    }
-    let t_max = rows
-        .iter()
-        .flat_map(|r| r.3.iter().map(|p| p.0))
-        .fold(0.0, f64::max)
-        .max(1e-9);
-    let f_max = rows
-        .iter()
-        .flat_map(|r| r.3.iter().map(|p| p.1))
-        .fold(0.0, f64::max)
-        .max(1e-12);
-    let mut chart = ChartBuilder::on(&bottom)
-        .caption("force between grains N − 1 and N", ("sans-serif", 20))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(80)
-        .build_cartesian_2d(0.0..t_max, 0.0..1.05 * f_max)
-        .map_err(|e| anyhow!("{e}"))?;
-    chart
-        .configure_mesh()
-        .x_desc("time (µs)")
-        .y_desc("force (kN)")
-        .label_style(("sans-serif", 14))
-        .draw()
-        .map_err(|e| anyhow!("{e}"))?;
-    for (k, (label, _, _, series)) in rows.iter().enumerate() {
-        let c = line_colors[k % line_colors.len()];
         chart
-            .draw_series(LineSeries::new(series.iter().copied(), c.stroke_width(2)))
-            .map_err(|e| anyhow!("{e}"))?
-            .label(label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
-    }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 15))
-        .draw()
-        .map_err(|e| anyhow!("{e}"))?;
-    root.present().with_context(|| format!("write {}", out.display()))?;
-    Ok(())
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 15))
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+        root.present().with_context(|| format!("write {}", out.display()))?;
+        Ok(())
+    })
 }
 
 #[cfg(test)]

@@ -195,6 +195,26 @@ fn series_csv_has_units_in_its_columns() {
     ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
+    // A name ending in .svg gives the same figure as SVG: its labels are
+    // text, its curves paths.
+    let svg = tmp("series.svg");
+    let out = hertzchain(&[
+        "plot",
+        "series",
+        "--input",
+        &p,
+        "--out",
+        &svg.to_string_lossy(),
+        "--columns",
+        "ke_j_g5,f_net_kn_g1",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.starts_with("<svg"), "{}", &text[..text.len().min(200)]);
+    for label in ["kinetic energy of grain 5", "net force (kN)", "time (µs)"] {
+        assert!(text.contains(label), "{label} missing from the SVG");
+    }
+    assert!(text.contains("<polyline") || text.contains("<path"));
     check_error(
         &[
             "plot",
