@@ -1,6 +1,21 @@
 //! Core types of hertzchain: units, materials, chain specifications and the
 //! built [`Chain`] that every other crate works on.
 //!
+//! ```
+//! use hertzchain_core::ChainSpec;
+//!
+//! // The paper's chain: 20 SiC spheres from R1 = 5 mm, q = 0.1, ω = 0.05,
+//! // grain 1 struck at 10 m/s.
+//! let chain = ChainSpec::doney_sen_tapered(20, 0.1, 0.05).build()?;
+//! assert_eq!(chain.len(), 20);
+//! // m_i = 4/3 π r_i³ ρ with r_{i+1} = (1 − q) r_i: each mass is 0.9³ of the one before.
+//! let m = chain.mass_mg();
+//! assert!((m[1] / m[0] - 0.9f64.powi(3)).abs() < 1e-12);
+//! // T_in = ½ m1 v0² = 0.0838 J.
+//! assert!((chain.initial_kinetic_energy_j() - 0.0838).abs() < 1e-4);
+//! # Ok::<(), hertzchain_core::Error>(())
+//! ```
+//!
 //! # Units
 //!
 //! hertzchain uses one consistent unit system everywhere; public names carry

@@ -26,6 +26,23 @@
 //! started again replays its seeded swarms and takes every evaluation it
 //! already made from the checkpoint, so it resumes where it stopped and
 //! ends with the same result as an uninterrupted one.
+//!
+//! The hard-sphere estimate each report carries, for any chain of masses
+//! ([`hard_sphere_t_n`]; a run of the search itself is `hertzchain
+//! optimize`, see `docs/design.md`):
+//!
+//! ```
+//! use hertzchain_design::hard_sphere_t_n;
+//!
+//! // For a uniform taper it is the paper's Eq. (12).
+//! let q: f64 = 0.1;
+//! let masses: Vec<f64> = (0..20).map(|i| (1.0 - q).powi(3 * i)).collect();
+//! let t_n = hard_sphere_t_n(&masses, 0.0).unwrap();
+//! assert!((t_n - hertzchain_hardsphere::eq12(20, q)?).abs() < 1e-12);
+//! // Equal masses hand the whole impulse on.
+//! assert!((hard_sphere_t_n(&[1.0; 8], 0.0).unwrap() - 1.0).abs() < 1e-12);
+//! # Ok::<(), hertzchain_hardsphere::Error>(())
+//! ```
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};

@@ -9,6 +9,25 @@
 //! a fraction: at N = 20, q = 10 %, ω = 0 Eq. (17) gives 0.0636 against the
 //! simulated 0.0640, while reading q as a fraction gives 0.354.
 //!
+//! ```
+//! use hertzchain_fit::{Form, Point, fit};
+//!
+//! // Points drawn from a known law, ln T_N = ln 0.35 − 0.05 s^{3/2} − 8 ω
+//! // (s = 100 q), are fitted back to it.
+//! let mut points = Vec::new();
+//! for i in 0..=10 {
+//!     for j in 0..=10 {
+//!         let (q, w) = (0.01 * i as f64, 0.01 * j as f64);
+//!         let s: f64 = 100.0 * q;
+//!         points.push(Point { taper: q, omega: w, t_n: 0.35 * (-0.05 * s.powf(1.5) - 8.0 * w).exp() });
+//!     }
+//! }
+//! let law = fit(&points, Form::Weibull)?;
+//! assert!((law.a - 0.35).abs() < 1e-12 && (law.b[0] + 0.05).abs() < 1e-12 && (law.d[0] + 8.0).abs() < 1e-10);
+//! assert!(law.rms_log_residual < 1e-12);
+//! # Ok::<(), hertzchain_fit::Error>(())
+//! ```
+//!
 //! # References
 //!
 //! Doney & Sen, Phys. Rev. E 72, 041304 (2005), Eqs. (16)–(17), Fig. 10.

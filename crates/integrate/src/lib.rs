@@ -10,6 +10,42 @@
 //! (absolute coordinates lose digits: ~1e-9 in T_N for 5 mm grains).
 //!
 //! This crate knows nothing about which observables a study wants.
+//!
+//! ```
+//! use hertzchain_contact::Model;
+//! use hertzchain_core::ChainSpec;
+//! use hertzchain_integrate::{Flow, Method, Observer, Rk45Settings, StepView, run_method};
+//!
+//! /// Tracks the total energy and the last grain's top speed.
+//! struct Watch {
+//!     mass_mg: Vec<f64>,
+//!     e0: Option<f64>,
+//!     drift: f64,
+//!     top_speed: f64,
+//! }
+//! impl Observer for Watch {
+//!     fn observe(&mut self, s: &StepView<'_>) -> Flow {
+//!         let e = s.kinetic_energy_j(&self.mass_mg) + s.potential_energy_j();
+//!         let e0 = *self.e0.get_or_insert(e);
+//!         self.drift = self.drift.max((e - e0).abs() / e0);
+//!         self.top_speed = self.top_speed.max(s.velocity_mm_per_us(s.grains() - 1).abs());
+//!         Flow::Continue
+//!     }
+//! }
+//!
+//! // An elastic chain (ω = 0) between walls keeps its energy under both
+//! // integrators, and both see the same pulse reach the last grain.
+//! let model = Model::new(ChainSpec::doney_sen_tapered(10, 0.1, 0.0).build()?)?;
+//! let mut speeds = Vec::new();
+//! for method in [Method::Verlet { dt_us: None }, Method::Rk45(Rk45Settings::default())] {
+//!     let mut w = Watch { mass_mg: model.chain().mass_mg().to_vec(), e0: None, drift: 0.0, top_speed: 0.0 };
+//!     run_method(&model, method, 40.0, &mut w)?;
+//!     assert!(w.drift < 1e-6, "energy drift {}", w.drift);
+//!     speeds.push(w.top_speed);
+//! }
+//! assert!(speeds[0] > 0.0 && (speeds[0] - speeds[1]).abs() < 1e-5 * speeds[1]);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 mod drive;
 mod error;

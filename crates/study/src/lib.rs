@@ -20,6 +20,28 @@
 //! observable is known unless told to run to its end time; time series and
 //! energy bookkeeping cost nothing unless asked for.
 //!
+//! ```
+//! use hertzchain_core::ChainSpec;
+//! use hertzchain_study::{RunConfig, SeriesSpec, run};
+//!
+//! // The paper's chain (N = 20, q = 0.1, ω = 0.05) at the defaults.
+//! let spec = ChainSpec::doney_sen_tapered(20, 0.1, 0.05);
+//! let out = run(&spec, &RunConfig::default())?;
+//! assert!((out.t_n.expect("a first peak") - 0.0402).abs() < 1e-3);
+//! // A time series kept in memory (no file): every 50th Verlet step of grain 20.
+//! let cfg = RunConfig {
+//!     method: hertzchain_integrate::Method::Verlet { dt_us: None },
+//!     t_end_us: 60.0,
+//!     series: Some(SeriesSpec { path: None, every: 50, grains: vec![20], contacts: vec![], sample_us: None }),
+//!     ..RunConfig::default()
+//! };
+//! let table = run(&spec, &cfg)?.series.expect("kept in memory");
+//! let ke = table.column("ke_j_g20").expect("a column of grain 20");
+//! // The sampled maximum lies at or below the located peak T_out.
+//! assert!(ke.iter().cloned().fold(0.0, f64::max) <= out.t_out_j.unwrap() * (1.0 + 1e-6));
+//! # Ok::<(), hertzchain_study::Error>(())
+//! ```
+//!
 //! # Defaults, once
 //!
 //! | what | default | where it is set |
