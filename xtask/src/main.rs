@@ -189,59 +189,55 @@ fn test(extra: &[String]) -> Result<()> {
 /// CLI the tests compare with, runs `pytest tests/python`.
 fn pytest() -> Result<()> {
     let root = root();
+    let python = venv_python(&root)?;
+    pip_install(&python, &["maturin>=1.9,<2", "numpy", "pandas", "pytest"])?;
+    pip_install(&python, &["--force-reinstall", "--no-deps", "./crates/python"])?;
+    let cli = reproduce::Bin::release(&root, root.join("target"))?.path;
+    let status = Command::new(&python)
+        .current_dir(&root)
+        .args(["-m", "pytest", "-q", "tests/python"])
+        .env("HERTZCHAIN_BIN", &cli)
+        .status()
+        .context("pytest could not start")?;
+    if !status.success() {
+        bail!("pytest tests/python failed");
+    }
+    Ok(())
+}
+
+/// The interpreter of the project's virtual environment
+/// (`target/python-venv`), created with `$PYTHON` (default `python3`) when
+/// missing.
+pub(crate) fn venv_python(root: &Path) -> Result<PathBuf> {
     let venv = root.join("target/python-venv");
     let python = venv.join("bin/python");
-    let run = |what: &str, cmd: &mut Command| -> Result<()> {
-        let status = cmd
-            .current_dir(&root)
-            .status()
-            .with_context(|| format!("{what}: could not start"))?;
-        if !status.success() {
-            bail!("{what} failed");
-        }
-        Ok(())
-    };
     if !python.exists() {
         let py = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
-        run(
-            "creating the virtual environment",
-            Command::new(&py).args(["-m", "venv"]).arg(&venv),
-        )?;
+        let status = Command::new(&py)
+            .args(["-m", "venv"])
+            .arg(&venv)
+            .status()
+            .with_context(|| format!("{py} could not start (the Python tests and peers need Python ≥ 3.9)"))?;
+        if !status.success() {
+            bail!("creating the virtual environment {} failed", venv.display());
+        }
     }
-    run(
-        "installing the test requirements",
-        Command::new(&python).args([
-            "-m",
-            "pip",
-            "install",
-            "-q",
-            "--disable-pip-version-check",
-            "maturin>=1.9,<2",
-            "numpy",
-            "pandas",
-            "pytest",
-        ]),
-    )?;
-    run(
-        "pip install ./crates/python",
-        Command::new(&python).args([
-            "-m",
-            "pip",
-            "install",
-            "-q",
-            "--disable-pip-version-check",
-            "--force-reinstall",
-            "--no-deps",
-            "./crates/python",
-        ]),
-    )?;
-    let cli = reproduce::Bin::release(&root, root.join("target"))?.path;
-    run(
-        "pytest tests/python",
-        Command::new(&python)
-            .args(["-m", "pytest", "-q", "tests/python"])
-            .env("HERTZCHAIN_BIN", &cli),
-    )
+    Ok(python)
+}
+
+/// `pip install -q ARGS` into the environment of `python`, run from the
+/// workspace root.
+pub(crate) fn pip_install(python: &Path, args: &[&str]) -> Result<()> {
+    let status = Command::new(python)
+        .current_dir(root())
+        .args(["-m", "pip", "install", "-q", "--disable-pip-version-check"])
+        .args(args)
+        .status()
+        .context("pip could not start")?;
+    if !status.success() {
+        bail!("pip install {} failed", args.join(" "));
+    }
+    Ok(())
 }
 
 fn ratios(spec: &ChainSpec, dt: Option<f64>) -> Result<RunOutcome> {

@@ -118,29 +118,8 @@ pub fn peers(root: &Path, args: &[String]) -> Result<()> {
             .context("--repeat R: a count ≥ 1")?,
         None => 5,
     };
-    let venv = root.join("target/python-venv");
-    let python = venv.join("bin/python");
-    if !python.exists() {
-        let py = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
-        if !Command::new(py).args(["-m", "venv"]).arg(&venv).status()?.success() {
-            bail!("creating {} failed", venv.display());
-        }
-    }
-    if !Command::new(&python)
-        .args([
-            "-m",
-            "pip",
-            "install",
-            "-q",
-            "--disable-pip-version-check",
-            "numba",
-            "numpy",
-        ])
-        .status()?
-        .success()
-    {
-        bail!("pip install numba numpy failed");
-    }
+    let python = crate::venv_python(root)?;
+    crate::pip_install(&python, &["numba", "numpy"])?;
     let bin = crate::reproduce::Bin::release(root, root.join("target/peers"))?.path;
     let work = root.join("target/peers");
     let peer_script = root.join("bench/peers/vv_numba.py");

@@ -691,24 +691,11 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
         "--out",
         &s20,
     ])?;
-    let fit = b.json(&[
-        "fit",
-        "--input",
-        &s20,
-        "--grains",
-        "20",
-        "--plot",
-        &b.p("fig10_fit.png"),
-    ])?;
-    b.run(&[
-        "fit",
-        "--input",
-        &s20,
-        "--grains",
-        "20",
-        "--plot",
-        &b.p("fig10_fit.svg"),
-    ])?;
+    // Fig. 10 as PNG and SVG; the fit is the same both times.
+    let mut fit = serde_json::Value::Null;
+    for fig in ["fig10_fit.png", "fig10_fit.svg"] {
+        fit = b.json(&["fit", "--input", &s20, "--grains", "20", "--plot", &b.p(fig)])?;
+    }
     let a = num(&fit, "a")?;
     claim("eq17-a", format!("{a:.5}"), (a - 0.35544).abs() < 5e-4);
     let pr = fit["published_eq17"]["rms_log_residual"]

@@ -939,24 +939,12 @@ pub fn chain(radii: &[f64], out: &Path) -> Result<()> {
             .label_style(("sans-serif", 15))
             .draw()
             .map_err(|e| anyhow!("{e}"))?;
-        let scale = {
-            // Pixels per mm on the x axis, so circles keep their aspect.
-            let (w, _) = chart.plotting_area().dim_in_pixel();
-            w as f64 / (length + 2.0 * pad)
-        };
-        let mut z = 0.0;
-        for (i, &r) in radii.iter().enumerate() {
-            let c = z + r;
-            let color = if i == 0 { RED } else { BLUE };
-            chart
-                .draw_series(std::iter::once(Circle::new(
-                    (c, 0.0),
-                    (r * scale) as i32,
-                    color.stroke_width(2),
-                )))
-                .map_err(|e| anyhow!("{e}"))?;
-            z += 2.0 * r;
-        }
+        draw_grains(
+            &mut chart,
+            radii,
+            length + 2.0 * pad,
+            |i| if i == 0 { RED } else { BLUE },
+        )?;
         for x in [0.0, length] {
             chart
                 .draw_series(std::iter::once(Rectangle::new(
@@ -971,6 +959,38 @@ pub fn chain(radii: &[f64], out: &Path) -> Result<()> {
         root.present().with_context(|| format!("write {}", out.display()))?;
         Ok(())
     })
+}
+
+/// Draws grains of `radii` as touching circles from z = 0 along the x axis
+/// of `chart` (whose x range spans `span_mm`), grain i in `color(i)`; the
+/// pixel radius follows the x scale, so circles keep their aspect.
+fn draw_grains<DB: DrawingBackend>(
+    chart: &mut ChartContext<
+        '_,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    radii: &[f64],
+    span_mm: f64,
+    color: impl Fn(usize) -> RGBColor,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let (w, _) = chart.plotting_area().dim_in_pixel();
+    let scale = w as f64 / span_mm;
+    let mut z = 0.0;
+    for (i, &r) in radii.iter().enumerate() {
+        chart
+            .draw_series(std::iter::once(Circle::new(
+                (z + r, 0.0),
+                (r * scale).max(1.0) as i32,
+                color(i).stroke_width(2),
+            )))
+            .map_err(|e| anyhow!("{e}"))?;
+        z += 2.0 * r;
+    }
+    Ok(())
 }
 
 /// A design search's convergence: every evaluation's objective (grey) and
@@ -1092,25 +1112,11 @@ pub fn chains(rows: &[ChainRow], out: &Path) -> Result<()> {
                 .label_style(("sans-serif", 14))
                 .draw()
                 .map_err(|e| anyhow!("{e}"))?;
-            let scale = {
-                let (w, _) = chart.plotting_area().dim_in_pixel();
-                w as f64 / (length + 2.0 * pad)
-            };
-            let mut z = 0.0;
-            for (i, &r) in radii.iter().enumerate() {
-                let color = mats
-                    .get(i)
+            draw_grains(&mut chart, radii, length + 2.0 * pad, |i| {
+                mats.get(i)
                     .and_then(|m| names.iter().position(|n| n == m))
-                    .map_or(BLUE, |k| palette[k % palette.len()]);
-                chart
-                    .draw_series(std::iter::once(Circle::new(
-                        (z + r, 0.0),
-                        (r * scale).max(1.0) as i32,
-                        color.stroke_width(2),
-                    )))
-                    .map_err(|e| anyhow!("{e}"))?;
-                z += 2.0 * r;
-            }
+                    .map_or(BLUE, |k| palette[k % palette.len()])
+            })?;
         }
         let t_max = rows
             .iter()

@@ -182,33 +182,23 @@ fn series_csv_has_units_in_its_columns() {
     assert_eq!(rows[0][6], 0.0);
     // A series runs to t_end by default.
     assert!(rows.last().unwrap()[0] > 199.0);
-    let png = tmp("series.png");
-    let out = hertzchain(&[
-        "plot",
-        "series",
-        "--input",
-        &p,
-        "--out",
-        &png.to_string_lossy(),
-        "--columns",
-        "ke_j_g5,f_net_kn_g1",
-    ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
     // A name ending in .svg gives the same figure as SVG: its labels are
     // text, its curves paths.
-    let svg = tmp("series.svg");
-    let out = hertzchain(&[
-        "plot",
-        "series",
-        "--input",
-        &p,
-        "--out",
-        &svg.to_string_lossy(),
-        "--columns",
-        "ke_j_g5,f_net_kn_g1",
-    ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let (png, svg) = (tmp("series.png"), tmp("series.svg"));
+    for fig in [&png, &svg] {
+        let out = hertzchain(&[
+            "plot",
+            "series",
+            "--input",
+            &p,
+            "--out",
+            &fig.to_string_lossy(),
+            "--columns",
+            "ke_j_g5,f_net_kn_g1",
+        ]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.starts_with("<svg"), "{}", &text[..text.len().min(200)]);
     for label in ["kinetic energy of grain 5", "net force (kN)", "time (µs)"] {
