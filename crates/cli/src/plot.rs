@@ -895,7 +895,7 @@ pub fn hardsphere(rows: &[(usize, f64, f64, f64)], inverse: bool, out: &Path) ->
             heatmap(
                 panel,
                 &format!("E_L = {e_l}"),
-                "T_N (hard spheres)",
+                "T_N",
                 "taper q",
                 "grains N",
                 &cells,
