@@ -219,6 +219,8 @@ pub struct Rk45<'c> {
     a_p: Vec<f64>,
     f: Vec<f64>,
     f_scratch: Vec<f64>,
+    /// The event functions at a probe's start, per contact (locate's buffer).
+    events_scratch: Vec<[f64; 3]>,
     tri: std::cell::RefCell<(Vec<f64>, Vec<f64>)>,
     facold: f64,
     counts: Rk45Counts,
@@ -352,6 +354,7 @@ impl<'c> Rk45<'c> {
             a_p: vec![0.0; n + 2],
             f: vec![0.0; n + 1],
             f_scratch: vec![0.0; n + 1],
+            events_scratch: vec![[f64::NAN; 3]; n + 1],
             tri: std::cell::RefCell::new((vec![0.0; n + 1], vec![0.0; n + 1])),
             facold: 1e-4,
             counts: Rk45Counts::default(),
@@ -470,7 +473,7 @@ impl<'c> Rk45<'c> {
         } else if p == self.n + 1 {
             self.walls[1].u_mm
         } else {
-            y[p - 1]
+            y.as_slice()[p - 1]
         }
     }
     #[inline]
@@ -480,7 +483,7 @@ impl<'c> Rk45<'c> {
         } else if p == self.n + 1 {
             self.walls[1].v_mm_per_us
         } else {
-            y[self.n + p - 1]
+            y.as_slice()[self.n + p - 1]
         }
     }
     #[inline]
@@ -560,17 +563,20 @@ impl<'c> Rk45<'c> {
             self.forces(y, &self.branch, &mut f);
         }
         let y = if y_is_stage { &self.y_stage } else { &self.y };
-        let mut k = std::mem::replace(&mut self.k[out], DVector::zeros(0));
-        for i in 0..n {
-            k[i] = y[n + i];
-            k[n + i] = (f[i] - f[i + 1] - self.drag * y[n + i]) * self.inv_mass_p[i + 1] + self.g;
-        }
-        if !self.drive_acc.is_empty() {
+        {
+            let y = &y.as_slice()[..2 * n];
+            let k = &mut self.k[out].as_mut_slice()[..2 * n];
+            let (drag, g, inv_mass) = (self.drag, self.g, &self.inv_mass_p[..n + 2]);
             for i in 0..n {
-                k[n + i] += self.drive_acc[i + 1];
+                k[i] = y[n + i];
+                k[n + i] = (f[i] - f[i + 1] - drag * y[n + i]) * inv_mass[i + 1] + g;
+            }
+            if !self.drive_acc.is_empty() {
+                for i in 0..n {
+                    k[n + i] += self.drive_acc[i + 1];
+                }
             }
         }
-        self.k[out] = k;
         self.f = f;
         self.counts.rhs_evaluations += 1;
     }
@@ -624,14 +630,22 @@ impl<'c> Rk45<'c> {
         let dim = 2 * self.n;
         self.h_trial = h;
         for s in 1..7 {
-            for i in 0..dim {
-                let mut acc = self.y[i];
-                for (j, a) in A[s].iter().enumerate().take(s) {
-                    if *a != 0.0 {
-                        acc += h * a * self.k[j][i];
+            {
+                // Through plain slices of one length (no per-element
+                // bounds checks of the vectors), the same operations in the
+                // same order.
+                let y = &self.y.as_slice()[..dim];
+                let k: [&[f64]; 7] = std::array::from_fn(|j| &self.k[j].as_slice()[..dim]);
+                let ys = &mut self.y_stage.as_mut_slice()[..dim];
+                for i in 0..dim {
+                    let mut acc = y[i];
+                    for (j, a) in A[s].iter().enumerate().take(s) {
+                        if *a != 0.0 {
+                            acc += h * a * k[j][i];
+                        }
                     }
+                    ys[i] = acc;
                 }
-                self.y_stage[i] = acc;
             }
             // (The stages at the step's end see the drive's left limit: a
             // step never straddles a breakpoint, and one ending on it
@@ -646,16 +660,21 @@ impl<'c> Rk45<'c> {
         }
         // Error estimate.
         let mut sum = 0.0;
+        let (atol, rtol) = (self.settings.atol, self.settings.rtol);
+        let k: [&[f64]; 7] = std::array::from_fn(|j| &self.k[j].as_slice()[..dim]);
+        let (y, y_new) = (&self.y.as_slice()[..dim], &self.y_new.as_slice()[..dim]);
+        let scale = &self.scale.as_slice()[..dim];
+        let err = &mut self.err.as_mut_slice()[..dim];
         for i in 0..dim {
             let mut e = 0.0;
             for (j, ej) in E.iter().enumerate() {
                 if *ej != 0.0 {
-                    e += ej * self.k[j][i];
+                    e += ej * k[j][i];
                 }
             }
             e *= h;
-            self.err[i] = e;
-            let sk = self.settings.atol * self.scale[i] + self.settings.rtol * self.y[i].abs().max(self.y_new[i].abs());
+            err[i] = e;
+            let sk = atol * scale[i] + rtol * y[i].abs().max(y_new[i].abs());
             sum += (e / sk) * (e / sk);
         }
         (sum / dim as f64).sqrt()
@@ -664,22 +683,32 @@ impl<'c> Rk45<'c> {
     fn prepare_dense(&mut self, h: f64) {
         let dim = 2 * self.n;
         self.h_dense = h;
+        let k: [&[f64]; 7] = std::array::from_fn(|j| &self.k[j].as_slice()[..dim]);
+        let (y, y_new) = (&self.y.as_slice()[..dim], &self.y_new.as_slice()[..dim]);
+        let [r0, r1, r2, r3, r4] = &mut self.rcont;
+        let (r0, r1, r2, r3, r4) = (
+            &mut r0.as_mut_slice()[..dim],
+            &mut r1.as_mut_slice()[..dim],
+            &mut r2.as_mut_slice()[..dim],
+            &mut r3.as_mut_slice()[..dim],
+            &mut r4.as_mut_slice()[..dim],
+        );
         for i in 0..dim {
-            let y0 = self.y[i];
-            let y1 = self.y_new[i];
+            let y0 = y[i];
+            let y1 = y_new[i];
             let dy = y1 - y0;
-            let bspl = h * self.k[0][i] - dy;
-            self.rcont[0][i] = y0;
-            self.rcont[1][i] = dy;
-            self.rcont[2][i] = bspl;
-            self.rcont[3][i] = dy - h * self.k[6][i] - bspl;
+            let bspl = h * k[0][i] - dy;
+            r0[i] = y0;
+            r1[i] = dy;
+            r2[i] = bspl;
+            r3[i] = dy - h * k[6][i] - bspl;
             let mut d = 0.0;
             for (j, dj) in D.iter().enumerate() {
                 if *dj != 0.0 {
-                    d += dj * self.k[j][i];
+                    d += dj * k[j][i];
                 }
             }
-            self.rcont[4][i] = h * d;
+            r4[i] = h * d;
         }
     }
 
@@ -705,6 +734,7 @@ impl<'c> Rk45<'c> {
 
     /// Event functions of contact c at state y: (g_open, g_switch, g_switch2).
     /// Switch functions are arranged so that the event is a + → − crossing.
+    #[inline]
     fn events_at(&self, y: &DVector<f64>, f: &[f64], c: usize) -> [f64; 3] {
         let d = self.overlap_of(y, c);
         let r = self.rate_of(y, c);
@@ -733,7 +763,13 @@ impl<'c> Rk45<'c> {
         if sliding {
             self.forces(&self.y, &self.branch, &mut f_buf);
         }
-        let mut prev: Vec<[f64; 3]> = (0..=n).map(|c| self.events_at(&self.y, &f_buf, c)).collect();
+        // (Only active contacts are searched; the others' entries are not read.)
+        let mut prev = std::mem::take(&mut self.events_scratch);
+        for c in 0..=n {
+            if self.active[c] {
+                prev[c] = self.events_at(&self.y, &f_buf, c);
+            }
+        }
         for (c, p) in prev.iter_mut().enumerate() {
             if self.side[c] != 0.0 && p[0].abs() < self.d_tiny {
                 p[0] = self.side[c] * self.d_tiny * 1e-3;
@@ -775,6 +811,7 @@ impl<'c> Rk45<'c> {
             prev_th = th;
         }
         self.f_scratch = f_buf;
+        self.events_scratch = prev;
         found
     }
 

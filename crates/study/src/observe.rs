@@ -134,7 +134,7 @@ impl ForcePeak {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn push(&mut self, s: Sample, f_applied: f64, yielding: bool) {
         let s = Sample {
             y: s.y - self.delta0,
@@ -254,6 +254,11 @@ pub struct RatioProbe {
     ke: FirstMax,
     f_in: ForcePeak,
     f_out: ForcePeak,
+    /// The far end's signals stay exactly zero until the pulse arrives:
+    /// their finders skip those samples and are shown the last few when
+    /// the first other one comes ([`QuietStart`]).
+    ke_quiet: QuietStart,
+    out_quiet: QuietStart,
     /// Input kinetic energy T_in, J.
     pub t_in_j: f64,
     /// The work a drive did on the chain so far, J (over the states seen).
@@ -318,6 +323,8 @@ impl RatioProbe {
             ke: FirstMax::new(v_thr),
             f_in: finder(c_in),
             f_out: finder(c_out),
+            ke_quiet: QuietStart::default(),
+            out_quiet: QuietStart::default(),
             t_in_j: t_in,
             work: Quadrature::new(),
         })
@@ -413,14 +420,30 @@ impl RatioProbe {
     #[inline]
     pub fn push(&mut self, t: f64, v_last: f64, a_last: f64, c_in: ContactSample, c_out: ContactSample) -> bool {
         if !self.ke.done() {
-            self.ke.push(Sample {
+            let s = Sample {
                 t,
                 y: v_last.abs(),
                 dy: if v_last < 0.0 { -a_last } else { a_last },
-            });
+            };
+            if !self.ke_quiet.skip(t, s.y == 0.0 && s.dy == 0.0) {
+                if self.ke_quiet.count > 0 {
+                    replay_energy(&mut self.ke, &mut self.ke_quiet);
+                }
+                self.ke.push(s);
+            }
         }
-        for (finder, c) in [(&mut self.f_in, c_in), (&mut self.f_out, c_out)] {
-            if !finder.done() {
+        let out_live = !self.f_out.done() && {
+            let zero = c_out.overlap_mm - self.f_out.delta0 == 0.0
+                && c_out.rate == 0.0
+                && c_out.force_kn == 0.0
+                && !c_out.held;
+            !self.out_quiet.skip(t, zero)
+        };
+        if out_live && self.out_quiet.count > 0 {
+            replay_force(&mut self.f_out, &mut self.out_quiet);
+        }
+        for (finder, c, live) in [(&mut self.f_in, c_in, true), (&mut self.f_out, c_out, out_live)] {
+            if live && !finder.done() {
                 finder.push(
                     Sample {
                         t,
@@ -463,6 +486,74 @@ impl Observer for RatioProbe {
             contact(self.c_out),
         );
         if done { Flow::Stop } else { Flow::Continue }
+    }
+}
+
+/// The start of a signal that is exactly zero until the pulse arrives
+/// (the far end ahead of the front): its samples are not fed to the peak
+/// finder one by one; the times of the last four are kept and shown to it
+/// when the first non-zero sample comes. A finder that has seen only zero
+/// samples holds nothing but its last four (no maximum, no candidate), so
+/// this is the state it would have had: the peaks are bit-identical, and
+/// the per-step cost before the front arrives is a comparison.
+#[derive(Clone, Debug, Default)]
+struct QuietStart {
+    times: [f64; 4],
+    count: usize,
+    live: bool,
+}
+
+impl QuietStart {
+    /// Whether the sample at `t` is skipped: `zero` and nothing non-zero
+    /// seen yet. A first non-zero sample ends the quiet start for good.
+    #[inline]
+    fn skip(&mut self, t: f64, zero: bool) -> bool {
+        if self.live {
+            return false;
+        }
+        if zero {
+            self.times[self.count % 4] = t;
+            self.count += 1;
+            return true;
+        }
+        self.live = true;
+        false
+    }
+
+    /// The skipped samples' times the finder still needs (the last four at
+    /// most), oldest first; empties the record.
+    fn take(&mut self) -> impl Iterator<Item = f64> + use<> {
+        let (n, times, count) = (self.count.min(4), self.times, self.count);
+        self.count = 0;
+        (0..n).map(move |k| times[(count - n + k) % 4])
+    }
+}
+
+/// Shows `ke` the zero samples its quiet start skipped (once per run).
+#[cold]
+#[inline(never)]
+fn replay_energy(ke: &mut FirstMax, quiet: &mut QuietStart) {
+    for tq in quiet.take() {
+        ke.push(Sample { t: tq, y: 0.0, dy: 0.0 });
+    }
+}
+
+/// Shows `f` the zero samples (overlap δ0, at rest, no force) its quiet
+/// start skipped (once per run).
+#[cold]
+#[inline(never)]
+fn replay_force(f: &mut ForcePeak, quiet: &mut QuietStart) {
+    let delta0 = f.delta0;
+    for tq in quiet.take() {
+        f.push(
+            Sample {
+                t: tq,
+                y: delta0,
+                dy: 0.0,
+            },
+            0.0,
+            false,
+        );
     }
 }
 
