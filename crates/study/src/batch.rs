@@ -176,21 +176,25 @@ fn rerun_scalar(spec: &ChainSpec, dt_us: Option<f64>, t_end_us: f64) -> Result<R
 fn observe(lanes: &VerletLanes, lane: usize, probe: &mut RatioProbe) -> bool {
     let (c_in, c_out) = probe.contacts();
     let last = probe.last_grain();
-    // Lanes hold no contact (a chain that would is rerun on the scalar
-    // integrator).
-    let contact = |c: usize| ContactSample {
-        overlap_mm: lanes.overlap(lane, c),
-        rate: lanes.overlap_rate(lane, c),
-        force_kn: lanes.contact_force(lane, c),
-        held: false,
-    };
     probe.push(
         lanes.t_us(lane),
         lanes.velocity(lane, last),
         lanes.acceleration(lane, last),
-        contact(c_in),
-        contact(c_out),
+        contact(lanes, lane, c_in),
+        contact(lanes, lane, c_out),
     )
+}
+
+/// Contact `c` of `lane` as the probe reads it. Lanes hold no contact (a
+/// chain that would is rerun on the scalar integrator).
+#[inline(always)]
+fn contact(lanes: &VerletLanes, lane: usize, c: usize) -> ContactSample {
+    ContactSample {
+        overlap_mm: lanes.overlap(lane, c),
+        rate: lanes.overlap_rate(lane, c),
+        force_kn: lanes.contact_force(lane, c),
+        held: false,
+    }
 }
 
 fn outcome(lanes: &VerletLanes, lane: usize, f: &InFlight, reason: crate::Stop) -> RunOutcome {
