@@ -765,9 +765,18 @@ impl<'c> Rk45<'c> {
         }
         // (Only active contacts are searched; the others' entries are not read.)
         let mut prev = std::mem::take(&mut self.events_scratch);
+        // An elastic contact has only its opening/closing event: its switch
+        // functions are never read, so only the overlap is evaluated.
+        let events = |s: &Self, y: &DVector<f64>, f: &[f64], c: usize| {
+            if s.lossy[c] {
+                s.events_at(y, f, c)
+            } else {
+                [s.overlap_of(y, c), f64::NAN, f64::NAN]
+            }
+        };
         for c in 0..=n {
             if self.active[c] {
-                prev[c] = self.events_at(&self.y, &f_buf, c);
+                prev[c] = events(self, &self.y, &f_buf, c);
             }
         }
         for (c, p) in prev.iter_mut().enumerate() {
@@ -786,7 +795,7 @@ impl<'c> Rk45<'c> {
                 if !self.active[c] {
                     continue;
                 }
-                let g = self.events_at(&self.y_dense, &f_buf, c);
+                let g = events(self, &self.y_dense, &f_buf, c);
                 // Overlaps that never exceed d_tiny (the doubly exponential
                 // precursor ahead of the pulse) carry no force worth an event.
                 let touching = prev[c][0].max(g[0]) > self.d_tiny;
