@@ -11,16 +11,7 @@ use anyhow::{Context, Result, bail};
 use serde_json::Value;
 
 pub fn speed(root: &Path) -> Result<()> {
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    if !Command::new(cargo)
-        .current_dir(root)
-        .args(["build", "--release", "-q", "-p", "hertzchain-cli"])
-        .status()?
-        .success()
-    {
-        bail!("building hertzchain failed");
-    }
-    let bin = root.join("target/release/hertzchain");
+    let bin = crate::reproduce::Bin::release(root, root.join("data/bench"))?.path;
     let chain = ["--grains", "20", "--taper", "0.1", "--omega", "0.05"];
     let timed = |extra: &[&str]| -> Result<(f64, Value)> {
         let t0 = Instant::now();
