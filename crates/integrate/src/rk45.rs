@@ -506,12 +506,32 @@ impl<'c> Rk45<'c> {
             }
             return;
         }
-        for c in 0..=n {
-            let fl = self.table.loading_force(c, self.overlap_of(y, c));
-            f[c] = match branch[c] {
-                Branch::Unloading => self.table.keep()[c] * fl,
-                Branch::Loading | Branch::Sliding | Branch::Open => fl,
+        // (Through plain slices, the walls outside the loop: the same
+        // operations as `overlap_of` and `loading_force`, in the same order.)
+        let mut any_sliding = false;
+        {
+            let u = &y.as_slice()[..n];
+            let table = self.table;
+            let (gap, keep, k) = (&table.gap_mm()[..=n], &table.keep()[..=n], &table.k()[..=n]);
+            let (branch, f) = (&branch[..=n], &mut f[..=n]);
+            let law = table.law();
+            let mut put = |c: usize, d: f64| {
+                let fl = law.force(k[c], d);
+                f[c] = match branch[c] {
+                    Branch::Unloading => keep[c] * fl,
+                    Branch::Sliding => {
+                        any_sliding = true;
+                        fl
+                    }
+                    Branch::Loading | Branch::Open => fl,
+                };
             };
+            // (A chain has at least one grain.)
+            put(0, self.walls[0].u_mm - u[0] - gap[0]);
+            for c in 1..n {
+                put(c, u[c - 1] - u[c] - gap[c]);
+            }
+            put(n, u[n - 1] - self.walls[1].u_mm - gap[n]);
         }
         // The dashpot of each closed contact, the total clipped at 0 (a
         // kink in the force that the step-size control resolves; not an
@@ -529,6 +549,9 @@ impl<'c> Rk45<'c> {
                     f[c] = dp.total(f[c], d.max(0.0), self.rate_of(y, c));
                 }
             }
+        }
+        if !any_sliding {
+            return;
         }
         // Sliding contacts: im_c F_{c−1} − (im_c + im_{c+1}) F_c + im_{c+1} F_{c+1} = 0
         // (padded bodies c and c + 1 keep equal accelerations), solved by the
