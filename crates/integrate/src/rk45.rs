@@ -221,6 +221,8 @@ pub struct Rk45<'c> {
     f_scratch: Vec<f64>,
     /// The event functions at a probe's start, per contact (locate's buffer).
     events_scratch: Vec<[f64; 3]>,
+    /// The overlaps at a probe's start (the elastic event search's buffer).
+    overlap_scratch: Vec<f64>,
     tri: std::cell::RefCell<(Vec<f64>, Vec<f64>)>,
     facold: f64,
     counts: Rk45Counts,
@@ -258,6 +260,10 @@ pub struct Rk45<'c> {
     drive_power: f64,
     work_bound: f64,
 }
+
+/// Where the event search evaluates the event functions in an accepted
+/// step, as fractions of it.
+const EVENT_PROBES: [f64; 4] = [0.25, 0.5, 0.75, 1.0];
 
 /// The nodes c_i of the tableau (the times of the stages in a step).
 const C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
@@ -355,6 +361,7 @@ impl<'c> Rk45<'c> {
             f: vec![0.0; n + 1],
             f_scratch: vec![0.0; n + 1],
             events_scratch: vec![[f64::NAN; 3]; n + 1],
+            overlap_scratch: Vec::with_capacity(n + 1),
             tri: std::cell::RefCell::new((vec![0.0; n + 1], vec![0.0; n + 1])),
             facold: 1e-4,
             counts: Rk45Counts::default(),
@@ -736,6 +743,12 @@ impl<'c> Rk45<'c> {
     }
 
     fn dense_state(&mut self, th: f64) {
+        self.dense_prefix(th, 2 * self.n);
+    }
+
+    /// The dense output's first `len` components (the positions alone with
+    /// `len` = N) into `y_dense`, the rest left as they were.
+    fn dense_prefix(&mut self, th: f64, len: usize) {
         if self.driver.is_some() {
             self.clock(self.t + th * self.h_dense, th >= 1.0);
         }
@@ -750,7 +763,7 @@ impl<'c> Rk45<'c> {
             r3.as_slice(),
             r4.as_slice(),
         );
-        for (i, y) in self.y_dense.as_mut_slice().iter_mut().enumerate() {
+        for (i, y) in self.y_dense.as_mut_slice()[..len].iter_mut().enumerate() {
             *y = r0[i] + th * (r1[i] + th1 * (r2[i] + th * (r3[i] + th1 * r4[i])));
         }
     }
@@ -778,9 +791,11 @@ impl<'c> Rk45<'c> {
     /// Finds the earliest event in the accepted trial step (dense output
     /// prepared). Returns (θ, contact, which function).
     fn locate(&mut self) -> Option<(f64, usize, usize)> {
-        const PROBES: [f64; 4] = [0.25, 0.5, 0.75, 1.0];
         let n = self.n;
         let sliding = self.any_sliding();
+        if !sliding && !self.lossy.contains(&true) {
+            return self.locate_contacts();
+        }
         let mut f_buf = std::mem::take(&mut self.f_scratch);
         self.clock(self.t, false);
         if sliding {
@@ -809,7 +824,7 @@ impl<'c> Rk45<'c> {
         }
         let mut prev_th = 0.0;
         let mut found: Option<(f64, usize, usize)> = None;
-        for &th in &PROBES {
+        for &th in &EVENT_PROBES {
             self.dense_state(th);
             if sliding {
                 self.forces(&self.y_dense, &self.branch, &mut f_buf);
@@ -847,13 +862,65 @@ impl<'c> Rk45<'c> {
         found
     }
 
+    /// [`Self::locate`] when no contact is lossy or sliding: the only events
+    /// are contacts closing and opening, and only the positions of the
+    /// dense output are needed (the same overlaps, probes and crossings as
+    /// the general search).
+    fn locate_contacts(&mut self) -> Option<(f64, usize, usize)> {
+        let n = self.n;
+        self.clock(self.t, false);
+        let mut prev = std::mem::take(&mut self.overlap_scratch);
+        prev.clear();
+        prev.extend((0..=n).map(|c| self.overlap_of(&self.y, c)));
+        for (c, p) in prev.iter_mut().enumerate() {
+            if self.side[c] != 0.0 && p.abs() < self.d_tiny {
+                *p = self.side[c] * self.d_tiny * 1e-3;
+            }
+        }
+        let mut prev_th = 0.0;
+        let mut found: Option<(f64, usize, usize)> = None;
+        for &th in &EVENT_PROBES {
+            self.dense_prefix(th, n);
+            for c in 0..=n {
+                if !self.active[c] {
+                    continue;
+                }
+                let (a, b) = (prev[c], self.overlap_of(&self.y_dense, c));
+                // (As in `locate`: the precursor's overlaps below d_tiny
+                // carry no event.)
+                if a.max(b) > self.d_tiny && a * b < 0.0 {
+                    let mut f_buf = std::mem::take(&mut self.f_scratch);
+                    let root = self.bisect(prev_th, th, c, 0, a, &mut f_buf);
+                    self.f_scratch = f_buf;
+                    if found.is_none_or(|(t0, _, _)| root < t0) {
+                        found = Some((root, c, 0));
+                    }
+                }
+                prev[c] = b;
+            }
+            if found.is_some() {
+                break;
+            }
+            prev_th = th;
+        }
+        self.overlap_scratch = prev;
+        found
+    }
+
     /// The first root of event function `w` of contact `c` on the dense
     /// output in (lo, hi], where g(lo) = `g_lo` and the crossing is known:
     /// Illinois (modified regula falsi), falling back to bisection, to a
     /// bracket of 1e-14 of the step.
     fn bisect(&mut self, mut lo: f64, mut hi: f64, c: usize, w: usize, g_lo: f64, f_buf: &mut [f64]) -> f64 {
         let sliding = self.any_sliding();
+        // (The elastic search reads the positions alone; the general one
+        // goes on reading the whole dense state bisection leaves behind.)
+        let positions_only = w == 0 && !sliding && !self.lossy.contains(&true);
         let eval = |s: &mut Self, th: f64, f_buf: &mut [f64]| {
+            if positions_only {
+                s.dense_prefix(th, s.n);
+                return s.overlap_of(&s.y_dense, c);
+            }
             s.dense_state(th);
             if sliding {
                 s.forces(&s.y_dense, &s.branch, f_buf);
