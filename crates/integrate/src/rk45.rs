@@ -221,8 +221,9 @@ pub struct Rk45<'c> {
     f_scratch: Vec<f64>,
     /// The event functions at a probe's start, per contact (locate's buffer).
     events_scratch: Vec<[f64; 3]>,
-    /// The overlaps at a probe's start (the elastic event search's buffer).
-    overlap_scratch: Vec<f64>,
+    /// The overlaps at a probe's start and end (the elastic event search's
+    /// buffers).
+    overlap_scratch: [Vec<f64>; 2],
     tri: std::cell::RefCell<(Vec<f64>, Vec<f64>)>,
     facold: f64,
     counts: Rk45Counts,
@@ -259,6 +260,21 @@ pub struct Rk45<'c> {
     /// the positive work it did so far (the energy guard's allowance), J.
     drive_power: f64,
     work_bound: f64,
+}
+
+/// `out[i] = y[i] + Σ_j w[j] k[j][i]`, the terms added in the order given:
+/// a stage's state from the slopes before it (weights h a_sj).
+#[inline(always)]
+fn stage_sum<const S: usize>(out: &mut [f64], y: &[f64], k: [&[f64]; S], w: [f64; S]) {
+    let n = out.len();
+    let (y, k) = (&y[..n], k.map(|kj| &kj[..n]));
+    for i in 0..n {
+        let mut acc = y[i];
+        for j in 0..S {
+            acc += w[j] * k[j][i];
+        }
+        out[i] = acc;
+    }
 }
 
 /// Where the event search evaluates the event functions in an accepted
@@ -361,7 +377,7 @@ impl<'c> Rk45<'c> {
             f: vec![0.0; n + 1],
             f_scratch: vec![0.0; n + 1],
             events_scratch: vec![[f64::NAN; 3]; n + 1],
-            overlap_scratch: Vec::with_capacity(n + 1),
+            overlap_scratch: [vec![0.0; n + 1], vec![0.0; n + 1]],
             tri: std::cell::RefCell::new((vec![0.0; n + 1], vec![0.0; n + 1])),
             facold: 1e-4,
             counts: Rk45Counts::default(),
@@ -496,6 +512,18 @@ impl<'c> Rk45<'c> {
     #[inline]
     fn overlap_of(&self, y: &DVector<f64>, c: usize) -> f64 {
         self.u_of(y, c) - self.u_of(y, c + 1) - self.table.gap_mm()[c]
+    }
+    /// Every contact's overlap at `y` into `out` (N + 1 long): the
+    /// operations of [`Self::overlap_of`] through plain slices.
+    fn overlaps(&self, y: &DVector<f64>, out: &mut [f64]) {
+        let n = self.n;
+        let (u, gap, out) = (&y.as_slice()[..n], &self.table.gap_mm()[..=n], &mut out[..=n]);
+        // (A chain has at least one grain.)
+        out[0] = self.walls[0].u_mm - u[0] - gap[0];
+        for c in 1..n {
+            out[c] = u[c - 1] - u[c] - gap[c];
+        }
+        out[n] = u[n - 1] - self.walls[1].u_mm - gap[n];
     }
     #[inline]
     fn rate_of(&self, y: &DVector<f64>, c: usize) -> f64 {
@@ -664,17 +692,18 @@ impl<'c> Rk45<'c> {
                 // Through plain slices of one length (no per-element
                 // bounds checks of the vectors), the same operations in the
                 // same order.
+                // The non-zero entries of row s of A, in order (A[6][1] = 0).
                 let y = &self.y.as_slice()[..dim];
                 let k: [&[f64]; 7] = std::array::from_fn(|j| &self.k[j].as_slice()[..dim]);
                 let ys = &mut self.y_stage.as_mut_slice()[..dim];
-                for i in 0..dim {
-                    let mut acc = y[i];
-                    for (j, a) in A[s].iter().enumerate().take(s) {
-                        if *a != 0.0 {
-                            acc += h * a * k[j][i];
-                        }
-                    }
-                    ys[i] = acc;
+                let a = A[s].map(|a| h * a);
+                match s {
+                    1 => stage_sum(ys, y, [k[0]], [a[0]]),
+                    2 => stage_sum(ys, y, [k[0], k[1]], [a[0], a[1]]),
+                    3 => stage_sum(ys, y, [k[0], k[1], k[2]], [a[0], a[1], a[2]]),
+                    4 => stage_sum(ys, y, [k[0], k[1], k[2], k[3]], [a[0], a[1], a[2], a[3]]),
+                    5 => stage_sum(ys, y, [k[0], k[1], k[2], k[3], k[4]], [a[0], a[1], a[2], a[3], a[4]]),
+                    _ => stage_sum(ys, y, [k[0], k[2], k[3], k[4], k[5]], [a[0], a[2], a[3], a[4], a[5]]),
                 }
             }
             // (The stages at the step's end see the drive's left limit: a
@@ -695,13 +724,16 @@ impl<'c> Rk45<'c> {
         let (y, y_new) = (&self.y.as_slice()[..dim], &self.y_new.as_slice()[..dim]);
         let scale = &self.scale.as_slice()[..dim];
         let err = &mut self.err.as_mut_slice()[..dim];
+        // (The non-zero entries of E in order: E[1] = 0.)
+        let [k0, _, k2, k3, k4, k5, k6] = k;
         for i in 0..dim {
             let mut e = 0.0;
-            for (j, ej) in E.iter().enumerate() {
-                if *ej != 0.0 {
-                    e += ej * k[j][i];
-                }
-            }
+            e += E[0] * k0[i];
+            e += E[2] * k2[i];
+            e += E[3] * k3[i];
+            e += E[4] * k4[i];
+            e += E[5] * k5[i];
+            e += E[6] * k6[i];
             e *= h;
             err[i] = e;
             let sk = atol * scale[i] + rtol * y[i].abs().max(y_new[i].abs());
@@ -732,12 +764,14 @@ impl<'c> Rk45<'c> {
             r1[i] = dy;
             r2[i] = bspl;
             r3[i] = dy - h * k[6][i] - bspl;
+            // (The non-zero entries of D in order: D[1] = 0.)
             let mut d = 0.0;
-            for (j, dj) in D.iter().enumerate() {
-                if *dj != 0.0 {
-                    d += dj * k[j][i];
-                }
-            }
+            d += D[0] * k[0][i];
+            d += D[2] * k[2][i];
+            d += D[3] * k[3][i];
+            d += D[4] * k[4][i];
+            d += D[5] * k[5][i];
+            d += D[6] * k[6][i];
             r4[i] = h * d;
         }
     }
@@ -763,6 +797,7 @@ impl<'c> Rk45<'c> {
             r3.as_slice(),
             r4.as_slice(),
         );
+        let (r0, r1, r2, r3, r4) = (&r0[..len], &r1[..len], &r2[..len], &r3[..len], &r4[..len]);
         for (i, y) in self.y_dense.as_mut_slice()[..len].iter_mut().enumerate() {
             *y = r0[i] + th * (r1[i] + th1 * (r2[i] + th * (r3[i] + th1 * r4[i])));
         }
@@ -869,9 +904,8 @@ impl<'c> Rk45<'c> {
     fn locate_contacts(&mut self) -> Option<(f64, usize, usize)> {
         let n = self.n;
         self.clock(self.t, false);
-        let mut prev = std::mem::take(&mut self.overlap_scratch);
-        prev.clear();
-        prev.extend((0..=n).map(|c| self.overlap_of(&self.y, c)));
+        let [mut prev, mut now] = std::mem::take(&mut self.overlap_scratch);
+        self.overlaps(&self.y, &mut prev);
         for (c, p) in prev.iter_mut().enumerate() {
             if self.side[c] != 0.0 && p.abs() < self.d_tiny {
                 *p = self.side[c] * self.d_tiny * 1e-3;
@@ -881,17 +915,23 @@ impl<'c> Rk45<'c> {
         let mut found: Option<(f64, usize, usize)> = None;
         for &th in &EVENT_PROBES {
             self.dense_prefix(th, n);
+            self.overlaps(&self.y_dense, &mut now);
+            let mut bisected = false;
             for c in 0..=n {
                 if !self.active[c] {
                     continue;
                 }
-                let (a, b) = (prev[c], self.overlap_of(&self.y_dense, c));
+                // (After a bisection the later contacts read the state it
+                // left, as in `locate`.)
+                let b = if bisected { self.overlap_of(&self.y_dense, c) } else { now[c] };
+                let a = prev[c];
                 // (As in `locate`: the precursor's overlaps below d_tiny
                 // carry no event.)
                 if a.max(b) > self.d_tiny && a * b < 0.0 {
                     let mut f_buf = std::mem::take(&mut self.f_scratch);
                     let root = self.bisect(prev_th, th, c, 0, a, &mut f_buf);
                     self.f_scratch = f_buf;
+                    bisected = true;
                     if found.is_none_or(|(t0, _, _)| root < t0) {
                         found = Some((root, c, 0));
                     }
@@ -903,7 +943,7 @@ impl<'c> Rk45<'c> {
             }
             prev_th = th;
         }
-        self.overlap_scratch = prev;
+        self.overlap_scratch = [prev, now];
         found
     }
 
@@ -1455,6 +1495,22 @@ impl<'c> Rk45<'c> {
 mod tests {
     use super::*;
     use hertzchain_core::ChainSpec;
+
+    /// The stage sums, the error estimate and the dense output skip exactly
+    /// the zero entries of the tableau, and only those.
+    #[test]
+    fn the_unrolled_sums_skip_the_tableau_zeros_only() {
+        let used: [&[usize]; 7] = [&[], &[0], &[0, 1], &[0, 1, 2], &[0, 1, 2, 3], &[0, 1, 2, 3, 4], &[0, 2, 3, 4, 5]];
+        for (s, row) in A.iter().enumerate() {
+            for (j, a) in row.iter().enumerate() {
+                assert_eq!(*a != 0.0, used[s].contains(&j), "A[{s}][{j}] = {a}");
+            }
+        }
+        for (j, (e, d)) in E.iter().zip(D).enumerate() {
+            assert_eq!(*e == 0.0, j == 1, "E[{j}] = {e}");
+            assert_eq!(d == 0.0, j == 1, "D[{j}] = {d}");
+        }
+    }
 
     #[test]
     fn the_energy_guard_counts_stored_energy() {
