@@ -641,12 +641,34 @@ impl<'c> Rk45<'c> {
 
     fn fill_view(&mut self) {
         let n = self.n;
-        for i in 0..n {
-            self.u_p[i + 1] = self.y[i];
-            self.v_p[i + 1] = self.y[n + i];
-            self.a_p[i + 1] = self.k[0][n + i];
-        }
+        let (y, a) = (&self.y.as_slice()[..2 * n], &self.k[0].as_slice()[n..2 * n]);
+        self.u_p[1..=n].copy_from_slice(&y[..n]);
+        self.v_p[1..=n].copy_from_slice(&y[n..]);
+        self.a_p[1..=n].copy_from_slice(a);
         self.pad_walls();
+    }
+
+    /// The observers' padded grain arrays from the dense state and the
+    /// forces in `f` (the accelerations as `rhs` forms them, plus the
+    /// drive's: + 0 without one, as `driven_accel` gives).
+    fn fill_padded(&mut self) {
+        let n = self.n;
+        let y = &self.y_dense.as_slice()[..2 * n];
+        let (f, im) = (&self.f[..=n], &self.inv_mass_p[..n + 2]);
+        let (drag, g) = (self.drag, self.g);
+        let (u_p, v_p, a_p) = (&mut self.u_p[..n + 2], &mut self.v_p[..n + 2], &mut self.a_p[..n + 2]);
+        u_p[1..=n].copy_from_slice(&y[..n]);
+        v_p[1..=n].copy_from_slice(&y[n..]);
+        if self.drive_acc.is_empty() {
+            for i in 0..n {
+                a_p[i + 1] = (f[i] - f[i + 1] - drag * y[n + i]) * im[i + 1] + g + 0.0;
+            }
+        } else {
+            let d = &self.drive_acc[..n + 2];
+            for i in 0..n {
+                a_p[i + 1] = (f[i] - f[i + 1] - drag * y[n + i]) * im[i + 1] + g + d[i + 1];
+            }
+        }
     }
 
     /// The walls (and, with a drive, the external forces and the drive's
@@ -1343,15 +1365,7 @@ impl<'c> Rk45<'c> {
                 let mut f = std::mem::take(&mut self.f);
                 self.forces(&self.y_dense, &self.branch, &mut f);
                 self.f = f;
-                let n = self.n;
-                for i in 0..n {
-                    self.u_p[i + 1] = self.y_dense[i];
-                    self.v_p[i + 1] = self.y_dense[n + i];
-                    self.a_p[i + 1] = (self.f[i] - self.f[i + 1] - self.drag * self.y_dense[n + i])
-                        * self.inv_mass_p[i + 1]
-                        + self.g
-                        + self.driven_accel(i + 1);
-                }
+                self.fill_padded();
                 if self.driver.is_some() {
                     let power_before = self.drive_power;
                     self.pad_walls();
@@ -1432,20 +1446,24 @@ impl<'c> Rk45<'c> {
     /// integrator's error ([`Self::energy_slack`]).
     fn check(&self) -> Result<()> {
         let n = self.n;
-        let ke: f64 = (0..n)
-            .map(|i| 0.5 * self.mass_mg[i] * self.y[n + i] * self.y[n + i])
-            .sum();
+        // (Through plain slices: the operations of `overlap_of` in order.)
+        let (u, v, m) = (&self.y.as_slice()[..n], &self.y.as_slice()[n..2 * n], &self.mass_mg[..n]);
+        let (keep, k, gap, law) = (
+            &self.table.keep()[..=n],
+            &self.table.k()[..=n],
+            &self.table.gap_mm()[..=n],
+            self.table.law(),
+        );
+        let ke: f64 = (0..n).map(|i| 0.5 * m[i] * v[i] * v[i]).sum();
+        let (w0, w1) = (self.walls[0].u_mm, self.walls[1].u_mm);
         let pe: f64 = (0..=n)
             .map(|c| {
-                self.table.keep()[c]
-                    * self
-                        .table
-                        .law()
-                        .potential(self.table.k()[c], self.overlap_of(&self.y, c))
+                let (left, right) = (if c == 0 { w0 } else { u[c - 1] }, if c == n { w1 } else { u[c] });
+                keep[c] * law.potential(k[c], left - right - gap[c])
             })
             .sum();
         // The body force's potential, −g Σ m_i u_i (0 at the start).
-        let e = ke + pe - self.g * (0..n).map(|i| self.mass_mg[i] * self.y[i]).sum::<f64>();
+        let e = ke + pe - self.g * (0..n).map(|i| m[i] * u[i]).sum::<f64>();
         if !e.is_finite() {
             return Err(self.unstable("a non-finite state"));
         }
