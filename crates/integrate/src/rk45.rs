@@ -219,6 +219,8 @@ pub struct Rk45<'c> {
     a_p: Vec<f64>,
     f: Vec<f64>,
     f_scratch: Vec<f64>,
+    /// The last trial's forces at its end state (its seventh stage).
+    f_end: Vec<f64>,
     /// The event functions at a probe's start, per contact (locate's buffer).
     events_scratch: Vec<[f64; 3]>,
     /// The overlaps at a probe's start and end (the elastic event search's
@@ -376,6 +378,7 @@ impl<'c> Rk45<'c> {
             a_p: vec![0.0; n + 2],
             f: vec![0.0; n + 1],
             f_scratch: vec![0.0; n + 1],
+            f_end: vec![0.0; n + 1],
             events_scratch: vec![[f64::NAN; 3]; n + 1],
             overlap_scratch: [vec![0.0; n + 1], vec![0.0; n + 1]],
             tri: std::cell::RefCell::new((vec![0.0; n + 1], vec![0.0; n + 1])),
@@ -737,6 +740,9 @@ impl<'c> Rk45<'c> {
             self.rhs(true, s);
             if s == 6 {
                 self.y_new.copy_from(&self.y_stage);
+                // (The forces at the step's end on the step's branches, for
+                // the observers if the step is accepted.)
+                self.f_end.copy_from_slice(&self.f);
             }
         }
         // Error estimate.
@@ -1394,10 +1400,16 @@ impl<'c> Rk45<'c> {
             let k6 = std::mem::replace(&mut self.k[6], DVector::zeros(0));
             self.k[0].copy_from(&k6);
             self.k[6] = k6;
-            // Forces at the new state on the old branches, for the observer.
-            let mut f = std::mem::take(&mut self.f);
-            self.forces(&self.y, &self.branch, &mut f);
-            self.f = f;
+            // Forces at the new state on the old branches, for the observer:
+            // the last stage's (FSAL: the same state, branches and walls)
+            // unless a drive's clock moved the walls to a breakpoint.
+            if self.driver.is_none() {
+                self.f.copy_from_slice(&self.f_end);
+            } else {
+                let mut f = std::mem::take(&mut self.f);
+                self.forces(&self.y, &self.branch, &mut f);
+                self.f = f;
+            }
             let power_before = self.drive_power;
             self.fill_view();
             if self.driver.is_some() {
