@@ -1466,16 +1466,20 @@ impl<'c> Rk45<'c> {
             &self.table.gap_mm()[..=n],
             self.table.law(),
         );
-        let ke: f64 = (0..n).map(|i| 0.5 * m[i] * v[i] * v[i]).sum();
+        let (mut ke, mut pe, mut mu) = (0.0, 0.0, 0.0);
+        for i in 0..n {
+            ke += 0.5 * m[i] * v[i] * v[i];
+            mu += m[i] * u[i];
+        }
         let (w0, w1) = (self.walls[0].u_mm, self.walls[1].u_mm);
-        let pe: f64 = (0..=n)
-            .map(|c| {
-                let (left, right) = (if c == 0 { w0 } else { u[c - 1] }, if c == n { w1 } else { u[c] });
-                keep[c] * law.potential(k[c], left - right - gap[c])
-            })
-            .sum();
+        let pot = |c: usize, d: f64| keep[c] * law.potential(k[c], d);
+        pe += pot(0, w0 - u[0] - gap[0]);
+        for c in 1..n {
+            pe += pot(c, u[c - 1] - u[c] - gap[c]);
+        }
+        pe += pot(n, u[n - 1] - w1 - gap[n]);
         // The body force's potential, −g Σ m_i u_i (0 at the start).
-        let e = ke + pe - self.g * (0..n).map(|i| m[i] * u[i]).sum::<f64>();
+        let e = ke + pe - self.g * mu;
         if !e.is_finite() {
             return Err(self.unstable("a non-finite state"));
         }
