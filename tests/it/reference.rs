@@ -1,9 +1,9 @@
 //! The RK45 reference: exact oracles, agreement with Verlet, convergence,
 //! and a scene in the sliding mode of the loss law.
 
-use hertzchain_contact::BinaryCollision;
+use hertzchain_contact::{BinaryCollision, Model};
 use hertzchain_core::ChainSpec;
-use hertzchain_integrate::{Flow, Method, Observer, Rk45Settings, StepView};
+use hertzchain_integrate::{Flow, Method, Observer, Reads, Rk45, Rk45Settings, StepView};
 use hertzchain_study::{RunConfig, RunOutcome, run};
 use hertzchain_tests::{binary_pair, grain_on_wall, rel, simulate_collision_with};
 
@@ -418,5 +418,77 @@ fn force_ratio_has_no_jump_where_the_last_contact_starts_to_slide() {
             assert!(t < t0);
         }
         last = Some((f, t));
+    }
+}
+
+/// Records, at every state, the last grain's velocity and acceleration and
+/// the listed contacts' overlap, rate, force and mode, and a contact it does
+/// not list; asks for those contacts inside steps, or for everything.
+struct SubstepRecord {
+    contacts: Vec<usize>,
+    whole: bool,
+    unlisted: usize,
+    seen: Vec<Vec<u64>>,
+    unlisted_force: Vec<u64>,
+}
+
+impl Observer for SubstepRecord {
+    fn observe(&mut self, s: &StepView<'_>) -> Flow {
+        let last = s.grains() - 1;
+        let mut row = vec![
+            s.t_us.to_bits(),
+            s.velocity_mm_per_us(last).to_bits(),
+            s.acceleration(last).to_bits(),
+        ];
+        for &c in &self.contacts {
+            row.extend([s.overlap_mm(c), s.overlap_rate(c), s.contact_force_kn(c)].map(f64::to_bits));
+            row.push(s.contact_mode(c).code() as u64);
+        }
+        self.seen.push(row);
+        self.unlisted_force.push(s.contact_force_kn(self.unlisted).to_bits());
+        Flow::Continue
+    }
+    fn substep_reads(&self) -> Reads {
+        if self.whole {
+            Reads::All
+        } else {
+            Reads::Contacts(self.contacts.clone())
+        }
+    }
+}
+
+#[test]
+fn substeps_filled_for_a_few_contacts_give_their_values_bit_for_bit() {
+    // RK45 fills only the contacts an observer reads inside a step (the
+    // ratio probe's). Their values must be the whole state's, bit for bit,
+    // elastic and lossy, with contacts that slide (N = 30, q = 0.2,
+    // ω = 0.1: the solve over held runs takes the whole-state path) and an
+    // inverse chain.
+    for spec in [
+        ChainSpec::doney_sen_tapered(12, 0.05, 0.0),
+        ChainSpec::doney_sen_tapered(20, 0.1, 0.05),
+        ChainSpec::doney_sen_tapered(30, 0.2, 0.1),
+        ChainSpec::doney_sen_inverse(10, 0.1, 0.05),
+    ] {
+        let model = Model::new(spec.build().unwrap()).unwrap();
+        let n = model.chain().len();
+        let record = |whole: bool| {
+            let mut r = SubstepRecord {
+                contacts: vec![1, n - 1, n],
+                whole,
+                unlisted: n / 2,
+                seen: Vec::new(),
+                unlisted_force: Vec::new(),
+            };
+            let mut rk = Rk45::new(&model, Rk45Settings::default()).unwrap();
+            rk.run(80.0, &mut r).unwrap();
+            r
+        };
+        let (few, whole) = (record(false), record(true));
+        assert!(few.seen.len() > 1000, "{} states", few.seen.len());
+        assert_eq!(few.seen, whole.seen, "N = {n}");
+        // (The few-contact path ran: an unlisted contact's force inside a
+        // step is stale there.)
+        assert_ne!(few.unlisted_force, whole.unlisted_force, "N = {n}");
     }
 }

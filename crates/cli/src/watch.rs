@@ -5,7 +5,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use hertzchain_integrate::{CostEstimate, Flow, Halt, Observer, StepView};
+use hertzchain_integrate::{CostEstimate, Flow, Halt, Observer, Reads, StepView};
 
 /// A run estimated above this many seconds announces itself.
 pub const LONG_RUN_S: f64 = 10.0;
@@ -67,6 +67,10 @@ impl Observer for RunWatch {
             b.set_message(format!("t = {:.4} of {} µs, {} steps", s.t_us, self.t_end_us, s.step));
         }
         Flow::Continue
+    }
+    /// Time and step only.
+    fn substep_reads(&self) -> Reads {
+        Reads::Contacts(Vec::new())
     }
 }
 

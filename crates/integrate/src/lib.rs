@@ -61,7 +61,7 @@ pub use lanes::{LANES, LaneKernel, VerletLanes};
 pub use rk45::{Rk45, Rk45Counts, Rk45Settings};
 pub use scales::{CostEstimate, TimeScales};
 pub use verlet::{Verlet, VerletSettings};
-pub use view::{ContactMode, Flow, Halt, Observer, StepView};
+pub use view::{ContactMode, Flow, Halt, Observer, Reads, StepView};
 
 /// Result type of this crate.
 pub type Result<T, E = Error> = std::result::Result<T, E>;

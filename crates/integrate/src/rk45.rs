@@ -1,7 +1,7 @@
 use hertzchain_contact::{ContactTable, Model};
 use nalgebra::DVector;
 
-use crate::{Error, Flow, Observer, Result, RunStats, StepView, StopReason, TimeScales};
+use crate::{Error, Flow, Observer, Reads, Result, RunStats, StepView, StopReason, TimeScales};
 
 /// Settings of the adaptive Dormand–Prince 5(4) reference integrator.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -262,6 +262,17 @@ pub struct Rk45<'c> {
     /// the positive work it did so far (the energy guard's allowance), J.
     drive_power: f64,
     work_bound: f64,
+}
+
+/// The part of a substep's state that the observers read
+/// ([`Rk45::substep_plan`]).
+struct SubstepPlan {
+    /// Contacts whose overlap, rate, force and mode are read.
+    contacts: Vec<usize>,
+    /// Grains on either side of them (displacement and velocity).
+    grains: Vec<usize>,
+    /// Grains whose two contacts are both read (acceleration).
+    accel: Vec<usize>,
 }
 
 /// `out[i] = y[i] + Σ_j w[j] k[j][i]`, the terms added in the order given:
@@ -649,6 +660,67 @@ impl<'c> Rk45<'c> {
         self.v_p[1..=n].copy_from_slice(&y[n..]);
         self.a_p[1..=n].copy_from_slice(a);
         self.pad_walls();
+    }
+
+    /// What the substeps fill for observers that read `reads`: `None`, the
+    /// whole state (also with a drive, a dashpot or the smooth loss switch,
+    /// whose forces this path does not form).
+    fn substep_plan(&self, reads: Reads) -> Option<SubstepPlan> {
+        let n = self.n;
+        let Reads::Contacts(mut contacts) = reads else {
+            return None;
+        };
+        if self.driver.is_some() || self.regularized.is_some() || self.table.dashpot().is_some() {
+            return None;
+        }
+        contacts.retain(|&c| c <= n);
+        contacts.sort_unstable();
+        contacts.dedup();
+        let mut grains: Vec<usize> = contacts
+            .iter()
+            .flat_map(|&c| [c.checked_sub(1), (c < n).then_some(c)])
+            .flatten()
+            .collect();
+        grains.sort_unstable();
+        grains.dedup();
+        let accel = grains
+            .iter()
+            .copied()
+            .filter(|&i| contacts.binary_search(&i).is_ok() && contacts.binary_search(&(i + 1)).is_ok())
+            .collect();
+        Some(SubstepPlan { contacts, grains, accel })
+    }
+
+    /// A substep's state for `plan` alone: the dense output of the planned
+    /// grains, the listed contacts' forces and the planned accelerations,
+    /// each by the same operations as the whole state's
+    /// (`dense_prefix`, `forces` without a sliding contact, `fill_padded`).
+    fn fill_sparse(&mut self, th: f64, plan: &SubstepPlan) {
+        let n = self.n;
+        let th1 = 1.0 - th;
+        let [r0, r1, r2, r3, r4] = &self.rcont;
+        let (r0, r1, r2, r3, r4) = (r0.as_slice(), r1.as_slice(), r2.as_slice(), r3.as_slice(), r4.as_slice());
+        let yd = self.y_dense.as_mut_slice();
+        for &i in &plan.grains {
+            for j in [i, n + i] {
+                yd[j] = r0[j] + th * (r1[j] + th1 * (r2[j] + th * (r3[j] + th1 * r4[j])));
+            }
+            self.u_p[i + 1] = yd[i];
+            self.v_p[i + 1] = yd[n + i];
+        }
+        let table = self.table;
+        let law = table.law();
+        for &c in &plan.contacts {
+            // (u_p holds the walls at both ends: the overlap of `forces`.)
+            let fl = law.force(table.k()[c], self.u_p[c] - self.u_p[c + 1] - table.gap_mm()[c]);
+            self.f[c] = match self.branch[c] {
+                Branch::Unloading => table.keep()[c] * fl,
+                Branch::Loading | Branch::Sliding | Branch::Open => fl,
+            };
+        }
+        for &i in &plan.accel {
+            self.a_p[i + 1] = (self.f[i] - self.f[i + 1] - self.drag * yd[n + i]) * self.inv_mass_p[i + 1] + self.g + 0.0;
+        }
     }
 
     /// The observers' padded grain arrays from the dense state and the
@@ -1248,6 +1320,7 @@ impl<'c> Rk45<'c> {
         self.scales.check_finishable(t_end_us)?;
         self.rhs(false, 0);
         self.fill_view();
+        let plan = self.substep_plan(observer.substep_reads());
         let mut first = self.view();
         first.sample = self.settings.sample_us.is_some();
         if let Some(reason) = observer.observe(&first).stop_reason() {
@@ -1365,13 +1438,20 @@ impl<'c> Rk45<'c> {
                 self.thetas.sort_by(|a, b| a.0.total_cmp(&b.0));
             }
             let mut theta_prev = 0.0;
+            // (A sliding contact's force comes from a solve over its run of
+            // contacts: the whole state then.)
+            let sparse = plan.as_ref().filter(|_| !self.any_sliding());
             for j in 0..self.thetas.len() {
                 let (th, sample) = self.thetas[j];
-                self.dense_state(th);
-                let mut f = std::mem::take(&mut self.f);
-                self.forces(&self.y_dense, &self.branch, &mut f);
-                self.f = f;
-                self.fill_padded();
+                if let Some(plan) = sparse {
+                    self.fill_sparse(th, plan);
+                } else {
+                    self.dense_state(th);
+                    let mut f = std::mem::take(&mut self.f);
+                    self.forces(&self.y_dense, &self.branch, &mut f);
+                    self.f = f;
+                    self.fill_padded();
+                }
                 if self.driver.is_some() {
                     let power_before = self.drive_power;
                     self.pad_walls();

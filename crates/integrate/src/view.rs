@@ -76,6 +76,44 @@ impl ContactMode {
 pub trait Observer {
     /// Looks at one state; returning [`Flow::Stop`] ends the run.
     fn observe(&mut self, view: &StepView<'_>) -> Flow;
+
+    /// What this observer reads of the states inside a step
+    /// ([`StepView::substep`]), asked once when a run starts; an adaptive
+    /// integrator then fills only that much of them. States at a step's end
+    /// are always complete. The default reads everything.
+    fn substep_reads(&self) -> Reads {
+        Reads::All
+    }
+}
+
+/// The part of a state inside a step that an observer reads
+/// ([`Observer::substep_reads`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Reads {
+    /// Every grain and contact.
+    All,
+    /// The contacts listed (0…N): their overlaps, rates, forces and modes,
+    /// the displacements and velocities of the grains on either side, and
+    /// the acceleration of a grain whose two contacts are both listed.
+    /// Time, step and the scalar fields are set; every other entry of the
+    /// view is left from an earlier state and must not be read. An empty
+    /// list: the observer reads no grain or contact inside a step.
+    Contacts(Vec<usize>),
+}
+
+impl Reads {
+    /// What two observers read together.
+    pub fn union(self, other: Reads) -> Reads {
+        match (self, other) {
+            (Reads::Contacts(mut a), Reads::Contacts(b)) => {
+                a.extend(b);
+                a.sort_unstable();
+                a.dedup();
+                Reads::Contacts(a)
+            }
+            _ => Reads::All,
+        }
+    }
 }
 
 /// A read-only view of the integrator's state at one time.
@@ -262,5 +300,8 @@ impl<A: Observer, B: Observer> Observer for (A, B) {
             (Flow::Stop, Flow::Stop) => Flow::Stop,
             _ => Flow::Continue,
         }
+    }
+    fn substep_reads(&self) -> Reads {
+        self.0.substep_reads().union(self.1.substep_reads())
     }
 }

@@ -15,7 +15,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use hertzchain_integrate::{Flow, Halt, LaneKernel, Method, Observer, StepView};
+use hertzchain_integrate::{Flow, Halt, LaneKernel, Method, Observer, Reads, StepView};
 use hertzchain_study::scene::{RunDef, Scene};
 use hertzchain_study::sweep::{Axis, SweepConfig, SweepMethod, SweepOptions};
 use hertzchain_study::{Error, SeriesSpec};
@@ -81,6 +81,9 @@ impl Observer for Interrupt<'_> {
         } else {
             Flow::Continue
         }
+    }
+    fn substep_reads(&self) -> Reads {
+        Reads::Contacts(Vec::new())
     }
 }
 

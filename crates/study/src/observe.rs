@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use hertzchain_contact::Model;
 use hertzchain_core::Chain;
-use hertzchain_integrate::{Flow, Observer, StepView};
+use hertzchain_integrate::{Flow, Observer, Reads, StepView};
 
 use hertzchain_contact::ContactLaw;
 use serde::{Deserialize, Serialize};
@@ -486,6 +486,14 @@ impl Observer for RatioProbe {
             contact(self.c_out),
         );
         if done { Flow::Stop } else { Flow::Continue }
+    }
+    /// The two contacts followed and the last grain's two (its
+    /// acceleration).
+    fn substep_reads(&self) -> Reads {
+        let mut c = vec![self.c_in, self.c_out, self.last, self.last + 1];
+        c.sort_unstable();
+        c.dedup();
+        Reads::Contacts(c)
     }
 }
 

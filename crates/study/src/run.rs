@@ -2,7 +2,7 @@ use std::path::PathBuf;
 
 use hertzchain_contact::Model;
 use hertzchain_core::{ChainSpec, units};
-use hertzchain_integrate::{Flow, Halt, Method, Observer, Rk45Settings, StepView, StopReason, run_method};
+use hertzchain_integrate::{Flow, Halt, Method, Observer, Reads, Rk45Settings, StepView, StopReason, run_method};
 use serde::{Deserialize, Serialize};
 
 use crate::observe::NOISE_AMPLITUDE;
@@ -230,6 +230,13 @@ impl<X: Observer> Observer for Probes<'_, X> {
             Flow::Continue
         }
     }
+    fn substep_reads(&self) -> Reads {
+        if self.energy.is_some() || self.transmission.is_some() || self.maxima.is_some() || self.series.is_some() {
+            return Reads::All;
+        }
+        let ratios = self.ratios.as_ref().map_or(Reads::Contacts(Vec::new()), |r| r.substep_reads());
+        ratios.union(self.extra.substep_reads())
+    }
 }
 
 /// The noise floor of the ratio probes for `method` ([`NOISE_AMPLITUDE`]),
@@ -269,6 +276,9 @@ pub struct NoWatch;
 impl Observer for NoWatch {
     fn observe(&mut self, _: &StepView<'_>) -> Flow {
         Flow::Continue
+    }
+    fn substep_reads(&self) -> Reads {
+        Reads::Contacts(Vec::new())
     }
 }
 
