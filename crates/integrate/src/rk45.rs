@@ -638,10 +638,12 @@ impl<'c> Rk45<'c> {
         {
             let y = &y.as_slice()[..2 * n];
             let k = &mut self.k[out].as_mut_slice()[..2 * n];
-            let (drag, g, inv_mass) = (self.drag, self.g, &self.inv_mass_p[..n + 2]);
+            let (drag, g) = (self.drag, self.g);
+            let (ku, kv) = k.split_at_mut(n);
+            let (v, im, fl, fr) = (&y[n..], &self.inv_mass_p[1..=n], &f[..n], &f[1..=n]);
+            ku.copy_from_slice(v);
             for i in 0..n {
-                k[i] = y[n + i];
-                k[n + i] = (f[i] - f[i + 1] - drag * y[n + i]) * inv_mass[i + 1] + g;
+                kv[i] = (fl[i] - fr[i] - drag * v[i]) * im[i] + g;
             }
             if !self.drive_acc.is_empty() {
                 for i in 0..n {
@@ -1016,6 +1018,18 @@ impl<'c> Rk45<'c> {
         for &th in &EVENT_PROBES {
             self.dense_prefix(th, n);
             self.overlaps(&self.y_dense, &mut now);
+            // Most probes see no crossing: one branch-free pass tells, and
+            // the probe's overlaps become the next one's start.
+            let mut hit = false;
+            for c in 0..=n {
+                let (a, b) = (prev[c], now[c]);
+                hit |= self.active[c] & (a.max(b) > self.d_tiny) & (a * b < 0.0);
+            }
+            if !hit {
+                std::mem::swap(&mut prev, &mut now);
+                prev_th = th;
+                continue;
+            }
             let mut bisected = false;
             for c in 0..=n {
                 if !self.active[c] {
