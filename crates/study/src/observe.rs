@@ -478,12 +478,15 @@ impl Observer for RatioProbe {
             held: s.contact_mode(c) == hertzchain_integrate::ContactMode::Sliding,
         };
         self.work.push(s, [s.drive_power]);
+        // (A finder whose peak is known reads no more samples.)
+        let c_in = if self.f_in.done() { ContactSample::default() } else { contact(self.c_in) };
+        let c_out = if self.f_out.done() { ContactSample::default() } else { contact(self.c_out) };
         let done = self.push(
             s.t_us,
             s.velocity_mm_per_us(self.last),
             s.acceleration(self.last),
-            contact(self.c_in),
-            contact(self.c_out),
+            c_in,
+            c_out,
         );
         if done { Flow::Stop } else { Flow::Continue }
     }
