@@ -557,30 +557,33 @@ impl<'c> Rk45<'c> {
         }
         // (Through plain slices, the walls outside the loop: the same
         // operations as `overlap_of` and `loading_force`, in the same order.)
-        let mut any_sliding = false;
+        let any_sliding = branch[..=n].contains(&Branch::Sliding);
         {
-            let u = &y.as_slice()[..n];
             let table = self.table;
-            let (gap, keep, k) = (&table.gap_mm()[..=n], &table.keep()[..=n], &table.k()[..=n]);
+            let (keep, k) = (&table.keep()[..=n], &table.k()[..=n]);
             let (branch, f) = (&branch[..=n], &mut f[..=n]);
             let law = table.law();
-            let mut put = |c: usize, d: f64| {
-                let fl = law.force(k[c], d);
-                f[c] = match branch[c] {
-                    Branch::Unloading => keep[c] * fl,
-                    Branch::Sliding => {
-                        any_sliding = true;
-                        fl
-                    }
-                    Branch::Loading | Branch::Open => fl,
-                };
-            };
-            // (A chain has at least one grain.)
-            put(0, self.walls[0].u_mm - u[0] - gap[0]);
-            for c in 1..n {
-                put(c, u[c - 1] - u[c] - gap[c]);
+            self.overlaps(y, f);
+            if law.is_hertz() {
+                // The law's `force` without its branch, so that the pass
+                // vectorises: at δ ≤ 0 (or NaN) k · 0 · √0 = +0, the value
+                // it returns there.
+                for (f, k) in f.iter_mut().zip(k) {
+                    let dp = f.max(0.0);
+                    *f = k * dp * dp.sqrt();
+                }
+            } else {
+                for (f, k) in f.iter_mut().zip(k) {
+                    *f = law.force(*k, *f);
+                }
             }
-            put(n, u[n - 1] - self.walls[1].u_mm - gap[n]);
+            if table.lossy() {
+                for c in 0..=n {
+                    if branch[c] == Branch::Unloading {
+                        f[c] *= keep[c];
+                    }
+                }
+            }
         }
         // The dashpot of each closed contact, the total clipped at 0 (a
         // kink in the force that the step-size control resolves; not an
