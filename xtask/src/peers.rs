@@ -157,7 +157,8 @@ pub fn peers(root: &Path, args: &[String]) -> Result<()> {
             vec!["--integrator", "verlet", "--threads", "1"],
         ),
     ];
-    for set in &SETS {
+    let mut grid_walls = None;
+    for (si, set) in SETS.iter().enumerate() {
         eprintln!("peers: {}", set.name);
         let mut contenders = defaults.to_vec();
         contenders.extend(set.matched.iter().map(|(name, args)| (*name, args.to_vec())));
@@ -228,8 +229,13 @@ pub fn peers(root: &Path, args: &[String]) -> Result<()> {
             "| numba velocity Verlet, dt = 1e-3 µs, 1 thread (`bench/peers/vv_numba.py`) | {:.4} s | {pe_t:.1e} | {pe_f:.1e} | 1 |",
             peer
         )?;
+        let walls: Vec<f64> = times.iter_mut().map(|t| median(t)).collect();
+        if si == 1 {
+            // (Contender 0 is RK45's default, 2 the Verlet lanes' on 2 threads.)
+            grid_walls = Some((walls.clone(), work.join("c2")));
+        }
         for (c, (name, _)) in contenders.iter().enumerate() {
-            let t = median(&mut times[c]);
+            let t = walls[c];
             writeln!(
                 md,
                 "| {name} | {t:.4} s | {:.1e} | {:.1e} | {:.1}× |",
@@ -248,9 +254,85 @@ pub fn peers(root: &Path, args: &[String]) -> Result<()> {
          off the same run). Both codes stop at the first peaks (the equal-work rule); the 1-thread \
          rows are the per-core figure."
     )?;
+    // The machine's floor for the paper's grid: the kernel alone (ns per
+    // lane-contact update, criterion) times the contact updates the grid
+    // needs at Verlet's default step, over the cores.
+    if let Some((walls, verlet_dir)) = grid_walls {
+        let (floor_s, lines) = floor(root, kernel, cores, &verlet_dir)?;
+        writeln!(md, "\n## The paper's grid against the machine's floor\n")?;
+        writeln!(md, "{lines}")?;
+        writeln!(
+            md,
+            "| hertzchain sweep on the grid (2 threads) | wall | × the floor |\n|---|---|---|\n\
+             | Verlet lanes, default step | {:.4} s | {:.2} |\n\
+             | RK45, default | {:.4} s | {:.2} |\n",
+            walls[2],
+            walls[2] / floor_s,
+            walls[0],
+            walls[0] / floor_s
+        )?;
+        writeln!(
+            md,
+            "The floor counts only the contact updates of each chain's own N + 1 contacts at \
+             the kernel's benchmark speed: no probes, no refills, no ghost grains of a shorter chain \
+             in a batch, no process start or files. RK45 takes another path (far fewer, costlier \
+             steps) and is shown against the same floor for scale."
+        )?;
+    }
     let path = root.join("data/bench/peers.md");
     std::fs::write(&path, &md)?;
     print!("{md}");
     eprintln!("wrote {}", path.display());
     Ok(())
+}
+
+/// The paper grid's floor, s, and the lines that say how it was measured:
+/// criterion's median of the lane kernel (`lanes/<kernel>_omega0/20` for
+/// elastic chains, `…_omega0.05/20` for lossy ones) per contact update,
+/// times Σ steps × (N + 1) of the Verlet sweep in `verlet_dir`, over `cores`.
+fn floor(root: &Path, kernel: &str, cores: usize, verlet_dir: &Path) -> Result<(f64, String)> {
+    let ids = [format!("{kernel}_omega0"), format!("{kernel}_omega0.05")];
+    let filter = format!("^lanes/({}|{})/20$", ids[0], ids[1]);
+    eprintln!("peers: the kernel benchmark ({filter})");
+    let status = Command::new(env!("CARGO"))
+        .current_dir(root)
+        .args(["bench", "-p", "hertzchain-integrate", "--bench", "verlet", "--", "--noplot", &filter])
+        .status()?;
+    if !status.success() {
+        bail!("cargo bench failed");
+    }
+    let ns_per_update = |id: &str| -> Result<f64> {
+        let dir = root.join("target/criterion/lanes").join(id).join("20/new");
+        let est: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("estimates.json"))?)?;
+        let bench: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("benchmark.json"))?)?;
+        let ns = est["median"]["point_estimate"].as_f64().context("criterion median")?;
+        let elements = bench["throughput"]["Elements"].as_f64().context("criterion throughput")?;
+        Ok(ns / elements)
+    };
+    let (ns_elastic, ns_lossy) = (ns_per_update(&ids[0])?, ns_per_update(&ids[1])?);
+    let text = std::fs::read_to_string(verlet_dir.join("results.csv"))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().context("empty results.csv")?.split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).with_context(|| format!("no {name} column"));
+    let (ig, iw, is) = (col("grains")?, col("omega")?, col("steps")?);
+    let (mut elastic, mut lossy) = (0.0, 0.0);
+    for l in lines {
+        let v: Vec<&str> = l.split(',').collect();
+        let (n, w, steps): (f64, f64, f64) = (v[ig].parse()?, v[iw].parse()?, v[is].parse()?);
+        if w > 0.0 {
+            lossy += steps * (n + 1.0);
+        } else {
+            elastic += steps * (n + 1.0);
+        }
+    }
+    let floor_s = (elastic * ns_elastic + lossy * ns_lossy) * 1e-9 / cores as f64;
+    let lines = format!(
+        "Kernel alone (`cargo bench -p hertzchain-integrate --bench verlet -- lanes/`, criterion median, \
+         this CPU's widest exact kernel `{kernel}`): {ns_elastic:.3} ns per lane-contact update elastic, \
+         {ns_lossy:.3} ns lossy. The grid at Verlet's default step needs {elastic:.3e} elastic and \
+         {lossy:.3e} lossy contact updates (Σ steps × (N + 1) from the sweep's results.csv), so the \
+         floor on {cores} cores is **{:.4} s**.\n",
+        floor_s
+    );
+    Ok((floor_s, lines))
 }

@@ -1023,11 +1023,12 @@ impl<'c> Rk45<'c> {
             self.overlaps(&self.y_dense, &mut now);
             // Most probes see no crossing: one branch-free pass tells, and
             // the probe's overlaps become the next one's start.
-            let mut hit = false;
-            for c in 0..=n {
-                let (a, b) = (prev[c], now[c]);
-                hit |= self.active[c] & (a.max(b) > self.d_tiny) & (a * b < 0.0);
-            }
+            let d_tiny = self.d_tiny;
+            let hit = prev[..=n]
+                .iter()
+                .zip(&now[..=n])
+                .zip(&self.active[..=n])
+                .fold(false, |hit, ((&a, &b), &on)| hit | (on & (a.max(b) > d_tiny) & (a * b < 0.0)));
             if !hit {
                 std::mem::swap(&mut prev, &mut now);
                 prev_th = th;
