@@ -223,6 +223,8 @@ pub struct Rk45<'c> {
     f_end: Vec<f64>,
     /// The event functions at a probe's start, per contact (locate's buffer).
     events_scratch: Vec<[f64; 3]>,
+    /// The event functions at a probe's end (the event search's buffer).
+    events_now: Vec<[f64; 3]>,
     /// The overlaps at a probe's start and end (the elastic event search's
     /// buffers).
     overlap_scratch: [Vec<f64>; 2],
@@ -392,6 +394,7 @@ impl<'c> Rk45<'c> {
             f_end: vec![0.0; n + 1],
             events_scratch: vec![[f64::NAN; 3]; n + 1],
             overlap_scratch: [vec![0.0; n + 1], vec![0.0; n + 1]],
+            events_now: vec![[f64::NAN; 3]; n + 1],
             tri: std::cell::RefCell::new((vec![0.0; n + 1], vec![0.0; n + 1])),
             facold: 1e-4,
             counts: Rk45Counts::default(),
@@ -968,6 +971,27 @@ impl<'c> Rk45<'c> {
             self.dense_state(th);
             if sliding {
                 self.forces(&self.y_dense, &self.branch, &mut f_buf);
+            } else {
+                // Without a sliding contact: every contact's event functions
+                // through slices, and one test whether any crosses (the
+                // tests of the loop below); most probes see none.
+                let mut now = std::mem::take(&mut self.events_now);
+                self.switch_events(&self.y_dense, &mut now);
+                let d_tiny = self.d_tiny;
+                let hit = (0..=n).fold(false, |hit, c| {
+                    let (a, b) = (prev[c], now[c]);
+                    let touching = a[0].max(b[0]) > d_tiny;
+                    let closes = a[0] * b[0] < 0.0;
+                    let switches = self.lossy[c] & (a[1] > 0.0) & (b[1] <= 0.0);
+                    hit | (self.active[c] & touching & (closes | switches))
+                });
+                if !hit {
+                    std::mem::swap(&mut prev, &mut now);
+                    self.events_now = now;
+                    prev_th = th;
+                    continue;
+                }
+                self.events_now = now;
             }
             for c in 0..=n {
                 if !self.active[c] {
@@ -1000,6 +1024,30 @@ impl<'c> Rk45<'c> {
         self.f_scratch = f_buf;
         self.events_scratch = prev;
         found
+    }
+
+    /// The event functions of every contact at `y` when none slides, as
+    /// `locate` forms them (`events_at` for a lossy contact, the overlap
+    /// alone for an elastic one), through plain slices.
+    fn switch_events(&self, y: &DVector<f64>, out: &mut [[f64; 3]]) {
+        let n = self.n;
+        let (u, v) = (&y.as_slice()[..n], &y.as_slice()[n..2 * n]);
+        let gap = &self.table.gap_mm()[..=n];
+        let (w0, w1) = (self.walls[0], self.walls[1]);
+        let (lossy, branch, out) = (&self.lossy[..=n], &self.branch[..=n], &mut out[..=n]);
+        for c in 0..=n {
+            let (ul, vl) = if c == 0 { (w0.u_mm, w0.v_mm_per_us) } else { (u[c - 1], v[c - 1]) };
+            let (ur, vr) = if c == n { (w1.u_mm, w1.v_mm_per_us) } else { (u[c], v[c]) };
+            let (d, r) = (ul - ur - gap[c], vl - vr);
+            let g = if !lossy[c] {
+                f64::NAN
+            } else if branch[c] == Branch::Unloading {
+                -r
+            } else {
+                r
+            };
+            out[c] = [d, g, f64::NAN];
+        }
     }
 
     /// [`Self::locate`] when no contact is lossy or sliding: the only events
@@ -1242,6 +1290,25 @@ impl<'c> Rk45<'c> {
             self.clock(self.t + self.h_trial, true);
         } else {
             self.clock(self.t, false);
+        }
+        // Only a sliding contact, or one whose rate has the wrong sign for
+        // its branch, can be inconsistent (both tests below need s · r < 0):
+        // without one, neither the forces nor the margins are needed.
+        {
+            let y = if at_trial_end { &self.y_new } else { &self.y };
+            let suspect = (0..=n).any(|c| {
+                self.lossy[c]
+                    && self.active[c]
+                    && match self.branch[c] {
+                        Branch::Sliding => true,
+                        Branch::Unloading => self.rate_of(y, c) > 0.0,
+                        Branch::Loading | Branch::Open => self.rate_of(y, c) < 0.0,
+                    }
+                    && !(self.overlap_of(y, c) <= self.d_tiny)
+            });
+            if !suspect {
+                return None;
+            }
         }
         let mut f = std::mem::take(&mut self.f_scratch);
         {
