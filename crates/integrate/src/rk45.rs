@@ -955,10 +955,14 @@ impl<'c> Rk45<'c> {
                 [s.overlap_of(y, c), f64::NAN, f64::NAN]
             }
         };
-        for c in 0..=n {
-            if self.active[c] {
-                prev[c] = events(self, &self.y, &f_buf, c);
+        if sliding {
+            for c in 0..=n {
+                if self.active[c] {
+                    prev[c] = events(self, &self.y, &f_buf, c);
+                }
             }
+        } else {
+            self.switch_events(&self.y, &mut prev);
         }
         for (c, p) in prev.iter_mut().enumerate() {
             if self.side[c] != 0.0 && p[0].abs() < self.d_tiny {
@@ -1296,16 +1300,17 @@ impl<'c> Rk45<'c> {
         // without one, neither the forces nor the margins are needed.
         {
             let y = if at_trial_end { &self.y_new } else { &self.y };
-            let suspect = (0..=n).any(|c| {
-                self.lossy[c]
-                    && self.active[c]
-                    && match self.branch[c] {
-                        Branch::Sliding => true,
-                        Branch::Unloading => self.rate_of(y, c) > 0.0,
-                        Branch::Loading | Branch::Open => self.rate_of(y, c) < 0.0,
-                    }
-                    && !(self.overlap_of(y, c) <= self.d_tiny)
+            let mut ev = std::mem::take(&mut self.events_now);
+            self.switch_events(y, &mut ev);
+            // (The switch function is the rate signed for the branch: < 0
+            // when it is the wrong sign; NaN for elastic contacts.)
+            let d_tiny = self.d_tiny;
+            let suspect = (0..=n).fold(false, |any, c| {
+                let [d, g, _] = ev[c];
+                let wrong = (self.branch[c] == Branch::Sliding) | (g < 0.0);
+                any | (self.lossy[c] & self.active[c] & wrong & !(d <= d_tiny))
             });
+            self.events_now = ev;
             if !suspect {
                 return None;
             }
