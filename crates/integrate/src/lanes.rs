@@ -421,7 +421,7 @@ impl VerletLanes {
             (LaneKernel::Avx512, true) => unsafe { step_avx512_elastic(self, m) },
             #[cfg(target_arch = "x86_64")]
             // SAFETY: as above, for AVX2.
-            (LaneKernel::Avx2, false) => unsafe { step_avx2(self, m) },
+            (LaneKernel::Avx2, false) => near = unsafe { step_avx2(self, m) },
             #[cfg(target_arch = "x86_64")]
             // SAFETY: as above, for AVX2.
             (LaneKernel::Avx2, true) => unsafe { step_avx2_elastic(self, m) },
@@ -431,7 +431,10 @@ impl VerletLanes {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: as above; without loss the exact elastic pass is faster.
             (LaneKernel::Avx512Fast, true) => unsafe { step_avx512_elastic(self, m) },
-            (_, false) => step_body(self, m),
+            (_, false) => {
+                step_body(self, m);
+                near = near_any(self, m);
+            }
             (_, true) => step_with::<ElasticForces>(self, m),
         }
         if near {
@@ -512,8 +515,27 @@ fn step_avx512(s: &mut VerletLanes, m: usize) -> bool {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn step_avx2(s: &mut VerletLanes, m: usize) {
-    step_body(s, m)
+fn step_avx2(s: &mut VerletLanes, m: usize) -> bool {
+    step_body(s, m);
+    near_any(s, m)
+}
+
+/// Whether any contact within the first `m + 1` of any lane passes the
+/// sliding check's first test (f > 0 and |dδ/dt| ≤ gain · f, the test
+/// [`VerletLanes::detect_sliding`] starts with), in one pass over the flat
+/// rows that the compiler vectorises; the full check runs only then.
+#[inline(always)]
+fn near_any(s: &VerletLanes, m: usize) -> bool {
+    let rows = m.min(s.n) + 1;
+    let (f, rp, gain) = (
+        s.f[..rows].as_flattened(),
+        s.rate_prev[..rows].as_flattened(),
+        s.hold_gain[..rows].as_flattened(),
+    );
+    f.iter()
+        .zip(rp)
+        .zip(gain)
+        .fold(false, |near, ((&f, &r), &g)| near | ((f > 0.0) & (r.abs() <= g * f)))
 }
 
 #[cfg(target_arch = "x86_64")]
