@@ -176,12 +176,15 @@ fn rerun_scalar(spec: &ChainSpec, dt_us: Option<f64>, t_end_us: f64) -> Result<R
 fn observe(lanes: &VerletLanes, lane: usize, probe: &mut RatioProbe) -> bool {
     let (c_in, c_out) = probe.contacts();
     let last = probe.last_grain();
+    // (A contact whose peaks are known is not read any more.)
+    let (want_in, want_out) = probe.wants_contacts();
+    let sample = |want: bool, c: usize| if want { contact(lanes, lane, c) } else { ContactSample::default() };
     probe.push(
         lanes.t_us(lane),
         lanes.velocity(lane, last),
         lanes.acceleration(lane, last),
-        contact(lanes, lane, c_in),
-        contact(lanes, lane, c_out),
+        sample(want_in, c_in),
+        sample(want_out, c_out),
     )
 }
 

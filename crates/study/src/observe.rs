@@ -458,6 +458,13 @@ impl RatioProbe {
         self.done()
     }
 
+    /// Whether [`Self::push`] still reads the samples of the contacts in
+    /// and out: a finder whose peaks are known ignores them.
+    #[inline]
+    pub fn wants_contacts(&self) -> (bool, bool) {
+        (!self.f_in.done(), !self.f_out.done())
+    }
+
     /// The contacts whose overlaps the probe follows: (1, N − 1).
     pub fn contacts(&self) -> (usize, usize) {
         (self.c_in, self.c_out)
@@ -478,9 +485,9 @@ impl Observer for RatioProbe {
             held: s.contact_mode(c) == hertzchain_integrate::ContactMode::Sliding,
         };
         self.work.push(s, [s.drive_power]);
-        // (A finder whose peak is known reads no more samples.)
-        let c_in = if self.f_in.done() { ContactSample::default() } else { contact(self.c_in) };
-        let c_out = if self.f_out.done() { ContactSample::default() } else { contact(self.c_out) };
+        let (want_in, want_out) = self.wants_contacts();
+        let c_in = if want_in { contact(self.c_in) } else { ContactSample::default() };
+        let c_out = if want_out { contact(self.c_out) } else { ContactSample::default() };
         let done = self.push(
             s.t_us,
             s.velocity_mm_per_us(self.last),
