@@ -296,7 +296,16 @@ fn floor(root: &Path, kernel: &str, cores: usize, verlet_dir: &Path) -> Result<(
     eprintln!("peers: the kernel benchmark ({filter})");
     let status = Command::new(env!("CARGO"))
         .current_dir(root)
-        .args(["bench", "-p", "hertzchain-integrate", "--bench", "verlet", "--", "--noplot", &filter])
+        .args([
+            "bench",
+            "-p",
+            "hertzchain-integrate",
+            "--bench",
+            "verlet",
+            "--",
+            "--noplot",
+            &filter,
+        ])
         .status()?;
     if !status.success() {
         bail!("cargo bench failed");
@@ -306,14 +315,21 @@ fn floor(root: &Path, kernel: &str, cores: usize, verlet_dir: &Path) -> Result<(
         let est: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("estimates.json"))?)?;
         let bench: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("benchmark.json"))?)?;
         let ns = est["median"]["point_estimate"].as_f64().context("criterion median")?;
-        let elements = bench["throughput"]["Elements"].as_f64().context("criterion throughput")?;
+        let elements = bench["throughput"]["Elements"]
+            .as_f64()
+            .context("criterion throughput")?;
         Ok(ns / elements)
     };
     let (ns_elastic, ns_lossy) = (ns_per_update(&ids[0])?, ns_per_update(&ids[1])?);
     let text = std::fs::read_to_string(verlet_dir.join("results.csv"))?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().context("empty results.csv")?.split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).with_context(|| format!("no {name} column"));
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .with_context(|| format!("no {name} column"))
+    };
     let (ig, iw, is) = (col("grains")?, col("omega")?, col("steps")?);
     let (mut elastic, mut lossy) = (0.0, 0.0);
     for l in lines {

@@ -696,7 +696,11 @@ impl<'c> Rk45<'c> {
             .copied()
             .filter(|&i| contacts.binary_search(&i).is_ok() && contacts.binary_search(&(i + 1)).is_ok())
             .collect();
-        Some(SubstepPlan { contacts, grains, accel })
+        Some(SubstepPlan {
+            contacts,
+            grains,
+            accel,
+        })
     }
 
     /// A substep's state for `plan` alone: the dense output of the planned
@@ -707,7 +711,13 @@ impl<'c> Rk45<'c> {
         let n = self.n;
         let th1 = 1.0 - th;
         let [r0, r1, r2, r3, r4] = &self.rcont;
-        let (r0, r1, r2, r3, r4) = (r0.as_slice(), r1.as_slice(), r2.as_slice(), r3.as_slice(), r4.as_slice());
+        let (r0, r1, r2, r3, r4) = (
+            r0.as_slice(),
+            r1.as_slice(),
+            r2.as_slice(),
+            r3.as_slice(),
+            r4.as_slice(),
+        );
         let yd = self.y_dense.as_mut_slice();
         for &i in &plan.grains {
             for j in [i, n + i] {
@@ -727,7 +737,8 @@ impl<'c> Rk45<'c> {
             };
         }
         for &i in &plan.accel {
-            self.a_p[i + 1] = (self.f[i] - self.f[i + 1] - self.drag * yd[n + i]) * self.inv_mass_p[i + 1] + self.g + 0.0;
+            self.a_p[i + 1] =
+                (self.f[i] - self.f[i + 1] - self.drag * yd[n + i]) * self.inv_mass_p[i + 1] + self.g + 0.0;
         }
     }
 
@@ -1040,8 +1051,16 @@ impl<'c> Rk45<'c> {
         let (w0, w1) = (self.walls[0], self.walls[1]);
         let (lossy, branch, out) = (&self.lossy[..=n], &self.branch[..=n], &mut out[..=n]);
         for c in 0..=n {
-            let (ul, vl) = if c == 0 { (w0.u_mm, w0.v_mm_per_us) } else { (u[c - 1], v[c - 1]) };
-            let (ur, vr) = if c == n { (w1.u_mm, w1.v_mm_per_us) } else { (u[c], v[c]) };
+            let (ul, vl) = if c == 0 {
+                (w0.u_mm, w0.v_mm_per_us)
+            } else {
+                (u[c - 1], v[c - 1])
+            };
+            let (ur, vr) = if c == n {
+                (w1.u_mm, w1.v_mm_per_us)
+            } else {
+                (u[c], v[c])
+            };
             let (d, r) = (ul - ur - gap[c], vl - vr);
             let g = if !lossy[c] {
                 f64::NAN
@@ -1080,7 +1099,9 @@ impl<'c> Rk45<'c> {
                 .iter()
                 .zip(&now[..=n])
                 .zip(&self.active[..=n])
-                .fold(false, |hit, ((&a, &b), &on)| hit | (on & (a.max(b) > d_tiny) & (a * b < 0.0)));
+                .fold(false, |hit, ((&a, &b), &on)| {
+                    hit | (on & (a.max(b) > d_tiny) & (a * b < 0.0))
+                });
             if !hit {
                 std::mem::swap(&mut prev, &mut now);
                 prev_th = th;
@@ -1093,7 +1114,11 @@ impl<'c> Rk45<'c> {
                 }
                 // (After a bisection the later contacts read the state it
                 // left, as in `locate`.)
-                let b = if bisected { self.overlap_of(&self.y_dense, c) } else { now[c] };
+                let b = if bisected {
+                    self.overlap_of(&self.y_dense, c)
+                } else {
+                    now[c]
+                };
                 let a = prev[c];
                 // (As in `locate`: the precursor's overlaps below d_tiny
                 // carry no event.)
@@ -1629,7 +1654,11 @@ impl<'c> Rk45<'c> {
     fn check(&self) -> Result<()> {
         let n = self.n;
         // (Through plain slices: the operations of `overlap_of` in order.)
-        let (u, v, m) = (&self.y.as_slice()[..n], &self.y.as_slice()[n..2 * n], &self.mass_mg[..n]);
+        let (u, v, m) = (
+            &self.y.as_slice()[..n],
+            &self.y.as_slice()[n..2 * n],
+            &self.mass_mg[..n],
+        );
         let (keep, k, gap, law) = (
             &self.table.keep()[..=n],
             &self.table.k()[..=n],
@@ -1704,7 +1733,15 @@ mod tests {
     /// the zero entries of the tableau, and only those.
     #[test]
     fn the_unrolled_sums_skip_the_tableau_zeros_only() {
-        let used: [&[usize]; 7] = [&[], &[0], &[0, 1], &[0, 1, 2], &[0, 1, 2, 3], &[0, 1, 2, 3, 4], &[0, 2, 3, 4, 5]];
+        let used: [&[usize]; 7] = [
+            &[],
+            &[0],
+            &[0, 1],
+            &[0, 1, 2],
+            &[0, 1, 2, 3],
+            &[0, 1, 2, 3, 4],
+            &[0, 2, 3, 4, 5],
+        ];
         for (s, row) in A.iter().enumerate() {
             for (j, a) in row.iter().enumerate() {
                 assert_eq!(*a != 0.0, used[s].contains(&j), "A[{s}][{j}] = {a}");

@@ -178,7 +178,13 @@ fn observe(lanes: &VerletLanes, lane: usize, probe: &mut RatioProbe) -> bool {
     let last = probe.last_grain();
     // (A contact whose peaks are known is not read any more.)
     let (want_in, want_out) = probe.wants_contacts();
-    let sample = |want: bool, c: usize| if want { contact(lanes, lane, c) } else { ContactSample::default() };
+    let sample = |want: bool, c: usize| {
+        if want {
+            contact(lanes, lane, c)
+        } else {
+            ContactSample::default()
+        }
+    };
     probe.push(
         lanes.t_us(lane),
         lanes.velocity(lane, last),

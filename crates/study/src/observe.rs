@@ -486,8 +486,16 @@ impl Observer for RatioProbe {
         };
         self.work.push(s, [s.drive_power]);
         let (want_in, want_out) = self.wants_contacts();
-        let c_in = if want_in { contact(self.c_in) } else { ContactSample::default() };
-        let c_out = if want_out { contact(self.c_out) } else { ContactSample::default() };
+        let c_in = if want_in {
+            contact(self.c_in)
+        } else {
+            ContactSample::default()
+        };
+        let c_out = if want_out {
+            contact(self.c_out)
+        } else {
+            ContactSample::default()
+        };
         let done = self.push(
             s.t_us,
             s.velocity_mm_per_us(self.last),

@@ -234,7 +234,10 @@ impl<X: Observer> Observer for Probes<'_, X> {
         if self.energy.is_some() || self.transmission.is_some() || self.maxima.is_some() || self.series.is_some() {
             return Reads::All;
         }
-        let ratios = self.ratios.as_ref().map_or(Reads::Contacts(Vec::new()), |r| r.substep_reads());
+        let ratios = self
+            .ratios
+            .as_ref()
+            .map_or(Reads::Contacts(Vec::new()), |r| r.substep_reads());
         ratios.union(self.extra.substep_reads())
     }
 }
