@@ -292,6 +292,14 @@ fn stage_sum<const S: usize>(out: &mut [f64], y: &[f64], k: [&[f64]; S], w: [f64
     }
 }
 
+/// Component `i` of the dense output at θ = `th` from its coefficients `r`
+/// (dopri5's form; the one formula every dense state uses).
+#[inline(always)]
+fn dense_at(r: &[&[f64]; 5], th: f64, i: usize) -> f64 {
+    let th1 = 1.0 - th;
+    r[0][i] + th * (r[1][i] + th1 * (r[2][i] + th * (r[3][i] + th1 * r[4][i])))
+}
+
 /// Where the event search evaluates the event functions in an accepted
 /// step, as fractions of it.
 const EVENT_PROBES: [f64; 4] = [0.25, 0.5, 0.75, 1.0];
@@ -709,19 +717,11 @@ impl<'c> Rk45<'c> {
     /// (`dense_prefix`, `forces` without a sliding contact, `fill_padded`).
     fn fill_sparse(&mut self, th: f64, plan: &SubstepPlan) {
         let n = self.n;
-        let th1 = 1.0 - th;
-        let [r0, r1, r2, r3, r4] = &self.rcont;
-        let (r0, r1, r2, r3, r4) = (
-            r0.as_slice(),
-            r1.as_slice(),
-            r2.as_slice(),
-            r3.as_slice(),
-            r4.as_slice(),
-        );
+        let r = self.rcont.each_ref().map(|x| x.as_slice());
         let yd = self.y_dense.as_mut_slice();
         for &i in &plan.grains {
             for j in [i, n + i] {
-                yd[j] = r0[j] + th * (r1[j] + th1 * (r2[j] + th * (r3[j] + th1 * r4[j])));
+                yd[j] = dense_at(&r, th, j);
             }
             self.u_p[i + 1] = yd[i];
             self.v_p[i + 1] = yd[n + i];
@@ -907,18 +907,9 @@ impl<'c> Rk45<'c> {
         }
         // (Through plain slices: the same loop written on `self` after the
         // drive's `&mut self` call ran 1.8× slower on long chains.)
-        let th1 = 1.0 - th;
-        let [r0, r1, r2, r3, r4] = &self.rcont;
-        let (r0, r1, r2, r3, r4) = (
-            r0.as_slice(),
-            r1.as_slice(),
-            r2.as_slice(),
-            r3.as_slice(),
-            r4.as_slice(),
-        );
-        let (r0, r1, r2, r3, r4) = (&r0[..len], &r1[..len], &r2[..len], &r3[..len], &r4[..len]);
+        let r = self.rcont.each_ref().map(|x| &x.as_slice()[..len]);
         for (i, y) in self.y_dense.as_mut_slice()[..len].iter_mut().enumerate() {
-            *y = r0[i] + th * (r1[i] + th1 * (r2[i] + th * (r3[i] + th1 * r4[i])));
+            *y = dense_at(&r, th, i);
         }
     }
 
