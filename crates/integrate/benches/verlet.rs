@@ -4,7 +4,7 @@ use std::hint::black_box;
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use hertzchain_contact::Model;
 use hertzchain_core::ChainSpec;
-use hertzchain_integrate::{Flow, Observer, Rk45, Rk45Settings, StepView, Verlet};
+use hertzchain_integrate::{Flow, Observer, Reads, Rk45, Rk45Settings, StepView, Verlet};
 
 /// Stops after a fixed number of steps and keeps one value alive.
 struct Steps(u64, f64);
@@ -16,6 +16,18 @@ impl Observer for Steps {
         } else {
             Flow::Continue
         }
+    }
+}
+
+/// [`Steps`] that reads only grain 0 inside RK45's steps (contacts 0 and
+/// 1), as a sweep's ratio probe reads only its few contacts.
+struct StepsFew(Steps);
+impl Observer for StepsFew {
+    fn observe(&mut self, v: &StepView<'_>) -> Flow {
+        self.0.observe(v)
+    }
+    fn substep_reads(&self) -> Reads {
+        Reads::Contacts(vec![0, 1])
     }
 }
 
@@ -70,6 +82,15 @@ fn rk45_step(c: &mut Criterion) {
                 let mut obs = Steps(STEPS, 0.0);
                 s.run(1e9, &mut obs).unwrap();
                 black_box(obs.1)
+            })
+        });
+        // The same with an observer that reads two contacts inside a step.
+        g.bench_with_input(BenchmarkId::new(format!("few_omega{omega}"), n), &n, |b, _| {
+            b.iter(|| {
+                let mut s = Rk45::new(&model, Rk45Settings::with_rtol(1e-9)).unwrap();
+                let mut obs = StepsFew(Steps(STEPS, 0.0));
+                s.run(1e9, &mut obs).unwrap();
+                black_box(obs.0.1)
             })
         });
     }

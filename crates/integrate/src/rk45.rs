@@ -830,10 +830,12 @@ impl<'c> Rk45<'c> {
             }
             self.rhs(true, s);
             if s == 6 {
-                self.y_new.copy_from(&self.y_stage);
-                // (The forces at the step's end on the step's branches, for
-                // the observers if the step is accepted.)
-                self.f_end.copy_from_slice(&self.f);
+                // (Swapped, not copied: every stage rewrites y_stage, and
+                // the contact forces' scratch is rewritten before it is
+                // read. f_end: the forces at the step's end on the step's
+                // branches, for the observers if the step is accepted.)
+                std::mem::swap(&mut self.y_new, &mut self.y_stage);
+                std::mem::swap(&mut self.f_end, &mut self.f);
             }
         }
         // Error estimate.
@@ -1583,14 +1585,13 @@ impl<'c> Rk45<'c> {
             // breakpoint, the drive's left limit (the restart below shows
             // the right one).
             self.clock(self.t, true);
-            let k6 = std::mem::replace(&mut self.k[6], DVector::zeros(0));
-            self.k[0].copy_from(&k6);
-            self.k[6] = k6;
+            // (FSAL; k[6] is rewritten by the next trial before it is read.)
+            self.k.swap(0, 6);
             // Forces at the new state on the old branches, for the observer:
             // the last stage's (FSAL: the same state, branches and walls)
             // unless a drive's clock moved the walls to a breakpoint.
             if self.driver.is_none() {
-                self.f.copy_from_slice(&self.f_end);
+                std::mem::swap(&mut self.f, &mut self.f_end);
             } else {
                 let mut f = std::mem::take(&mut self.f);
                 self.forces(&self.y, &self.branch, &mut f);
