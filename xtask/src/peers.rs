@@ -321,24 +321,15 @@ fn floor(root: &Path, kernel: &str, cores: usize, verlet_dir: &Path) -> Result<(
         Ok(ns / elements)
     };
     let (ns_elastic, ns_lossy) = (ns_per_update(&ids[0])?, ns_per_update(&ids[1])?);
-    let text = std::fs::read_to_string(verlet_dir.join("results.csv"))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().context("empty results.csv")?.split(',').collect();
-    let col = |name: &str| {
-        header
-            .iter()
-            .position(|h| *h == name)
-            .with_context(|| format!("no {name} column"))
-    };
-    let (ig, iw, is) = (col("grains")?, col("omega")?, col("steps")?);
+    // (N, q, ω) → steps; the key's ω is in hundredths.
+    let steps = crate::reproduce::read_column(&verlet_dir.join("results.csv"), "steps")?;
     let (mut elastic, mut lossy) = (0.0, 0.0);
-    for l in lines {
-        let v: Vec<&str> = l.split(',').collect();
-        let (n, w, steps): (f64, f64, f64) = (v[ig].parse()?, v[iw].parse()?, v[is].parse()?);
-        if w > 0.0 {
-            lossy += steps * (n + 1.0);
+    for (&(n, _, w), &k) in &steps {
+        let updates = k * (f64::from(n) + 1.0);
+        if w > 0 {
+            lossy += updates;
         } else {
-            elastic += steps * (n + 1.0);
+            elastic += updates;
         }
     }
     let floor_s = (elastic * ns_elastic + lossy * ns_lossy) * 1e-9 / cores as f64;

@@ -859,7 +859,7 @@ fn read_results(path: &Path) -> Result<Grid> {
 
 /// (N, q, ω) → one numeric column of a sweep's results.csv (rows where it
 /// is empty are left out).
-fn read_column(path: &Path, name: &str) -> Result<Grid1> {
+pub(crate) fn read_column(path: &Path, name: &str) -> Result<Grid1> {
     let text = std::fs::read_to_string(path).with_context(|| format!("read {}", path.display()))?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().context("empty results")?.split(',').collect();
@@ -880,7 +880,7 @@ fn read_column(path: &Path, name: &str) -> Result<Grid1> {
     Ok(m)
 }
 
-type Grid1 = std::collections::HashMap<(u32, i64, i64), f64>;
+pub(crate) type Grid1 = std::collections::HashMap<(u32, i64, i64), f64>;
 
 #[cfg(test)]
 mod tests {
