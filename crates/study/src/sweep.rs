@@ -11,8 +11,8 @@
 use std::fs;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, mpsc};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant, SystemTime};
 
 use hertzchain_core::ChainSpec;
@@ -555,14 +555,29 @@ fn io_err(path: &Path, e: impl std::fmt::Display) -> Error {
     }
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file in the same folder,
-/// synced, then renamed over `path`.
+/// Writes `bytes` to `path` atomically and durably: a temporary file in the
+/// same folder, synced, then renamed over `path`.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    replace(path, bytes, true)
+}
+
+/// Writes a file derived from the checkpoint (results.csv, ensemble.csv,
+/// metadata.json) atomically but without waiting for the disk: a reader
+/// sees the old file or the new one, never a part. The checkpoint is the
+/// durable record; should a power loss take a derived file, `--resume`
+/// writes it again from the checkpoint at once.
+fn write_derived(path: &Path, bytes: &[u8]) -> Result<()> {
+    replace(path, bytes, false)
+}
+
+fn replace(path: &Path, bytes: &[u8], sync: bool) -> Result<()> {
     let tmp = path.with_extension("tmp");
     {
         let mut f = fs::File::create(&tmp).map_err(|e| io_err(&tmp, e))?;
         f.write_all(bytes).map_err(|e| io_err(&tmp, e))?;
-        f.sync_all().map_err(|e| io_err(&tmp, e))?;
+        if sync {
+            f.sync_all().map_err(|e| io_err(&tmp, e))?;
+        }
     }
     fs::rename(&tmp, path).map_err(|e| io_err(path, e))
 }
@@ -712,6 +727,47 @@ fn compute_batch(
     });
 }
 
+/// Where the workers file finished points: the checkpoint, the count, the
+/// periodic save and the caller's progress callback.
+struct Sink<'a, P> {
+    ckpt: Checkpoint,
+    done: usize,
+    total: usize,
+    last_save: Instant,
+    every: Duration,
+    out: &'a Path,
+    save_error: Option<Error>,
+    progress: P,
+}
+
+impl<P: FnMut(usize, usize)> Sink<'_, P> {
+    fn file(&mut self, r: PointResult) {
+        let i = r.index;
+        self.ckpt.results[i] = Some(r);
+        self.done += 1;
+        (self.progress)(self.done, self.total);
+        if self.last_save.elapsed() >= self.every {
+            if let Err(e) = self.ckpt.save(self.out) {
+                self.save_error.get_or_insert(e);
+            }
+            self.last_save = Instant::now();
+        }
+    }
+}
+
+/// The points in the order to start them: most grains first (a run's cost
+/// grows with its grain count), grid order among equals. A point whose
+/// scene fails counts as free (it fails at once when run).
+fn longest_first(config: &SweepConfig, tree: &toml::Table, pending: &[usize]) -> Vec<usize> {
+    let grains: Vec<usize> = pending
+        .par_iter()
+        .map(|&i| config.scene(tree, i).map_or(0, |s| s.chain.grains()))
+        .collect();
+    let mut order: Vec<usize> = (0..pending.len()).collect();
+    order.sort_by_key(|&k| std::cmp::Reverse(grains[k]));
+    order.into_iter().map(|k| pending[k]).collect()
+}
+
 fn point_result(config: &SweepConfig, index: usize, r: Result<crate::RunOutcome>) -> PointResult {
     match r {
         Ok(o) => {
@@ -763,14 +819,14 @@ pub fn run_sweep(
     config: &SweepConfig,
     opts: &SweepOptions,
     metadata_extra: serde_json::Value,
-    mut progress: impl FnMut(usize, usize),
+    mut progress: impl FnMut(usize, usize) + Send,
 ) -> Result<SweepSummary> {
     config.validate()?;
     let start = Instant::now();
     let started = SystemTime::now();
     fs::create_dir_all(&opts.out).map_err(|e| io_err(&opts.out, e))?;
     let existing = if opts.force { None } else { Checkpoint::load(&opts.out)? };
-    let mut ckpt = match existing {
+    let ckpt = match existing {
         Some(c) if c.config == *config && c.shard == opts.shard => {
             if !opts.resume {
                 return Err(Error::InvalidSetting {
@@ -797,17 +853,20 @@ pub fn run_sweep(
     let pending = ckpt.missing();
     let owned = (0..config.len()).filter(|&i| opts.shard.owns(i)).count();
     let reused = owned - pending.len();
-    // A new sweep in a folder without a checkpoint has nothing to keep yet:
-    // its first checkpoint is the first periodic one (or the last). Any
-    // other folder is marked as this sweep's at once.
-    if reused > 0 || opts.out.join(CHECKPOINT).exists() {
-        ckpt.save(&opts.out)?;
+    // A folder taken over with --force drops the other sweep's files at
+    // once, so that an interrupted run never leaves its checkpoint beside
+    // another sweep's results. This sweep's first checkpoint is the first
+    // periodic one (or the last); a resumed one is on disk already.
+    if opts.force {
+        for name in [CHECKPOINT, RESULTS, ENSEMBLE, METADATA] {
+            let path = opts.out.join(name);
+            match fs::remove_file(&path) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(io_err(&path, e)),
+                _ => {}
+            }
+        }
     }
-    let (tx, rx) = mpsc::channel::<PointResult>();
-    let mut done = reused;
-    progress(done, owned);
-    let mut last_save = Instant::now();
-    let mut save_error = None;
+    progress(reused, owned);
     let tree = config.tree()?;
     let pool = match opts.threads {
         Some(0) => {
@@ -829,46 +888,53 @@ pub fn run_sweep(
         ),
         None => None,
     };
-    std::thread::scope(|scope| {
-        let cfg = config.clone();
-        let pend = pending.clone();
-        let lanes = opts.lanes.filter(|_| matches!(cfg.method, SweepMethod::Verlet { .. }));
-        let tree = &tree;
-        let stop = opts.interrupt.clone();
-        let stopped = move || stop.as_ref().is_some_and(|f| f.load(Ordering::Relaxed));
-        let work = move || match lanes {
-            Some(kernel) => pend.par_chunks(BATCH_CHAINS).for_each_with(tx, |tx, chunk| {
-                if stopped() {
-                    return;
-                }
-                compute_batch(&cfg, tree, chunk, kernel, |r| {
-                    let _ = tx.send(r);
-                });
-            }),
-            None => pend.par_iter().for_each_with(tx, |tx, &i| {
-                if stopped() {
-                    return;
-                }
-                let _ = tx.send(compute(&cfg, tree, i));
-            }),
-        };
-        scope.spawn(move || match pool {
-            Some(p) => p.install(work),
-            None => work(),
-        });
-        for r in rx {
-            let i = r.index;
-            ckpt.results[i] = Some(r);
-            done += 1;
-            progress(done, owned);
-            if last_save.elapsed() >= opts.checkpoint_every {
-                if let Err(e) = ckpt.save(&opts.out) {
-                    save_error.get_or_insert(e);
-                }
-                last_save = Instant::now();
-            }
-        }
+    // The workers file their own results: the calling thread sleeps until
+    // the pool is done instead of waking (and taking a core from a worker)
+    // for every point.
+    let sink = Mutex::new(Sink {
+        ckpt,
+        done: reused,
+        total: owned,
+        last_save: Instant::now(),
+        every: opts.checkpoint_every,
+        out: &opts.out,
+        save_error: None,
+        progress,
     });
+    let file = |r: PointResult| sink.lock().unwrap_or_else(PoisonError::into_inner).file(r);
+    let stop = opts.interrupt.clone();
+    let stopped = move || stop.as_ref().is_some_and(|f| f.load(Ordering::Relaxed));
+    let lanes = opts.lanes.filter(|_| matches!(config.method, SweepMethod::Verlet { .. }));
+    let tree = &tree;
+    let work = || match lanes {
+        Some(kernel) => pending.par_chunks(BATCH_CHAINS).for_each(|chunk| {
+            if !stopped() {
+                compute_batch(config, tree, chunk, kernel, file);
+            }
+        }),
+        None => {
+            // Longest chains first, each worker taking the next point as it
+            // frees: the last points to finish are the short ones, so the
+            // cores stay busy to the end.
+            let order = longest_first(config, tree, &pending);
+            let next = AtomicUsize::new(0);
+            rayon::broadcast(|_| {
+                while !stopped() {
+                    let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) else {
+                        break;
+                    };
+                    file(compute(config, tree, i));
+                }
+            });
+        }
+    };
+    match pool {
+        Some(p) => p.install(work),
+        None => work(),
+    }
+    let Sink {
+        ckpt, done, save_error, ..
+    } = sink.into_inner().unwrap_or_else(PoisonError::into_inner);
     if let Some(e) = save_error {
         return Err(e);
     }
@@ -942,7 +1008,7 @@ pub fn write_results(ckpt: &Checkpoint, dir: &Path) -> Result<()> {
         .map_err(|e| io_err(&path, e))?;
     }
     let bytes = w.into_inner().map_err(|e| io_err(&path, e))?;
-    write_atomic(&path, &bytes)?;
+    write_derived(&path, &bytes)?;
     if ckpt.config.ensemble {
         write_ensemble(ckpt, dir)?;
     }
@@ -993,7 +1059,7 @@ fn write_ensemble(ckpt: &Checkpoint, dir: &Path) -> Result<()> {
         w.write_record(rec).map_err(|e| io_err(&path, e))?;
     }
     let bytes = w.into_inner().map_err(|e| io_err(&path, e))?;
-    write_atomic(&path, &bytes)
+    write_derived(&path, &bytes)
 }
 
 fn write_metadata(
@@ -1016,7 +1082,7 @@ fn write_metadata(
     });
     let path = dir.join(METADATA);
     let text = serde_json::to_string_pretty(&meta).map_err(|e| io_err(&path, e))?;
-    write_atomic(&path, text.as_bytes())
+    write_derived(&path, text.as_bytes())
 }
 
 /// Joins shard folders into `out`: they must hold the same sweep, distinct
