@@ -492,3 +492,87 @@ fn substeps_filled_for_a_few_contacts_give_their_values_bit_for_bit() {
         assert_ne!(few.unlisted_force, whole.unlisted_force, "N = {n}");
     }
 }
+
+/// Every value an observer can read, bit for bit, at every observation.
+struct WholeRecord {
+    reads: Reads,
+    seen: Vec<Vec<u64>>,
+}
+
+impl Observer for WholeRecord {
+    fn observe(&mut self, s: &StepView<'_>) -> Flow {
+        let mut row = vec![s.t_us.to_bits()];
+        for g in 0..s.grains() {
+            row.extend([s.displacement_mm(g), s.velocity_mm_per_us(g), s.acceleration(g)].map(f64::to_bits));
+        }
+        for c in 0..=s.grains() {
+            row.extend([s.overlap_mm(c), s.overlap_rate(c), s.contact_force_kn(c)].map(f64::to_bits));
+            row.push(s.contact_mode(c).code() as u64);
+        }
+        self.seen.push(row);
+        Flow::Continue
+    }
+    fn substep_reads(&self) -> Reads {
+        self.reads.clone()
+    }
+}
+
+#[test]
+fn the_active_window_steps_the_chain_bit_for_bit_as_the_whole_chain() {
+    // RK45 steps only the grains the pulse has reached (the state ahead of
+    // it is exactly zero). Every value an observer reads must be the whole
+    // chain's, bit for bit: elastic, lossy with sliding contacts, inverse, a
+    // free end, another exponent, gaps, a decorated pattern, an impulse
+    // into the wall, every grain moving, and a precompressed chain (whose
+    // window is the whole chain from the start).
+    let scenes = [
+        "[chain]\nkind = \"tapered\"\ngrains = 40\ntaper = 0.05\n",
+        "omega = 0.1\n[chain]\nkind = \"tapered\"\ngrains = 30\ntaper = 0.2\n",
+        "omega = 0.05\n[chain]\nkind = \"inverse\"\ngrains = 20\ntaper = 0.1\n",
+        "omega = 0.02\n[chain]\nkind = \"monodisperse\"\ngrains = 60\n[right]\nkind = \"free\"\n",
+        "omega = 0.03\n[chain]\nkind = \"monodisperse\"\ngrains = 25\n[contact]\nexponent = 2.5\n",
+        "[chain]\nkind = \"explicit\"\nradii_mm = [5.0, 4.0, 4.5, 3.0, 3.5, 2.0]\n\
+         gaps_mm = [0.0, 0.001, 0.0, 0.002, 0.0, 0.0, 0.0]\n",
+        "omega = 0.05\n[materials.steel]\ndensity_mg_per_mm3 = 7.8\nyoungs_modulus_gpa = 200.0\n\
+         poisson_ratio = 0.3\n[chain]\nkind = \"pattern\"\n\
+         unit = [{ radius_mm = 5.0 }, { radius_mm = 1.5, material = \"steel\" }]\nrepeat = 10\n",
+        "omega = 0.05\n[chain]\nkind = \"tapered\"\ngrains = 30\ntaper = 0.05\n\
+         [impulse]\nvelocity_mm_per_us = -0.01\n",
+        "[chain]\nkind = \"monodisperse\"\ngrains = 12\n\
+         [impulse]\nvelocities_mm_per_us = [0.01, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -0.005]\n",
+        "omega = 0.05\n[chain]\nkind = \"tapered\"\ngrains = 15\ntaper = 0.05\n[load]\nforce_kn = 0.05\n\
+         [impulse]\nvelocity_mm_per_us = 0.01\n",
+    ];
+    let mut windowed = 0;
+    for text in scenes {
+        let scene = hertzchain_study::scene::Scene::parse(text).unwrap();
+        let model = Model::new(scene.chain.build().unwrap()).unwrap();
+        let n = model.chain().len();
+        for reads in [Reads::All, Reads::Contacts(vec![1, n - 1, n])] {
+            let record = |full: bool| {
+                let mut r = WholeRecord {
+                    reads: reads.clone(),
+                    seen: Vec::new(),
+                };
+                let rk = Rk45::new(&model, Rk45Settings::default()).unwrap();
+                let mut rk = if full { rk.full_width() } else { rk };
+                // (Stopped early once, to see the window, then run on.)
+                rk.run(3.0, &mut r).unwrap();
+                let early = rk.window_grains();
+                rk.run(60.0, &mut r).unwrap();
+                (r.seen, early, rk.counts())
+            };
+            let (win, early, counts) = record(false);
+            let (full, early_full, counts_full) = record(true);
+            assert_eq!(early_full, n);
+            assert!(win.len() > 100, "{} states", win.len());
+            assert!(win == full, "the window changed what observers see in\n{text}");
+            assert_eq!(counts, counts_full, "{text}");
+            if early < n {
+                windowed += 1;
+            }
+        }
+    }
+    // (The window ran: it was short of the chain early on in most scenes.)
+    assert!(windowed >= 12, "{windowed} windowed runs");
+}

@@ -193,6 +193,16 @@ pub struct Rk45<'c> {
     /// Drag coefficient η, kN·µs/mm; 0 without one.
     drag: f64,
     branch: Vec<Branch>,
+    /// The active window: grains 0..live (0-based) may move in the step
+    /// being taken; every grain past it is at rest at +0 with +0 slopes in
+    /// every buffer, and every contact from `live` on carries no force.
+    /// Ahead of a pulse the state is exactly zero, so the step's loops run
+    /// over the window alone and give bit for bit what the whole chain's
+    /// would (their skipped terms are exact zeros). The window grows when
+    /// its edge contact (`live`) takes a force and never shrinks; it is
+    /// the whole chain with a drive, gravity, a drag, dashpots or the
+    /// smooth loss switch.
+    live: std::cell::Cell<usize>,
     active: Vec<bool>,
     /// Contacts whose loss branch matters (k > 0 and ω > 0).
     lossy: Vec<bool>,
@@ -275,6 +285,26 @@ struct SubstepPlan {
     grains: Vec<usize>,
     /// Grains whose two contacts are both read (acceleration).
     accel: Vec<usize>,
+}
+
+/// Runs `body` over the active window's ranges `lo..hi` of the state
+/// vector: once over the whole of it when the window is the chain, else over
+/// its displacements and its velocities. (A macro, not a closure, so that
+/// each range's body is compiled for it: the whole-chain case keeps the
+/// constant bounds of a loop over the full state.)
+macro_rules! over_window {
+    ($rk:expr, |$lo:ident, $hi:ident| $body:expr) => {{
+        let (n, w) = ($rk.n, $rk.live.get());
+        if w == n {
+            let ($lo, $hi) = (0, 2 * n);
+            $body;
+        } else {
+            let ($lo, $hi) = (0, w);
+            $body;
+            let ($lo, $hi) = (n, n + w);
+            $body;
+        }
+    }};
 }
 
 /// `out[i] = y[i] + Σ_j w[j] k[j][i]`, the terms added in the order given:
@@ -374,6 +404,7 @@ impl<'c> Rk45<'c> {
             g: chain.body_acceleration(),
             drag: chain.dissipation().map_or(0.0, |d| d.drag),
             branch: vec![Branch::Loading; n + 1],
+            live: std::cell::Cell::new(n),
             active: table.k().iter().map(|&k| k > 0.0).collect(),
             side: vec![0.0; n + 1],
             lossy: table
@@ -438,7 +469,38 @@ impl<'c> Rk45<'c> {
                 s.branch[c] = Branch::Unloading;
             }
         }
+        let windowed = s.driver.is_none() && s.g == 0.0 && s.drag == 0.0 && table.dashpot().is_none();
+        if windowed {
+            // The window: past the last grain that moves or feels a force
+            // at the start (+0 exactly: a -0 counts as moving). Every other
+            // buffer starts at +0.
+            let mut f = vec![0.0; n + 1];
+            s.forces(&s.y, &s.branch, &mut f);
+            let y = s.y.as_slice();
+            let moving = |i: usize| y[i].to_bits() != 0 || y[n + i].to_bits() != 0 || f[i].to_bits() != 0;
+            let live = (0..n).rev().find(|&i| moving(i)).map_or(0, |i| i + 1);
+            let live = if f[live..].iter().all(|x| x.to_bits() == 0) {
+                live
+            } else {
+                n
+            };
+            s.live.set(live);
+        }
         Ok(s)
+    }
+
+    /// Steps the whole chain every step instead of its active window (the
+    /// same results bit for bit, slower ahead of a pulse): for tests.
+    #[doc(hidden)]
+    pub fn full_width(self) -> Self {
+        self.live.set(self.n);
+        self
+    }
+
+    /// The grains the active window holds now (from grain 1): the others
+    /// are at rest, untouched, and not stepped.
+    pub fn window_grains(&self) -> usize {
+        self.live.get()
     }
 
     /// Replaces the loss law's switch by a smooth one of width `width` × the
@@ -464,6 +526,7 @@ impl<'c> Rk45<'c> {
             });
         }
         self.regularized = Some(width * self.scale[self.n]);
+        self.live.set(self.n);
         self.lossy.fill(false);
         self.branch.fill(Branch::Loading);
         Ok(self)
@@ -538,21 +601,77 @@ impl<'c> Rk45<'c> {
     fn overlap_of(&self, y: &DVector<f64>, c: usize) -> f64 {
         self.u_of(y, c) - self.u_of(y, c + 1) - self.table.gap_mm()[c]
     }
-    /// Every contact's overlap at `y` into `out` (N + 1 long): the
-    /// operations of [`Self::overlap_of`] through plain slices.
+    /// The overlaps of the window's contacts (0..=live) at `y` into `out`
+    /// (N + 1 long; the rest is not written).
+    #[inline]
     fn overlaps(&self, y: &DVector<f64>, out: &mut [f64]) {
+        self.overlaps_in(y, out, 0, self.live.get());
+    }
+
+    /// The overlaps of contacts `lo..=hi` at `y` into `out`: the operations
+    /// of [`Self::overlap_of`] through plain slices.
+    #[inline]
+    fn overlaps_in(&self, y: &DVector<f64>, out: &mut [f64], lo: usize, hi: usize) {
         let n = self.n;
         let (u, gap, out) = (&y.as_slice()[..n], &self.table.gap_mm()[..=n], &mut out[..=n]);
         // (A chain has at least one grain.)
-        out[0] = self.walls[0].u_mm - u[0] - gap[0];
-        for c in 1..n {
-            out[c] = u[c - 1] - u[c] - gap[c];
+        if lo == 0 && hi == n {
+            // (The whole chain: one loop with constant bounds.)
+            out[0] = self.walls[0].u_mm - u[0] - gap[0];
+            for c in 1..n {
+                out[c] = u[c - 1] - u[c] - gap[c];
+            }
+            out[n] = u[n - 1] - self.walls[1].u_mm - gap[n];
+            return;
         }
-        out[n] = u[n - 1] - self.walls[1].u_mm - gap[n];
+        if lo == 0 {
+            out[0] = self.walls[0].u_mm - u[0] - gap[0];
+        }
+        let (a, b) = (lo.max(1), (hi + 1).min(n));
+        if a < b {
+            let (ul, ur, gap, out) = (&u[a - 1..b - 1], &u[a..b], &gap[a..b], &mut out[a..b]);
+            for i in 0..out.len() {
+                out[i] = ul[i] - ur[i] - gap[i];
+            }
+        }
+        if hi == n {
+            out[n] = u[n - 1] - self.walls[1].u_mm - gap[n];
+        }
     }
+
     #[inline]
     fn rate_of(&self, y: &DVector<f64>, c: usize) -> f64 {
         self.v_of(y, c) - self.v_of(y, c + 1)
+    }
+
+    /// The force law's forces of contacts `lo..=hi` on `branch` from
+    /// their overlaps in `f`.
+    #[inline(always)]
+    fn law_forces(&self, branch: &[Branch], f: &mut [f64], lo: usize, hi: usize) {
+        let table = self.table;
+        let law = table.law();
+        let (keep, k) = (&table.keep()[lo..=hi], &table.k()[lo..=hi]);
+        let (branch, f) = (&branch[lo..=hi], &mut f[lo..=hi]);
+        if law.is_hertz() {
+            // The law's `force` without its branch, so that the pass
+            // vectorises: at δ ≤ 0 (or NaN) k · 0 · √0 = +0, the value it
+            // returns there.
+            for (f, k) in f.iter_mut().zip(k) {
+                let dp = f.max(0.0);
+                *f = k * dp * dp.sqrt();
+            }
+        } else {
+            for (f, k) in f.iter_mut().zip(k) {
+                *f = law.force(*k, *f);
+            }
+        }
+        if table.lossy() {
+            for c in 0..f.len() {
+                if branch[c] == Branch::Unloading {
+                    f[c] *= keep[c];
+                }
+            }
+        }
     }
 
     /// Contact forces for `branch` at state `y` into `f`.
@@ -570,31 +689,17 @@ impl<'c> Rk45<'c> {
         // operations as `overlap_of` and `loading_force`, in the same order.)
         let any_sliding = branch[..=n].contains(&Branch::Sliding);
         {
-            let table = self.table;
-            let (keep, k) = (&table.keep()[..=n], &table.k()[..=n]);
-            let (branch, f) = (&branch[..=n], &mut f[..=n]);
-            let law = table.law();
+            let mut w = self.live.get();
             self.overlaps(y, f);
-            if law.is_hertz() {
-                // The law's `force` without its branch, so that the pass
-                // vectorises: at δ ≤ 0 (or NaN) k · 0 · √0 = +0, the value
-                // it returns there.
-                for (f, k) in f.iter_mut().zip(k) {
-                    let dp = f.max(0.0);
-                    *f = k * dp * dp.sqrt();
-                }
-            } else {
-                for (f, k) in f.iter_mut().zip(k) {
-                    *f = law.force(*k, *f);
-                }
+            self.law_forces(branch, f, 0, w);
+            // The window's edge contact took a force: the grain past it
+            // moves from now on.
+            while w < n && f[w] != 0.0 {
+                w += 1;
+                self.overlaps_in(y, f, w, w);
+                self.law_forces(branch, f, w, w);
             }
-            if table.lossy() {
-                for c in 0..=n {
-                    if branch[c] == Branch::Unloading {
-                        f[c] *= keep[c];
-                    }
-                }
-            }
+            self.live.set(w);
         }
         // The dashpot of each closed contact, the total clipped at 0 (a
         // kink in the force that the step-size control resolves; not an
@@ -650,13 +755,16 @@ impl<'c> Rk45<'c> {
         }
         let y = if y_is_stage { &self.y_stage } else { &self.y };
         {
+            // (The window's grains: the slopes past it stay +0.)
+            let w = self.live.get();
             let y = &y.as_slice()[..2 * n];
             let k = &mut self.k[out].as_mut_slice()[..2 * n];
             let (drag, g) = (self.drag, self.g);
             let (ku, kv) = k.split_at_mut(n);
-            let (v, im, fl, fr) = (&y[n..], &self.inv_mass_p[1..=n], &f[..n], &f[1..=n]);
+            let (v, im, fl, fr) = (&y[n..n + w], &self.inv_mass_p[1..=w], &f[..w], &f[1..=w]);
+            let (ku, kv) = (&mut ku[..w], &mut kv[..w]);
             ku.copy_from_slice(v);
-            for i in 0..n {
+            for i in 0..w {
                 kv[i] = (fl[i] - fr[i] - drag * v[i]) * im[i] + g;
             }
             if !self.drive_acc.is_empty() {
@@ -804,24 +912,10 @@ impl<'c> Rk45<'c> {
         let dim = 2 * self.n;
         self.h_trial = h;
         for s in 1..7 {
-            {
-                // Through plain slices of one length (no per-element
-                // bounds checks of the vectors), the same operations in the
-                // same order.
-                // The non-zero entries of row s of A, in order (A[6][1] = 0).
-                let y = &self.y.as_slice()[..dim];
-                let k: [&[f64]; 7] = std::array::from_fn(|j| &self.k[j].as_slice()[..dim]);
-                let ys = &mut self.y_stage.as_mut_slice()[..dim];
-                let a = A[s].map(|a| h * a);
-                match s {
-                    1 => stage_sum(ys, y, [k[0]], [a[0]]),
-                    2 => stage_sum(ys, y, [k[0], k[1]], [a[0], a[1]]),
-                    3 => stage_sum(ys, y, [k[0], k[1], k[2]], [a[0], a[1], a[2]]),
-                    4 => stage_sum(ys, y, [k[0], k[1], k[2], k[3]], [a[0], a[1], a[2], a[3]]),
-                    5 => stage_sum(ys, y, [k[0], k[1], k[2], k[3], k[4]], [a[0], a[1], a[2], a[3], a[4]]),
-                    _ => stage_sum(ys, y, [k[0], k[2], k[3], k[4], k[5]], [a[0], a[2], a[3], a[4], a[5]]),
-                }
-            }
+            // Over the window (a stage's rhs may widen it): past it the
+            // stage state is the state, +0.
+            let a = A[s].map(|a| h * a);
+            over_window!(self, |lo, hi| self.stage_span(s, &a, lo, hi));
             // (The stages at the step's end see the drive's left limit: a
             // step never straddles a breakpoint, and one ending on it
             // belongs to the interval before.)
@@ -838,16 +932,44 @@ impl<'c> Rk45<'c> {
                 std::mem::swap(&mut self.f_end, &mut self.f);
             }
         }
-        // Error estimate.
+        // Error estimate, over the window: past it every term is +0, and
+        // leaving a +0 out of the sum leaves it bit for bit.
         let mut sum = 0.0;
+        over_window!(self, |lo, hi| sum = self.error_span(h, lo, hi, sum));
+        (sum / dim as f64).sqrt()
+    }
+
+    /// Stage `s`'s state (weights `a` = h A[s]) in components `lo..hi`.
+    #[inline(always)]
+    fn stage_span(&mut self, s: usize, a: &[f64; 6], lo: usize, hi: usize) {
+        // Through plain slices of one length (no per-element bounds checks
+        // of the vectors), the same operations in the same order. The
+        // non-zero entries of row s of A, in order (A[6][1] = 0).
+        let y = &self.y.as_slice()[lo..hi];
+        let k: [&[f64]; 7] = std::array::from_fn(|j| &self.k[j].as_slice()[lo..hi]);
+        let ys = &mut self.y_stage.as_mut_slice()[lo..hi];
+        match s {
+            1 => stage_sum(ys, y, [k[0]], [a[0]]),
+            2 => stage_sum(ys, y, [k[0], k[1]], [a[0], a[1]]),
+            3 => stage_sum(ys, y, [k[0], k[1], k[2]], [a[0], a[1], a[2]]),
+            4 => stage_sum(ys, y, [k[0], k[1], k[2], k[3]], [a[0], a[1], a[2], a[3]]),
+            5 => stage_sum(ys, y, [k[0], k[1], k[2], k[3], k[4]], [a[0], a[1], a[2], a[3], a[4]]),
+            _ => stage_sum(ys, y, [k[0], k[2], k[3], k[4], k[5]], [a[0], a[2], a[3], a[4], a[5]]),
+        }
+    }
+
+    /// The error estimate of components `lo..hi` into `err`; returns `sum`
+    /// plus their squared scaled errors, added in order.
+    #[inline(always)]
+    fn error_span(&mut self, h: f64, lo: usize, hi: usize, mut sum: f64) -> f64 {
         let (atol, rtol) = (self.settings.atol, self.settings.rtol);
-        let k: [&[f64]; 7] = std::array::from_fn(|j| &self.k[j].as_slice()[..dim]);
-        let (y, y_new) = (&self.y.as_slice()[..dim], &self.y_new.as_slice()[..dim]);
-        let scale = &self.scale.as_slice()[..dim];
-        let err = &mut self.err.as_mut_slice()[..dim];
+        let k: [&[f64]; 7] = std::array::from_fn(|j| &self.k[j].as_slice()[lo..hi]);
+        let (y, y_new) = (&self.y.as_slice()[lo..hi], &self.y_new.as_slice()[lo..hi]);
+        let scale = &self.scale.as_slice()[lo..hi];
+        let err = &mut self.err.as_mut_slice()[lo..hi];
         // (The non-zero entries of E in order: E[1] = 0.)
         let [k0, _, k2, k3, k4, k5, k6] = k;
-        for i in 0..dim {
+        for i in 0..y.len() {
             let mut e = 0.0;
             e += E[0] * k0[i];
             e += E[2] * k2[i];
@@ -860,23 +982,29 @@ impl<'c> Rk45<'c> {
             let sk = atol * scale[i] + rtol * y[i].abs().max(y_new[i].abs());
             sum += (e / sk) * (e / sk);
         }
-        (sum / dim as f64).sqrt()
+        sum
     }
 
     fn prepare_dense(&mut self, h: f64) {
-        let dim = 2 * self.n;
         self.h_dense = h;
-        let k: [&[f64]; 7] = std::array::from_fn(|j| &self.k[j].as_slice()[..dim]);
-        let (y, y_new) = (&self.y.as_slice()[..dim], &self.y_new.as_slice()[..dim]);
+        // (Over the window: past it the coefficients stay +0 and the state.)
+        over_window!(self, |lo, hi| self.dense_coefficients(h, lo, hi));
+    }
+
+    /// The dense output's coefficients of components `lo..hi`.
+    #[inline(always)]
+    fn dense_coefficients(&mut self, h: f64, lo: usize, hi: usize) {
+        let k: [&[f64]; 7] = std::array::from_fn(|j| &self.k[j].as_slice()[lo..hi]);
+        let (y, y_new) = (&self.y.as_slice()[lo..hi], &self.y_new.as_slice()[lo..hi]);
         let [r0, r1, r2, r3, r4] = &mut self.rcont;
         let (r0, r1, r2, r3, r4) = (
-            &mut r0.as_mut_slice()[..dim],
-            &mut r1.as_mut_slice()[..dim],
-            &mut r2.as_mut_slice()[..dim],
-            &mut r3.as_mut_slice()[..dim],
-            &mut r4.as_mut_slice()[..dim],
+            &mut r0.as_mut_slice()[lo..hi],
+            &mut r1.as_mut_slice()[lo..hi],
+            &mut r2.as_mut_slice()[lo..hi],
+            &mut r3.as_mut_slice()[lo..hi],
+            &mut r4.as_mut_slice()[lo..hi],
         );
-        for i in 0..dim {
+        for i in 0..y.len() {
             let y0 = y[i];
             let y1 = y_new[i];
             let dy = y1 - y0;
@@ -908,9 +1036,23 @@ impl<'c> Rk45<'c> {
             self.clock(self.t + th * self.h_dense, th >= 1.0);
         }
         // (Through plain slices: the same loop written on `self` after the
-        // drive's `&mut self` call ran 1.8× slower on long chains.)
-        let r = self.rcont.each_ref().map(|x| &x.as_slice()[..len]);
-        for (i, y) in self.y_dense.as_mut_slice()[..len].iter_mut().enumerate() {
+        // drive's `&mut self` call ran 1.8× slower on long chains. Over the
+        // window: past it the dense state is the state, +0.)
+        let (n, w) = (self.n, self.live.get());
+        if w == n {
+            self.dense_span(th, 0, len);
+        } else {
+            self.dense_span(th, 0, w);
+            if len > n {
+                self.dense_span(th, n, n + w);
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn dense_span(&mut self, th: f64, lo: usize, hi: usize) {
+        let r = self.rcont.each_ref().map(|x| &x.as_slice()[lo..hi]);
+        for (i, y) in self.y_dense.as_mut_slice()[lo..hi].iter_mut().enumerate() {
             *y = dense_at(&r, th, i);
         }
     }
@@ -973,6 +1115,10 @@ impl<'c> Rk45<'c> {
                 p[0] = self.side[c] * self.d_tiny * 1e-3;
             }
         }
+        // (Without a sliding contact no force is formed here and the window
+        // stays put: its contacts alone can cross. A sliding contact's
+        // search forms forces, which may widen it: every contact then.)
+        let hi = if sliding { n } else { self.live.get() };
         let mut prev_th = 0.0;
         let mut found: Option<(f64, usize, usize)> = None;
         for &th in &EVENT_PROBES {
@@ -986,7 +1132,7 @@ impl<'c> Rk45<'c> {
                 let mut now = std::mem::take(&mut self.events_now);
                 self.switch_events(&self.y_dense, &mut now);
                 let d_tiny = self.d_tiny;
-                let hit = (0..=n).fold(false, |hit, c| {
+                let hit = (0..=hi).fold(false, |hit, c| {
                     let (a, b) = (prev[c], now[c]);
                     let touching = a[0].max(b[0]) > d_tiny;
                     let closes = a[0] * b[0] < 0.0;
@@ -1001,7 +1147,7 @@ impl<'c> Rk45<'c> {
                 }
                 self.events_now = now;
             }
-            for c in 0..=n {
+            for c in 0..=hi {
                 if !self.active[c] {
                     continue;
                 }
@@ -1039,11 +1185,13 @@ impl<'c> Rk45<'c> {
     /// alone for an elastic one), through plain slices.
     fn switch_events(&self, y: &DVector<f64>, out: &mut [[f64; 3]]) {
         let n = self.n;
+        // (The window's contacts; the rest are not written.)
+        let w = self.live.get();
         let (u, v) = (&y.as_slice()[..n], &y.as_slice()[n..2 * n]);
         let gap = &self.table.gap_mm()[..=n];
         let (w0, w1) = (self.walls[0], self.walls[1]);
         let (lossy, branch, out) = (&self.lossy[..=n], &self.branch[..=n], &mut out[..=n]);
-        for c in 0..=n {
+        for c in 0..=w {
             let (ul, vl) = if c == 0 {
                 (w0.u_mm, w0.v_mm_per_us)
             } else {
@@ -1088,10 +1236,12 @@ impl<'c> Rk45<'c> {
             // Most probes see no crossing: one branch-free pass tells, and
             // the probe's overlaps become the next one's start.
             let d_tiny = self.d_tiny;
-            let hit = prev[..=n]
+            // (The window's contacts: the others' overlaps do not move.)
+            let w = self.live.get();
+            let hit = prev[..=w]
                 .iter()
-                .zip(&now[..=n])
-                .zip(&self.active[..=n])
+                .zip(&now[..=w])
+                .zip(&self.active[..=w])
                 .fold(false, |hit, ((&a, &b), &on)| {
                     hit | (on & (a.max(b) > d_tiny) & (a * b < 0.0))
                 });
@@ -1101,7 +1251,7 @@ impl<'c> Rk45<'c> {
                 continue;
             }
             let mut bisected = false;
-            for c in 0..=n {
+            for c in 0..=w {
                 if !self.active[c] {
                     continue;
                 }
@@ -1323,7 +1473,7 @@ impl<'c> Rk45<'c> {
             // (The switch function is the rate signed for the branch: < 0
             // when it is the wrong sign; NaN for elastic contacts.)
             let d_tiny = self.d_tiny;
-            let suspect = (0..=n).fold(false, |any, c| {
+            let suspect = (0..=self.live.get()).fold(false, |any, c| {
                 let [d, g, _] = ev[c];
                 let wrong = (self.branch[c] == Branch::Sliding) | (g < 0.0);
                 any | (self.lossy[c] & self.active[c] & wrong & !(d <= d_tiny))
@@ -1657,18 +1807,22 @@ impl<'c> Rk45<'c> {
             &self.table.gap_mm()[..=n],
             self.table.law(),
         );
+        // (Over the window: past it every term is +0.)
+        let w = self.live.get();
         let (mut ke, mut pe, mut mu) = (0.0, 0.0, 0.0);
-        for i in 0..n {
+        for i in 0..w {
             ke += 0.5 * m[i] * v[i] * v[i];
             mu += m[i] * u[i];
         }
         let (w0, w1) = (self.walls[0].u_mm, self.walls[1].u_mm);
         let pot = |c: usize, d: f64| keep[c] * law.potential(k[c], d);
         pe += pot(0, w0 - u[0] - gap[0]);
-        for c in 1..n {
+        for c in 1..(w + 1).min(n) {
             pe += pot(c, u[c - 1] - u[c] - gap[c]);
         }
-        pe += pot(n, u[n - 1] - w1 - gap[n]);
+        if w == n {
+            pe += pot(n, u[n - 1] - w1 - gap[n]);
+        }
         // The body force's potential, −g Σ m_i u_i (0 at the start).
         let e = ke + pe - self.g * mu;
         if !e.is_finite() {
@@ -1752,7 +1906,8 @@ mod tests {
         // does. The old guard (kinetic energy only) let such states pass.
         let chain = ChainSpec::doney_sen_tapered(5, 0.1, 0.05).build().unwrap();
         let model = Model::new(chain.clone()).unwrap();
-        let mut s = Rk45::new(&model, Rk45Settings::default()).unwrap();
+        // (The whole chain: the state is set by hand past the window.)
+        let mut s = Rk45::new(&model, Rk45Settings::default()).unwrap().full_width();
         assert!(s.check().is_ok());
         let n = s.n;
         // Grain 2 pushed into grain 3 by 0.02 mm (V ≈ 0.2 J > E0 = 0.084 J).

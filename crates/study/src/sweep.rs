@@ -904,7 +904,9 @@ pub fn run_sweep(
     let file = |r: PointResult| sink.lock().unwrap_or_else(PoisonError::into_inner).file(r);
     let stop = opts.interrupt.clone();
     let stopped = move || stop.as_ref().is_some_and(|f| f.load(Ordering::Relaxed));
-    let lanes = opts.lanes.filter(|_| matches!(config.method, SweepMethod::Verlet { .. }));
+    let lanes = opts
+        .lanes
+        .filter(|_| matches!(config.method, SweepMethod::Verlet { .. }));
     let tree = &tree;
     let work = || match lanes {
         Some(kernel) => pending.par_chunks(BATCH_CHAINS).for_each(|chunk| {
