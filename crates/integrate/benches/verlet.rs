@@ -97,9 +97,10 @@ fn rk45_step(c: &mut Criterion) {
     g.finish();
 }
 
-/// The active window on a long chain struck at one end: the first 20 000
-/// steps (≈ 60 µs, the pulse crosses about a dozen of the 1000 grains),
-/// stepping only the grains the pulse has reached against every grain.
+/// The active window on a long chain struck at one end: Verlet's first
+/// 20 000 steps (≈ 60 µs, the pulse crosses about a dozen of the 1000
+/// grains), stepping only the grains the pulse has reached against every
+/// grain; then RK45's.
 fn active_window(c: &mut Criterion) {
     let mut g = c.benchmark_group("active_window");
     const STEPS: u64 = 20_000;
@@ -109,6 +110,22 @@ fn active_window(c: &mut Criterion) {
     for full in [false, true] {
         g.bench_function(if full { "full_width" } else { "window" }, |b| {
             b.iter(|| black_box(verlet_steps(&model, dt, STEPS, full)))
+        });
+    }
+    // RK45 (rtol 1e-9, an observer reading every substep) on the same
+    // chain: its first 1000 steps (≈ 80 µs, the pulse crosses about 16
+    // grains).
+    const RK45_STEPS: u64 = 1000;
+    g.throughput(Throughput::Elements(RK45_STEPS));
+    for full in [false, true] {
+        g.bench_function(if full { "rk45_full_width" } else { "rk45_window" }, |b| {
+            b.iter(|| {
+                let s = Rk45::new(&model, Rk45Settings::with_rtol(1e-9)).unwrap();
+                let mut s = if full { s.full_width() } else { s };
+                let mut obs = Steps(RK45_STEPS, 0.0);
+                s.run(1e9, &mut obs).unwrap();
+                black_box(obs.1)
+            })
         });
     }
     g.finish();
