@@ -825,9 +825,12 @@ impl<'c> Rk45<'c> {
     /// (`dense_prefix`, `forces` without a sliding contact, `fill_padded`).
     fn fill_sparse(&mut self, th: f64, plan: &SubstepPlan) {
         let n = self.n;
+        // (Past the window's edge contact and the grain after it every
+        // value is +0 and already in place; the lists are sorted.)
+        let w = self.live.get();
         let r = self.rcont.each_ref().map(|x| x.as_slice());
         let yd = self.y_dense.as_mut_slice();
-        for &i in &plan.grains {
+        for &i in plan.grains.iter().take_while(|&&i| i <= w) {
             for j in [i, n + i] {
                 yd[j] = dense_at(&r, th, j);
             }
@@ -836,7 +839,7 @@ impl<'c> Rk45<'c> {
         }
         let table = self.table;
         let law = table.law();
-        for &c in &plan.contacts {
+        for &c in plan.contacts.iter().take_while(|&&c| c <= w) {
             // (u_p holds the walls at both ends: the overlap of `forces`.)
             let fl = law.force(table.k()[c], self.u_p[c] - self.u_p[c + 1] - table.gap_mm()[c]);
             self.f[c] = match self.branch[c] {
@@ -844,7 +847,7 @@ impl<'c> Rk45<'c> {
                 Branch::Loading | Branch::Sliding | Branch::Open => fl,
             };
         }
-        for &i in &plan.accel {
+        for &i in plan.accel.iter().take_while(|&&i| i <= w) {
             self.a_p[i + 1] =
                 (self.f[i] - self.f[i + 1] - self.drag * yd[n + i]) * self.inv_mass_p[i + 1] + self.g + 0.0;
         }
@@ -1214,12 +1217,41 @@ impl<'c> Rk45<'c> {
         }
     }
 
+    /// The dense output's positions at θ = `th` into `y_dense` and the
+    /// window's overlaps from them into `out`, in one pass: what
+    /// `dense_prefix(th, N)` and `overlaps` leave, by the same operations.
+    fn probe_overlaps(&mut self, th: f64, out: &mut [f64]) {
+        if self.driver.is_some() {
+            // (The walls move with the clock `dense_prefix` sets.)
+            self.dense_prefix(th, self.n);
+            self.overlaps(&self.y_dense, out);
+            return;
+        }
+        let (n, w) = (self.n, self.live.get());
+        let r = self.rcont.each_ref().map(|x| &x.as_slice()[..n]);
+        let gap = &self.table.gap_mm()[..=n];
+        let (yd, out) = (&mut self.y_dense.as_mut_slice()[..n], &mut out[..=n]);
+        let mut left = self.walls[0].u_mm;
+        for i in 0..w {
+            let u = dense_at(&r, th, i);
+            yd[i] = u;
+            out[i] = left - u - gap[i];
+            left = u;
+        }
+        // The window's edge contact (the wall's when the window is the
+        // chain): past the window the positions are the state's.
+        out[w] = if w == n {
+            left - self.walls[1].u_mm - gap[n]
+        } else {
+            left - yd[w] - gap[w]
+        };
+    }
+
     /// [`Self::locate`] when no contact is lossy or sliding: the only events
     /// are contacts closing and opening, and only the positions of the
     /// dense output are needed (the same overlaps, probes and crossings as
     /// the general search).
     fn locate_contacts(&mut self) -> Option<(f64, usize, usize)> {
-        let n = self.n;
         self.clock(self.t, false);
         let [mut prev, mut now] = std::mem::take(&mut self.overlap_scratch);
         self.overlaps(&self.y, &mut prev);
@@ -1231,8 +1263,7 @@ impl<'c> Rk45<'c> {
         let mut prev_th = 0.0;
         let mut found: Option<(f64, usize, usize)> = None;
         for &th in &EVENT_PROBES {
-            self.dense_prefix(th, n);
-            self.overlaps(&self.y_dense, &mut now);
+            self.probe_overlaps(th, &mut now);
             // Most probes see no crossing: one branch-free pass tells, and
             // the probe's overlaps become the next one's start.
             let d_tiny = self.d_tiny;
