@@ -330,6 +330,31 @@ fn dense_at(r: &[&[f64]; 5], th: f64, i: usize) -> f64 {
     r[0][i] + th * (r[1][i] + th1 * (r[2][i] + th * (r[3][i] + th1 * r[4][i])))
 }
 
+/// [`Rk45::probes_see_nothing`]'s test of one contact: `a`, `b` the dense
+/// coefficients of the bodies on its two sides, `d0` its overlap at the
+/// step's start, `side` its sign after its last event.
+#[inline(always)]
+fn quiet_at_probes(a: [f64; 5], b: [f64; 5], d0: f64, gap: f64, side: f64, d_tiny: f64) -> bool {
+    let d: [f64; 5] = std::array::from_fn(|k| a[k] - b[k]);
+    let d1 = d[0] + d[1] - gap;
+    // The start value the search compares the first probe with.
+    let a0 = if side != 0.0 && d0.abs() < d_tiny {
+        side * d_tiny * 1e-3
+    } else {
+        d0
+    };
+    let mut size = gap.abs();
+    for k in 0..5 {
+        size += a[k].abs() + b[k].abs();
+    }
+    let m = 0.25 * (d[2].abs() + d[3].abs() + 0.25 * d[4].abs()) + 1e-12 * size;
+    let quarter = 0.75 * d0 + 0.25 * d1;
+    let (lo, hi) = (quarter.min(d1) - m, quarter.max(d1) + m);
+    let untouched = (a0 <= d_tiny) & (hi < d_tiny);
+    let one_sign = ((lo > 0.0) & (a0 >= 0.0)) | ((hi < 0.0) & (a0 <= 0.0));
+    untouched | one_sign
+}
+
 /// Where the event search evaluates the event functions in an accepted
 /// step, as fractions of it.
 const EVENT_PROBES: [f64; 4] = [0.25, 0.5, 0.75, 1.0];
@@ -1217,6 +1242,52 @@ impl<'c> Rk45<'c> {
         }
     }
 
+    /// Whether no event probe of the step just prepared can see a contact
+    /// of the window cross (`start`: the overlaps at its start, before the
+    /// search's adjustment), from a bound on the dense output, so that the
+    /// probes need not run. A contact's overlap departs from the straight
+    /// line through its values at the step's ends, d₀ and d₁, by at most
+    /// m = (|D₂| + |D₃| + |D₄|/4)/4 (D_k the difference of its two grains'
+    /// dense coefficients; θ(1 − θ) ≤ 1/4), plus 1e-12 of the terms' size
+    /// for the probes' rounding; at the probes (θ ≥ 1/4) the line runs
+    /// between 3/4 d₀ + 1/4 d₁ and d₁. A contact passes if every probe then
+    /// stays below `d_tiny` (no touch), or keeps one sign that the search's
+    /// start value does not contradict (no sign change). Not with a drive
+    /// (the walls move).
+    fn probes_see_nothing(&self, start: &[f64]) -> bool {
+        let (n, w) = (self.n, self.live.get());
+        let r = self.rcont.each_ref().map(|x| &x.as_slice()[..n]);
+        let (gap, active, side, start) = (
+            &self.table.gap_mm()[..=n],
+            &self.active[..=n],
+            &self.side[..=n],
+            &start[..=n],
+        );
+        let d_tiny = self.d_tiny;
+        let grain = |i: usize| -> [f64; 5] { std::array::from_fn(|k| r[k][i]) };
+        let wall = |u: f64| [u, 0.0, 0.0, 0.0, 0.0];
+        let pass =
+            |c: usize, a: [f64; 5], b: [f64; 5]| !active[c] | quiet_at_probes(a, b, start[c], gap[c], side[c], d_tiny);
+        // The walls' contacts, then the interior ones in one branch-free
+        // pass (contacts 1..=min(w, N − 1), between grains c − 1 and c).
+        let mut nothing = pass(0, wall(self.walls[0].u_mm), grain(0));
+        if w == n {
+            nothing &= pass(n, grain(n - 1), wall(self.walls[1].u_mm));
+        }
+        let hi = w.min(n - 1);
+        if hi >= 1 {
+            let left: [&[f64]; 5] = std::array::from_fn(|k| &r[k][..hi]);
+            let right: [&[f64]; 5] = std::array::from_fn(|k| &r[k][1..=hi]);
+            let (gap, active, side, start) = (&gap[1..=hi], &active[1..=hi], &side[1..=hi], &start[1..=hi]);
+            for j in 0..hi {
+                let a = std::array::from_fn(|k| left[k][j]);
+                let b = std::array::from_fn(|k| right[k][j]);
+                nothing &= !active[j] | quiet_at_probes(a, b, start[j], gap[j], side[j], d_tiny);
+            }
+        }
+        nothing
+    }
+
     /// The dense output's positions at θ = `th` into `y_dense` and the
     /// window's overlaps from them into `out`, in one pass: what
     /// `dense_prefix(th, N)` and `overlaps` leave, by the same operations.
@@ -1255,6 +1326,13 @@ impl<'c> Rk45<'c> {
         self.clock(self.t, false);
         let [mut prev, mut now] = std::mem::take(&mut self.overlap_scratch);
         self.overlaps(&self.y, &mut prev);
+        // (Builds with debug assertions, the tests', run the probes anyway
+        // and check the bound against them.)
+        let nothing = self.driver.is_none() && self.probes_see_nothing(&prev);
+        if nothing && !cfg!(debug_assertions) {
+            self.overlap_scratch = [prev, now];
+            return None;
+        }
         for (c, p) in prev.iter_mut().enumerate() {
             if self.side[c] != 0.0 && p.abs() < self.d_tiny {
                 *p = self.side[c] * self.d_tiny * 1e-3;
@@ -1281,6 +1359,10 @@ impl<'c> Rk45<'c> {
                 prev_th = th;
                 continue;
             }
+            debug_assert!(
+                !nothing,
+                "the probe bound passed a step whose probe at θ = {th} sees a crossing"
+            );
             let mut bisected = false;
             for c in 0..=w {
                 if !self.active[c] {
