@@ -266,6 +266,20 @@ impl<'a> StepView<'a> {
             ContactMode::Loading
         }
     }
+    /// Whether contact `c` is held in the sliding mode: `contact_mode(c) ==
+    /// ContactMode::Sliding`, without forming its overlap unless the
+    /// integrator holds it (a probe's per-sample question).
+    #[inline]
+    pub fn contact_sliding(&self, c: usize) -> bool {
+        let marked = self.held.get(c) == Some(&true) || self.modes.get(c) == Some(&ContactMode::Sliding);
+        let sliding = marked && {
+            let held = self.held.get(c) == Some(&true);
+            let closed = self.overlap_mm(c) > hertzchain_contact::OPEN_BELOW_MM && self.table.k()[c] != 0.0;
+            closed && (held || self.table.keep()[c] < 1.0)
+        };
+        debug_assert_eq!(sliding, self.contact_mode(c) == ContactMode::Sliding, "contact {c}");
+        sliding
+    }
     /// Padded displacements (walls at both ends).
     pub fn padded_displacements(&self) -> &'a [f64] {
         self.u

@@ -263,6 +263,9 @@ pub struct RatioProbe {
     pub t_in_j: f64,
     /// The work a drive did on the chain so far, J (over the states seen).
     work: Quadrature<1>,
+    /// Whether the scene has a drive (without one its power is 0 and the
+    /// work quadrature is not fed: its sum stays the +0 it would reach).
+    driven: bool,
 }
 
 impl RatioProbe {
@@ -327,6 +330,7 @@ impl RatioProbe {
             out_quiet: QuietStart::default(),
             t_in_j: t_in,
             work: Quadrature::new(),
+            driven: model.driven(),
         })
     }
 
@@ -482,9 +486,11 @@ impl Observer for RatioProbe {
             overlap_mm: s.overlap_mm(c),
             rate: s.overlap_rate(c),
             force_kn: s.contact_force_kn(c),
-            held: s.contact_mode(c) == hertzchain_integrate::ContactMode::Sliding,
+            held: s.contact_sliding(c),
         };
-        self.work.push(s, [s.drive_power]);
+        if self.driven {
+            self.work.push(s, [s.drive_power]);
+        }
         let (want_in, want_out) = self.wants_contacts();
         let c_in = if want_in {
             contact(self.c_in)
