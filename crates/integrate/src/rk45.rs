@@ -823,8 +823,10 @@ impl<'c> Rk45<'c> {
             let (ku, kv) = k.split_at_mut(n);
             let (v, im, fl, fr) = (&y[n..n + w], &self.inv_mass_p[1..=w], &f[..w], &f[1..=w]);
             let (ku, kv) = (&mut ku[..w], &mut kv[..w]);
-            ku.copy_from_slice(v);
+            // (One loop: a copy of a short chain's velocities as a call to
+            // memcpy cost more than the copy.)
             for i in 0..w {
+                ku[i] = v[i];
                 kv[i] = (fl[i] - fr[i] - drag * v[i]) * im[i] + g;
             }
             if !self.drive_acc.is_empty() {
