@@ -206,6 +206,10 @@ pub struct Rk45<'c> {
     active: Vec<bool>,
     /// Contacts whose loss branch matters (k > 0 and ω > 0).
     lossy: Vec<bool>,
+    /// Whether any contact is lossy (without one no contact ever slides).
+    any_lossy: bool,
+    /// How many contacts are on the sliding branch ([`Self::set_branch`]).
+    n_sliding: usize,
     /// Sign the overlap has after the last open/close event of each contact
     /// (+1 closed, −1 open): a step that starts on the event does not find
     /// it again in the rounding of δ ≈ 0.
@@ -473,6 +477,12 @@ impl<'c> Rk45<'c> {
                 .zip(table.k())
                 .map(|(&keep, &k)| k > 0.0 && keep < 1.0)
                 .collect(),
+            any_lossy: table
+                .keep()
+                .iter()
+                .zip(table.k())
+                .any(|(&keep, &k)| k > 0.0 && keep < 1.0),
+            n_sliding: 0,
             scale,
             d_tiny: 1e-10 * d_scale,
             t: 0.0,
@@ -588,7 +598,9 @@ impl<'c> Rk45<'c> {
         self.regularized = Some(width * self.scale[self.n]);
         self.live.set(self.n);
         self.lossy.fill(false);
+        self.any_lossy = false;
         self.branch.fill(Branch::Loading);
+        self.n_sliding = 0;
         Ok(self)
     }
 
@@ -747,7 +759,9 @@ impl<'c> Rk45<'c> {
         }
         // (Through plain slices, the walls outside the loop: the same
         // operations as `overlap_of` and `loading_force`, in the same order.)
-        let any_sliding = branch[..=n].contains(&Branch::Sliding);
+        // (`branch` is the integrator's own: its sliding count holds.)
+        debug_assert!(std::ptr::eq(branch, self.branch.as_slice()));
+        let any_sliding = self.any_sliding();
         {
             let mut w = self.live.get();
             self.overlaps(y, f);
@@ -1139,7 +1153,8 @@ impl<'c> Rk45<'c> {
     }
 
     fn any_sliding(&self) -> bool {
-        self.branch.contains(&Branch::Sliding)
+        debug_assert_eq!(self.n_sliding > 0, self.branch.contains(&Branch::Sliding));
+        self.n_sliding > 0
     }
 
     /// Finds the earliest event in the accepted trial step (dense output
@@ -1147,7 +1162,7 @@ impl<'c> Rk45<'c> {
     fn locate(&mut self) -> Option<(f64, usize, usize)> {
         let n = self.n;
         let sliding = self.any_sliding();
-        if !sliding && !self.lossy.contains(&true) {
+        if !sliding && !self.any_lossy {
             return self.locate_contacts();
         }
         // (Builds with debug assertions run the probes anyway and check the
@@ -1474,7 +1489,7 @@ impl<'c> Rk45<'c> {
         let sliding = self.any_sliding();
         // (The elastic search reads the positions alone; the general one
         // goes on reading the whole dense state bisection leaves behind.)
-        let positions_only = w == 0 && !sliding && !self.lossy.contains(&true);
+        let positions_only = w == 0 && !sliding && !self.any_lossy;
         let eval = |s: &mut Self, th: f64, f_buf: &mut [f64]| {
             if positions_only {
                 s.dense_prefix(th, s.n);
@@ -1526,6 +1541,8 @@ impl<'c> Rk45<'c> {
     /// on `trial` (others unchanged).
     fn relative_accel(&mut self, c: usize, trial: Branch) -> f64 {
         let saved = self.branch[c];
+        // (Neither is the sliding branch: the sliding count holds.)
+        debug_assert!(saved != Branch::Sliding && trial != Branch::Sliding);
         self.branch[c] = trial;
         self.clock(self.t, false);
         let mut f = std::mem::take(&mut self.f_scratch);
@@ -1562,7 +1579,7 @@ impl<'c> Rk45<'c> {
             // contact left on unloading would load at (1 − ω)F if its close
             // fell inside the event tolerance and was not located.)
             let r = self.rate_of(&self.y, c);
-            self.branch[c] = Branch::Loading;
+            self.set_branch(c, Branch::Loading);
             self.side[c] = if r >= 0.0 { 1.0 } else { -1.0 };
             return;
         }
@@ -1599,7 +1616,14 @@ impl<'c> Rk45<'c> {
                 Branch::Unloading
             }
         };
-        self.branch[c] = new;
+        self.set_branch(c, new);
+    }
+
+    /// Puts contact `c` on branch `b`, keeping the sliding count.
+    fn set_branch(&mut self, c: usize, b: Branch) {
+        let was = std::mem::replace(&mut self.branch[c], b) == Branch::Sliding;
+        let is = b == Branch::Sliding;
+        self.n_sliding = self.n_sliding + usize::from(is) - usize::from(was);
     }
 
     /// Makes every contact's branch consistent with the state after a step:
