@@ -29,68 +29,22 @@ mod events;
 mod forces;
 mod guard;
 mod output;
+mod prefilter;
+mod settings;
+mod stepping;
 mod tableau;
 mod trial;
 
 use hertzchain_contact::{ContactTable, Model};
 
-use crate::{Error, Flow, Observer, Result, RunStats, StopReason, TimeScales};
+use crate::{Error, Observer, Result, RunStats, StopReason, TimeScales};
 
-use self::branches::MAX_RETRIES;
 use self::control::StepControl;
-use self::events::{Event, EventKind};
-use self::output::{SUBSTEPS, SubstepPlan};
+use self::output::SUBSTEPS;
+pub use self::settings::{Rk45Counts, Rk45Settings};
+use self::stepping::Stepping;
 use self::tableau::dense_at;
 use self::window::Window;
-
-/// Settings of the adaptive Dormand–Prince 5(4) reference integrator.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Rk45Settings {
-    /// Relative tolerance; finite, 1e-14 ≤ rtol ≤ 1e-2. Default
-    /// [`Rk45Settings::DEFAULT_RTOL`].
-    pub rtol: f64,
-    /// Absolute tolerance, relative to the scene's scales (the struck
-    /// contact's binary δ_max for displacements, the fastest initial speed
-    /// for velocities); finite and > 0. Default: equal to `rtol`.
-    pub atol: f64,
-    /// Uniform samples for observers, µs: every multiple of this inside a
-    /// step is handed to the observer as a dense-output state with
-    /// [`StepView::sample`] set (a time series of the reference
-    /// trajectory). Finite and > 0; default none.
-    pub sample_us: Option<f64>,
-}
-
-impl Rk45Settings {
-    /// The default tolerance: the cheapest that met 1e-6 on T_N and F_N in
-    /// the work–precision diagram (rtol 1e-8) with a decade of margin; over
-    /// the paper's 2178-chain grid it keeps T_N within 6.3e-8 of rtol 1e-12.
-    pub const DEFAULT_RTOL: f64 = 1e-9;
-
-    /// rtol with atol = rtol.
-    pub fn with_rtol(rtol: f64) -> Self {
-        Rk45Settings {
-            rtol,
-            atol: rtol,
-            sample_us: None,
-        }
-    }
-
-    /// rtol and atol.
-    pub fn new(rtol: f64, atol: f64) -> Self {
-        Rk45Settings {
-            rtol,
-            atol,
-            sample_us: None,
-        }
-    }
-}
-
-impl Default for Rk45Settings {
-    /// rtol = atol = [`Rk45Settings::DEFAULT_RTOL`], no samples.
-    fn default() -> Self {
-        Self::with_rtol(Self::DEFAULT_RTOL)
-    }
-}
 
 // The branch of the loss law each contact is on (Doney & Sen, Eq. 5):
 // Loading (dδ/dt ≥ 0, F = k δ^{3/2}, also open contacts), Unloading
@@ -98,44 +52,6 @@ impl Default for Rk45Settings {
 // the force between (1 − ω)F and F that keeps it there: the Filippov
 // sliding mode). `Open` is never stored: the overlap says that.
 use crate::view::ContactMode as Branch;
-
-/// Counts of what the reference integrator did.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct Rk45Counts {
-    /// Accepted steps (event-truncated steps included).
-    pub accepted: u64,
-    /// Rejected steps.
-    pub rejected: u64,
-    /// Right-hand-side evaluations.
-    pub rhs_evaluations: u64,
-    /// Contacts opening or closing (δ = 0).
-    pub open_close_events: u64,
-    /// Loading → unloading switches (maximum compression).
-    pub unload_events: u64,
-    /// Unloading → loading switches (reloading).
-    pub reload_events: u64,
-    /// Entries into the sliding mode.
-    pub slide_events: u64,
-    /// Exits from the sliding mode.
-    pub slide_exit_events: u64,
-    /// Branch changes made at a step's end because a contact's branch had
-    /// become inconsistent there without a located crossing (two contacts
-    /// switching at the same instant, or a sliding force pushed out of
-    /// [(1 − ω)F, F] by a neighbour's switch).
-    pub settled: u64,
-    /// Steps redone at a quarter of their length because a branch was
-    /// inconsistent at their end without a located crossing: a switch and
-    /// its reversal both inside one step (a contact that unloads for a few
-    /// ns and then slides), which the event probes did not resolve.
-    pub retried: u64,
-}
-
-impl Rk45Counts {
-    /// All located events.
-    pub fn events(&self) -> u64 {
-        self.open_close_events + self.unload_events + self.reload_events + self.slide_events + self.slide_exit_events
-    }
-}
 
 /// Which of the solver's state vectors a force or event evaluation reads.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -148,32 +64,6 @@ enum At {
     TrialEnd,
     /// The dense output at the θ last evaluated.
     Dense,
-}
-
-/// What one accepted step ended on ([`Rk45::step`]).
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Step {
-    /// The step's full length, a drive's breakpoint or t_end: no event.
-    Accepted,
-    /// An event, where the step was truncated; the contact's branch has
-    /// been switched.
-    Event(Event),
-}
-
-/// The step loop's state over one [`Rk45::run`].
-struct Stepping {
-    /// Where the run ends, µs.
-    t_end_us: f64,
-    /// Steps below this are too small: 1e-14 of the largest step, µs.
-    h_min: f64,
-    /// What the observer reads inside a step, when not everything.
-    plan: Option<SubstepPlan>,
-    /// Accepted steps in a row shorter than `h_min`.
-    tiny: u32,
-    /// Events in a row at θ < 1e-6 (a step collapsing onto events).
-    crowded: u32,
-    /// Retries of the current step for a branch missed inside it.
-    retries: u32,
 }
 
 /// Adaptive Dormand–Prince 5(4) with event location: the reference
@@ -527,207 +417,6 @@ impl<'c> Rk45<'c> {
             }
         }
         Ok(self.stats(StopReason::TimeReached))
-    }
-
-    /// Takes one accepted step towards `lp.t_end_us` (redoing rejected
-    /// trials shorter), shows its substeps and its end to `observer`, and
-    /// says whether it ended on an event and what the observer answered.
-    /// The step ends on an event (its contact's branch switched, the
-    /// integration restarted), on the drive's next breakpoint or at t_end,
-    /// whichever comes first.
-    ///
-    /// # Errors
-    ///
-    /// [`Error::StepSizeTooSmall`] when steps collapse, [`Error::Rk45Unstable`]
-    /// for a non-finite state or an energy gain, [`Error::Unsettled`] when
-    /// the branches cannot be made consistent.
-    fn step<O: Observer>(&mut self, lp: &mut Stepping, observer: &mut O) -> Result<(Step, Flow)> {
-        loop {
-            let mut h_full = self.control.h.min(self.control.h_max).min(lp.t_end_us - self.t);
-            // A step ends on the drive's next breakpoint, never across it.
-            while self.next_break < self.breaks.len() && self.breaks[self.next_break] <= self.t {
-                self.next_break += 1;
-            }
-            let to_break = self.breaks.get(self.next_break).map(|b| b - self.t);
-            if let Some(dt) = to_break
-                && dt <= h_full
-            {
-                h_full = dt;
-            }
-            let mut h = h_full;
-            let err = self.trial(h);
-            if !err.is_finite() {
-                return Err(self.unstable("a non-finite state in a trial step"));
-            }
-            if err > 1.0 {
-                self.counts.rejected += 1;
-                let h_next = self.control.reject(h, err);
-                if h_next < lp.h_min {
-                    return Err(Error::StepSizeTooSmall {
-                        t_us: self.t,
-                        h_us: h_next,
-                    });
-                }
-                continue;
-            }
-            // Accepted: look for events inside it.
-            self.prepare_dense(h);
-            let event = self.locate();
-            if let Some(Event { theta: th, .. }) = event {
-                // Redo the step to end exactly at the event. The shorter
-                // step's error is below the accepted one's, but its state is
-                // checked like any other.
-                h *= th.max(1e-12);
-                let err_event = self.trial(h);
-                if !err_event.is_finite() {
-                    return Err(self.unstable("a non-finite state in a step truncated at an event"));
-                }
-                if err_event > 1.0 {
-                    self.counts.rejected += 1;
-                    self.control.retry(0.5 * h);
-                    continue;
-                }
-                if th < 1e-6 {
-                    lp.crowded += 1;
-                    if lp.crowded > 10_000 {
-                        return Err(Error::StepSizeTooSmall { t_us: self.t, h_us: h });
-                    }
-                } else {
-                    lp.crowded = 0;
-                }
-            } else {
-                lp.crowded = 0;
-                // A branch that is wrong at the step's end with no crossing
-                // found means the crossing and its reversal both fell
-                // between the event probes: redo the step shorter.
-                if self.table.lossy()
-                    && self.regularized.is_none()
-                    && lp.retries < MAX_RETRIES
-                    && h > 1e3 * lp.h_min
-                    && let Some((c, _)) = self.inconsistent(true)
-                    && self.violation(true, c) > 4.0 * self.violation(false, c)
-                {
-                    lp.retries += 1;
-                    self.counts.retried += 1;
-                    self.control.retry(0.25 * h);
-                    continue;
-                }
-            }
-            lp.retries = 0;
-            // The next step's size (the controller's PI proposal).
-            let h_new = self.control.accept(h_full, h, err);
-            // Observers see the dense output inside the step too, so peaks
-            // are located on a fine grid however long the step. (Without an
-            // event the step is the one `locate` searched, its dense output
-            // already prepared.)
-            if event.is_some() {
-                self.prepare_dense(h);
-            }
-            let mut flow = Flow::Continue;
-            // The substeps, and the uniform samples asked for, in time order.
-            self.thetas.clear();
-            self.thetas
-                .extend((1..SUBSTEPS).map(|j| (j as f64 / SUBSTEPS as f64, false)));
-            if let Some(ds) = self.settings.sample_us {
-                while (self.next_sample as f64) * ds <= self.t + h {
-                    let th = ((self.next_sample as f64) * ds - self.t) / h;
-                    self.thetas.push((th.clamp(0.0, 1.0), true));
-                    self.next_sample += 1;
-                }
-                self.thetas.sort_by(|a, b| a.0.total_cmp(&b.0));
-            }
-            let mut theta_prev = 0.0;
-            // (A sliding contact's force comes from a solve over its run of
-            // contacts: the whole state then.)
-            let sparse = lp.plan.as_ref().filter(|_| !self.any_sliding());
-            for j in 0..self.thetas.len() {
-                let (th, sample) = self.thetas[j];
-                if let Some(plan) = sparse {
-                    self.fill_sparse(th, plan);
-                } else {
-                    self.dense_state(th);
-                    let mut f = std::mem::take(&mut self.f);
-                    self.forces(At::Dense, &mut f);
-                    self.f = f;
-                    self.fill_padded();
-                }
-                if self.driver.is_some() {
-                    let power_before = self.drive_power;
-                    self.pad_walls();
-                    self.work_bound += (0.5 * (power_before + self.drive_power) * (th - theta_prev) * h).max(0.0);
-                    theta_prev = th;
-                }
-                let mut view = self.view();
-                view.t_us = self.t + th * h;
-                view.substep = true;
-                view.sample = sample;
-                flow = flow.most_urgent(observer.observe(&view));
-            }
-            // Advance.
-            std::mem::swap(&mut self.y, &mut self.y_new);
-            let on_break = event.is_none() && to_break.is_some_and(|dt| h >= dt);
-            self.t = if on_break {
-                self.breaks[self.next_break]
-            } else {
-                self.t + h
-            };
-            self.counts.accepted += 1;
-            // Observers see the step's end as the step reached it: at a
-            // breakpoint, the drive's left limit (the restart below shows
-            // the right one).
-            self.clock(self.t, true);
-            // (FSAL; k[6] is rewritten by the next trial before it is read.)
-            self.k.swap(0, 6);
-            // Forces at the new state on the old branches, for the observer:
-            // the last stage's (FSAL: the same state, branches and walls)
-            // unless a drive's clock moved the walls to a breakpoint.
-            if self.driver.is_none() {
-                std::mem::swap(&mut self.f, &mut self.f_end);
-            } else {
-                let mut f = std::mem::take(&mut self.f);
-                self.forces(At::State, &mut f);
-                self.f = f;
-            }
-            let power_before = self.drive_power;
-            self.fill_view();
-            if self.driver.is_some() {
-                self.work_bound += (0.5 * (power_before + self.drive_power) * (1.0 - theta_prev) * h).max(0.0);
-            }
-            flow = flow.most_urgent(observer.observe(&self.view()));
-            // Past a breakpoint the drive's right-hand side jumps: restart.
-            let mut switched = on_break;
-            if let Some(ev) = event {
-                self.switch(ev.contact, ev.kind);
-                switched = ev.kind != EventKind::Touch;
-            }
-            if self.table.lossy() && self.regularized.is_none() && self.settle()? {
-                switched = true;
-            }
-            {
-                if switched {
-                    // The right-hand side changed: restart (no FSAL) and let
-                    // observers see the post-switch accelerations.
-                    self.rhs(false, 0);
-                    self.fill_view();
-                    flow = flow.most_urgent(observer.observe(&self.view()));
-                }
-            }
-            self.control.h = h_new;
-            if h < lp.h_min {
-                lp.tiny += 1;
-                if lp.tiny > 10_000 {
-                    return Err(Error::StepSizeTooSmall { t_us: self.t, h_us: h });
-                }
-            } else {
-                lp.tiny = 0;
-            }
-            self.check()?;
-            let step = match event {
-                Some(ev) => Step::Event(ev),
-                None => Step::Accepted,
-            };
-            return Ok((step, flow));
-        }
     }
 
     fn stats(&self, reason: StopReason) -> RunStats {
