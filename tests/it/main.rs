@@ -11,3 +11,4 @@ mod paper;
 mod reference;
 mod scenes;
 mod stress;
+mod tidy;

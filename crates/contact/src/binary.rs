@@ -1,3 +1,6 @@
+//! Closed forms of an isolated binary collision under F = k δ^n: the
+//! largest overlap, the contact time, the peak force.
+
 use crate::ContactLaw;
 
 /// 2 ∫₀¹ (1 − x^{5/2})^{−1/2} dx = 2√π Γ(7/5)/Γ(9/10): the contact time of a binary Hertz

@@ -1,3 +1,6 @@
+//! The elastic contact law F = k δ^n (Hertz by default) with its potential,
+//! stiffness and contact-time factor.
+
 use crate::CONTACT_TIME_FACTOR;
 
 /// The elastic law of a chain's contacts, F = k δ^n for δ > 0, with the

@@ -1,3 +1,6 @@
+//! `Model`: a chain with its checked contact table and, under a load, its
+//! static equilibrium: the one value every integrator takes.
+
 use hertzchain_core::{Chain, ContactEnds, Load};
 
 use crate::ContactTable;

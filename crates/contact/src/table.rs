@@ -1,3 +1,6 @@
+//! `ContactTable`: per-contact constants computed once (prefactors, loss
+//! factors, gaps, dashpots) and the whole-chain force routines.
+
 use hertzchain_core::{Chain, ContactEnds, End, pair_d_coef};
 
 use crate::{BinaryCollision, ContactLaw, OPEN_BELOW_MM, blended_force, blended_force_law, contact_force};

@@ -1,3 +1,6 @@
+//! The validated `Chain`: per-grain arrays (radius, mass, 1/m, materials),
+//! the contacts' ends and the initial condition.
+
 use std::f64::consts::PI;
 
 use crate::{ChainSpec, ContactSpec, Dissipation, End, Error, Initial, Load, Material, Result};

@@ -1,3 +1,6 @@
+//! The error type of chain specifications: each variant names the value and
+//! what is allowed.
+
 /// Why a chain specification was rejected.
 ///
 /// Every variant names the offending value and what is allowed.

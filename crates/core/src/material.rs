@@ -1,3 +1,6 @@
+//! Grain and wall materials: the elastic constant D of Eq. (3) and Eq. (2)
+//! for a pair.
+
 use serde::{Deserialize, Serialize};
 
 use crate::{Error, Result, units};

@@ -1,3 +1,7 @@
+//! `ChainSpec`: what a scene says about its chain (shape, materials, ends,
+//! loss, initial velocities, gaps, contact law, disorder, load, body
+//! force, dissipation, drive) and its validation into a `Chain`.
+
 use serde::{Deserialize, Serialize};
 
 use crate::{Chain, Error, Material, Result, units};

@@ -1,3 +1,6 @@
+//! `HardChain`: an event-driven hard-sphere chain with walls, gaps and
+//! restitution, which detects inelastic collapse.
+
 use crate::{Error, Result, check_e, check_grains};
 
 /// The first collision that sets the last grain moving.

@@ -1,3 +1,5 @@
+//! The integrators' error type: bad settings, unstable or unfinishable runs.
+
 /// Why a run could not be made or was stopped.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]

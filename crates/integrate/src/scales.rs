@@ -1,3 +1,6 @@
+//! A scene's time scales: the shortest binary contact time, the stability
+//! bound of a fixed step, the default Verlet step, and a run's cost estimate.
+
 use hertzchain_contact::Model;
 use hertzchain_core::ContactEnds;
 

@@ -1,3 +1,6 @@
+//! Fixed-step velocity Verlet on padded structure-of-arrays buffers, with the
+//! active window and the held (sliding) contacts solved inside the step.
+
 use hertzchain_contact::{ContactTable, Model};
 
 use crate::{Error, Observer, Result, RunStats, StepView, StopReason, TimeScales};

@@ -1,3 +1,7 @@
+//! The interface every integrator feeds: the `Observer` trait, what it
+//! answers (`Flow`, `Halt`), what it reads inside a step (`Reads`) and the
+//! read-only `StepView` of a state.
+
 use hertzchain_contact::ContactTable;
 
 /// Why an observer halts a run before it has what it needs.

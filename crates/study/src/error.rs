@@ -1,3 +1,5 @@
+//! The study layer's error type (scenes, runs, sweeps, files).
+
 use std::path::PathBuf;
 
 /// Why a study could not be run.

@@ -1,3 +1,6 @@
+//! Observables as observers: the ratio probe (T_N, F_N and their peaks), the
+//! energy ledger, time series, the transmission of a sine drive, maxima.
+
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::PathBuf;

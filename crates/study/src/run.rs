@@ -1,3 +1,6 @@
+//! One run: a `ChainSpec` and a `RunConfig` become a `RunOutcome` (T_N,
+//! F_N, peak times, energies, series), with the probes the run needs.
+
 use std::path::PathBuf;
 
 use hertzchain_contact::Model;

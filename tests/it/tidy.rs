@@ -1,0 +1,191 @@
+//! Tidy checks that hold the workspace's conventions mechanically: every
+//! module opens with a `//!` header; the crates above `contact` keep their
+//! files under 500 lines before the tests; scene trees are edited by
+//! dotted keys only inside the scene module; library strings name no
+//! command-line flag; the RK45 reference has no interior mutability.
+//!
+//! Where the code does not meet a rule yet, the exceptions are listed below
+//! with their size today: a listed file may shrink but not grow, and one
+//! that meets the rule must leave the list (so the list stays true).
+
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
+}
+
+/// Every `.rs` file under `dir`, relative to the workspace root, sorted.
+fn sources(dir: &str) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    let mut stack = vec![root().join(dir)];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                if p.file_name().is_some_and(|n| n != "target") {
+                    stack.push(p);
+                }
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                let rel = p.strip_prefix(root()).unwrap().to_string_lossy().replace('\\', "/");
+                out.push((rel, std::fs::read_to_string(&p).unwrap()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// Lines before the file's test module (`#[cfg(test)]`).
+fn lines_before_tests(text: &str) -> usize {
+    text.lines()
+        .position(|l| l.trim_start().starts_with("#[cfg(test)]"))
+        .unwrap_or_else(|| text.lines().count())
+}
+
+/// Checks `counts` (file → count) against `allowed` (file → the count it
+/// may not exceed): every file over zero must be listed, none may exceed
+/// its entry, and an entry whose file is back to zero must go.
+fn ratchet(rule: &str, counts: &[(String, usize)], allowed: &[(&str, usize)]) {
+    let mut bad = Vec::new();
+    for (file, n) in counts {
+        match allowed.iter().find(|(f, _)| f == file) {
+            None if *n > 0 => bad.push(format!("{file}: {n} (not listed)")),
+            Some((_, cap)) if n > cap => bad.push(format!("{file}: {n}, more than the {cap} listed")),
+            _ => {}
+        }
+    }
+    for (file, _) in allowed {
+        if !counts.iter().any(|(f, n)| f == file && *n > 0) {
+            bad.push(format!(
+                "{file}: meets the rule now (or is gone): remove it from the list"
+            ));
+        }
+    }
+    assert!(bad.is_empty(), "{rule}:\n  {}", bad.join("\n  "));
+}
+
+const CODE: [&str; 3] = ["crates", "xtask", "tests"];
+
+#[test]
+fn every_module_opens_with_a_header() {
+    let missing: Vec<String> = CODE
+        .iter()
+        .flat_map(|d| sources(d))
+        .filter(|(_, text)| !text.starts_with("//!"))
+        .map(|(p, _)| p)
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "modules without a `//!` header:\n  {}",
+        missing.join("\n  ")
+    );
+}
+
+#[test]
+fn files_stay_under_500_lines_before_their_tests() {
+    // (Today's exceptions, each to be split by concern.)
+    let allowed = [
+        ("crates/cli/src/plot.rs", 1164),
+        ("crates/cli/src/run.rs", 532),
+        ("crates/design/src/lib.rs", 1284),
+        ("crates/integrate/src/lanes.rs", 860),
+        ("crates/integrate/src/verlet.rs", 791),
+        ("crates/study/src/observe.rs", 1221),
+        ("crates/study/src/run.rs", 604),
+        ("crates/study/src/scene.rs", 694),
+        ("crates/study/src/sweep.rs", 1154),
+    ];
+    let counts: Vec<(String, usize)> = ["crates/integrate", "crates/study", "crates/design", "crates/cli"]
+        .iter()
+        .flat_map(|d| sources(&format!("{d}/src")))
+        .map(|(p, t)| {
+            let n = lines_before_tests(&t);
+            (p, if n > 500 { n } else { 0 })
+        })
+        .collect();
+    ratchet("source files over 500 lines before their tests", &counts, &allowed);
+}
+
+#[test]
+fn scene_trees_are_edited_only_in_the_scene_module() {
+    let allowed = [
+        ("crates/cli/src/sweep.rs", 2),
+        ("crates/design/src/lib.rs", 14),
+        ("crates/study/src/sweep.rs", 7),
+    ];
+    let counts: Vec<(String, usize)> = CODE
+        .iter()
+        .flat_map(|d| sources(d))
+        .filter(|(p, _)| p != "crates/study/src/scene.rs" && !p.ends_with("tests/it/tidy.rs"))
+        .map(|(p, t)| {
+            let n = ["set_key(", "get_key(", "parse_tree("]
+                .iter()
+                .map(|pat| {
+                    t.lines()
+                        .filter(|l| !l.trim_start().starts_with("//"))
+                        .map(|l| l.matches(pat).count())
+                        .sum::<usize>()
+                })
+                .sum();
+            (p, n)
+        })
+        .collect();
+    ratchet(
+        "string-keyed scene edits outside crates/study/src/scene.rs",
+        &counts,
+        &allowed,
+    );
+}
+
+/// Command-line flags (`--name`) inside string literals on code lines.
+fn flag_strings(text: &str) -> usize {
+    text.lines()
+        .map(str::trim_start)
+        .filter(|l| !l.starts_with("//"))
+        .map(|l| {
+            // The parts of the line inside double quotes.
+            l.split('"')
+                .skip(1)
+                .step_by(2)
+                .map(|s| {
+                    s.match_indices("--")
+                        .filter(|(i, _)| s[i + 2..].starts_with(|c: char| c.is_ascii_lowercase()))
+                        .count()
+                })
+                .sum::<usize>()
+        })
+        .sum()
+}
+
+#[test]
+fn library_strings_name_no_command_line_flag() {
+    let allowed = [
+        ("crates/design/src/lib.rs", 5),
+        ("crates/study/src/run.rs", 1),
+        ("crates/study/src/scene.rs", 18),
+        ("crates/study/src/sweep.rs", 3),
+    ];
+    let counts: Vec<(String, usize)> = ["core", "contact", "integrate", "study", "design", "fit", "hardsphere"]
+        .iter()
+        .flat_map(|c| sources(&format!("crates/{c}/src")))
+        .map(|(p, t)| {
+            let n = flag_strings(&t[..t.find("#[cfg(test)]").unwrap_or(t.len())]);
+            (p, n)
+        })
+        .collect();
+    ratchet("command-line flags named in library strings", &counts, &allowed);
+}
+
+#[test]
+fn the_rk45_reference_has_no_interior_mutability() {
+    let found: Vec<String> = sources("crates/integrate/src/rk45")
+        .into_iter()
+        .filter(|(_, t)| t.contains("Cell<") || t.contains("RefCell") || t.contains("cell::"))
+        .map(|(p, _)| p)
+        .collect();
+    assert!(
+        found.is_empty(),
+        "interior mutability in the RK45 reference:\n  {}",
+        found.join("\n  ")
+    );
+}
