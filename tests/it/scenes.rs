@@ -140,13 +140,13 @@ fn toml_blocks(text: &str) -> Vec<String> {
 #[test]
 fn the_guides_scene_reference_is_the_parsers() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let module = std::fs::read_to_string(root.join("crates/study/src/scene.rs")).unwrap();
+    let module = std::fs::read_to_string(root.join("crates/study/src/scene/mod.rs")).unwrap();
     let reference = std::fs::read_to_string(root.join("docs/scenes.md")).unwrap();
     // The guide's annotated file is the module documentation's, verbatim.
     assert_eq!(
         toml_blocks(&reference)[0],
         toml_blocks(&module)[0],
-        "docs/scenes.md drifted from scene.rs"
+        "docs/scenes.md drifted from scene/mod.rs"
     );
     // Every TOML block of the guide and the README is a scene the parser
     // takes, every key known.

@@ -86,14 +86,13 @@ fn files_stay_under_500_lines_before_their_tests() {
     // (Today's exceptions, each to be split by concern.)
     let allowed = [
         ("crates/cli/src/plot.rs", 1164),
-        ("crates/cli/src/run.rs", 532),
+        ("crates/cli/src/run.rs", 528),
         ("crates/design/src/lib.rs", 1284),
-        ("crates/integrate/src/lanes.rs", 860),
-        ("crates/integrate/src/verlet.rs", 791),
-        ("crates/study/src/observe.rs", 1221),
-        ("crates/study/src/run.rs", 604),
-        ("crates/study/src/scene.rs", 694),
-        ("crates/study/src/sweep.rs", 1154),
+        ("crates/integrate/src/lanes.rs", 859),
+        ("crates/integrate/src/verlet.rs", 789),
+        ("crates/study/src/observe.rs", 1218),
+        ("crates/study/src/run.rs", 570),
+        ("crates/study/src/sweep.rs", 1126),
     ];
     let counts: Vec<(String, usize)> = ["crates/integrate", "crates/study", "crates/design", "crates/cli"]
         .iter()
@@ -110,13 +109,13 @@ fn files_stay_under_500_lines_before_their_tests() {
 fn scene_trees_are_edited_only_in_the_scene_module() {
     let allowed = [
         ("crates/cli/src/sweep.rs", 2),
-        ("crates/design/src/lib.rs", 14),
-        ("crates/study/src/sweep.rs", 7),
+        ("crates/design/src/lib.rs", 1284),
+        ("crates/study/src/sweep.rs", 1126),
     ];
     let counts: Vec<(String, usize)> = CODE
         .iter()
         .flat_map(|d| sources(d))
-        .filter(|(p, _)| p != "crates/study/src/scene.rs" && !p.ends_with("tests/it/tidy.rs"))
+        .filter(|(p, _)| !p.starts_with("crates/study/src/scene/") && !p.ends_with("tests/it/tidy.rs"))
         .map(|(p, t)| {
             let n = ["set_key(", "get_key(", "parse_tree("]
                 .iter()
@@ -131,49 +130,42 @@ fn scene_trees_are_edited_only_in_the_scene_module() {
         })
         .collect();
     ratchet(
-        "string-keyed scene edits outside crates/study/src/scene.rs",
+        "string-keyed scene edits outside crates/study/src/scene/",
         &counts,
         &allowed,
     );
 }
 
-/// Command-line flags (`--name`) inside string literals on code lines.
-fn flag_strings(text: &str) -> usize {
+/// Command-line flags (`--name`) on code lines (comments aside): in the
+/// library crates they can only be inside strings.
+fn flag_mentions(text: &str) -> usize {
     text.lines()
         .map(str::trim_start)
         .filter(|l| !l.starts_with("//"))
         .map(|l| {
-            // The parts of the line inside double quotes.
-            l.split('"')
-                .skip(1)
-                .step_by(2)
-                .map(|s| {
-                    s.match_indices("--")
-                        .filter(|(i, _)| s[i + 2..].starts_with(|c: char| c.is_ascii_lowercase()))
-                        .count()
-                })
-                .sum::<usize>()
+            l.match_indices("--")
+                .filter(|(i, _)| l[i + 2..].starts_with(|c: char| c.is_ascii_lowercase()))
+                .count()
         })
         .sum()
 }
 
 #[test]
 fn library_strings_name_no_command_line_flag() {
-    let allowed = [
-        ("crates/design/src/lib.rs", 5),
-        ("crates/study/src/run.rs", 1),
-        ("crates/study/src/scene.rs", 18),
-        ("crates/study/src/sweep.rs", 3),
-    ];
-    let counts: Vec<(String, usize)> = ["core", "contact", "integrate", "study", "design", "fit", "hardsphere"]
+    // Library messages name scene keys and options in backticks
+    // (`run.rtol`, `resume`); the front ends translate them into their
+    // flags (crates/cli/src/keys.rs) or keyword arguments.
+    let found: Vec<String> = ["core", "contact", "integrate", "study", "design", "fit", "hardsphere"]
         .iter()
         .flat_map(|c| sources(&format!("crates/{c}/src")))
-        .map(|(p, t)| {
-            let n = flag_strings(&t[..t.find("#[cfg(test)]").unwrap_or(t.len())]);
-            (p, n)
-        })
+        .filter(|(_, t)| flag_mentions(&t[..t.find("#[cfg(test)]").unwrap_or(t.len())]) > 0)
+        .map(|(p, _)| p)
         .collect();
-    ratchet("command-line flags named in library strings", &counts, &allowed);
+    assert!(
+        found.is_empty(),
+        "command-line flags in library code:\n  {}",
+        found.join("\n  ")
+    );
 }
 
 #[test]

@@ -110,14 +110,23 @@ BAD = [
 ]
 
 
+# The flags the CLI's messages name and the keywords Python's name instead
+# (both translate the library's `run.rtol`-style names).
+FLAG_KWARGS = {"--rtol": "rtol", "--atol": "atol", "--integrator": "integrator", "--dt": "dt_us",
+               "--sample-us": "sample_us", "--series": "series", "--every": "every"}
+
+
 @pytest.mark.parametrize("kwargs,flags", BAD)
 def test_bad_input_raises_the_cli_message(cli, kwargs, flags):
     p = cli("run", *flags, check=False)
     assert p.returncode != 0
     message = p.stderr.strip().splitlines()[0].removeprefix("error: ")
+    for flag, kw in FLAG_KWARGS.items():
+        message = message.replace(flag, kw)
     with pytest.raises(ValueError) as e:
         hc.run(**kwargs)
     assert str(e.value) == message
+    assert "--" not in str(e.value)
 
 
 def test_bad_scenes_and_arguments_raise_value_errors():

@@ -303,7 +303,7 @@ fn one(text: &str) -> Outcome {
         };
     }
     let method = match scene.run.integrator {
-        Some(hertzchain_study::Integrator::Verlet) => Method::Verlet { dt_us: scene.run.dt_us },
+        Some(Method::Verlet { .. }) => Method::Verlet { dt_us: scene.run.dt_us },
         _ => Method::Rk45(Rk45Settings::new(
             scene.run.rtol.unwrap_or(Rk45Settings::DEFAULT_RTOL),
             scene.run.atol.or(scene.run.rtol).unwrap_or(Rk45Settings::DEFAULT_RTOL),

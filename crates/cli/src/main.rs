@@ -3,6 +3,7 @@ mod axes;
 mod bench;
 mod fit;
 mod hardsphere;
+mod keys;
 mod optimize;
 mod plot;
 mod run;
@@ -20,7 +21,7 @@ use clap::{ArgGroup, Parser, Subcommand, ValueEnum};
 use fit::{FitArgs, fit_command};
 use hardsphere::{HardsphereArgs, hardsphere_command};
 use hertzchain_core::{ChainSpec, End, Initial, Material, Shape, units};
-use hertzchain_integrate::{LaneKernel, Method, Rk45Settings};
+use hertzchain_integrate::{LaneKernel, Method};
 use hertzchain_study::scene::Scene;
 use hertzchain_study::{RunOutcome, SeriesSpec, Until};
 use run::{Interrupted, RunArgs, run_command};
@@ -159,44 +160,38 @@ enum Format {
     Json,
 }
 
-/// Default RK45 tolerance ([`Rk45Settings::DEFAULT_RTOL`]).
-const DEFAULT_RTOL: f64 = Rk45Settings::DEFAULT_RTOL;
-
-#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
-enum IntegratorArg {
-    /// Velocity Verlet, second order at ω > 0 (blended loss switch).
-    Verlet,
-    /// Velocity Verlet with one loss branch per step: the paper's scheme,
-    /// first order at ω > 0 (for comparison).
-    VerletPlain,
-    /// Adaptive Dormand–Prince 5(4) with event location.
-    Rk45,
+/// `--integrator NAME`: one of [`Method::NAMES`], into its method with
+/// the default settings (`--dt`, `--rtol`, `--atol` set the rest through
+/// the study layer's run settings).
+fn method_parser() -> impl clap::builder::TypedValueParser<Value = Method> {
+    use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+    let help = |name: &str| match name {
+        "verlet" => "Velocity Verlet, second order at ω > 0 (blended loss switch)",
+        "verlet-plain" => {
+            "Velocity Verlet with one loss branch per step: the paper's scheme, first order at ω > 0 (for comparison)"
+        }
+        _ => "Adaptive Dormand–Prince 5(4) with event location",
+    };
+    PossibleValuesParser::new(Method::NAMES.map(|n| PossibleValue::new(n).help(help(n))))
+        .map(|name| Method::named(&name).expect("a name clap checked against Method::NAMES"))
 }
 
-/// The integrator from `--integrator`, `--dt`, `--rtol`, `--atol`; a flag
-/// that belongs to the other integrator is an error.
-fn choose_method(integrator: IntegratorArg, dt: Option<f64>, rtol: Option<f64>, atol: Option<f64>) -> Result<Method> {
-    Ok(match integrator {
-        IntegratorArg::Verlet => {
-            if rtol.is_some() || atol.is_some() {
-                bail!("--rtol and --atol set the RK45 tolerances; add --integrator rk45 (Verlet takes --dt)");
-            }
-            Method::Verlet { dt_us: dt }
-        }
-        IntegratorArg::VerletPlain => {
-            if rtol.is_some() || atol.is_some() {
-                bail!("--rtol and --atol set the RK45 tolerances; add --integrator rk45 (Verlet takes --dt)");
-            }
-            Method::VerletPlain { dt_us: dt }
-        }
-        IntegratorArg::Rk45 => {
-            if dt.is_some() {
-                bail!("--dt sets the Verlet step; the RK45 integrator adapts its step to --rtol/--atol");
-            }
-            let rtol = rtol.unwrap_or(DEFAULT_RTOL);
-            Method::Rk45(Rk45Settings::new(rtol, atol.unwrap_or(rtol)))
-        }
-    })
+/// The integrator that `--integrator`, `--dt`, `--rtol` and `--atol` name,
+/// by the study layer's rules (a flag of the other integrator is refused).
+fn method_from_flags(
+    integrator: Option<Method>,
+    dt_us: Option<f64>,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+) -> Result<Method> {
+    let run = hertzchain_study::scene::RunDef {
+        integrator,
+        dt_us,
+        rtol,
+        atol,
+        ..Default::default()
+    };
+    Ok(run.to_config(None, false)?.method)
 }
 
 fn main() -> ExitCode {
@@ -268,7 +263,7 @@ fn main() -> ExitCode {
             ExitCode::from(130)
         }
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", keys::for_cli(&format!("{e:#}")));
             ExitCode::FAILURE
         }
     }

@@ -7,7 +7,8 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use hertzchain_design::{Constraint, Design, DesignConfig, Evaluation, KeyRange, Objective, Variables};
 
-use crate::{IntegratorArg, choose_method, plot};
+use crate::{method_from_flags, plot};
+use hertzchain_integrate::Method;
 
 #[derive(Args, Debug)]
 pub(crate) struct OptimizeArgs {
@@ -56,8 +57,8 @@ pub(crate) struct OptimizeArgs {
     #[arg(long, value_name = "S", default_value_t = 1)]
     seed: u64,
     /// Integrator of every run [default: rk45].
-    #[arg(long, value_enum)]
-    integrator: Option<IntegratorArg>,
+    #[arg(long, value_name = "NAME", value_parser = crate::method_parser())]
+    integrator: Option<Method>,
     /// Verlet step, µs [default: the scene's].
     #[arg(long, value_name = "US")]
     dt: Option<f64>,
@@ -136,7 +137,7 @@ pub(crate) fn optimize_command(a: &OptimizeArgs) -> Result<()> {
         (_, Some(l)) => Constraint::LengthMm(l),
         _ => Constraint::None,
     };
-    let method = choose_method(a.integrator.unwrap_or(IntegratorArg::Rk45), a.dt, a.rtol, None)?;
+    let method = method_from_flags(a.integrator, a.dt, a.rtol, None)?;
     if matches!(method, hertzchain_integrate::Method::VerletPlain { .. }) {
         bail!("--integrator verlet-plain is for single runs and comparisons; use verlet or rk45");
     }

@@ -76,8 +76,8 @@ pub(crate) struct RunArgs {
 
     /// Integrator: the adaptive RK45 reference with event location, or
     /// fixed-step velocity Verlet [default: rk45; verlet with --series or --dt].
-    #[arg(long, value_enum)]
-    integrator: Option<IntegratorArg>,
+    #[arg(long, value_name = "NAME", value_parser = crate::method_parser())]
+    integrator: Option<Method>,
     /// RK45 relative tolerance, 1e-14…1e-2 [default: 1e-9].
     #[arg(long, value_name = "R", allow_hyphen_values = true)]
     rtol: Option<f64>,
@@ -207,11 +207,7 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
     // The flags over the scene file's [run]; study turns the result into
     // a typed run (and holds the defaults).
     let flags = hertzchain_study::scene::RunDef {
-        integrator: a.integrator.map(|i| match i {
-            IntegratorArg::Verlet => hertzchain_study::Integrator::Verlet,
-            IntegratorArg::VerletPlain => hertzchain_study::Integrator::VerletPlain,
-            IntegratorArg::Rk45 => hertzchain_study::Integrator::Rk45,
-        }),
+        integrator: a.integrator,
         dt_us: a.dt,
         rtol: a.rtol,
         atol: a.atol,
@@ -227,7 +223,8 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
         .overlay(&flags)
         .to_config(series, a.energy)
         .map_err(|e| match e {
-            // The message already names the flag and what to do.
+            // The message names the setting and what to do (main turns
+            // the settings into their flags).
             hertzchain_study::Error::InvalidSetting { allowed, .. } => anyhow::anyhow!(allowed),
             e => e.into(),
         })?;

@@ -31,8 +31,8 @@ pub(crate) struct SweepArgs {
     #[arg(long)]
     inverse: bool,
     /// Integrator [default: rk45; verlet with --dt].
-    #[arg(long, value_enum)]
-    integrator: Option<IntegratorArg>,
+    #[arg(long, value_name = "NAME", value_parser = crate::method_parser())]
+    integrator: Option<Method>,
     /// Verlet step, µs [default: the scene's default].
     #[arg(long, value_name = "US", allow_hyphen_values = true)]
     dt: Option<f64>,
@@ -134,10 +134,7 @@ const INTEGER_KEYS: [&str; 4] = ["grains", "repeat", "seed", "max_steps"];
 
 /// The sweep the flags describe: the base scene, then the axes of
 /// --grains/--taper/--omega and of each --set in order.
-fn sweep_config(
-    a: &SweepArgs,
-    method: hertzchain_study::sweep::SweepMethod,
-) -> Result<hertzchain_study::sweep::SweepConfig> {
+fn sweep_config(a: &SweepArgs, method: Method) -> Result<hertzchain_study::sweep::SweepConfig> {
     use hertzchain_study::scene::Scene;
     use hertzchain_study::sweep::{Axis, AxisValues, SweepConfig};
     if a.inverse && a.scene.is_some() {
@@ -210,7 +207,7 @@ fn sweep_config(
 }
 
 pub(crate) fn sweep_command(a: &SweepArgs) -> Result<()> {
-    use hertzchain_study::sweep::{Shard, SweepMethod, SweepOptions, run_sweep};
+    use hertzchain_study::sweep::{Shard, SweepOptions, run_sweep};
     if let Some([dir, index]) = a.show_point.as_deref() {
         let ckpt = hertzchain_study::sweep::load_results(std::path::Path::new(dir))?;
         let n = ckpt.config.len();
@@ -224,21 +221,10 @@ pub(crate) fn sweep_command(a: &SweepArgs) -> Result<()> {
         return Ok(());
     }
     let out = a.out.clone().context("give --out DIR")?;
-    let default_integrator = if a.dt.is_some() {
-        IntegratorArg::Verlet
-    } else {
-        IntegratorArg::Rk45
-    };
-    let method = match choose_method(a.integrator.unwrap_or(default_integrator), a.dt, a.rtol, a.atol)? {
-        Method::Rk45(s) => SweepMethod::Rk45 {
-            rtol: s.rtol,
-            atol: s.atol,
-        },
-        Method::VerletPlain { .. } => {
-            bail!("--integrator verlet-plain is for single runs and comparisons; sweeps use verlet or rk45")
-        }
-        _ => SweepMethod::Verlet { dt_us: a.dt },
-    };
+    let method = method_from_flags(a.integrator, a.dt, a.rtol, a.atol)?;
+    if matches!(method, Method::VerletPlain { .. }) {
+        bail!("--integrator verlet-plain is for single runs and comparisons; sweeps use verlet or rk45");
+    }
     let config = sweep_config(a, method)?;
     let shard = match &a.shard {
         Some(s) => Shard::parse(s)?,
@@ -262,7 +248,7 @@ pub(crate) fn sweep_command(a: &SweepArgs) -> Result<()> {
     };
     let mut info = build_info();
     info["lane_kernel"] = match (opts.lanes, &config.method) {
-        (Some(k), SweepMethod::Verlet { .. }) => k.name().into(),
+        (Some(k), Method::Verlet { .. }) => k.name().into(),
         _ => "none".into(),
     };
     let bar = if a.quiet {

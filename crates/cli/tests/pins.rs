@@ -423,3 +423,34 @@ fn scene_args(dir: &Path, name: &str, extra: &[&str]) -> Vec<String> {
     args.extend(extra.iter().map(|s| s.to_string()));
     args
 }
+
+#[test]
+fn checkpoints_written_before_the_one_method_type_resume() {
+    // Sweeps checkpointed by the release before `Method` became the one
+    // integrator type (format version 4, fixtures written by it) resume
+    // without recomputing and write the same results.csv.
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/checkpoint-v4");
+    for (name, extra) in [
+        ("rk45", &[][..]),
+        ("verlet", &["--integrator", "verlet", "--dt", "0.001"][..]),
+    ] {
+        let dir = scratch(&format!("v4-{name}"));
+        for f in ["checkpoint.bin", "results.csv"] {
+            std::fs::copy(fixtures.join(name).join(f), dir.join(f)).unwrap();
+        }
+        let dir_s = dir.to_string_lossy().into_owned();
+        let mut args = vec![
+            "sweep", "--grains", "3,4", "--taper", "0.05", "--omega", "0.02", "--out", &dir_s, "--resume",
+        ];
+        args.extend_from_slice(extra);
+        let out = hertzchain(&args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains("0 points computed, 2 reused"), "{name}: {stderr}");
+        assert_eq!(
+            std::fs::read(dir.join("results.csv")).unwrap(),
+            std::fs::read(fixtures.join(name).join("results.csv")).unwrap(),
+            "{name}"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

@@ -381,7 +381,7 @@ impl Design {
                 return Err(invalid(
                     "materials",
                     config.materials.join(","),
-                    "a material per grain is chosen together with the radii (--vary radii)",
+                    "a material per grain is chosen together with the radii (`vary` radii)",
                 ));
             }
             let named = tree.get("materials").and_then(|m| m.as_table());
@@ -938,13 +938,13 @@ fn load(out: &Path, config: &DesignConfig) -> Result<Vec<Evaluation>> {
     let (ck, _): (Checkpoint, usize) =
         bincode::serde::decode_from_slice(&bytes, bincode::config::standard()).map_err(|e| Error::Io {
             path: path.clone(),
-            message: format!("the checkpoint is corrupt or of another version ({e}); delete it or pass --force"),
+            message: format!("the checkpoint is corrupt or of another version ({e}); delete it or pass `force`"),
         })?;
     if ck.version != CHECKPOINT_VERSION || ck.config != fingerprint(config) {
         return Err(Error::Io {
             path,
-            message: "the checkpoint belongs to another search (other settings or version): give another --out, \
-                      or --force to start this one over"
+            message: "the checkpoint belongs to another search (other settings or version): give another `out`, \
+                      or `force` to start this one over"
                 .into(),
         });
     }
@@ -996,7 +996,7 @@ pub fn search(
         Start::New if path.exists() => {
             return Err(Error::Io {
                 path,
-                message: "a search was already made here: pass --resume to continue it, or --force to start over"
+                message: "a search was already made here: pass `resume` to continue it, or `force` to start over"
                     .into(),
             });
         }

@@ -82,7 +82,7 @@ pub enum Error {
     /// The SIMD lanes step the Hertz law only.
     #[error(
         "the SIMD lanes step the Hertz law (n = 1.5) only; a chain with exponent n = {exponent} runs on the \
-         scalar integrator (--kernel scalar)"
+         scalar integrator (`kernel` scalar)"
     )]
     LanesNeedHertz {
         /// The chain's exponent.
@@ -92,13 +92,13 @@ pub enum Error {
     /// or viscous dissipation, only.
     #[error(
         "the SIMD lanes step chains that start unloaded, without a body force, dashpots, drag or a drive; \
-         this chain runs on the scalar integrator (--kernel scalar)"
+         this chain runs on the scalar integrator (`kernel` scalar)"
     )]
     LanesNeedPlainChain,
     /// Nothing moves, so there is no time scale and nothing to simulate.
     #[error(
         "no grain moves initially (v0 = 0): give the struck grain a non-zero velocity \
-         (--velocity or velocity_mm_per_us)"
+         (`impulse.velocity_mm_per_us`)"
     )]
     NothingMoves,
     /// A tolerance is outside its allowed range.
@@ -125,7 +125,7 @@ pub enum Error {
     /// The RK45 reference's state became non-finite or gained energy.
     #[error(
         "the RK45 run became unreliable at t = {t_us:.6} µs (step {step}): {what}; tighten the \
-         tolerance (--rtol, --atol) or compare with --integrator verlet"
+         tolerance (`run.rtol`, `run.atol`) or compare with `run.integrator` verlet"
     )]
     Rk45Unstable {
         /// Time of detection, µs.
@@ -139,8 +139,8 @@ pub enum Error {
     /// consistent with the state at a step's end.
     #[error(
         "the RK45 loss branches could not be settled at t = {t_us} µs: contact {contact} (0 = left \
-         wall) was still inconsistent after {changes} branch changes; tighten --rtol, or use \
-         --integrator verlet"
+         wall) was still inconsistent after {changes} branch changes; tighten `run.rtol`, or use \
+         `run.integrator` verlet"
     )]
     Unsettled {
         /// Time, µs.

@@ -66,8 +66,17 @@ pub use view::{ContactMode, Flow, Halt, Observer, Reads, StepView};
 /// Result type of this crate.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
-/// The integrators, selectable by name (`--integrator verlet|rk45`).
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// The integrators with their settings: the one type that names an
+/// integrator everywhere (scenes, runs, sweeps and their checkpoints, the
+/// command line, Python).
+///
+/// Serialised (sweep checkpoints, metadata) as `verlet`, `rk45` or
+/// `verlet_plain` with the settings; in that order, so that bincode keeps
+/// the encoding earlier checkpoints used for the first two. By name
+/// ([`Method::named`], [`Method::name`]) in scene files, on the command
+/// line and in a run's JSON.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum Method {
     /// Fixed-step velocity Verlet; `None` uses [`TimeScales::default_dt_us`].
@@ -75,6 +84,8 @@ pub enum Method {
         /// Step, µs.
         dt_us: Option<f64>,
     },
+    /// Adaptive Dormand–Prince 5(4) with event location.
+    Rk45(Rk45Settings),
     /// Fixed-step velocity Verlet with one loss branch per step
     /// ([`Verlet::with_plain_loss_switch`]): the paper's scheme, first order
     /// at ω > 0; for comparison only.
@@ -82,11 +93,12 @@ pub enum Method {
         /// Step, µs.
         dt_us: Option<f64>,
     },
-    /// Adaptive Dormand–Prince 5(4) with event location.
-    Rk45(Rk45Settings),
 }
 
 impl Method {
+    /// Every method's name, as [`Method::name`] spells it.
+    pub const NAMES: [&'static str; 3] = ["verlet", "verlet-plain", "rk45"];
+
     /// The method's name.
     pub fn name(&self) -> &'static str {
         match self {
@@ -94,6 +106,29 @@ impl Method {
             Method::VerletPlain { .. } => "verlet-plain",
             Method::Rk45(_) => "rk45",
         }
+    }
+
+    /// The method called `name` (one of [`Method::NAMES`]) with its
+    /// default settings.
+    pub fn named(name: &str) -> Option<Method> {
+        match name {
+            "verlet" => Some(Method::Verlet { dt_us: None }),
+            "verlet-plain" => Some(Method::VerletPlain { dt_us: None }),
+            "rk45" => Some(Method::Rk45(Rk45Settings::default())),
+            _ => None,
+        }
+    }
+
+    /// Whether `self` and `other` are the same integrator (settings aside).
+    pub fn same_kind(&self, other: &Method) -> bool {
+        std::mem::discriminant(self) == std::mem::discriminant(other)
+    }
+}
+
+impl std::fmt::Display for Method {
+    /// The method's name ([`Method::name`]).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 

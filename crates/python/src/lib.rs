@@ -17,15 +17,45 @@ use std::time::Duration;
 
 use hertzchain_integrate::{Flow, Halt, LaneKernel, Method, Observer, Reads, StepView};
 use hertzchain_study::scene::{RunDef, Scene};
-use hertzchain_study::sweep::{Axis, SweepConfig, SweepMethod, SweepOptions};
+use hertzchain_study::sweep::{Axis, SweepConfig, SweepOptions};
 use hertzchain_study::{Error, SeriesSpec};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
+/// Library names for settings (scene keys, run options) and this package's
+/// keyword arguments that set them: library messages name a setting in
+/// backticks (`` `run.rtol` ``), raised here with the keyword (`rtol`).
+const KEY_KWARGS: &[(&str, &str)] = &[
+    ("run.integrator", "integrator"),
+    ("run.dt_us", "dt_us"),
+    ("run.rtol", "rtol"),
+    ("run.atol", "atol"),
+    ("run.t_end_us", "t_end_us"),
+    ("run.until", "until"),
+    ("run.max_steps", "max_steps"),
+    ("series.sample_us", "sample_us"),
+    ("series.every", "every"),
+    ("series", "series"),
+    ("impulse.velocity_mm_per_us", "velocity_mm_per_us"),
+    ("kernel", "kernel"),
+    ("resume", "resume"),
+    ("force", "force"),
+    ("out", "out"),
+];
+
+/// A library message in this package's keywords ([`KEY_KWARGS`]).
+fn in_keywords(message: &str) -> String {
+    let mut out = message.to_string();
+    for (key, kw) in KEY_KWARGS {
+        out = out.replace(&format!("`{key}`"), kw);
+    }
+    out
+}
+
 fn value_error(e: impl std::fmt::Display) -> PyErr {
-    PyValueError::new_err(e.to_string())
+    PyValueError::new_err(in_keywords(&e.to_string()))
 }
 
 /// Runs `work` on a worker thread with the GIL released; the calling thread
@@ -109,15 +139,7 @@ fn scene_grains(text: &str) -> PyResult<usize> {
 /// The base scene of the paper's sweeps (tapered or inverse SiC chains).
 #[pyfunction]
 fn paper_scene(inverse: bool) -> String {
-    SweepConfig::paper(
-        vec![],
-        vec![],
-        vec![],
-        inverse,
-        SweepMethod::Verlet { dt_us: None },
-        1.0,
-    )
-    .scene
+    SweepConfig::paper(vec![], vec![], vec![], inverse, Method::Verlet { dt_us: None }, 1.0).scene
 }
 
 /// A series in memory: column names and a (rows × columns) array.
@@ -153,7 +175,7 @@ fn run<'py>(
         sample_us,
     });
     let mut cfg = scene.run.overlay(&flags).to_config(spec, energy).map_err(|e| match e {
-        Error::InvalidSetting { allowed, .. } => PyValueError::new_err(allowed),
+        Error::InvalidSetting { allowed, .. } => PyValueError::new_err(in_keywords(&allowed)),
         e => value_error(e),
     })?;
     cfg.maxima = maxima;
@@ -212,24 +234,18 @@ fn sweep(
         .map(|a| Axis::new(&a.key, a.values))
         .collect();
     let flags: RunDef = serde_json::from_str(run).map_err(|e| value_error(format!("run settings: {e}")))?;
-    if flags.integrator == Some(hertzchain_study::Integrator::VerletPlain) {
+    if matches!(flags.integrator, Some(Method::VerletPlain { .. })) {
         return Err(value_error(
             "integrator = \"verlet-plain\" is for single runs and comparisons; sweeps use verlet or rk45",
         ));
     }
-    let method = match flags.to_config(None, false).map_err(|e| match e {
-        Error::InvalidSetting { allowed, .. } => PyValueError::new_err(allowed),
-        e => value_error(e),
-    })? {
-        hertzchain_study::RunConfig {
-            method: Method::Rk45(s),
-            ..
-        } => SweepMethod::Rk45 {
-            rtol: s.rtol,
-            atol: s.atol,
-        },
-        _ => SweepMethod::Verlet { dt_us: flags.dt_us },
-    };
+    let method = flags
+        .to_config(None, false)
+        .map_err(|e| match e {
+            Error::InvalidSetting { allowed, .. } => PyValueError::new_err(in_keywords(&allowed)),
+            e => value_error(e),
+        })?
+        .method;
     let mut config = SweepConfig {
         scene,
         axes,
@@ -270,7 +286,7 @@ fn sweep(
         "front_end": "python",
     });
     info["lane_kernel"] = match (lanes, &config.method) {
-        (Some(k), SweepMethod::Verlet { .. }) => k.name().into(),
+        (Some(k), Method::Verlet { .. }) => k.name().into(),
         _ => "none".into(),
     };
     let summary = interruptible(py, |flag| {

@@ -97,12 +97,12 @@ pub fn run_verlet_batch(
                 Ok(mut f) => {
                     // The scalar run shows the probe t = 0 first.
                     if observe(lanes, lane, &mut f.probe) {
-                        done(job, Ok(outcome(lanes, lane, &f, crate::Stop::FirstPeaks)));
+                        done(job, Ok(outcome(lanes, lane, &f, crate::Stop::FirstPeaks, dt_us)));
                         lanes.clear(lane);
                         continue;
                     }
                     if f.last_step == 0 {
-                        done(job, Ok(outcome(lanes, lane, &f, crate::Stop::TEnd)));
+                        done(job, Ok(outcome(lanes, lane, &f, crate::Stop::TEnd, dt_us)));
                         lanes.clear(lane);
                         continue;
                     }
@@ -152,7 +152,7 @@ pub fn run_verlet_batch(
             };
             if let Some(r) = finished {
                 let f = flight[lane].take().expect("in flight");
-                done(f.job, r.map(|reason| outcome(&lanes, lane, &f, reason)));
+                done(f.job, r.map(|reason| outcome(&lanes, lane, &f, reason, dt_us)));
                 refill(lane, &mut lanes, &mut flight, &mut done);
             }
         }
@@ -206,7 +206,7 @@ fn contact(lanes: &VerletLanes, lane: usize, c: usize) -> ContactSample {
     }
 }
 
-fn outcome(lanes: &VerletLanes, lane: usize, f: &InFlight, reason: crate::Stop) -> RunOutcome {
+fn outcome(lanes: &VerletLanes, lane: usize, f: &InFlight, reason: crate::Stop, dt_us: Option<f64>) -> RunOutcome {
     let r = &f.probe;
     let (t_out, f_in, f_out) = (r.t_out(), r.f_in(), r.f_out());
     RunOutcome {
@@ -226,7 +226,7 @@ fn outcome(lanes: &VerletLanes, lane: usize, f: &InFlight, reason: crate::Stop) 
         f_n_flag: r.f_n_flag(),
         dt_us: lanes.dt_us(lane),
         steps: lanes.steps(lane),
-        integrator: crate::Integrator::Verlet,
+        integrator: hertzchain_integrate::Method::Verlet { dt_us },
         stopped_at_us: lanes.t_us(lane),
         events: None,
         rejected_steps: None,

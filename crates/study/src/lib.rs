@@ -60,6 +60,7 @@ pub mod batch;
 pub mod bench;
 pub mod ensemble;
 mod error;
+mod method_name;
 mod observe;
 pub mod peak;
 mod run;
@@ -72,8 +73,8 @@ pub use observe::{
     RatioProbe, SeriesRecorder, SeriesTable, Transmission, TransmissionProbe,
 };
 pub use run::{
-    EnergyReport, ErrorBasis, Integrator, NoWatch, RunConfig, RunOutcome, SeriesSpec, Stop, Until, estimate_cost,
-    noise_amplitude, run, run_observed, run_with_error_estimate, run_with_error_estimate_observed,
+    EnergyReport, ErrorBasis, NoWatch, RunConfig, RunOutcome, SeriesSpec, Stop, Until, estimate_cost, noise_amplitude,
+    run, run_observed, run_with_error_estimate, run_with_error_estimate_observed,
 };
 
 /// Result type of this crate.

@@ -141,8 +141,10 @@ pub struct RunOutcome {
     pub dt_us: f64,
     /// Steps taken.
     pub steps: u64,
-    /// The integrator.
-    pub integrator: Integrator,
+    /// The integrator and its settings (in JSON its name alone,
+    /// [`Method::name`]).
+    #[serde(with = "crate::method_name")]
+    pub integrator: Method,
     /// Time of the last state, µs.
     pub stopped_at_us: f64,
     /// Events located (RK45 only: contacts opening/closing, loading ↔
@@ -355,7 +357,8 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
             return Err(crate::Error::InvalidSetting {
                 name: "series".into(),
                 value: "rk45".into(),
-                allowed: "an RK45 series needs a sample interval (--sample-us): its steps are not uniform".into(),
+                allowed: "an RK45 series needs a sample interval (`series.sample_us`): its steps are not uniform"
+                    .into(),
             });
         }
         (m, _) => m,
@@ -387,7 +390,7 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
         f_n_flag: r.and_then(|r| r.f_n_flag()),
         dt_us: stats.dt_us,
         steps: stats.steps,
-        integrator: Integrator::of(cfg.method),
+        integrator: cfg.method,
         stopped_at_us: stats.stopped_at_us,
         t_n_err: None,
         f_n_err: None,
@@ -411,40 +414,6 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
             .map(|m| m.result(r.map_or(chain.initial_kinetic_energy_j(), |r| r.input_energy_j()))),
         series: series_table,
     })
-}
-
-/// The integrator a run used (serialised as `--integrator` spells it).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-#[non_exhaustive]
-pub enum Integrator {
-    /// Velocity Verlet with the blended loss switch.
-    Verlet,
-    /// Velocity Verlet with one loss branch per step (the paper's scheme).
-    VerletPlain,
-    /// Adaptive Dormand–Prince 5(4) with event location.
-    Rk45,
-}
-
-impl Integrator {
-    /// The integrator of `method`.
-    pub fn of(method: Method) -> Self {
-        match method {
-            Method::VerletPlain { .. } => Integrator::VerletPlain,
-            Method::Rk45(_) => Integrator::Rk45,
-            _ => Integrator::Verlet,
-        }
-    }
-}
-
-impl std::fmt::Display for Integrator {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Integrator::Verlet => "verlet",
-            Integrator::VerletPlain => "verlet-plain",
-            Integrator::Rk45 => "rk45",
-        })
-    }
 }
 
 /// Why a run ended.

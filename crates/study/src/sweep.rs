@@ -29,34 +29,6 @@ pub const METADATA: &str = "metadata.json";
 /// Checkpoint file (bincode).
 pub const CHECKPOINT: &str = "checkpoint.bin";
 
-/// The integrator of a sweep, serialisable (externally tagged: the bincode
-/// checkpoint cannot hold self-describing formats).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SweepMethod {
-    /// Velocity Verlet; `None` uses the scene's default step.
-    Verlet {
-        /// Step, µs.
-        dt_us: Option<f64>,
-    },
-    /// RK45 reference.
-    Rk45 {
-        /// Relative tolerance.
-        rtol: f64,
-        /// Absolute tolerance.
-        atol: f64,
-    },
-}
-
-impl SweepMethod {
-    fn method(self) -> Method {
-        match self {
-            SweepMethod::Verlet { dt_us } => Method::Verlet { dt_us },
-            SweepMethod::Rk45 { rtol, atol } => Method::Rk45(hertzchain_integrate::Rk45Settings::new(rtol, atol)),
-        }
-    }
-}
-
 /// The values of one sweep axis: integers (grain counts, repeats, seeds)
 /// or reals.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -149,8 +121,9 @@ pub struct SweepConfig {
     pub scene: String,
     /// The axes, outermost first (the last varies fastest).
     pub axes: Vec<Axis>,
-    /// The integrator.
-    pub method: SweepMethod,
+    /// The integrator (its settings as the checkpoint holds them: RK45's
+    /// tolerances, Verlet's step).
+    pub method: Method,
     /// End time of each run, µs.
     pub t_end_us: f64,
     /// The last axis holds the realisations of an ensemble (`disorder.seed`
@@ -183,7 +156,7 @@ impl SweepConfig {
         taper: Vec<f64>,
         omega: Vec<f64>,
         inverse: bool,
-        method: SweepMethod,
+        method: Method,
         t_end_us: f64,
     ) -> SweepConfig {
         let kind = if inverse { "inverse" } else { "tapered" };
@@ -407,17 +380,18 @@ impl SweepConfig {
             set(&a.key, a.values.toml(j))?;
         }
         match self.method {
-            SweepMethod::Verlet { dt_us } => {
-                set("run.integrator", toml::Value::String("verlet".into()))?;
+            Method::Rk45(r) => {
+                set("run.integrator", toml::Value::String("rk45".into()))?;
+                set("run.rtol", toml::Value::Float(r.rtol))?;
+                set("run.atol", toml::Value::Float(r.atol))?;
+            }
+            Method::Verlet { dt_us } | Method::VerletPlain { dt_us } => {
+                set("run.integrator", toml::Value::String(self.method.name().into()))?;
                 if let Some(dt) = dt_us {
                     set("run.dt_us", toml::Value::Float(dt))?;
                 }
             }
-            SweepMethod::Rk45 { rtol, atol } => {
-                set("run.integrator", toml::Value::String("rk45".into()))?;
-                set("run.rtol", toml::Value::Float(rtol))?;
-                set("run.atol", toml::Value::Float(atol))?;
-            }
+            _ => unreachable!("a method without its scene keys"),
         }
         set("run.t_end_us", toml::Value::Float(self.t_end_us))?;
         // (A driven scene's rule is "auto": a sine drive runs to t_end.)
@@ -613,7 +587,7 @@ impl Checkpoint {
             value: path.display().to_string(),
             allowed: format!(
                 "the checkpoint is corrupt or truncated ({why}); it was not used. Delete it, or run \
-                 again with --force to start the sweep over"
+                 again with `force` to start the sweep over"
             ),
         };
         // The version comes first: a checkpoint of another format version
@@ -627,7 +601,7 @@ impl Checkpoint {
                 value: path.display().to_string(),
                 allowed: format!(
                     "the checkpoint has format version {v} and this hertzchain reads version {CHECKPOINT_VERSION} \
-                     (version 3 sweeps any scene key); rerun the sweep into a new folder, or with --force"
+                     (version 3 sweeps any scene key); rerun the sweep into a new folder, or with `force`"
                 ),
             });
         }
@@ -689,7 +663,7 @@ pub struct SweepSummary {
 
 fn compute(config: &SweepConfig, tree: &toml::Table, index: usize) -> PointResult {
     let cfg = RunConfig {
-        method: config.method.method(),
+        method: config.method,
         t_end_us: config.t_end_us,
         ..RunConfig::default()
     };
@@ -708,7 +682,7 @@ fn compute_batch(
     kernel: LaneKernel,
     mut send: impl FnMut(PointResult),
 ) {
-    let SweepMethod::Verlet { dt_us } = config.method else {
+    let Method::Verlet { dt_us } = config.method else {
         unreachable!("lane batches run Verlet sweeps only");
     };
     let mut specs: Vec<ChainSpec> = Vec::with_capacity(indices.len());
@@ -832,8 +806,8 @@ pub fn run_sweep(
                 return Err(Error::InvalidSetting {
                     name: "out".into(),
                     value: opts.out.display().to_string(),
-                    allowed: "this folder already holds this sweep: add --resume to continue it, or \
-                              --force to start over"
+                    allowed: "this folder already holds this sweep: add `resume` to continue it, or \
+                              `force` to start over"
                         .into(),
                 });
             }
@@ -844,7 +818,7 @@ pub fn run_sweep(
                 name: "out".into(),
                 value: opts.out.display().to_string(),
                 allowed: "this folder holds a different sweep (other axes, settings or shard); use \
-                          another folder, or --force to overwrite it"
+                          another folder, or `force` to overwrite it"
                     .into(),
             });
         }
@@ -904,9 +878,7 @@ pub fn run_sweep(
     let file = |r: PointResult| sink.lock().unwrap_or_else(PoisonError::into_inner).file(r);
     let stop = opts.interrupt.clone();
     let stopped = move || stop.as_ref().is_some_and(|f| f.load(Ordering::Relaxed));
-    let lanes = opts
-        .lanes
-        .filter(|_| matches!(config.method, SweepMethod::Verlet { .. }));
+    let lanes = opts.lanes.filter(|_| matches!(config.method, Method::Verlet { .. }));
     let tree = &tree;
     let work = || match lanes {
         Some(kernel) => pending.par_chunks(BATCH_CHAINS).for_each(|chunk| {
@@ -1131,7 +1103,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, extra: serde_json::Value) -> Result<u
     let missing = m.results.iter().filter(|r| r.is_none()).count();
     if missing > 0 {
         return Err(bad(format!(
-            "{missing} of {} points are missing (unfinished or absent shards); finish them with --resume",
+            "{missing} of {} points are missing (unfinished or absent shards); finish them with `resume`",
             m.results.len()
         )));
     }
@@ -1162,7 +1134,7 @@ mod tests {
             vec![0.0, 0.05],
             vec![0.0, 0.02],
             false,
-            SweepMethod::Verlet { dt_us: None },
+            Method::Verlet { dt_us: None },
             1000.0,
         )
     }
@@ -1191,6 +1163,6 @@ mod tests {
         let bytes = fs::read(dir.join(CHECKPOINT)).unwrap();
         fs::write(dir.join(CHECKPOINT), &bytes[..bytes.len() / 2]).unwrap();
         let e = Checkpoint::load(&dir).unwrap_err().to_string();
-        assert!(e.contains("corrupt or truncated") && e.contains("--force"), "{e}");
+        assert!(e.contains("corrupt or truncated") && e.contains("`force`"), "{e}");
     }
 }

@@ -2,7 +2,10 @@
 //! reports it did (steps and events by kind).
 
 /// Settings of the adaptive Dormand–Prince 5(4) reference integrator.
-#[derive(Clone, Copy, Debug, PartialEq)]
+///
+/// Serialised (a sweep's method) as its tolerances: the samples are a
+/// run's, not a sweep's, and are left out.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Rk45Settings {
     /// Relative tolerance; finite, 1e-14 ≤ rtol ≤ 1e-2. Default
     /// [`Rk45Settings::DEFAULT_RTOL`].
@@ -15,6 +18,7 @@ pub struct Rk45Settings {
     /// step is handed to the observer as a dense-output state with
     /// [`StepView::sample`] set (a time series of the reference
     /// trajectory). Finite and > 0; default none.
+    #[serde(skip)]
     pub sample_us: Option<f64>,
 }
 

@@ -17,7 +17,8 @@ J)::
     hc.hardsphere(grains=20, taper=0.1)               # Eq. (12)
 
 Runs release the GIL and stop on Ctrl-C (``KeyboardInterrupt``); bad input
-raises ``ValueError`` with the CLI's message. A run's dictionary equals the
+raises ``ValueError`` with the CLI's message (in keywords where the CLI
+names flags). A run's dictionary equals the
 CLI's ``run --format json`` for the same chain, value for value.
 """
 
