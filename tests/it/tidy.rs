@@ -90,9 +90,7 @@ fn files_stay_under_500_lines_before_their_tests() {
         ("crates/design/src/lib.rs", 1284),
         ("crates/integrate/src/lanes.rs", 859),
         ("crates/integrate/src/verlet.rs", 789),
-        ("crates/study/src/observe.rs", 1218),
         ("crates/study/src/run.rs", 570),
-        ("crates/study/src/sweep.rs", 1126),
     ];
     let counts: Vec<(String, usize)> = ["crates/integrate", "crates/study", "crates/design", "crates/cli"]
         .iter()
@@ -109,8 +107,8 @@ fn files_stay_under_500_lines_before_their_tests() {
 fn scene_trees_are_edited_only_in_the_scene_module() {
     let allowed = [
         ("crates/cli/src/sweep.rs", 2),
-        ("crates/design/src/lib.rs", 1284),
-        ("crates/study/src/sweep.rs", 1126),
+        ("crates/design/src/lib.rs", 14),
+        ("crates/study/src/sweep/grid.rs", 7),
     ];
     let counts: Vec<(String, usize)> = CODE
         .iter()

@@ -1,0 +1,63 @@
+//! Observables as observers: the ratio probe (T_N, F_N and their peaks), the
+//! energy ledger, time series, the transmission of a sine drive, maxima.
+
+mod energy;
+mod force_peak;
+mod maxima;
+mod quadrature;
+mod ratio;
+mod series;
+mod transmission;
+
+pub use energy::{EnergyProbe, Ledger};
+pub use force_peak::ContactSample;
+pub use maxima::{MaxProbe, Maxima};
+pub use ratio::RatioProbe;
+pub use series::{SeriesRecorder, SeriesTable};
+pub use transmission::{Transmission, TransmissionProbe};
+
+use serde::{Deserialize, Serialize};
+
+/// Force maxima below this fraction of the input scale (the struck pair's
+/// binary peak force) are noise, not peaks.
+pub const NOISE_FRACTION: f64 = 1e-9;
+
+/// The same floor in amplitude units, NOISE_FRACTION^{2/3}: a speed below
+/// 1e-6 of the fastest initial speed, or an overlap below 1e-6 of the
+/// struck pair's δ_max (scaled by its stiffness), has not been reached by
+/// the pulse. For the last grain's kinetic energy this is
+/// 1e-12 (m_N/m_1) T_in of a struck chain: ahead of the pulse the precursor
+/// grows monotonically, so only an integrator's rounding-level wiggles lie
+/// below it, while the rattling of a tiny last grain (T_N ≈ 1e-10 at
+/// N = 20, q = 0.3) lies far above it.
+pub const NOISE_AMPLITUDE: f64 = 1e-6;
+
+/// A ratio is flagged as near the noise floor below this multiple of it.
+pub const NEAR_NOISE_FACTOR: f64 = 10.0;
+
+/// A caveat on a reported ratio.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
+pub enum PeakFlag {
+    /// The peak (T_out, or F_out for F_N) lies within 10× of the noise
+    /// floor ([`NOISE_AMPLITUDE`]): it may be a rattle of a tiny grain, and
+    /// small changes of the scene can move it by orders of magnitude.
+    NearNoise,
+    /// The run ended before the signal fell from its maximum: the value is
+    /// the largest seen, not a confirmed first peak.
+    Unconfirmed,
+    /// N = 2: grains 1–2 are both the struck and the last contact, so
+    /// F_N = 1 by construction.
+    SameContact,
+}
+
+impl std::fmt::Display for PeakFlag {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            PeakFlag::NearNoise => "near-noise",
+            PeakFlag::Unconfirmed => "unconfirmed",
+            PeakFlag::SameContact => "same-contact",
+        })
+    }
+}

@@ -1,0 +1,101 @@
+//! `TransmissionProbe`: the amplitude a sine drive transmits to the far end,
+//! measured over the run's last periods.
+
+use super::ratio::ratio;
+use hertzchain_contact::Model;
+use hertzchain_integrate::{Flow, Observer, StepView};
+use serde::{Deserialize, Serialize};
+
+/// The steady response of a chain driven by a sine wall motion: the RMS of
+/// the dynamic force (less its value at t = 0) on the far end's contact and
+/// on the driven wall's contact, over the last periods of the run (the last
+/// five, at most the run's second half). Their ratio is the transmission
+/// that a frequency sweep turns into a spectrum.
+#[derive(Clone, Debug)]
+pub struct TransmissionProbe {
+    c_far: usize,
+    c_drive: usize,
+    start_us: f64,
+    f0: [f64; 2],
+    sums: [f64; 2],
+    last: Option<(f64, [f64; 2])>,
+    span_us: f64,
+}
+
+/// What [`TransmissionProbe`] measured.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Transmission {
+    /// RMS dynamic force on the far end's contact, kN.
+    pub far_rms_kn: f64,
+    /// RMS dynamic force on the driven wall's contact, kN.
+    pub drive_rms_kn: f64,
+    /// far / drive (none where the drive's force is 0).
+    pub ratio: Option<f64>,
+    /// The window the RMS covers, µs.
+    pub window_us: f64,
+}
+
+impl TransmissionProbe {
+    /// A probe for a run of `model` to `t_end_us`, if a wall is driven by
+    /// a sine.
+    pub fn new(model: &Model, t_end_us: f64) -> Option<Self> {
+        let chain = model.chain();
+        let d = chain.drive()?;
+        let n = chain.len();
+        let period = d.period_us()?;
+        let left_driven = d.left.as_ref().is_some_and(|m| m.period_us().is_some());
+        let (c_drive, c_far) = if left_driven {
+            (0, if chain.right().is_wall() { n } else { n - 1 })
+        } else {
+            (n, if chain.left().is_wall() { 0 } else { 1 })
+        };
+        let window = (5.0 * period).min(0.5 * t_end_us);
+        Some(TransmissionProbe {
+            c_far,
+            c_drive,
+            start_us: t_end_us - window,
+            f0: [0.0; 2],
+            sums: [0.0; 2],
+            last: None,
+            span_us: 0.0,
+        })
+    }
+
+    /// The result, once the run covered part of the window.
+    pub fn result(&self) -> Option<Transmission> {
+        if !(self.span_us > 0.0) {
+            return None;
+        }
+        let far = (self.sums[0] / self.span_us).sqrt();
+        let drive = (self.sums[1] / self.span_us).sqrt();
+        Some(Transmission {
+            far_rms_kn: far,
+            drive_rms_kn: drive,
+            ratio: ratio(far, drive),
+            window_us: self.span_us,
+        })
+    }
+}
+
+impl Observer for TransmissionProbe {
+    fn observe(&mut self, s: &StepView<'_>) -> Flow {
+        let f = [s.contact_force_kn(self.c_far), s.contact_force_kn(self.c_drive)];
+        if s.step == 0 && !s.substep {
+            self.f0 = f;
+        }
+        let sq = [(f[0] - self.f0[0]).powi(2), (f[1] - self.f0[1]).powi(2)];
+        if s.t_us >= self.start_us
+            && let Some((t0, q0)) = self.last
+        {
+            let dt = s.t_us - t0.max(self.start_us);
+            if dt > 0.0 {
+                for k in 0..2 {
+                    self.sums[k] += 0.5 * (q0[k] + sq[k]) * dt;
+                }
+                self.span_us += dt;
+            }
+        }
+        self.last = Some((s.t_us, sq));
+        Flow::Continue
+    }
+}

@@ -1,0 +1,324 @@
+//! Running a sweep: points one by one or in lane batches on the rayon pool,
+//! longest first, filed into the checkpoint as they finish; interrupts,
+//! resume and shards.
+
+use super::{
+    CHECKPOINT, METADATA, RESULTS, checkpoint::Checkpoint, checkpoint::io_err, files::ENSEMBLE, files::write_metadata,
+    files::write_results, grid::SweepConfig, points::PointResult, points::PointStatus, points::Shard,
+};
+use crate::{Error, Result, RunConfig, run};
+use hertzchain_core::ChainSpec;
+use hertzchain_integrate::{LaneKernel, Method};
+use rayon::prelude::*;
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::{Duration, Instant, SystemTime};
+
+/// How to run a sweep.
+#[derive(Clone, Debug)]
+pub struct SweepOptions {
+    /// Output folder.
+    pub out: PathBuf,
+    /// Continue a matching sweep found in `out`.
+    pub resume: bool,
+    /// Start over even if `out` holds another sweep.
+    pub force: bool,
+    /// The part of the grid to run.
+    pub shard: Shard,
+    /// Minimum time between checkpoints.
+    pub checkpoint_every: Duration,
+    /// Verlet sweeps: step chains in SIMD lanes on this kernel
+    /// ([`crate::batch`], bit-identical results); `None` runs chains one
+    /// by one.
+    pub lanes: Option<LaneKernel>,
+    /// Set from elsewhere (a signal, a notebook's Ctrl-C) to stop soon:
+    /// points not yet started are skipped, the checkpoint keeps what was
+    /// done and the call returns [`Error::Interrupted`]; `None` never
+    /// stops.
+    pub interrupt: Option<Arc<AtomicBool>>,
+    /// Worker threads of a pool of the sweep's own; `None` uses rayon's
+    /// global pool (all cores unless configured).
+    pub threads: Option<usize>,
+}
+
+/// What a finished sweep reports.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SweepSummary {
+    /// Points computed by this call.
+    pub computed: usize,
+    /// Points already in the checkpoint.
+    pub reused: usize,
+    /// Points that failed (recorded with their error).
+    pub failed: usize,
+    /// Wall time of this call, s.
+    pub wall_s: f64,
+}
+
+pub(super) fn compute(config: &SweepConfig, tree: &toml::Table, index: usize) -> PointResult {
+    let cfg = RunConfig {
+        method: config.method,
+        t_end_us: config.t_end_us,
+        ..RunConfig::default()
+    };
+    let r = config.scene(tree, index).and_then(|s| run(&s.chain, &cfg));
+    point_result(config, index, r)
+}
+
+/// Chains per lane-batched task: enough to keep the lanes full, few enough
+/// to balance the threads.
+const BATCH_CHAINS: usize = 4 * hertzchain_integrate::LANES;
+
+fn compute_batch(
+    config: &SweepConfig,
+    tree: &toml::Table,
+    indices: &[usize],
+    kernel: LaneKernel,
+    mut send: impl FnMut(PointResult),
+) {
+    let Method::Verlet { dt_us } = config.method else {
+        unreachable!("lane batches run Verlet sweeps only");
+    };
+    let mut specs: Vec<ChainSpec> = Vec::with_capacity(indices.len());
+    let mut at = Vec::with_capacity(indices.len());
+    for &i in indices {
+        match config.scene(tree, i) {
+            Ok(s) => {
+                specs.push(s.chain);
+                at.push(i);
+            }
+            Err(e) => send(point_result(config, i, Err(e))),
+        }
+    }
+    crate::batch::run_verlet_batch(&specs, dt_us, config.t_end_us, kernel, |k, r| {
+        send(point_result(config, at[k], r));
+    });
+}
+
+/// Where the workers file finished points: the checkpoint, the count, the
+/// periodic save and the caller's progress callback.
+struct Sink<'a, P> {
+    ckpt: Checkpoint,
+    done: usize,
+    total: usize,
+    last_save: Instant,
+    every: Duration,
+    out: &'a Path,
+    save_error: Option<Error>,
+    progress: P,
+}
+
+impl<P: FnMut(usize, usize)> Sink<'_, P> {
+    fn file(&mut self, r: PointResult) {
+        let i = r.index;
+        self.ckpt.results[i] = Some(r);
+        self.done += 1;
+        (self.progress)(self.done, self.total);
+        if self.last_save.elapsed() >= self.every {
+            if let Err(e) = self.ckpt.save(self.out) {
+                self.save_error.get_or_insert(e);
+            }
+            self.last_save = Instant::now();
+        }
+    }
+}
+
+/// The points in the order to start them: most grains first (a run's cost
+/// grows with its grain count), grid order among equals. A point whose
+/// scene fails counts as free (it fails at once when run).
+fn longest_first(config: &SweepConfig, tree: &toml::Table, pending: &[usize]) -> Vec<usize> {
+    let grains: Vec<usize> = pending
+        .par_iter()
+        .map(|&i| config.scene(tree, i).map_or(0, |s| s.chain.grains()))
+        .collect();
+    let mut order: Vec<usize> = (0..pending.len()).collect();
+    order.sort_by_key(|&k| std::cmp::Reverse(grains[k]));
+    order.into_iter().map(|k| pending[k]).collect()
+}
+
+fn point_result(config: &SweepConfig, index: usize, r: Result<crate::RunOutcome>) -> PointResult {
+    match r {
+        Ok(o) => {
+            let transmission = o.transmission.and_then(|t| t.ratio);
+            let status = if (o.t_n.is_some() && o.f_n.is_some()) || transmission.is_some() {
+                PointStatus::Ok
+            } else {
+                PointStatus::NoFirstPeak {
+                    t_end_us: config.t_end_us,
+                }
+            };
+            PointResult {
+                index,
+                t_n: o.t_n,
+                f_n: o.f_n,
+                f_n_compression: o.f_n_compression,
+                t_n_flag: o.t_n_flag,
+                f_n_flag: o.f_n_flag,
+                t_out_time_us: o.t_out_time_us,
+                f_in_time_us: o.f_in_time_us,
+                f_out_time_us: o.f_out_time_us,
+                steps: o.steps,
+                dt_us: o.dt_us,
+                transmission,
+                status,
+            }
+        }
+        Err(e) => PointResult {
+            index,
+            t_n: None,
+            f_n: None,
+            f_n_compression: None,
+            t_n_flag: None,
+            f_n_flag: None,
+            t_out_time_us: None,
+            f_in_time_us: None,
+            f_out_time_us: None,
+            steps: 0,
+            dt_us: 0.0,
+            transmission: None,
+            status: PointStatus::Failed { error: e.to_string() },
+        },
+    }
+}
+
+/// Runs (or resumes) a sweep into `opts.out`. `progress(done, total)` is
+/// called as points finish.
+pub fn run_sweep(
+    config: &SweepConfig,
+    opts: &SweepOptions,
+    metadata_extra: serde_json::Value,
+    mut progress: impl FnMut(usize, usize) + Send,
+) -> Result<SweepSummary> {
+    config.validate()?;
+    let start = Instant::now();
+    let started = SystemTime::now();
+    fs::create_dir_all(&opts.out).map_err(|e| io_err(&opts.out, e))?;
+    let existing = if opts.force { None } else { Checkpoint::load(&opts.out)? };
+    let ckpt = match existing {
+        Some(c) if c.config == *config && c.shard == opts.shard => {
+            if !opts.resume {
+                return Err(Error::InvalidSetting {
+                    name: "out".into(),
+                    value: opts.out.display().to_string(),
+                    allowed: "this folder already holds this sweep: add `resume` to continue it, or \
+                              `force` to start over"
+                        .into(),
+                });
+            }
+            c
+        }
+        Some(_) => {
+            return Err(Error::InvalidSetting {
+                name: "out".into(),
+                value: opts.out.display().to_string(),
+                allowed: "this folder holds a different sweep (other axes, settings or shard); use \
+                          another folder, or `force` to overwrite it"
+                    .into(),
+            });
+        }
+        None => Checkpoint::new(config.clone(), opts.shard),
+    };
+    let pending = ckpt.missing();
+    let owned = (0..config.len()).filter(|&i| opts.shard.owns(i)).count();
+    let reused = owned - pending.len();
+    // A folder taken over with --force drops the other sweep's files at
+    // once, so that an interrupted run never leaves its checkpoint beside
+    // another sweep's results. This sweep's first checkpoint is the first
+    // periodic one (or the last); a resumed one is on disk already.
+    if opts.force {
+        for name in [CHECKPOINT, RESULTS, ENSEMBLE, METADATA] {
+            let path = opts.out.join(name);
+            match fs::remove_file(&path) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(io_err(&path, e)),
+                _ => {}
+            }
+        }
+    }
+    progress(reused, owned);
+    let tree = config.tree()?;
+    let pool = match opts.threads {
+        Some(0) => {
+            return Err(Error::InvalidSetting {
+                name: "threads".into(),
+                value: "0".into(),
+                allowed: "give at least one thread".into(),
+            });
+        }
+        Some(t) => Some(
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .map_err(|e| Error::InvalidSetting {
+                    name: "threads".into(),
+                    value: t.to_string(),
+                    allowed: format!("a pool of that size could not start: {e}"),
+                })?,
+        ),
+        None => None,
+    };
+    // The workers file their own results: the calling thread sleeps until
+    // the pool is done instead of waking (and taking a core from a worker)
+    // for every point.
+    let sink = Mutex::new(Sink {
+        ckpt,
+        done: reused,
+        total: owned,
+        last_save: Instant::now(),
+        every: opts.checkpoint_every,
+        out: &opts.out,
+        save_error: None,
+        progress,
+    });
+    let file = |r: PointResult| sink.lock().unwrap_or_else(PoisonError::into_inner).file(r);
+    let stop = opts.interrupt.clone();
+    let stopped = move || stop.as_ref().is_some_and(|f| f.load(Ordering::Relaxed));
+    let lanes = opts.lanes.filter(|_| matches!(config.method, Method::Verlet { .. }));
+    let tree = &tree;
+    let work = || match lanes {
+        Some(kernel) => pending.par_chunks(BATCH_CHAINS).for_each(|chunk| {
+            if !stopped() {
+                compute_batch(config, tree, chunk, kernel, file);
+            }
+        }),
+        None => {
+            // Longest chains first, each worker taking the next point as it
+            // frees: the last points to finish are the short ones, so the
+            // cores stay busy to the end.
+            let order = longest_first(config, tree, &pending);
+            let next = AtomicUsize::new(0);
+            rayon::broadcast(|_| {
+                while !stopped() {
+                    let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) else {
+                        break;
+                    };
+                    file(compute(config, tree, i));
+                }
+            });
+        }
+    };
+    match pool {
+        Some(p) => p.install(work),
+        None => work(),
+    }
+    let Sink {
+        ckpt, done, save_error, ..
+    } = sink.into_inner().unwrap_or_else(PoisonError::into_inner);
+    if let Some(e) = save_error {
+        return Err(e);
+    }
+    ckpt.save(&opts.out)?;
+    if done < owned {
+        return Err(Error::Interrupted { done, total: owned });
+    }
+    write_results(&ckpt, &opts.out)?;
+    let failed = ckpt.results.iter().flatten().filter(|r| !r.status.is_ok()).count();
+    let wall_s = start.elapsed().as_secs_f64();
+    write_metadata(&ckpt, &opts.out, started, wall_s, metadata_extra)?;
+    Ok(SweepSummary {
+        computed: pending.len(),
+        reused,
+        failed,
+        wall_s,
+    })
+}
