@@ -87,7 +87,6 @@ fn files_stay_under_500_lines_before_their_tests() {
     let allowed = [
         ("crates/cli/src/plot.rs", 1164),
         ("crates/cli/src/run.rs", 528),
-        ("crates/design/src/lib.rs", 1284),
         ("crates/integrate/src/lanes.rs", 859),
         ("crates/integrate/src/verlet.rs", 789),
         ("crates/study/src/run.rs", 570),
@@ -107,7 +106,9 @@ fn files_stay_under_500_lines_before_their_tests() {
 fn scene_trees_are_edited_only_in_the_scene_module() {
     let allowed = [
         ("crates/cli/src/sweep.rs", 2),
-        ("crates/design/src/lib.rs", 14),
+        ("crates/design/src/design.rs", 9),
+        ("crates/design/src/edit.rs", 3),
+        ("crates/design/src/output.rs", 2),
         ("crates/study/src/sweep/grid.rs", 7),
     ];
     let counts: Vec<(String, usize)> = CODE

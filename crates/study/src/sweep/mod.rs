@@ -32,8 +32,8 @@ pub use schedule::{SweepOptions, SweepSummary, run_sweep};
 #[cfg(test)]
 mod tests {
     use super::*;
-    use schedule::compute;
     use hertzchain_integrate::Method;
+    use schedule::compute;
     use std::fs;
 
     fn config() -> SweepConfig {

@@ -1,0 +1,109 @@
+//! What a search is told (`DesignConfig`: base scene, variables, constraint,
+//! objective, robust conditions, budget) and what it records of each design
+//! (`Evaluation`).
+
+use crate::objective::Objective;
+use hertzchain_integrate::Method;
+use serde::{Deserialize, Serialize};
+
+/// One numeric scene key and its bounds.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct KeyRange {
+    /// The dotted key, e.g. `chain.taper`.
+    pub key: String,
+    /// Lower bound.
+    pub lo: f64,
+    /// Upper bound.
+    pub hi: f64,
+}
+
+/// What the search varies.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Variables {
+    /// The radius of grains 2…N within [lo, hi] mm (the chain becomes an
+    /// explicit chain of the base scene's length; grain 1, the struck
+    /// grain, keeps the base's radius and material).
+    Radii {
+        /// Smallest radius, mm.
+        lo: f64,
+        /// Largest radius, mm.
+        hi: f64,
+    },
+    /// Scene keys within bounds.
+    Keys(Vec<KeyRange>),
+}
+
+/// What is held fixed while the design changes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Constraint {
+    /// Nothing beyond the bounds.
+    None,
+    /// The total mass, mg.
+    MassMg(f64),
+    /// The chain's length Σ 2 r_i, mm.
+    LengthMm(f64),
+}
+
+/// A design search.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DesignConfig {
+    /// The base scene (TOML): the chain's length, materials, walls, loss,
+    /// impulse and everything the variables do not change.
+    pub base: String,
+    /// What varies.
+    pub variables: Variables,
+    /// With [`Variables::Radii`]: a material for each of grains 2…N chosen
+    /// from these names ("sic" or the base scene's `[materials]`); empty:
+    /// the base scene's materials.
+    pub materials: Vec<String>,
+    /// What is minimised.
+    pub objective: Objective,
+    /// Conditions the design must work under: each key with its values;
+    /// the objective is the worst over every combination.
+    pub robust: Vec<(String, Vec<f64>)>,
+    /// What is held fixed.
+    pub constraint: Constraint,
+    /// Evaluations in all (each one design under every condition).
+    pub evaluations: usize,
+    /// Particles per swarm.
+    pub particles: usize,
+    /// Independent swarms (seeds `seed`, `seed + 1`, …), each with an
+    /// equal share of the evaluations.
+    pub restarts: usize,
+    /// The seed.
+    pub seed: u64,
+    /// The integrator of every run.
+    pub method: Method,
+    /// End time of every run, µs (runs stop at their first peaks unless
+    /// the objective takes maxima over the run).
+    pub t_end_us: f64,
+}
+
+/// One evaluated design.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Evaluation {
+    /// The optimiser's parameters.
+    pub x: Vec<f64>,
+    /// The swarm (restart) that asked for it first.
+    pub restart: usize,
+    /// The objective (the worst over the conditions); [`PENALTY`] where a
+    /// design failed.
+    pub objective: f64,
+    /// The radii after the repair, mm (with [`Variables::Radii`] or a
+    /// constraint).
+    pub radii_mm: Vec<f64>,
+    /// The materials per grain, with a material choice.
+    pub materials: Vec<String>,
+    /// Total mass, mg.
+    pub mass_mg: f64,
+    /// Length Σ 2 r, mm.
+    pub length_mm: f64,
+    /// Per condition: T_N, F_N, T_N max, F_N max, wall force (kN), in the
+    /// order of [`Observable`]'s names in `history.csv`.
+    pub values: Vec<[Option<f64>; 5]>,
+    /// "ok", "infeasible", "no-peak" or the error.
+    pub status: String,
+}
+
+/// The objective of a design that failed or cannot meet the constraint.
+pub const PENALTY: f64 = 1e6;
