@@ -85,7 +85,6 @@ fn every_module_opens_with_a_header() {
 fn files_stay_under_500_lines_before_their_tests() {
     // (Today's exceptions, each to be split by concern.)
     let allowed = [
-        ("crates/cli/src/plot.rs", 1164),
         ("crates/cli/src/run.rs", 528),
         ("crates/integrate/src/lanes.rs", 859),
         ("crates/integrate/src/verlet.rs", 789),
