@@ -86,8 +86,6 @@ fn files_stay_under_500_lines_before_their_tests() {
     // (Today's exceptions, each to be split by concern.)
     let allowed = [
         ("crates/cli/src/run.rs", 528),
-        ("crates/integrate/src/lanes.rs", 859),
-        ("crates/integrate/src/verlet.rs", 789),
         ("crates/study/src/run.rs", 570),
     ];
     let counts: Vec<(String, usize)> = ["crates/integrate", "crates/study", "crates/design", "crates/cli"]

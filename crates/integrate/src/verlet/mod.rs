@@ -1,6 +1,10 @@
 //! Fixed-step velocity Verlet on padded structure-of-arrays buffers, with the
 //! active window and the held (sliding) contacts solved inside the step.
 
+mod forces;
+mod guard;
+mod held;
+
 use hertzchain_contact::{ContactTable, Model};
 
 use crate::{Error, Observer, Result, RunStats, StepView, StopReason, TimeScales};
@@ -103,7 +107,7 @@ pub struct Verlet<'c> {
 /// Where a contact released from the sliding mode sits this step
 /// ([`Verlet::hold_sliding`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Bound {
+pub(super) enum Bound {
     None,
     Lower,
     Upper,
@@ -113,7 +117,7 @@ enum Bound {
 const CHECK_EVERY: u64 = 256;
 /// Kinetic energy may exceed the initial energy by this fraction before the
 /// run is stopped as unstable (physically it never exceeds it).
-const ENERGY_SLACK: f64 = 0.05;
+pub(super) const ENERGY_SLACK: f64 = 0.05;
 
 impl<'c> Verlet<'c> {
     /// Prepares a run of `chain` with `table`; validates the step.
@@ -282,80 +286,6 @@ impl<'c> Verlet<'c> {
         view
     }
 
-    fn update_forces(&mut self) {
-        if self.table.lossy() {
-            self.table.forces::<true>(&self.u, &self.v, &mut self.f);
-        } else {
-            self.table.forces::<false>(&self.u, &self.v, &mut self.f);
-        }
-        if let Some(dp) = self.dashpot {
-            for c in 0..self.f.len() {
-                let d = self.table.overlap_mm(c, &self.u);
-                // (Only contacts that exist: a free end's slot has k = 0.)
-                // A contact that touches and closes at t = 0 carries its
-                // dashpot over the whole first half kick.
-                let r = self.v[c] - self.v[c + 1];
-                self.delta_prev[c] = d;
-                if (d > hertzchain_contact::OPEN_BELOW_MM || (d >= 0.0 && r > 0.0)) && self.table.k()[c] > 0.0 {
-                    let total = dp.unclipped(self.f[c], d, r);
-                    self.total_prev[c] = total;
-                    self.f[c] = total.max(0.0);
-                }
-            }
-        }
-        let n = self.u.len() - 2;
-        for i in 1..=n {
-            let drag = self.drag_im.get(i).map_or(0.0, |d| d * self.v[i]);
-            let ext = self.drive_acc.get(i).copied().unwrap_or(0.0);
-            self.a[i] = (self.f[i - 1] - self.f[i]) * self.inv_mass[i] + self.g - drag + ext;
-        }
-    }
-
-    /// Adds each closed contact's dashpot to its elastic force, at the rate
-    /// predicted for the force's time t_{n+1} from the half-step rates,
-    /// r_{n+1/2} + (r_{n+1/2} − r_{n−1/2})/2 (second order). The clip at 0
-    /// is averaged over the kick interval [t_{n+1/2}, t_{n+3/2}] as the
-    /// loss switch is: the unclipped total F is taken linear in time
-    /// through its values at t_n and t_{n+1}, and the kick gets the mean of
-    /// max(0, F) over the interval, so the impulse stays second order where
-    /// the force reaches 0 inside a step.
-    fn add_dashpots(&mut self, dp: hertzchain_contact::Dashpot, m: usize) {
-        let m = m.min(self.f.len());
-        for c in 0..m {
-            let d = self.table.overlap_mm(c, &self.u);
-            // (Only contacts that exist: a free end's slot has k = 0.)
-            let before = self.delta_prev[c];
-            self.delta_prev[c] = d;
-            if d > hertzchain_contact::OPEN_BELOW_MM && self.table.k()[c] > 0.0 {
-                // The viscous dashpot jumps on at closing: where the contact
-                // closed since the last step (δ linear between the steps),
-                // it acts on the part of the kick interval after the close.
-                let closed = if before > hertzchain_contact::OPEN_BELOW_MM {
-                    1.0
-                } else {
-                    (0.5 + d / (d - before.min(0.0))).min(1.0)
-                };
-                let total = dp.unclipped(self.f[c], d, closed * self.rate_pred[c]);
-                let prev = self.total_prev[c];
-                self.f[c] = positive_mean(0.5 * (total + prev), 1.5 * total - 0.5 * prev);
-                self.total_prev[c] = total;
-            } else {
-                self.total_prev[c] = 0.0;
-            }
-        }
-    }
-
-    /// Records the half-step rates and predicts those at t_{n+1} (before
-    /// the force pass, which needs the prediction).
-    fn predict_rates(&mut self, m: usize) {
-        let m = m.min(self.f.len());
-        for c in 0..m {
-            let r = self.v[c] - self.v[c + 1];
-            self.rate_pred[c] = 1.5 * r - 0.5 * self.rate_hist[c];
-            self.rate_hist[c] = r;
-        }
-    }
-
     /// Runs until `t_end_us` or until `observer` stops it; the observer sees
     /// t = 0 and every step.
     pub fn run<O: Observer>(&mut self, t_end_us: f64, observer: &mut O) -> Result<RunStats> {
@@ -465,291 +395,6 @@ impl<'c> Verlet<'c> {
         Ok(self.stats(StopReason::TimeReached))
     }
 
-    /// Moves the walls to t_{n+1} = (step + 1) dt before the force pass:
-    /// positions at t_{n+1}, velocities the half-step ones
-    /// (u(t_{n+1}) − u(t_n))/dt that the contact rates use; the walls'
-    /// discrete accelerations and the forced grains' mean external force
-    /// over the kick interval [t_{n+1} − dt/2, t_{n+1} + dt/2] (exact
-    /// impulses: a force that switches on inside a step gives the step
-    /// exactly its share). Returns the walls' states at t_{n+1}.
-    fn drive_walls(&mut self) -> Option<[hertzchain_core::WallState; 2]> {
-        let d = self.driver.as_ref()?;
-        let n = self.u.len() - 2;
-        let dt = self.dt_us;
-        let t1 = (self.step + 1) as f64 * dt;
-        let (l0, r0) = (self.u[0], self.u[n + 1]);
-        let [l1, r1] = d.walls(t1, false);
-        let [l2, r2] = d.walls(t1 + dt, false);
-        self.u[0] = l1.u_mm;
-        self.u[n + 1] = r1.u_mm;
-        self.v[0] = (l1.u_mm - l0) / dt;
-        self.v[n + 1] = (r1.u_mm - r0) / dt;
-        self.drive_acc[0] = (l2.u_mm - 2.0 * l1.u_mm + l0) / (dt * dt);
-        self.drive_acc[n + 1] = (r2.u_mm - 2.0 * r1.u_mm + r0) / (dt * dt);
-        d.force_accel_mean(t1 - 0.5 * dt, t1 + 0.5 * dt, &mut self.drive_acc);
-        Some([l1, r1])
-    }
-
-    /// After the kick: the external forces and the drive's power at
-    /// t_{n+1}, and the guard's allowance (the positive part of the work,
-    /// trapezoidal in time).
-    fn drive_observe(&mut self) {
-        let Some(d) = &self.driver else { return };
-        // The external forces as the kick applied them: their means over
-        // the kick interval (what the chain's energy changes by).
-        let n = self.mass_mg.len();
-        for p in 1..=n {
-            self.ext_kn[p] = self.drive_acc[p] * self.mass_mg[p - 1];
-        }
-        let p = d.power(&self.f, &self.v, &self.ext_kn);
-        self.work_bound += (0.5 * (p + self.drive_power) * self.dt_us).max(0.0);
-        self.drive_power = p;
-    }
-
-    /// Lists the contacts among the first `m` that [`Self::hold_sliding`]
-    /// must look at: the held ones and the loaded lossy ones whose rate
-    /// dδ/dt changed sign over the last step or is about to inside the
-    /// coming one (a switch, or the chatter that starts a sliding mode;
-    /// marked by the force pass).
-    fn mark_candidates(&mut self, m: usize) {
-        let m = m.min(self.table.k().len());
-        self.candidates.clear();
-        for c in 0..m {
-            if self.held[c] || self.switched[c] {
-                self.candidates.push(c);
-            }
-        }
-    }
-
-    /// The sliding mode of the loss law, solved inside the step.
-    ///
-    /// A contact at dδ/dt ≈ 0 whose neighbours push it so that it would
-    /// reload under (1 − ω)F and unload under F is held: its force is the
-    /// one between (1 − ω)F and F that brings its rate at the next half step
-    /// to zero, v_{n+3/2} = v_{n+1/2} + dt a_{n+1} (the discrete form of the
-    /// Filippov condition dδ/dt = 0; one tridiagonal solve per run of held
-    /// contacts). Which of the contacts examined are held is the solution
-    /// of a box linear complementarity problem: a held contact's force lies
-    /// in [(1 − ω)F, F]; one released at the lower bound must not close at
-    /// the next half step, one at the upper bound must not open. The matrix
-    /// (im_c + im_{c+1} on the diagonal, −im on the off-diagonals) is
-    /// positive definite, so the solution is unique; it is found by
-    /// flipping the first inconsistent contact at a time (Murty's
-    /// least-index rule, finite for such matrices). Releasing contacts one
-    /// by one without letting them back would chatter where several
-    /// neighbours slide near the lower edge of the interval.
-    fn hold_sliding(&mut self) {
-        let t = self.table;
-        let n = self.u.len() - 2;
-        let dt = self.dt_us;
-        let im = &self.inv_mass;
-        let (u, v) = (&self.u, &self.v);
-        let f = &mut self.f;
-        let rate = |c: usize| v[c] - v[c + 1];
-        let hertz = |c: usize| t.loading_force(c, u[c] - u[c + 1] - t.gap_mm()[c]);
-        // |dδ/dt| at most half the lanes' sliding test allows
-        // (`VerletLanes::detect_sliding`), so that whatever this solve does
-        // to a contact, a lane running the same chain has flagged it.
-        let near_rest = |c: usize, fc: f64| {
-            let keep = t.keep()[c];
-            if fc > 0.0 && keep > 0.0 && keep < 1.0 && t.k()[c] > 0.0 {
-                dt * (im[c] + im[c + 1]) * (1.0 - keep) / keep * fc
-            } else {
-                -1.0
-            }
-        };
-        // The relative acceleration of contact c without its own force: its
-        // neighbours' forces and, at a wall, the body force.
-        let g = self.g;
-        // The drag's share at the velocities predicted for t_{n+1} (as in
-        // the kick), zero without drag.
-        let (a_old, drag_im) = (&self.a, &self.drag_im);
-        let drag = |c: usize| {
-            if drag_im.is_empty() {
-                return 0.0;
-            }
-            let d = |p: usize| drag_im[p] * (v[p] + 0.5 * dt * a_old[p]);
-            d(c + 1) - d(c)
-        };
-        let drive_acc = &self.drive_acc;
-        let driven = |c: usize| {
-            if drive_acc.is_empty() {
-                0.0
-            } else {
-                drive_acc[c] - drive_acc[c + 1]
-            }
-        };
-        let extra = |c: usize| crate::held::body_relative_accel(c, n, g) + drag(c) + driven(c);
-        let neighbours = |f: &[f64], c: usize| {
-            let left = if c > 0 { im[c] * f[c - 1] } else { 0.0 };
-            let right = if c < n { im[c + 1] * f[c + 1] } else { 0.0 };
-            left + right + extra(c)
-        };
-        // A held contact's relative acceleration from its own and its
-        // neighbours' forces: the one that brings its rate to 0 at the next
-        // half step, less the body force's and the drag's share.
-        let held_target = |c: usize| -(v[c] - v[c + 1]) / dt - extra(c);
-        // Entry: the held force, and the one that holds it at rest, both
-        // lie inside the branch interval.
-        for &c in &self.candidates {
-            if self.held[c] {
-                continue;
-            }
-            let fl = hertz(c);
-            let lo = t.keep()[c] * fl;
-            let rest = neighbours(f, c);
-            let fh = (rest + rate(c) / dt) / (im[c] + im[c + 1]);
-            let f_rest = rest / (im[c] + im[c + 1]);
-            if (lo..=fl).contains(&f_rest) {
-                if (lo..=fl).contains(&fh) {
-                    self.held[c] = true;
-                    self.hold_entries += 1;
-                } else if fh > fl && rate(c) > 0.0 && f[c] < fl && rate(c).abs() <= near_rest(c, f[c]) {
-                    // About to slide, still closing: even the loading force
-                    // leaves dδ/dt > 0 at the next half step, so the rate's
-                    // extrapolated crossing does not happen in this step and
-                    // the contact loads (φ = 1; the box LCP's upper bound).
-                    // A blended partial unload here would push the rate up
-                    // again, and the contact would chatter below the sliding
-                    // mode instead of entering it once its rate reaches 0.
-                    f[c] = fl;
-                }
-            }
-        }
-        // Ordinary switches (the common case) hold nothing: done.
-        if !self.candidates.iter().any(|&c| self.held[c]) {
-            self.n_held = 0;
-            return;
-        }
-        let bound = &mut self.bound;
-        let mut solved = false;
-        for _round in 0..4 * self.candidates.len() + 8 {
-            solve_held(f, n, &self.held, im, held_target, &mut self.thomas);
-            let mut flip = None;
-            for &c in &self.candidates {
-                let fl = hertz(c);
-                let lo = t.keep()[c] * fl;
-                let inconsistent = if self.held[c] {
-                    !(lo..=fl).contains(&f[c])
-                } else if bound[c] != Bound::None {
-                    // The rate at the next half step with the force at its bound.
-                    let w = rate(c) + dt * (neighbours(f, c) - (im[c] + im[c + 1]) * f[c]);
-                    let tol = 1e-9 * dt * (im[c] + im[c + 1]) * fl;
-                    (bound[c] == Bound::Lower && w > tol) || (bound[c] == Bound::Upper && w < -tol)
-                } else {
-                    false
-                };
-                if inconsistent {
-                    flip = Some((c, lo, fl));
-                    break;
-                }
-            }
-            match flip {
-                None => {
-                    solved = true;
-                    break;
-                }
-                Some((c, lo, fl)) if self.held[c] => {
-                    bound[c] = if f[c] < lo { Bound::Lower } else { Bound::Upper };
-                    f[c] = f[c].clamp(lo, fl);
-                    self.held[c] = false;
-                }
-                Some((c, _, _)) => {
-                    bound[c] = Bound::None;
-                    self.held[c] = true;
-                    self.hold_entries += 1;
-                }
-            }
-        }
-        if !solved {
-            // Murty's rule terminates in exact arithmetic; rounding can make
-            // it cycle. Solve once more for the contacts held now and keep
-            // their forces inside the branch interval; the outcome counts it.
-            solve_held(f, n, &self.held, im, held_target, &mut self.thomas);
-            for &c in &self.candidates {
-                if self.held[c] {
-                    let fl = hertz(c);
-                    f[c] = f[c].clamp(t.keep()[c] * fl, fl);
-                }
-            }
-            self.hold_unsolved += 1;
-        }
-        for &c in &self.candidates {
-            bound[c] = Bound::None;
-        }
-        self.n_held = self.candidates.iter().filter(|&&c| self.held[c]).count();
-    }
-
-    /// Steps at which the held-contact solve of the sliding mode did not
-    /// converge within its iteration cap (the forces were then clamped into
-    /// the branch interval); 0 in a normal run.
-    pub fn hold_unsolved(&self) -> u64 {
-        self.hold_unsolved
-    }
-
-    /// The last grain (1-based) that moves or is displaced; 0 if none.
-    fn front(&self) -> usize {
-        let n = self.u.len() - 2;
-        (1..=n)
-            .rev()
-            .find(|&i| self.v[i] != 0.0 || self.u[i] != 0.0 || self.a[i] != 0.0)
-            .unwrap_or(0)
-    }
-
-    /// Stops the run if the state is non-finite or the chain holds more
-    /// energy than it was given: kinetic energy plus what each contact
-    /// would return if it unloaded now, (1 − ω) V, never grows under the
-    /// loss law, so beyond the integrator's error (`ENERGY_SLACK`) a gain
-    /// is an instability.
-    fn check(&self) -> Result<()> {
-        let t = self.table;
-        let pe: f64 = (0..t.k().len())
-            .map(|c| t.keep()[c] * t.law().potential(t.k()[c], t.overlap_mm(c, &self.u)))
-            .sum();
-        let mut ke = 0.0;
-        let mut worst = (0usize, 0.0f64);
-        for (i, (m, v)) in self.mass_mg.iter().zip(&self.v[1..]).enumerate() {
-            let e = 0.5 * m * v * v;
-            if !(e.is_finite() && self.u[i + 1].is_finite()) {
-                return Err(self.unstable(i, "a non-finite velocity or displacement".to_string()));
-            }
-            ke += e;
-            if e > worst.1 {
-                worst = (i, e);
-            }
-        }
-        // The body force's potential, −g Σ m_i u_i (0 at the start).
-        let pe = pe
-            - if self.g != 0.0 {
-                self.g * self.mass_mg.iter().zip(&self.u[1..]).map(|(m, u)| m * u).sum::<f64>()
-            } else {
-                0.0
-            };
-        let allowed = self.e0_j + self.work_bound;
-        if !pe.is_finite() || ke + pe > allowed * (1.0 + ENERGY_SLACK) {
-            return Err(self.unstable(
-                worst.0,
-                format!(
-                    "the energy KE + (1 − ω)V (− g Σ m u) = {:.6e} J exceeds what the chain was given, {:.6e} J (initial energy + work by a drive; fastest grain)",
-                    ke + pe,
-                    allowed
-                ),
-            ));
-        }
-        Ok(())
-    }
-
-    fn unstable(&self, grain: usize, what: String) -> Error {
-        Error::Unstable {
-            t_us: self.t_us(),
-            step: self.step,
-            grain: grain + 1,
-            what,
-            dt_us: self.dt_us,
-            suggest_us: self.scales.default_dt_us().min(0.25 * self.dt_us),
-        }
-    }
-
     fn stats(&self, reason: StopReason) -> RunStats {
         RunStats {
             steps: self.step,
@@ -758,33 +403,6 @@ impl<'c> Verlet<'c> {
             reason,
         }
     }
-}
-
-/// The forces of the held contacts that bring their rates dδ/dt to zero at
-/// the next half step (relative acceleration −r / dt), the others fixed.
-/// The mean of max(0, F) over an interval on which F runs linearly from
-/// `a` to `b`.
-#[inline]
-fn positive_mean(a: f64, b: f64) -> f64 {
-    if a >= 0.0 && b >= 0.0 {
-        0.5 * (a + b)
-    } else if a <= 0.0 && b <= 0.0 {
-        0.0
-    } else {
-        let (pos, neg) = if a > b { (a, b) } else { (b, a) };
-        pos * pos / (2.0 * (pos - neg))
-    }
-}
-
-fn solve_held(
-    f: &mut [f64],
-    n: usize,
-    held: &[bool],
-    im: &[f64],
-    target: impl Fn(usize) -> f64,
-    thomas: &mut (Vec<f64>, Vec<f64>),
-) {
-    crate::held::solve_held_runs(f, n, |c| held[c], im, target, &mut thomas.0, &mut thomas.1);
 }
 
 #[cfg(test)]

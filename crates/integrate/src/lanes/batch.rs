@@ -1,0 +1,429 @@
+//! `VerletLanes`: a batch of chains side by side (grain-major rows, one lane
+//! a chain, ghost grains past a short chain), loaded and cleared lane by lane,
+//! stepped by the kernel chosen at construction, with the sliding-mode
+//! detection that hands a chain to the scalar integrator. The dispatch to the
+//! target-feature kernels is this crate's one `unsafe` call site besides the
+//! intrinsics.
+
+use super::{
+    LANES, Lane, kernels::ElasticForces, kernels::near_any, kernels::step_avx2, kernels::step_avx2_elastic,
+    kernels::step_avx512, kernels::step_avx512_elastic, kernels::step_avx512_fast, kernels::step_body,
+    kernels::step_with, select::LaneKernel,
+};
+use crate::{Error, Result, TimeScales};
+use hertzchain_contact::Model;
+
+/// Up to [`LANES`] chains stepped together with one velocity Verlet step
+/// each (each lane with its own dt).
+#[derive(Clone, Debug)]
+pub struct VerletLanes {
+    /// Grains per lane including ghosts.
+    pub(super) n: usize,
+    kernel: LaneKernel,
+    pub(super) u: Vec<Lane>,
+    pub(super) v: Vec<Lane>,
+    pub(super) a: Vec<Lane>,
+    pub(super) f: Vec<Lane>,
+    pub(super) rate_prev: Vec<Lane>,
+    pub(super) k: Vec<Lane>,
+    pub(super) keep: Vec<Lane>,
+    pub(super) gap: Vec<Lane>,
+    pub(super) inv_mass: Vec<Lane>,
+    mass: Vec<Lane>,
+    pub(super) dt: Lane,
+    pub(super) half: Lane,
+    /// dt and dt/2 of each lane repeated for every grain, so the kernel's
+    /// loops run over flat arrays.
+    pub(super) dt_rows: Vec<Lane>,
+    pub(super) half_rows: Vec<Lane>,
+    step: [u64; LANES],
+    grains: [usize; LANES],
+    front: [usize; LANES],
+    e0: Lane,
+    scales: [Option<TimeScales>; LANES],
+    lossy: [bool; LANES],
+    /// Lanes that met a contact the scalar Verlet may hold (sliding mode).
+    sliding: [bool; LANES],
+    /// Per contact, 2 dt (im_c + im_{c+1}) ω / (1 − ω): a rate |dδ/dt| above
+    /// this times the contact's force rules out holding it (0 where
+    /// lossless or absent).
+    pub(super) hold_gain: Vec<Lane>,
+}
+
+/// Steps between the per-lane energy checks (as in [`Verlet`](crate::Verlet)).
+const CHECK_EVERY: u64 = 256;
+const ENERGY_SLACK: f64 = 0.05;
+
+impl VerletLanes {
+    /// An empty batch for chains of up to `max_grains` grains.
+    pub fn new(max_grains: usize, kernel: LaneKernel) -> Self {
+        let n = max_grains;
+        let z = || vec![[0.0; LANES]; n + 2];
+        VerletLanes {
+            n,
+            kernel: if kernel.available() {
+                kernel
+            } else {
+                LaneKernel::Portable
+            },
+            u: z(),
+            v: z(),
+            a: z(),
+            f: z(),
+            rate_prev: z(),
+            k: z(),
+            keep: vec![[1.0; LANES]; n + 2],
+            gap: z(),
+            inv_mass: z(),
+            mass: z(),
+            dt: [0.0; LANES],
+            half: [0.0; LANES],
+            dt_rows: z(),
+            half_rows: z(),
+            step: [0; LANES],
+            grains: [0; LANES],
+            front: [0; LANES],
+            e0: [0.0; LANES],
+            scales: [None; LANES],
+            lossy: [false; LANES],
+            sliding: [false; LANES],
+            hold_gain: z(),
+        }
+    }
+
+    /// The kernel in use.
+    pub fn kernel(&self) -> LaneKernel {
+        self.kernel
+    }
+
+    /// Largest chain the batch holds.
+    pub fn max_grains(&self) -> usize {
+        self.n
+    }
+
+    /// Puts `chain` into `lane` at t = 0 with step `dt_us` (validated as
+    /// [`Verlet::new`](crate::Verlet::new) does).
+    pub fn load(&mut self, lane: usize, model: &Model, dt_us: f64) -> Result<()> {
+        let (chain, table) = (model.chain(), model.table());
+        let n = chain.len();
+        if n > self.n || lane >= LANES {
+            return Err(Error::DoesNotFit {
+                grains: n,
+                max_grains: self.n,
+                lane,
+            });
+        }
+        if !table.law().is_hertz() {
+            return Err(Error::LanesNeedHertz {
+                exponent: table.law().exponent(),
+            });
+        }
+        if model.preloaded() || model.viscous() || model.driven() {
+            return Err(Error::LanesNeedPlainChain);
+        }
+        // The scalar integrator validates the step and computes the t = 0
+        // forces; the lane starts from exactly its state.
+        let scalar = crate::Verlet::new(model, dt_us)?;
+        let scales = *scalar.scales();
+        self.clear(lane);
+        for i in 0..n {
+            self.inv_mass[i + 1][lane] = chain.inv_mass()[i];
+            self.mass[i + 1][lane] = chain.mass_mg()[i];
+        }
+        for c in 0..=n {
+            self.k[c][lane] = table.k()[c];
+            self.keep[c][lane] = table.keep()[c];
+            self.gap[c][lane] = table.gap_mm()[c];
+            let keep = table.keep()[c];
+            self.hold_gain[c][lane] = if table.k()[c] > 0.0 && keep < 1.0 && keep > 0.0 {
+                2.0 * dt_us * (self.inv_mass[c][lane] + self.inv_mass[c + 1][lane]) * (1.0 - keep) / keep
+            } else {
+                0.0
+            };
+        }
+        let [u, v, a, f, rp] = scalar.padded_state();
+        for p in 0..n + 2 {
+            self.u[p][lane] = u[p];
+            self.v[p][lane] = v[p];
+            self.a[p][lane] = a[p];
+        }
+        for c in 0..=n {
+            self.f[c][lane] = f[c];
+            self.rate_prev[c][lane] = rp[c];
+        }
+        self.dt[lane] = dt_us;
+        self.half[lane] = 0.5 * dt_us;
+        for (d, h) in self.dt_rows.iter_mut().zip(&mut self.half_rows) {
+            d[lane] = dt_us;
+            h[lane] = 0.5 * dt_us;
+        }
+        self.grains[lane] = n;
+        self.e0[lane] = chain.initial_kinetic_energy_j();
+        self.scales[lane] = Some(scales);
+        self.lossy[lane] = table.lossy();
+        self.front[lane] = (1..=n)
+            .rev()
+            .find(|&i| self.v[i][lane] != 0.0 || self.u[i][lane] != 0.0 || self.a[i][lane] != 0.0)
+            .unwrap_or(0);
+        Ok(())
+    }
+
+    /// Empties `lane`: dt = 0, so nothing in it moves.
+    pub fn clear(&mut self, lane: usize) {
+        for arr in [
+            &mut self.u,
+            &mut self.v,
+            &mut self.a,
+            &mut self.f,
+            &mut self.rate_prev,
+            &mut self.k,
+            &mut self.gap,
+            &mut self.inv_mass,
+            &mut self.mass,
+            &mut self.dt_rows,
+            &mut self.half_rows,
+            &mut self.hold_gain,
+        ] {
+            for x in arr.iter_mut() {
+                x[lane] = 0.0;
+            }
+        }
+        for x in &mut self.keep {
+            x[lane] = 1.0;
+        }
+        self.dt[lane] = 0.0;
+        self.half[lane] = 0.0;
+        self.step[lane] = 0;
+        self.grains[lane] = 0;
+        self.front[lane] = 0;
+        self.e0[lane] = 0.0;
+        self.scales[lane] = None;
+        self.lossy[lane] = false;
+        self.sliding[lane] = false;
+    }
+
+    /// Whether `lane` has met a contact that the scalar [`Verlet`](crate::Verlet)
+    /// may hold at dδ/dt = 0 (the sliding mode of the loss law, solved there
+    /// by a tridiagonal solve the lanes do not do). From the step at which
+    /// this turns true the lane's trajectory is no longer the scalar one:
+    /// its chain must be rerun on the scalar integrator. The test is a
+    /// superset of the scalar integrator's, so a lane that never reports it
+    /// stays bit-identical to the scalar run.
+    pub fn sliding(&self, lane: usize) -> bool {
+        self.sliding[lane]
+    }
+
+    /// Flags lanes in which a contact within the first `m + 1` meets the
+    /// necessary conditions for the scalar integrator to hold it: loaded
+    /// and lossy, a rate dδ/dt at the half step within one step's reach of
+    /// zero under the branch interval, and neighbours whose forces would
+    /// hold it at rest inside [(1 − ω)F, F] (with a relative slack of 1e-9
+    /// for rounding).
+    fn detect_sliding(&mut self, m: usize) {
+        let rows = m.min(self.n) + 1;
+        for c in 0..rows {
+            let (f, rp, gain) = (&self.f[c], &self.rate_prev[c], &self.hold_gain[c]);
+            // The held force and the force at rest differ by at most ωF,
+            // and F ≤ f / (1 − ω), so |r| ≤ dt (im_c + im_{c+1}) ω f / (1 − ω)
+            // (twice that here, for rounding). One select per lane, no branch.
+            let mut near = false;
+            for l in 0..LANES {
+                near |= (f[l] > 0.0) & (rp[l].abs() <= gain[l] * f[l]);
+            }
+            if near {
+                self.check_hold(c);
+            }
+        }
+    }
+
+    /// The rest of [`Self::detect_sliding`]'s test for contact `c` in every
+    /// lane: whether its neighbours' forces would hold it at rest inside
+    /// [(1 − ω)F, F].
+    fn check_hold(&mut self, c: usize) {
+        let (im0, im1) = (self.inv_mass[c], self.inv_mass[c + 1]);
+        for l in 0..LANES {
+            let (fc, gain) = (self.f[c][l], self.hold_gain[c][l]);
+            if self.sliding[l] || self.grains[l] == 0 || !(fc > 0.0 && self.rate_prev[c][l].abs() <= gain * fc) {
+                continue;
+            }
+            let keep = self.keep[c][l];
+            if keep >= 1.0 {
+                continue;
+            }
+            let fl = hertzchain_contact::hertz_force(self.k[c][l], self.overlap(l, c));
+            let left = if c > 0 { im0[l] * self.f[c - 1][l] } else { 0.0 };
+            let right = if c < self.n { im1[l] * self.f[c + 1][l] } else { 0.0 };
+            let f_rest = (left + right) / (im0[l] + im1[l]);
+            if f_rest >= keep * fl * (1.0 - 1e-9) && f_rest <= fl * (1.0 + 1e-9) {
+                self.sliding[l] = true;
+            }
+        }
+    }
+
+    /// Whether `lane` holds a chain.
+    pub fn occupied(&self, lane: usize) -> bool {
+        self.grains[lane] > 0
+    }
+
+    /// Grains of the chain in `lane`.
+    pub fn grains(&self, lane: usize) -> usize {
+        self.grains[lane]
+    }
+
+    /// Steps taken by `lane`.
+    pub fn steps(&self, lane: usize) -> u64 {
+        self.step[lane]
+    }
+
+    /// Step of `lane`, µs.
+    pub fn dt_us(&self, lane: usize) -> f64 {
+        self.dt[lane]
+    }
+
+    /// Time of `lane`, µs.
+    pub fn t_us(&self, lane: usize) -> f64 {
+        self.step[lane] as f64 * self.dt[lane]
+    }
+
+    /// Velocity of grain `i` (from 0) in `lane`, mm/µs.
+    #[inline]
+    pub fn velocity(&self, lane: usize, i: usize) -> f64 {
+        self.v[i + 1][lane]
+    }
+
+    /// Acceleration of grain `i` (from 0) in `lane`.
+    #[inline]
+    pub fn acceleration(&self, lane: usize, i: usize) -> f64 {
+        self.a[i + 1][lane]
+    }
+
+    /// Overlap of contact `c` in `lane`, mm.
+    #[inline]
+    pub fn overlap(&self, lane: usize, c: usize) -> f64 {
+        self.u[c][lane] - self.u[c + 1][lane] - self.gap[c][lane]
+    }
+
+    /// Force of contact `c` in `lane` as the last step applied it (the
+    /// loss branch averaged over the kick interval), kN.
+    #[inline]
+    pub fn contact_force(&self, lane: usize, c: usize) -> f64 {
+        self.f[c][lane]
+    }
+
+    /// dδ/dt of contact `c` in `lane`.
+    #[inline]
+    pub fn overlap_rate(&self, lane: usize, c: usize) -> f64 {
+        self.v[c][lane] - self.v[c + 1][lane]
+    }
+
+    /// One step of every lane.
+    #[allow(unsafe_code)] // calling the target-feature kernels; see below
+    pub fn step(&mut self) {
+        let m = (0..LANES)
+            .filter(|&l| self.grains[l] > 0)
+            .map(|l| (self.front[l] + 2).min(self.n))
+            .max()
+            .unwrap_or(0);
+        if m == 0 {
+            return;
+        }
+        // Without loss in any lane the blended force is the plain Hertz force
+        // (keep = 1), so the cheaper elastic pass gives the same bits.
+        let elastic = !self.lossy.iter().zip(&self.grains).any(|(&l, &n)| l && n > 0);
+        // Whether the sliding check must run its full pass: the fused
+        // AVX-512 kernels evaluate its cheap first test in registers.
+        let mut near = !elastic;
+        match (self.kernel, elastic) {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `kernel` is only Avx512 when the CPU has AVX-512F (checked in `new`).
+            (LaneKernel::Avx512, false) => near = unsafe { step_avx512(self, m) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above.
+            (LaneKernel::Avx512, true) => unsafe { step_avx512_elastic(self, m) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above, for AVX2.
+            (LaneKernel::Avx2, false) => near = unsafe { step_avx2(self, m) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above, for AVX2.
+            (LaneKernel::Avx2, true) => unsafe { step_avx2_elastic(self, m) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above (AVX-512F).
+            (LaneKernel::Avx512Fast, false) => near = unsafe { step_avx512_fast(self, m) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above; without loss the exact elastic pass is faster.
+            (LaneKernel::Avx512Fast, true) => unsafe { step_avx512_elastic(self, m) },
+            (_, false) => {
+                step_body(self, m);
+                near = near_any(self, m);
+            }
+            (_, true) => step_with::<ElasticForces>(self, m),
+        }
+        if near {
+            self.detect_sliding(m);
+        }
+        for l in 0..LANES {
+            if self.grains[l] == 0 {
+                continue;
+            }
+            self.step[l] += 1;
+            let n = self.grains[l];
+            while self.front[l] < n && (self.v[self.front[l] + 1][l] != 0.0 || self.u[self.front[l] + 1][l] != 0.0) {
+                self.front[l] += 1;
+            }
+        }
+    }
+
+    /// The energy check of the scalar integrator for `lane`, due every
+    /// 256 steps and at the end: a non-finite state or kinetic energy above
+    /// the input energy stops the run.
+    pub fn check(&self, lane: usize) -> Result<()> {
+        let n = self.grains[lane];
+        let mut ke = 0.0;
+        let mut worst = (0usize, 0.0f64);
+        for i in 0..n {
+            let v = self.v[i + 1][lane];
+            let e = 0.5 * self.mass[i + 1][lane] * v * v;
+            if !(e.is_finite() && self.u[i + 1][lane].is_finite()) {
+                return Err(self.unstable(lane, i, "a non-finite velocity or displacement".to_string()));
+            }
+            ke += e;
+            if e > worst.1 {
+                worst = (i, e);
+            }
+        }
+        // As the scalar integrator: KE + (1 − ω)V never grows under the loss law.
+        let pe: f64 = (0..=n)
+            .map(|c| self.keep[c][lane] * hertzchain_contact::hertz_potential(self.k[c][lane], self.overlap(lane, c)))
+            .sum();
+        if !pe.is_finite() || ke + pe > (1.0 + ENERGY_SLACK) * self.e0[lane] {
+            return Err(self.unstable(
+                lane,
+                worst.0,
+                format!(
+                    "the energy KE + (1 − ω)V = {:.6e} J exceeds the initial energy {:.6e} J (fastest grain)",
+                    ke + pe,
+                    self.e0[lane]
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Whether `lane` is due for its periodic energy check.
+    pub fn check_due(&self, lane: usize) -> bool {
+        self.step[lane].is_multiple_of(CHECK_EVERY)
+    }
+
+    fn unstable(&self, lane: usize, grain: usize, what: String) -> Error {
+        let dt = self.dt[lane];
+        let safe = self.scales[lane].map_or(0.25 * dt, |s| s.default_dt_us());
+        Error::Unstable {
+            t_us: self.t_us(lane),
+            step: self.step[lane],
+            grain: grain + 1,
+            what,
+            dt_us: dt,
+            suggest_us: safe.min(0.25 * dt),
+        }
+    }
+}
