@@ -2,7 +2,8 @@
 //! module opens with a `//!` header; the crates above `contact` keep their
 //! files under 500 lines before the tests; scene trees are edited by
 //! dotted keys only inside the scene module; library strings name no
-//! command-line flag; the RK45 reference has no interior mutability.
+//! command-line flag; the RK45 reference has no interior mutability; the
+//! CLI's main.rs only dispatches.
 //!
 //! Where the code does not meet a rule yet, the exceptions are listed below
 //! with their size today: a listed file may shrink but not grow, and one
@@ -83,20 +84,30 @@ fn every_module_opens_with_a_header() {
 
 #[test]
 fn files_stay_under_500_lines_before_their_tests() {
-    // (Today's exceptions, each to be split by concern.)
-    let allowed = [
-        ("crates/cli/src/run.rs", 528),
-        ("crates/study/src/run.rs", 570),
-    ];
-    let counts: Vec<(String, usize)> = ["crates/integrate", "crates/study", "crates/design", "crates/cli"]
+    let over: Vec<String> = ["crates/integrate", "crates/study", "crates/design", "crates/cli"]
         .iter()
         .flat_map(|d| sources(&format!("{d}/src")))
-        .map(|(p, t)| {
+        .filter_map(|(p, t)| {
             let n = lines_before_tests(&t);
-            (p, if n > 500 { n } else { 0 })
+            (n > 500).then(|| format!("{p}: {n} lines before its tests"))
         })
         .collect();
-    ratchet("source files over 500 lines before their tests", &counts, &allowed);
+    assert!(
+        over.is_empty(),
+        "files over 500 lines (split them by concern):\n  {}",
+        over.join("\n  ")
+    );
+}
+
+#[test]
+fn the_cli_main_only_dispatches() {
+    // Each subcommand lives in its own file; main.rs parses and dispatches.
+    let text = std::fs::read_to_string(root().join("crates/cli/src/main.rs")).unwrap();
+    let n = lines_before_tests(&text);
+    assert!(
+        n <= 250,
+        "crates/cli/src/main.rs has {n} lines (at most 250: dispatch only)"
+    );
 }
 
 #[test]

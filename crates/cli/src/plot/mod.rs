@@ -23,6 +23,7 @@ macro_rules! on_canvas {
 
 mod chain;
 mod chains;
+mod command;
 mod convergence;
 mod fit;
 mod hardsphere;
@@ -34,6 +35,7 @@ mod work_precision;
 
 pub use chain::chain;
 pub use chains::chains;
+pub(crate) use command::{PlotCommand, plot_command};
 pub use convergence::convergence;
 pub use fit::fit;
 pub use hardsphere::hardsphere;

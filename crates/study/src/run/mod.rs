@@ -1,0 +1,14 @@
+//! One run: a `ChainSpec` and a `RunConfig` become a `RunOutcome` (T_N,
+//! F_N, peak times, energies, series), with the probes the run needs.
+
+mod config;
+mod estimate;
+mod outcome;
+mod single;
+mod stop;
+
+pub use config::{RunConfig, SeriesSpec, Until};
+pub use estimate::{run_with_error_estimate, run_with_error_estimate_observed};
+pub use outcome::{EnergyReport, RunOutcome};
+pub use single::{NoWatch, estimate_cost, noise_amplitude, run, run_observed};
+pub use stop::{ErrorBasis, Stop};

@@ -1,0 +1,231 @@
+//! One run: the probes a configuration asks for, fed by the chosen
+//! integrator until the observables are known (or t_end, a budget, Ctrl-C).
+
+use super::{config::RunConfig, config::Until, outcome::EnergyReport, outcome::RunOutcome};
+use crate::observe::NOISE_AMPLITUDE;
+use crate::{EnergyProbe, RatioProbe, Result, SeriesRecorder};
+use hertzchain_contact::Model;
+use hertzchain_core::ChainSpec;
+use hertzchain_integrate::{Flow, Halt, Method, Observer, Reads, StepView, run_method};
+
+struct Probes<'x, X: Observer> {
+    ratios: Option<RatioProbe>,
+    energy: Option<EnergyProbe>,
+    transmission: Option<crate::observe::TransmissionProbe>,
+    maxima: Option<crate::observe::MaxProbe>,
+    series: Option<SeriesRecorder>,
+    stop_when_known: bool,
+    max_steps: Option<u64>,
+    extra: &'x mut X,
+}
+
+impl<X: Observer> Observer for Probes<'_, X> {
+    fn observe(&mut self, s: &StepView<'_>) -> Flow {
+        if let Flow::Halt(h) = self.extra.observe(s) {
+            return Flow::Halt(h);
+        }
+        if self.max_steps.is_some_and(|m| s.step >= m) {
+            return Flow::Halt(Halt::MaxSteps);
+        }
+        if let Some(r) = &mut self.ratios {
+            r.observe(s);
+        }
+        if let Some(e) = &mut self.energy {
+            e.observe(s);
+        }
+        if let Some(t) = &mut self.transmission {
+            t.observe(s);
+        }
+        if let Some(m) = &mut self.maxima {
+            m.observe(s);
+        }
+        if let Some(w) = &mut self.series {
+            w.observe(s);
+        }
+        let known = self.ratios.as_ref().is_none_or(|r| r.done());
+        if self.stop_when_known && known {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
+    }
+    fn substep_reads(&self) -> Reads {
+        if self.energy.is_some() || self.transmission.is_some() || self.maxima.is_some() || self.series.is_some() {
+            return Reads::All;
+        }
+        let ratios = self
+            .ratios
+            .as_ref()
+            .map_or(Reads::Contacts(Vec::new()), |r| r.substep_reads());
+        ratios.union(self.extra.substep_reads())
+    }
+}
+
+/// The noise floor of the ratio probes for `method` ([`NOISE_AMPLITUDE`]),
+/// raised to 1000 × the absolute tolerance of a loose RK45 run (whose
+/// errors in the precursor ahead of the pulse are of that size), at most 1e-3.
+pub fn noise_amplitude(method: Method) -> f64 {
+    match method {
+        Method::Rk45(s) => NOISE_AMPLITUDE.max((1e3 * s.atol).min(1e-3)),
+        _ => NOISE_AMPLITUDE,
+    }
+}
+
+/// What running `spec` with `cfg` to its end time will cost, estimated
+/// before it starts ([`hertzchain_integrate::TimeScales::estimate`]).
+pub fn estimate_cost(spec: &ChainSpec, cfg: &RunConfig) -> Result<hertzchain_integrate::CostEstimate> {
+    let model = Model::new(spec.build()?)?;
+    let chain = model.chain();
+    let scales = hertzchain_integrate::TimeScales::new(&model)?;
+    scales.check_finishable(cfg.t_end_us)?;
+    let mut e = scales.estimate(cfg.method, chain.len(), cfg.t_end_us);
+    if !matches!(cfg.method, Method::Rk45(_)) && e.steps > hertzchain_integrate::MAX_FIXED_STEPS {
+        return Err(hertzchain_integrate::Error::TooManySteps { steps: e.steps }.into());
+    }
+    if let Some(m) = cfg.max_steps
+        && e.steps > m as f64
+    {
+        e.seconds *= m as f64 / e.steps;
+        e.steps = m as f64;
+    }
+    Ok(e)
+}
+
+/// Watches a run without taking part: never stops or halts it.
+#[derive(Debug)]
+pub struct NoWatch;
+
+impl Observer for NoWatch {
+    fn observe(&mut self, _: &StepView<'_>) -> Flow {
+        Flow::Continue
+    }
+    fn substep_reads(&self) -> Reads {
+        Reads::Contacts(Vec::new())
+    }
+}
+
+/// Runs one scene with the configured integrator and measures what `cfg` asks for.
+///
+/// ```
+/// use hertzchain_core::ChainSpec;
+/// use hertzchain_integrate::{Method, Rk45Settings};
+/// use hertzchain_study::{RunConfig, Stop, run};
+///
+/// // Doney & Sen's Fig. 3 chain: N = 20, q = 0.1, ω = 0.05.
+/// let spec = ChainSpec::doney_sen_tapered(20, 0.1, 0.05);
+/// let cfg = RunConfig { method: Method::Rk45(Rk45Settings::default()), ..RunConfig::default() };
+/// let out = run(&spec, &cfg)?;
+/// assert!((out.t_n.unwrap() - 0.0402185).abs() < 1e-6);
+/// assert!((out.f_n.unwrap() - 0.1894566).abs() < 1e-6);
+/// assert_eq!(out.stop_reason, Stop::FirstPeaks);
+/// # Ok::<(), hertzchain_study::Error>(())
+/// ```
+pub fn run(spec: &ChainSpec, cfg: &RunConfig) -> Result<RunOutcome> {
+    run_observed(spec, cfg, &mut NoWatch)
+}
+
+/// [`run`], also showing every state to `watch` (a progress display, an
+/// interrupt check): its [`Flow::Halt`] ends the run cleanly with what was
+/// measured so far (a series complete to its last row); its other answers
+/// are ignored.
+pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut X) -> Result<RunOutcome> {
+    let model = Model::new(spec.build()?)?;
+    let chain = model.chain();
+    // A loaded chain may start at rest (no impulse): it runs to t_end and
+    // has no ratios (T_in = 0).
+    // So may a driven one; with an impulse, a drive's work counts into T_in.
+    let at_rest = (model.preloaded() || model.driven()) && chain.initial_kinetic_energy_j() == 0.0;
+    let ratios = if cfg.ratios && !at_rest {
+        Some(RatioProbe::with_noise_amplitude(&model, noise_amplitude(cfg.method))?)
+    } else {
+        None
+    };
+    let series = match &cfg.series {
+        Some(s) => Some(SeriesRecorder::create(s, chain, cfg.energy)?),
+        None => None,
+    };
+    let transmission = crate::observe::TransmissionProbe::new(&model, cfg.t_end_us);
+    let stop_when_known = match cfg.until {
+        // (A sine-driven chain runs to t_end: its transmission is measured
+        // over the last periods.)
+        Until::Auto => series.is_none() && ratios.is_some() && transmission.is_none(),
+        Until::FirstPeaks => !at_rest,
+        Until::TEnd => false,
+    };
+    let mut probes = Probes {
+        ratios,
+        energy: cfg.energy.then(|| EnergyProbe::new(chain)),
+        transmission,
+        maxima: (cfg.maxima && chain.len() >= 2).then(|| crate::observe::MaxProbe::new(chain)),
+        series,
+        stop_when_known,
+        max_steps: cfg.max_steps,
+        extra: watch,
+    };
+    let method = match (cfg.method, cfg.series.as_ref().and_then(|s| s.sample_us)) {
+        (Method::Rk45(mut s), Some(dt)) => {
+            s.sample_us = Some(dt);
+            Method::Rk45(s)
+        }
+        (Method::Rk45(s), None) if cfg.series.is_some() && s.sample_us.is_none() => {
+            return Err(crate::Error::InvalidSetting {
+                name: "series".into(),
+                value: "rk45".into(),
+                allowed: "an RK45 series needs a sample interval (`series.sample_us`): its steps are not uniform"
+                    .into(),
+            });
+        }
+        (m, _) => m,
+    };
+    let ms = run_method(&model, method, cfg.t_end_us, &mut probes)?;
+    let stats = ms.run;
+    let series_table = match probes.series.take() {
+        Some(w) => w.finish()?,
+        None => None,
+    };
+    let r = probes.ratios.as_ref();
+    let t_out = r.and_then(|r| r.t_out());
+    let f_in = r.and_then(|r| r.f_in());
+    let f_out = r.and_then(|r| r.f_out());
+    Ok(RunOutcome {
+        t_n: r.and_then(|r| r.t_n()),
+        f_n: r.and_then(|r| r.f_n()),
+        t_in_j: r.map_or(chain.initial_kinetic_energy_j(), |r| r.input_energy_j()),
+        t_out_j: t_out.map(|p| p.value),
+        t_out_time_us: t_out.map(|p| p.t_us),
+        f_in_kn: f_in.map(|p| p.value),
+        f_out_kn: f_out.map(|p| p.value),
+        f_in_time_us: f_in.map(|p| p.t_us),
+        f_out_time_us: f_out.map(|p| p.t_us),
+        f_out_compression_kn: r.and_then(|r| r.f_out_compression()).map(|p| p.value),
+        f_out_compression_time_us: r.and_then(|r| r.f_out_compression()).map(|p| p.t_us),
+        f_n_compression: r.and_then(|r| r.f_n_compression()),
+        t_n_flag: r.and_then(|r| r.t_n_flag()),
+        f_n_flag: r.and_then(|r| r.f_n_flag()),
+        dt_us: stats.dt_us,
+        steps: stats.steps,
+        integrator: cfg.method,
+        stopped_at_us: stats.stopped_at_us,
+        t_n_err: None,
+        f_n_err: None,
+        error_basis: None,
+        events: ms.rk45.map(|c| c.events()),
+        rejected_steps: ms.rk45.map(|c| c.rejected),
+        slide_events: ms.rk45.map(|c| c.slide_events).or(ms.held),
+        held_unsolved: (ms.held_unsolved > 0).then_some(ms.held_unsolved),
+        stop_reason: stats.reason.into(),
+        grains: chain.len(),
+        energy: probes.energy.map(|e| EnergyReport {
+            energy_initial_j: e.initial_j,
+            energy_final_j: e.current_j,
+            dissipated_j: e.initial_j + e.ledger.work_in_j - e.current_j,
+            energy_max_deviation_j: e.max_deviation_j,
+            ledger: e.ledger,
+        }),
+        transmission: probes.transmission.and_then(|t| t.result()),
+        maxima: probes
+            .maxima
+            .map(|m| m.result(r.map_or(chain.initial_kinetic_energy_j(), |r| r.input_energy_j()))),
+        series: series_table,
+    })
+}
