@@ -4,10 +4,6 @@
 //! dotted keys only inside the scene module; library strings name no
 //! command-line flag; the RK45 reference has no interior mutability; the
 //! CLI's main.rs only dispatches.
-//!
-//! Where the code does not meet a rule yet, the exceptions are listed below
-//! with their size today: a listed file may shrink but not grow, and one
-//! that meets the rule must leave the list (so the list stays true).
 
 use std::path::{Path, PathBuf};
 
@@ -41,28 +37,6 @@ fn lines_before_tests(text: &str) -> usize {
     text.lines()
         .position(|l| l.trim_start().starts_with("#[cfg(test)]"))
         .unwrap_or_else(|| text.lines().count())
-}
-
-/// Checks `counts` (file → count) against `allowed` (file → the count it
-/// may not exceed): every file over zero must be listed, none may exceed
-/// its entry, and an entry whose file is back to zero must go.
-fn ratchet(rule: &str, counts: &[(String, usize)], allowed: &[(&str, usize)]) {
-    let mut bad = Vec::new();
-    for (file, n) in counts {
-        match allowed.iter().find(|(f, _)| f == file) {
-            None if *n > 0 => bad.push(format!("{file}: {n} (not listed)")),
-            Some((_, cap)) if n > cap => bad.push(format!("{file}: {n}, more than the {cap} listed")),
-            _ => {}
-        }
-    }
-    for (file, _) in allowed {
-        if !counts.iter().any(|(f, n)| f == file && *n > 0) {
-            bad.push(format!(
-                "{file}: meets the rule now (or is gone): remove it from the list"
-            ));
-        }
-    }
-    assert!(bad.is_empty(), "{rule}:\n  {}", bad.join("\n  "));
 }
 
 const CODE: [&str; 3] = ["crates", "xtask", "tests"];
@@ -112,35 +86,20 @@ fn the_cli_main_only_dispatches() {
 
 #[test]
 fn scene_trees_are_edited_only_in_the_scene_module() {
-    let allowed = [
-        ("crates/cli/src/sweep.rs", 2),
-        ("crates/design/src/design.rs", 9),
-        ("crates/design/src/edit.rs", 3),
-        ("crates/design/src/output.rs", 2),
-        ("crates/study/src/sweep/grid.rs", 7),
-    ];
-    let counts: Vec<(String, usize)> = CODE
+    // Outside `crates/study/src/scene/`, a scene is edited through its
+    // document and typed keys (`SceneDoc`, `Key`), not value trees.
+    let found: Vec<String> = CODE
         .iter()
         .flat_map(|d| sources(d))
         .filter(|(p, _)| !p.starts_with("crates/study/src/scene/") && !p.ends_with("tests/it/tidy.rs"))
-        .map(|(p, t)| {
-            let n = ["set_key(", "get_key(", "parse_tree("]
+        .filter(|(_, t)| {
+            ["set_key(", "get_key(", "parse_tree(", "from_tree("]
                 .iter()
-                .map(|pat| {
-                    t.lines()
-                        .filter(|l| !l.trim_start().starts_with("//"))
-                        .map(|l| l.matches(pat).count())
-                        .sum::<usize>()
-                })
-                .sum();
-            (p, n)
+                .any(|pat| t.lines().any(|l| !l.trim_start().starts_with("//") && l.contains(pat)))
         })
+        .map(|(p, _)| p)
         .collect();
-    ratchet(
-        "string-keyed scene edits outside crates/study/src/scene/",
-        &counts,
-        &allowed,
-    );
+    assert!(found.is_empty(), "scene value trees edited outside the scene module:\n  {}", found.join("\n  "));
 }
 
 /// Command-line flags (`--name`) on code lines (comments aside): in the

@@ -279,11 +279,7 @@ fn omega_of(design: &Design) -> f64 {
 
 fn masses(design: &Design, e: &Evaluation) -> Option<Vec<f64>> {
     let (tree, _, _) = design.scene_tree(&e.x).ok()?;
-    let chain = hertzchain_study::scene::Scene::from_tree(tree)
-        .ok()?
-        .chain
-        .build()
-        .ok()?;
+    let chain = tree.into_scene().ok()?.chain.build().ok()?;
     Some(chain.mass_mg().to_vec())
 }
 

@@ -135,7 +135,6 @@ const INTEGER_KEYS: [&str; 4] = ["grains", "repeat", "seed", "max_steps"];
 /// The sweep the flags describe: the base scene, then the axes of
 /// --grains/--taper/--omega and of each --set in order.
 fn sweep_config(a: &SweepArgs, method: Method) -> Result<hertzchain_study::sweep::SweepConfig> {
-    use hertzchain_study::scene::Scene;
     use hertzchain_study::sweep::{Axis, AxisValues, SweepConfig};
     if a.inverse && a.scene.is_some() {
         bail!("--inverse with --scene: say kind = \"inverse\" in the scene's [chain]");
@@ -162,7 +161,7 @@ fn sweep_config(a: &SweepArgs, method: Method) -> Result<hertzchain_study::sweep
             config.axes.push(Axis::new(key, AxisValues::Real(parse_axis(key, v)?)));
         }
     }
-    let tree = Scene::parse_tree(&config.scene).map_err(|e| match &a.scene {
+    let doc = hertzchain_study::scene::SceneDoc::parse(&config.scene).map_err(|e| match &a.scene {
         Some(p) => anyhow::anyhow!("{}: {e}", p.display()),
         None => e.into(),
     })?;
@@ -172,7 +171,7 @@ fn sweep_config(a: &SweepArgs, method: Method) -> Result<hertzchain_study::sweep
         };
         let key = key.trim();
         let last = key.rsplit('.').next().unwrap_or(key);
-        let integer = match hertzchain_study::scene::get_key(&tree, key) {
+        let integer = match doc.get_str(key) {
             Some(v) => v.is_integer(),
             None => INTEGER_KEYS.contains(&last),
         };

@@ -14,7 +14,7 @@ pub fn best_taper(design: &Design, q_max: f64) -> Option<(f64, Evaluation)> {
     use rayon::prelude::*;
     let r1 = design.base_radii[0];
     let n = design.grains;
-    let tree_of = |q: f64| -> toml::Table {
+    let tree_of = |q: f64| -> hertzchain_study::scene::SceneDoc {
         let mut t = design.tree.clone();
         let r: Vec<f64> = (0..n).map(|i| r1 * (1.0 - q).powi(i as i32)).collect();
         set_chain(&mut t, &r, &[]).expect("an explicit chain");

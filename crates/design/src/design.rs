@@ -1,19 +1,20 @@
 //! `Design`: a checked search problem, turning a vector of design variables
 //! into scenes and evaluating them.
 
+use crate::edit::message;
 use crate::{
     Result, config::Constraint, config::Variables, edit::check_key, edit::repair, edit::set_chain, invalid,
     objective::Observable,
 };
 use crate::{config::DesignConfig, config::Evaluation, config::PENALTY};
-use hertzchain_study::scene::{Scene, get_key, set_key};
+use hertzchain_study::scene::SceneDoc;
 use hertzchain_study::{RunConfig, Until, run};
 
 /// A prepared search: the base scene's tree and what the variables touch.
 #[derive(Debug)]
 pub struct Design {
     pub(crate) config: DesignConfig,
-    pub(crate) tree: toml::Table,
+    pub(crate) tree: SceneDoc,
     pub(crate) grains: usize,
     /// m_i / r_i³ per grain for each material choice (mass from radius).
     mass_coef: Vec<f64>,
@@ -29,8 +30,8 @@ pub struct Design {
 impl Design {
     /// Checks `config` and the base scene.
     pub fn new(config: DesignConfig) -> Result<Design> {
-        let tree = Scene::parse_tree(&config.base)?;
-        let scene = Scene::from_tree(tree.clone())?;
+        let tree = SceneDoc::parse(&config.base)?;
+        let scene = tree.scene()?;
         let chain = scene.chain.build().map_err(hertzchain_study::Error::from)?;
         let grains = chain.len();
         if config.evaluations == 0 || config.particles < 2 || config.restarts == 0 {
@@ -86,7 +87,7 @@ impl Design {
                     "a material per grain is chosen together with the radii (`vary` radii)",
                 ));
             }
-            let named = tree.get("materials").and_then(|m| m.as_table());
+            let named = tree.table().get("materials").and_then(|m| m.as_table());
             for m in &config.materials {
                 if m != "sic" && !named.is_some_and(|t| t.contains_key(m)) {
                     return Err(invalid(
@@ -106,9 +107,9 @@ impl Design {
         }
         if let (Variables::Keys(_), Constraint::MassMg(_) | Constraint::LengthMm(_)) =
             (&config.variables, config.constraint)
-            && get_key(&tree, "chain.radius_mm").is_none()
+            && tree.get_str("chain.radius_mm").is_none()
             && !matches!(
-                get_key(&tree, "chain.kind").and_then(|v| v.as_str()),
+                tree.get_str("chain.kind").and_then(|v| v.as_str()),
                 Some("tapered" | "inverse" | "monodisperse")
             )
         {
@@ -152,11 +153,11 @@ impl Design {
             .collect();
         // Grain 1's material by name: the base's explicit list, else "sic"
         // when the base is all SiC (the default material).
-        let first_material = match get_key(&tree, "chain.materials").and_then(|m| m.as_array()) {
+        let first_material = match tree.get_str("chain.materials").and_then(|m| m.as_array()) {
             Some(a) => a.first().and_then(|v| v.as_str()).unwrap_or("sic").to_string(),
             None => "sic".to_string(),
         };
-        if !choices.is_empty() && get_key(&tree, "material").is_some() {
+        if !choices.is_empty() && tree.get_str("material").is_some() {
             return Err(invalid(
                 "materials",
                 config.materials.join(","),
@@ -171,10 +172,7 @@ impl Design {
             for name in &choices {
                 let mut t = tree.clone();
                 set_chain(&mut t, &base_radii, &vec![name.clone(); grains])?;
-                let c = Scene::from_tree(t)?
-                    .chain
-                    .build()
-                    .map_err(hertzchain_study::Error::from)?;
+                let c = t.into_scene()?.chain.build().map_err(hertzchain_study::Error::from)?;
                 v.push(c.mass_mg()[0] / c.radius_mm()[0].powi(3));
             }
             v
@@ -252,7 +250,7 @@ impl Design {
 
     /// The scene tree of design `x` (before the robust conditions), its
     /// radii and materials, or why it is infeasible.
-    pub fn scene_tree(&self, x: &[f64]) -> std::result::Result<(toml::Table, Vec<f64>, Vec<String>), String> {
+    pub fn scene_tree(&self, x: &[f64]) -> std::result::Result<(SceneDoc, Vec<f64>, Vec<String>), String> {
         let mut tree = self.tree.clone();
         match &self.config.variables {
             Variables::Radii { lo, hi } => {
@@ -285,15 +283,16 @@ impl Design {
             }
             Variables::Keys(keys) => {
                 for (k, &v) in keys.iter().zip(x) {
-                    let value = match get_key(&self.tree, &k.key) {
+                    let value = match self.tree.get_str(&k.key) {
                         Some(toml::Value::Integer(_)) => toml::Value::Integer(v.round() as i64),
                         _ => toml::Value::Float(v),
                     };
-                    set_key(&mut tree, &k.key, value)?;
+                    tree.set_str(&k.key, value).map_err(message)?;
                 }
                 // A constraint scales the first radius (all radii with it).
                 if self.config.constraint != Constraint::None {
-                    let chain = Scene::from_tree(tree.clone())
+                    let chain = tree
+                        .scene()
                         .map_err(|e| e.to_string())?
                         .chain
                         .build()
@@ -304,7 +303,8 @@ impl Design {
                         Constraint::LengthMm(l) => l / chain.length_mm(),
                         Constraint::None => 1.0,
                     };
-                    set_key(&mut tree, "chain.radius_mm", toml::Value::Float(r1 * s))?;
+                    tree.set_str("chain.radius_mm", toml::Value::Float(r1 * s))
+                        .map_err(message)?;
                 }
                 Ok((tree, Vec::new(), Vec::new()))
             }
@@ -337,7 +337,7 @@ impl Design {
     }
 
     /// Runs the scene `tree` under every condition into `e`.
-    pub(super) fn run_conditions(&self, tree: toml::Table, mut e: Evaluation) -> Evaluation {
+    pub(super) fn run_conditions(&self, tree: SceneDoc, mut e: Evaluation) -> Evaluation {
         let maxima = self.config.objective.over_the_run();
         let cfg = RunConfig {
             method: self.config.method,
@@ -350,12 +350,13 @@ impl Design {
         for cond in &self.conditions {
             let mut t = tree.clone();
             for (k, v) in cond {
-                if let Err(why) = set_key(&mut t, k, toml::Value::Float(*v)) {
-                    e.status = why;
+                if let Err(why) = t.set_str(k, toml::Value::Float(*v)) {
+                    e.status = message(why);
                     return e;
                 }
             }
-            let out = Scene::from_tree(t)
+            let out = t
+                .into_scene()
                 .and_then(|s| {
                     let chain = s.chain.build().map_err(hertzchain_study::Error::from)?;
                     if e.mass_mg.is_nan() {

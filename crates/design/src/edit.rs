@@ -2,25 +2,34 @@
 //! and the repair that meets the mass or length constraint.
 
 use crate::{Result, config::Constraint, invalid};
-use hertzchain_study::scene::{Scene, get_key, set_key};
+use hertzchain_study::scene::SceneDoc;
 
 /// Refuses a key the scene does not have, or a value it cannot take.
-pub(super) fn check_key(tree: &toml::Table, key: &str, v: f64) -> Result<()> {
+pub(super) fn check_key(tree: &SceneDoc, key: &str, v: f64) -> Result<()> {
     let mut t = tree.clone();
-    let value = match get_key(tree, key) {
+    let value = match tree.get_str(key) {
         Some(toml::Value::Integer(_)) => toml::Value::Integer(v.round() as i64),
         _ => toml::Value::Float(v),
     };
-    set_key(&mut t, key, value).map_err(|e| invalid(key, v, e))?;
-    Scene::from_tree(t).map_err(|e| invalid(key, v, format!("a scene key the base scene can take: {e}")))?;
+    t.set_str(key, value).map_err(|e| invalid(key, v, message(e)))?;
+    t.into_scene()
+        .map_err(|e| invalid(key, v, format!("a scene key the base scene can take: {e}")))?;
     Ok(())
+}
+
+/// What a scene edit's error says, without the error kind's prefix.
+pub(crate) fn message(e: hertzchain_study::Error) -> String {
+    match e {
+        hertzchain_study::Error::InvalidScene { message } => message,
+        e => e.to_string(),
+    }
 }
 
 /// Writes an explicit chain of radii `r` (and materials, if given) into
 /// `tree`'s `[chain]`, keeping the base's materials list where it has one
 /// of the right length.
-pub(super) fn set_chain(tree: &mut toml::Table, r: &[f64], mats: &[String]) -> Result<()> {
-    let base_mats = get_key(tree, "chain.materials").cloned();
+pub(super) fn set_chain(tree: &mut SceneDoc, r: &[f64], mats: &[String]) -> Result<()> {
+    let base_mats = tree.get_str("chain.materials").cloned();
     let mut chain = toml::Table::new();
     chain.insert("kind".into(), toml::Value::String("explicit".into()));
     chain.insert(
@@ -37,7 +46,7 @@ pub(super) fn set_chain(tree: &mut toml::Table, r: &[f64], mats: &[String]) -> R
     {
         chain.insert("materials".into(), toml::Value::Array(a));
     }
-    tree.insert("chain".into(), toml::Value::Table(chain));
+    tree.set_str("chain", toml::Value::Table(chain))?;
     Ok(())
 }
 

@@ -1,12 +1,13 @@
 //! A search's outputs: a design's scene file, its hard-sphere estimate and
 //! the history CSV.
 
+use crate::edit::message;
 use crate::{
     Error, Result, config::Evaluation, config::Variables, design::Design, edit::set_chain, invalid,
     objective::Observable,
 };
 use hertzchain_integrate::Method;
-use hertzchain_study::scene::{Scene, set_key};
+use hertzchain_study::scene::Scene;
 use std::path::Path;
 
 /// The scene of the base with its chain replaced by an explicit chain of
@@ -16,9 +17,10 @@ pub fn scene_of_radii(design: &Design, radii: &[f64], materials: &[String]) -> R
     let mut t = design.tree.clone();
     set_chain(&mut t, radii, materials)?;
     for (k, v) in &design.conditions[0] {
-        set_key(&mut t, k, toml::Value::Float(*v)).map_err(|why| invalid(k, v, why))?;
+        t.set_str(k, toml::Value::Float(*v))
+            .map_err(|why| invalid(k, v, message(why)))?;
     }
-    Ok(Scene::from_tree(t)?)
+    Ok(t.into_scene()?)
 }
 
 /// The hard-sphere estimate of T_N for grain masses `masses_mg` and loss ω
@@ -34,7 +36,8 @@ pub fn hard_sphere_t_n(masses_mg: &[f64], omega: f64) -> Option<f64> {
 pub fn scene_text(design: &Design, e: &Evaluation) -> Result<String> {
     let (mut tree, _, _) = design.scene_tree(&e.x).map_err(|why| invalid("design", "best", why))?;
     for (k, v) in &design.conditions[0] {
-        set_key(&mut tree, k, toml::Value::Float(*v)).map_err(|why| invalid(k, v, why))?;
+        tree.set_str(k, toml::Value::Float(*v))
+            .map_err(|why| invalid(k, v, message(why)))?;
     }
     let mut run = toml::Table::new();
     match design.config.method {
@@ -54,8 +57,8 @@ pub fn scene_text(design: &Design, e: &Evaluation) -> Result<String> {
     if design.config.objective.over_the_run() {
         run.insert("until".into(), toml::Value::String("t-end".into()));
     }
-    tree.insert("run".into(), toml::Value::Table(run));
-    let body = toml::to_string(&tree).map_err(|e| invalid("design", "best", e.to_string()))?;
+    tree.set_str("run", toml::Value::Table(run))?;
+    let body = tree.to_toml().map_err(|e| invalid("design", "best", message(e)))?;
     Ok(format!(
         "# hertzchain optimize: objective {} = {} (worst over {} condition{}), mass {:.6} mg, length {:.6} mm\n{body}",
         design.config.objective.text(),

@@ -92,9 +92,11 @@
 //!
 //! Unknown keys are errors.
 
+mod doc;
 mod file;
 mod run_def;
 
+pub use doc::{Key, SceneDoc};
 pub use run_def::RunDef;
 
 use std::path::Path;
@@ -153,67 +155,6 @@ impl Scene {
         let file: SceneFile = toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())?;
         file.resolve()
     }
-
-    /// The value tree of scene text (checked to be a scene), for a sweep
-    /// that sets keys in it ([`set_key`], [`Scene::from_tree`]).
-    pub fn parse_tree(text: &str) -> Result<toml::Table> {
-        Scene::parse(text)?;
-        toml::from_str(text).map_err(|e| Error::InvalidScene {
-            message: e.to_string().trim_end().to_string(),
-        })
-    }
-
-    /// The scene a value tree describes (the same checks as [`Scene::parse`]).
-    pub fn from_tree(tree: toml::Table) -> Result<Scene> {
-        let file: SceneFile =
-            toml::Value::Table(tree)
-                .try_into()
-                .map_err(|e: toml::de::Error| Error::InvalidScene {
-                    message: e.to_string().trim_end().to_string(),
-                })?;
-        file.resolve().map_err(|message| Error::InvalidScene { message })
-    }
-}
-
-/// The value at the dotted `key` of a scene's value tree, if any.
-pub fn get_key<'t>(tree: &'t toml::Table, key: &str) -> Option<&'t toml::Value> {
-    let mut parts = key.split('.');
-    let mut v = tree.get(parts.next()?)?;
-    for p in parts {
-        v = v.as_table()?.get(p)?;
-    }
-    Some(v)
-}
-
-/// Sets the dotted `key` (`chain.taper`, `omega`, `load.force_kn`, …) of a
-/// scene's value tree to `value`, creating the tables on its path; a path
-/// through a value that is not a table is refused. Whether the key exists
-/// in a scene is for [`Scene::from_tree`] to say (unknown keys are errors
-/// that list the known ones).
-pub fn set_key(tree: &mut toml::Table, key: &str, value: toml::Value) -> std::result::Result<(), String> {
-    let parts: Vec<&str> = key.split('.').collect();
-    if parts.iter().any(|p| p.is_empty()) {
-        return Err(format!(
-            "`{key}` is not a scene key: give a dotted path such as chain.taper or omega"
-        ));
-    }
-    let mut table = tree;
-    for (depth, part) in parts[..parts.len() - 1].iter().enumerate() {
-        let entry = table
-            .entry(part.to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        table = match entry {
-            toml::Value::Table(t) => t,
-            _ => {
-                return Err(format!(
-                    "`{key}`: `{}` is a value, not a table of keys",
-                    parts[..=depth].join(".")
-                ));
-            }
-        };
-    }
-    table.insert(parts[parts.len() - 1].to_string(), value);
-    Ok(())
 }
 
 #[cfg(test)]

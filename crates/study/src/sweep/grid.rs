@@ -1,6 +1,7 @@
 //! A sweep's grid: its axes over scene keys, the configuration that names a
 //! sweep, and each point's scene.
 
+use crate::scene::{Key, SceneDoc};
 use crate::{Error, Result};
 use hertzchain_integrate::Method;
 use serde::{Deserialize, Serialize};
@@ -155,11 +156,8 @@ impl SweepConfig {
     /// other) and `ensemble.csv` gives the statistics per point of the other
     /// axes. A scene without an ensemble is left as it is.
     pub fn expand_ensemble(&mut self) -> Result<()> {
-        let mut tree = self.tree()?;
-        let Some(disorder) = tree.get_mut("disorder").and_then(|d| d.as_table_mut()) else {
-            return Ok(());
-        };
-        let Some(m) = disorder.remove("ensemble") else {
+        let mut doc = self.doc()?;
+        let Some(m) = doc.remove(&Key::parse("disorder.ensemble")?) else {
             return Ok(());
         };
         let m = m
@@ -179,8 +177,11 @@ impl SweepConfig {
                     .into(),
             });
         }
-        let seed = disorder.get("seed").and_then(|v| v.as_integer()).unwrap_or(0);
-        self.scene = toml::to_string(&tree).map_err(|e| Error::InvalidScene { message: e.to_string() })?;
+        let seed = doc
+            .get(&Key::parse("disorder.seed")?)
+            .and_then(|v| v.as_integer())
+            .unwrap_or(0);
+        self.scene = doc.to_toml()?;
         self.axes
             .push(Axis::new("disorder.seed", AxisValues::Int((seed..seed + m).collect())));
         self.ensemble = true;
@@ -224,9 +225,9 @@ impl SweepConfig {
                 "the end time must be finite and > 0 µs".into(),
             ));
         }
-        let tree = self.tree()?;
+        let doc = self.doc()?;
         for key in ["run", "disorder.ensemble"] {
-            if crate::scene::get_key(&tree, key).is_some() {
+            if doc.get(&Key::parse(key)?).is_some() {
                 return Err(bad(
                     "scene",
                     key.into(),
@@ -241,7 +242,7 @@ impl SweepConfig {
         for (k, a) in self.axes.iter().enumerate() {
             for j in 0..a.values.len() {
                 coords[k] = j;
-                self.scene_at(&tree, &coords)?;
+                self.scene_at(&doc, &coords)?;
             }
             coords[k] = 0;
         }
@@ -279,19 +280,15 @@ impl SweepConfig {
         }
     }
     fn base_number(&self, key: &str) -> f64 {
-        let path = Axis::path(key);
-        self.tree()
-            .ok()
-            .and_then(|t| {
-                crate::scene::get_key(&t, path).and_then(|v| v.as_float().or(v.as_integer().map(|i| i as f64)))
-            })
-            .unwrap_or(0.0)
+        let key = Key::parse(Axis::path(key)).ok();
+        self.doc().ok().and_then(|d| d.number(key.as_ref()?)).unwrap_or(0.0)
     }
     /// Whether the base scene is an inverse chain.
     pub fn is_inverse(&self) -> bool {
-        self.tree()
+        let kind = Key::parse("chain.kind").ok();
+        self.doc()
             .ok()
-            .and_then(|t| crate::scene::get_key(&t, "chain.kind").and_then(|v| v.as_str().map(|s| s == "inverse")))
+            .and_then(|d| d.get(kind.as_ref()?).and_then(|v| v.as_str().map(|s| s == "inverse")))
             .unwrap_or(false)
     }
     /// The paper coordinates of point `index`.
@@ -308,9 +305,9 @@ impl SweepConfig {
             omega: get("omega"),
         }
     }
-    /// The base scene's value tree.
-    pub fn tree(&self) -> Result<toml::Table> {
-        crate::scene::Scene::parse_tree(&self.scene)
+    /// The base scene's document.
+    pub fn doc(&self) -> Result<SceneDoc> {
+        SceneDoc::parse(&self.scene)
     }
     /// `key = value` for each axis at `coords`.
     fn describe_coords(&self, coords: &[usize]) -> String {
@@ -325,13 +322,12 @@ impl SweepConfig {
     pub fn describe(&self, index: usize) -> String {
         self.describe_coords(&self.coords(index))
     }
-    fn scene_at(&self, tree: &toml::Table, coords: &[usize]) -> Result<crate::scene::Scene> {
-        let mut t = tree.clone();
+    fn scene_at(&self, doc: &SceneDoc, coords: &[usize]) -> Result<crate::scene::Scene> {
+        let mut d = doc.clone();
         for (a, &j) in self.axes.iter().zip(coords) {
-            crate::scene::set_key(&mut t, &a.key, a.values.toml(j))
-                .map_err(|message| Error::InvalidScene { message })?;
+            d.set(&Key::parse(&a.key)?, a.values.toml(j))?;
         }
-        crate::scene::Scene::from_tree(t).map_err(|e| {
+        d.into_scene().map_err(|e| {
             let why = match e {
                 Error::InvalidScene { message } => message,
                 other => other.to_string(),
@@ -341,17 +337,15 @@ impl SweepConfig {
             }
         })
     }
-    /// The scene of point `index`, from the base scene's `tree`.
-    pub fn scene(&self, tree: &toml::Table, index: usize) -> Result<crate::scene::Scene> {
-        self.scene_at(tree, &self.coords(index))
+    /// The scene of point `index`, from the base scene's document.
+    pub fn scene(&self, doc: &SceneDoc, index: usize) -> Result<crate::scene::Scene> {
+        self.scene_at(doc, &self.coords(index))
     }
     /// The scene of point `index` as scene-file TOML, with the sweep's run
     /// settings as its `[run]`: `run --scene` on it repeats the point.
     pub fn scene_text(&self, index: usize) -> Result<String> {
-        let mut t = self.tree()?;
-        let mut set = |key: &str, v: toml::Value| {
-            crate::scene::set_key(&mut t, key, v).map_err(|message| Error::InvalidScene { message })
-        };
+        let mut d = self.doc()?;
+        let mut set = |key: &str, v: toml::Value| d.set_str(key, v);
         for (a, &j) in self.axes.iter().zip(&self.coords(index)) {
             set(&a.key, a.values.toml(j))?;
         }
@@ -371,13 +365,12 @@ impl SweepConfig {
         }
         set("run.t_end_us", toml::Value::Float(self.t_end_us))?;
         // (A driven scene's rule is "auto": a sine drive runs to t_end.)
-        let driven = ["left", "right"]
+        let driven = ["left.motion", "right.motion"]
             .iter()
-            .any(|e| t.get(*e).and_then(|v| v.get("motion")).is_some())
-            || t.contains_key("force");
+            .any(|k| Key::parse(k).is_ok_and(|k| d.get(&k).is_some()))
+            || d.has("force");
         let until = if driven { "auto" } else { "first-peaks" };
-        crate::scene::set_key(&mut t, "run.until", toml::Value::String(until.into()))
-            .map_err(|message| Error::InvalidScene { message })?;
-        toml::to_string(&t).map_err(|e| Error::InvalidScene { message: e.to_string() })
+        d.set_str("run.until", toml::Value::String(until.into()))?;
+        d.to_toml()
     }
 }

@@ -65,7 +65,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("hertzchain-ckpt-{}", std::process::id()));
         fs::create_dir_all(&dir).unwrap();
         let mut c = Checkpoint::new(config(), Shard::ALL);
-        c.results[3] = Some(compute(&c.config, &c.config.tree().unwrap(), 3));
+        c.results[3] = Some(compute(&c.config, &c.config.doc().unwrap(), 3));
         c.save(&dir).unwrap();
         assert_eq!(Checkpoint::load(&dir).unwrap().unwrap(), c);
         let bytes = fs::read(dir.join(CHECKPOINT)).unwrap();

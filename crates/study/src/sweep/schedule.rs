@@ -6,6 +6,7 @@ use super::{
     CHECKPOINT, METADATA, RESULTS, checkpoint::Checkpoint, checkpoint::io_err, files::ENSEMBLE, files::write_metadata,
     files::write_results, grid::SweepConfig, points::PointResult, points::PointStatus, points::Shard,
 };
+use crate::scene::SceneDoc;
 use crate::{Error, Result, RunConfig, run};
 use hertzchain_core::ChainSpec;
 use hertzchain_integrate::{LaneKernel, Method};
@@ -56,13 +57,13 @@ pub struct SweepSummary {
     pub wall_s: f64,
 }
 
-pub(super) fn compute(config: &SweepConfig, tree: &toml::Table, index: usize) -> PointResult {
+pub(super) fn compute(config: &SweepConfig, doc: &SceneDoc, index: usize) -> PointResult {
     let cfg = RunConfig {
         method: config.method,
         t_end_us: config.t_end_us,
         ..RunConfig::default()
     };
-    let r = config.scene(tree, index).and_then(|s| run(&s.chain, &cfg));
+    let r = config.scene(doc, index).and_then(|s| run(&s.chain, &cfg));
     point_result(config, index, r)
 }
 
@@ -72,7 +73,7 @@ const BATCH_CHAINS: usize = 4 * hertzchain_integrate::LANES;
 
 fn compute_batch(
     config: &SweepConfig,
-    tree: &toml::Table,
+    doc: &SceneDoc,
     indices: &[usize],
     kernel: LaneKernel,
     mut send: impl FnMut(PointResult),
@@ -83,7 +84,7 @@ fn compute_batch(
     let mut specs: Vec<ChainSpec> = Vec::with_capacity(indices.len());
     let mut at = Vec::with_capacity(indices.len());
     for &i in indices {
-        match config.scene(tree, i) {
+        match config.scene(doc, i) {
             Ok(s) => {
                 specs.push(s.chain);
                 at.push(i);
@@ -127,10 +128,10 @@ impl<P: FnMut(usize, usize)> Sink<'_, P> {
 /// The points in the order to start them: most grains first (a run's cost
 /// grows with its grain count), grid order among equals. A point whose
 /// scene fails counts as free (it fails at once when run).
-fn longest_first(config: &SweepConfig, tree: &toml::Table, pending: &[usize]) -> Vec<usize> {
+fn longest_first(config: &SweepConfig, doc: &SceneDoc, pending: &[usize]) -> Vec<usize> {
     let grains: Vec<usize> = pending
         .par_iter()
-        .map(|&i| config.scene(tree, i).map_or(0, |s| s.chain.grains()))
+        .map(|&i| config.scene(doc, i).map_or(0, |s| s.chain.grains()))
         .collect();
     let mut order: Vec<usize> = (0..pending.len()).collect();
     order.sort_by_key(|&k| std::cmp::Reverse(grains[k]));
@@ -236,7 +237,7 @@ pub fn run_sweep(
         }
     }
     progress(reused, owned);
-    let tree = config.tree()?;
+    let doc = config.doc()?;
     let pool = match opts.threads {
         Some(0) => {
             return Err(Error::InvalidSetting {
@@ -274,25 +275,25 @@ pub fn run_sweep(
     let stop = opts.interrupt.clone();
     let stopped = move || stop.as_ref().is_some_and(|f| f.load(Ordering::Relaxed));
     let lanes = opts.lanes.filter(|_| matches!(config.method, Method::Verlet { .. }));
-    let tree = &tree;
+    let doc = &doc;
     let work = || match lanes {
         Some(kernel) => pending.par_chunks(BATCH_CHAINS).for_each(|chunk| {
             if !stopped() {
-                compute_batch(config, tree, chunk, kernel, file);
+                compute_batch(config, doc, chunk, kernel, file);
             }
         }),
         None => {
             // Longest chains first, each worker taking the next point as it
             // frees: the last points to finish are the short ones, so the
             // cores stay busy to the end.
-            let order = longest_first(config, tree, &pending);
+            let order = longest_first(config, doc, &pending);
             let next = AtomicUsize::new(0);
             rayon::broadcast(|_| {
                 while !stopped() {
                     let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) else {
                         break;
                     };
-                    file(compute(config, tree, i));
+                    file(compute(config, doc, i));
                 }
             });
         }
