@@ -99,7 +99,11 @@ fn scene_trees_are_edited_only_in_the_scene_module() {
         })
         .map(|(p, _)| p)
         .collect();
-    assert!(found.is_empty(), "scene value trees edited outside the scene module:\n  {}", found.join("\n  "));
+    assert!(
+        found.is_empty(),
+        "scene value trees edited outside the scene module:\n  {}",
+        found.join("\n  ")
+    );
 }
 
 /// Command-line flags (`--name`) on code lines (comments aside): in the

@@ -304,10 +304,14 @@ fn one(text: &str) -> Outcome {
     }
     let method = match scene.run.integrator {
         Some(Method::Verlet { .. }) => Method::Verlet { dt_us: scene.run.dt_us },
-        _ => Method::Rk45(Rk45Settings::new(
+        _ => match Rk45Settings::new(
             scene.run.rtol.unwrap_or(Rk45Settings::DEFAULT_RTOL),
             scene.run.atol.or(scene.run.rtol).unwrap_or(Rk45Settings::DEFAULT_RTOL),
-        )),
+        ) {
+            Ok(settings) => Method::Rk45(settings),
+            Err(e) if e.to_string().trim().is_empty() => return Outcome::Bad("a refusal without a message".into()),
+            Err(_) => return Outcome::Refused,
+        },
     };
     let cfg = RunConfig {
         method,

@@ -319,7 +319,7 @@ fn report(
         found.reused,
         design.conditions().len(),
         wall,
-        found.history.iter().filter(|e| e.status != "ok").count(),
+        found.history.iter().filter(|e| !e.status.is_ok()).count(),
         cfg.restarts,
         cfg.particles,
         match cfg.method {

@@ -32,7 +32,7 @@ pub fn best_taper(design: &Design, q_max: f64) -> Option<(f64, Evaluation)> {
             mass_mg: f64::NAN,
             length_mm: f64::NAN,
             values: Vec::new(),
-            status: "ok".into(),
+            status: crate::Status::Ok,
         };
         design.run_conditions(tree_of(q), e)
     };

@@ -101,8 +101,70 @@ pub struct Evaluation {
     /// Per condition: T_N, F_N, T_N max, F_N max, wall force (kN), in the
     /// order of [`Observable`]'s names in `history.csv`.
     pub values: Vec<[Option<f64>; 5]>,
-    /// "ok", "infeasible", "no-peak" or the error.
-    pub status: String,
+    /// Whether the design ran, and why not.
+    pub status: Status,
+}
+
+/// How the evaluation of a design ended. Written to `history.csv` and the
+/// checkpoint as its text ([`Status`]'s `Display`: "ok", "no-peak",
+/// "infeasible: …", "failed: …", or a refused condition's message).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(into = "String", from = "String")]
+pub enum Status {
+    /// Every condition ran and gave every observable of the objective.
+    Ok,
+    /// The parameters admit no chain (a repair or constraint failed): why.
+    Infeasible(String),
+    /// A condition's value could not be set in the scene: the message.
+    Refused(String),
+    /// A run failed: the error.
+    Failed(String),
+    /// A run gave no confirmed peak for a term of the objective.
+    NoPeak,
+}
+
+impl Status {
+    /// Whether the design was evaluated in full.
+    pub fn is_ok(&self) -> bool {
+        matches!(self, Status::Ok)
+    }
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Status::Ok => f.write_str("ok"),
+            Status::Infeasible(why) => write!(f, "infeasible: {why}"),
+            Status::Refused(why) => f.write_str(why),
+            Status::Failed(err) => write!(f, "failed: {err}"),
+            Status::NoPeak => f.write_str("no-peak"),
+        }
+    }
+}
+
+impl From<Status> for String {
+    fn from(s: Status) -> String {
+        s.to_string()
+    }
+}
+
+impl From<String> for Status {
+    /// The inverse of `Display` (a checkpoint's text).
+    fn from(s: String) -> Status {
+        match s.as_str() {
+            "ok" => Status::Ok,
+            "no-peak" => Status::NoPeak,
+            _ => {
+                if let Some(why) = s.strip_prefix("infeasible: ") {
+                    Status::Infeasible(why.into())
+                } else if let Some(err) = s.strip_prefix("failed: ") {
+                    Status::Failed(err.into())
+                } else {
+                    Status::Refused(s)
+                }
+            }
+        }
+    }
 }
 
 /// The objective of a design that failed or cannot meet the constraint.

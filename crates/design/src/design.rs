@@ -6,7 +6,7 @@ use crate::{
     Result, config::Constraint, config::Variables, edit::check_key, edit::repair, edit::set_chain, invalid,
     objective::Observable,
 };
-use crate::{config::DesignConfig, config::Evaluation, config::PENALTY};
+use crate::{config::DesignConfig, config::Evaluation, config::PENALTY, config::Status};
 use hertzchain_study::scene::SceneDoc;
 use hertzchain_study::{RunConfig, Until, run};
 
@@ -322,12 +322,12 @@ impl Design {
             mass_mg: f64::NAN,
             length_mm: f64::NAN,
             values: Vec::new(),
-            status: "ok".into(),
+            status: Status::Ok,
         };
         let (tree, radii, mats) = match self.scene_tree(x) {
             Ok(t) => t,
             Err(why) => {
-                e.status = format!("infeasible: {why}");
+                e.status = Status::Infeasible(why);
                 return e;
             }
         };
@@ -351,7 +351,7 @@ impl Design {
             let mut t = tree.clone();
             for (k, v) in cond {
                 if let Err(why) = t.set_str(k, toml::Value::Float(*v)) {
-                    e.status = message(why);
+                    e.status = Status::Refused(message(why));
                     return e;
                 }
             }
@@ -383,7 +383,7 @@ impl Design {
             let vals = match out {
                 Ok(v) => v,
                 Err(err) => {
-                    e.status = format!("failed: {err}");
+                    e.status = Status::Failed(err.to_string());
                     return e;
                 }
             };
@@ -397,7 +397,7 @@ impl Design {
                 match v {
                     Some(v) if v.is_finite() => sum += w * v,
                     _ => {
-                        e.status = "no-peak".into();
+                        e.status = Status::NoPeak;
                         return e;
                     }
                 }

@@ -57,7 +57,7 @@ mod store;
 
 pub use baseline::best_taper;
 pub use cache::CHECKPOINT;
-pub use config::{Constraint, DesignConfig, Evaluation, KeyRange, PENALTY, Variables};
+pub use config::{Constraint, DesignConfig, Evaluation, KeyRange, PENALTY, Status, Variables};
 pub use design::Design;
 pub use objective::{Objective, Observable};
 pub use output::{hard_sphere_t_n, scene_of_radii, scene_text, write_history};

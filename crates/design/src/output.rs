@@ -108,7 +108,7 @@ pub fn write_history(design: &Design, history: &[Evaluation], path: &Path) -> Re
             let v = e.values.get(k).copied().unwrap_or([None; 5]);
             row.extend(v.iter().map(|x| opt(*x)));
         }
-        row.push(e.status.clone());
+        row.push(e.status.to_string());
         w.write_record(&row).map_err(|e| io(&e))?;
     }
     w.flush().map_err(|e| io(&e))

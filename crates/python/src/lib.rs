@@ -16,7 +16,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use hertzchain_integrate::{Flow, Halt, LaneKernel, Method, Observer, Reads, StepView};
-use hertzchain_study::scene::{RunDef, Scene};
+use hertzchain_study::scene::{RunDef, Scene, SceneDoc};
 use hertzchain_study::sweep::{Axis, SweepConfig, SweepOptions};
 use hertzchain_study::{Error, SeriesSpec};
 use numpy::ndarray::Array2;
@@ -117,16 +117,16 @@ impl Observer for Interrupt<'_> {
     }
 }
 
-/// Scene text from a JSON object of the scene file's tables and keys,
-/// checked by the scene parser.
+/// Scene text from a JSON object of the scene file's tables and keys:
+/// the object is read straight into a scene document and typed (the
+/// scene's checks), then printed as the scene file it stands for.
 #[pyfunction]
 fn scene_text(json: &str) -> PyResult<String> {
-    let value: serde_json::Value = serde_json::from_str(json).map_err(value_error)?;
     let tree: toml::Table =
-        serde_json::from_value(value).map_err(|e| value_error(format!("scene: not a table of scene keys ({e})")))?;
-    let text = toml::to_string(&tree).map_err(value_error)?;
-    Scene::parse(&text).map_err(value_error)?;
-    Ok(text)
+        serde_json::from_str(json).map_err(|e| value_error(format!("scene: not a table of scene keys ({e})")))?;
+    SceneDoc::from_table(tree)
+        .and_then(|doc| doc.to_toml())
+        .map_err(value_error)
 }
 
 /// The number of grains of scene text (parsing it: a scene the parser

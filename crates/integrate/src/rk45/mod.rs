@@ -180,29 +180,7 @@ impl<'c> Rk45<'c> {
     /// Prepares a run; validates the tolerances.
     pub fn new(model: &'c Model, settings: Rk45Settings) -> Result<Self> {
         let (chain, table) = (model.chain(), model.table());
-        if !(settings.rtol.is_finite() && (1e-14..=1e-2).contains(&settings.rtol)) {
-            return Err(Error::InvalidTolerance {
-                name: "rtol",
-                value: settings.rtol,
-                allowed: "1e-14 ≤ rtol ≤ 1e-2",
-            });
-        }
-        if !(settings.atol.is_finite() && settings.atol > 0.0) {
-            return Err(Error::InvalidTolerance {
-                name: "atol",
-                value: settings.atol,
-                allowed: "atol > 0 (relative to the scene's displacement and velocity scales)",
-            });
-        }
-        if let Some(dt) = settings.sample_us
-            && !(dt.is_finite() && dt > 0.0)
-        {
-            return Err(Error::InvalidTolerance {
-                name: "sample interval (µs)",
-                value: dt,
-                allowed: "a finite interval > 0 µs",
-            });
-        }
+        settings.validate()?;
         let scales = TimeScales::new(model)?;
         let n = chain.len();
         let mut inv_mass_p = vec![0.0; n + 2];

@@ -91,7 +91,7 @@ impl RunDef {
                     ));
                 }
                 let rtol = self.rtol.unwrap_or(Rk45Settings::DEFAULT_RTOL);
-                Method::Rk45(Rk45Settings::new(rtol, self.atol.unwrap_or(rtol)))
+                Method::Rk45(Rk45Settings::new(rtol, self.atol.unwrap_or(rtol))?)
             }
             verlet => {
                 if let Some(r) = self.rtol.or(self.atol) {
