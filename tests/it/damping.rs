@@ -143,7 +143,7 @@ fn rk45_and_verlet_agree_on_a_damped_chain() {
             };
             let r = with(Method::Rk45(Rk45Settings::with_rtol(1e-12)));
             let v = with(Method::Verlet { dt_us: Some(5e-4) });
-            for (name, a, b) in [("T_N", r.t_n, v.t_n), ("F_N", r.f_n, v.f_n)] {
+            for (name, a, b) in [("T_N", r.t_n.value, v.t_n.value), ("F_N", r.f_n.value, v.f_n.value)] {
                 assert!(
                     rel(a.unwrap(), b.unwrap()) < 1e-6,
                     "{model:?} ω = {omega}: {name} {a:?} vs {b:?}"
@@ -151,7 +151,7 @@ fn rk45_and_verlet_agree_on_a_damped_chain() {
             }
             let plain = run(&ChainSpec::doney_sen_tapered(20, 0.1, omega), &RunConfig::default()).unwrap();
             assert!(
-                r.t_n.unwrap() < plain.t_n.unwrap() * 0.99,
+                r.t_n.value.unwrap() < plain.t_n.value.unwrap() * 0.99,
                 "{model:?}: the damping must cost energy"
             );
         }
@@ -217,6 +217,6 @@ fn a_viscous_jump_at_a_located_close_does_not_stall_rk45() {
         },
     )
     .unwrap();
-    let actual = (est.t_n.unwrap() - tight.t_n.unwrap()).abs();
-    assert!(actual <= 3.0 * est.t_n_err.unwrap(), "±{:?} vs {actual:e}", est.t_n_err);
+    let actual = (est.t_n.value.unwrap() - tight.t_n.value.unwrap()).abs();
+    assert!(actual <= 3.0 * est.t_n.err.unwrap(), "±{:?} vs {actual:e}", est.t_n.err);
 }

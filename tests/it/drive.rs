@@ -211,7 +211,7 @@ fn the_energy_ledger_balances_and_both_integrators_agree_on_it() {
                 ..RunConfig::default()
             };
             let o = run(&scene(&driven_mix(omega)), &cfg).unwrap();
-            assert!(o.t_n.is_none(), "a chain at rest reports no ratios");
+            assert!(o.t_n.value.is_none(), "a chain at rest reports no ratios");
             let e = o.energy.unwrap();
             let l = e.ledger;
             let lossy = omega == 0.0 || l.dissipated_omega_j > 0.0;
@@ -263,16 +263,16 @@ fn rk45_and_verlet_agree_on_a_struck_and_pushed_chain() {
     assert!(a.t_in_j > 10.0 * ke0, "the pulse's work counts into T_in: {}", a.t_in_j);
     assert!(rel(a.t_in_j, b.t_in_j) < 1e-6, "T_in {} vs {}", a.t_in_j, b.t_in_j);
     assert!(
-        rel(a.t_n.unwrap(), b.t_n.unwrap()) < 1e-6,
+        rel(a.t_n.value.unwrap(), b.t_n.value.unwrap()) < 1e-6,
         "T_N {:?} vs {:?}",
-        a.t_n,
-        b.t_n
+        a.t_n.value,
+        b.t_n.value
     );
     assert!(
-        rel(a.f_n.unwrap(), b.f_n.unwrap()) < 1e-6,
+        rel(a.f_n.value.unwrap(), b.f_n.value.unwrap()) < 1e-6,
         "F_N {:?} vs {:?}",
-        a.f_n,
-        b.f_n
+        a.f_n.value,
+        b.f_n.value
     );
 }
 

@@ -131,7 +131,7 @@ fn both_integrators_agree_on_other_laws() {
         let model = hertzchain_contact::Model::new(spec.build().unwrap()).unwrap();
         let dt = hertzchain_integrate::TimeScales::new(&model).unwrap().default_dt_us();
         let v = run(&spec, &cfg(Method::Verlet { dt_us: Some(0.5 * dt) })).unwrap();
-        for (what, a, b) in [("T_N", r.t_n, v.t_n), ("F_N", r.f_n, v.f_n)] {
+        for (what, a, b) in [("T_N", r.t_n.value, v.t_n.value), ("F_N", r.f_n.value, v.f_n.value)] {
             let (a, b) = (a.unwrap(), b.unwrap());
             assert!(
                 rel(a, b) < 1e-6,
@@ -144,7 +144,7 @@ fn both_integrators_agree_on_other_laws() {
             &cfg(Method::Verlet { dt_us: None }),
         )
         .unwrap();
-        assert!(rel(hertz.t_n.unwrap(), r.t_n.unwrap()) > 1e-3);
+        assert!(rel(hertz.t_n.value.unwrap(), r.t_n.value.unwrap()) > 1e-3);
     }
 }
 

@@ -164,12 +164,12 @@ fn rk45_and_verlet_agree_on_a_precompressed_chain() {
         };
         let r = with(Method::Rk45(Rk45Settings::with_rtol(1e-12)));
         let v = with(Method::Verlet { dt_us: Some(1e-3) });
-        for (name, a, b) in [("T_N", r.t_n, v.t_n), ("F_N", r.f_n, v.f_n)] {
+        for (name, a, b) in [("T_N", r.t_n.value, v.t_n.value), ("F_N", r.f_n.value, v.f_n.value)] {
             assert!(rel(a.unwrap(), b.unwrap()) < 1e-6, "ω = {omega}: {name} {a:?} vs {b:?}");
         }
         // The load changes the answer (else the test shows nothing).
         let free = run(&ChainSpec::doney_sen_tapered(20, 0.1, omega), &RunConfig::default()).unwrap();
-        assert!(rel(free.t_n.unwrap(), r.t_n.unwrap()) > 1e-2);
+        assert!(rel(free.t_n.value.unwrap(), r.t_n.value.unwrap()) > 1e-2);
     }
 }
 
@@ -287,7 +287,7 @@ fn a_struck_column_conserves_energy_with_its_weight_and_both_integrators_agree()
     assert!(drift < 1e-6, "{e:?}");
     let r = with(Method::Rk45(Rk45Settings::with_rtol(1e-12)), false);
     let v = with(Method::Verlet { dt_us: Some(1e-3) }, false);
-    for (name, a, b) in [("T_N", r.t_n, v.t_n), ("F_N", r.f_n, v.f_n)] {
+    for (name, a, b) in [("T_N", r.t_n.value, v.t_n.value), ("F_N", r.f_n.value, v.f_n.value)] {
         assert!(rel(a.unwrap(), b.unwrap()) < 1e-6, "{name} {a:?} vs {b:?}");
     }
     // The weight changes the answer (else the test shows nothing).
@@ -295,10 +295,10 @@ fn a_struck_column_conserves_energy_with_its_weight_and_both_integrators_agree()
     free.body_force = None;
     let unweighted = run(&free, &RunConfig::default()).unwrap();
     assert!(
-        rel(unweighted.t_n.unwrap(), r.t_n.unwrap()) > 1e-3,
+        rel(unweighted.t_n.value.unwrap(), r.t_n.value.unwrap()) > 1e-3,
         "{:?} vs {:?}",
-        unweighted.t_n,
-        r.t_n
+        unweighted.t_n.value,
+        r.t_n.value
     );
 }
 
@@ -336,7 +336,10 @@ fn a_vanishing_impulse_on_a_loaded_chain_gives_no_infinite_ratio() {
             },
         )
         .unwrap();
-        for x in [o.f_n, o.f_n_compression, o.f_in_kn, o.f_out_kn].into_iter().flatten() {
+        for x in [o.f_n.value, o.f_n_compression, o.f_in_kn, o.f_out_kn]
+            .into_iter()
+            .flatten()
+        {
             assert!(x.is_finite(), "v0 = {v0}: {o:?}");
         }
         if let Some(f_in) = o.f_in_kn {

@@ -42,16 +42,16 @@ fn impulse_towards_the_wall_is_right_at_every_tolerance() {
     for r in [1e-9, 1e-10, 1e-11, 1e-12] {
         let o = with(&spec, rk45(r));
         assert!(
-            rel(o.t_n.unwrap(), v.t_n.unwrap()) < 1e-6,
+            rel(o.t_n.value.unwrap(), v.t_n.value.unwrap()) < 1e-6,
             "rtol {r}: T_N {:?} vs {:?}",
-            o.t_n,
-            v.t_n
+            o.t_n.value,
+            v.t_n.value
         );
         assert!(
-            rel(o.f_n.unwrap(), v.f_n.unwrap()) < 1e-6,
+            rel(o.f_n.value.unwrap(), v.f_n.value.unwrap()) < 1e-6,
             "rtol {r}: F_N {:?} vs {:?}",
-            o.f_n,
-            v.f_n
+            o.f_n.value,
+            v.f_n.value
         );
         assert_eq!(o.slide_events, Some(0), "rtol {r}");
     }
@@ -67,14 +67,14 @@ fn grains_moving_towards_each_other() {
     };
     let reference = with(&spec, rk45(1e-12));
     let v = with(&spec, verlet());
-    assert!(rel(v.t_n.unwrap(), reference.t_n.unwrap()) < 1e-5);
+    assert!(rel(v.t_n.value.unwrap(), reference.t_n.value.unwrap()) < 1e-5);
     for r in [1e-8, 1e-9, 1e-10] {
         let o = with(&spec, rk45(r));
         assert!(
-            rel(o.t_n.unwrap(), reference.t_n.unwrap()) < 1e-5,
+            rel(o.t_n.value.unwrap(), reference.t_n.value.unwrap()) < 1e-5,
             "rtol {r}: T_N {:?} vs {:?}",
-            o.t_n,
-            reference.t_n
+            o.t_n.value,
+            reference.t_n.value
         );
     }
 }
@@ -88,10 +88,15 @@ fn a_tiny_last_grain_gets_one_answer_from_both_integrators() {
     let spec = ChainSpec::doney_sen_tapered(20, 0.3, 0.05);
     let r = with(&spec, Method::Rk45(Rk45Settings::default()));
     let v = with(&spec, verlet());
-    assert!(rel(r.t_n.unwrap(), v.t_n.unwrap()) < 1e-5, "{:?} vs {:?}", r.t_n, v.t_n);
-    assert!((r.t_out_time_us.unwrap() - v.t_out_time_us.unwrap()).abs() < 1e-3);
-    assert!(r.t_out_time_us.unwrap() < 15.0, "the first rattle, not a later one");
-    assert_eq!(r.t_n_flag, None);
+    assert!(
+        rel(r.t_n.value.unwrap(), v.t_n.value.unwrap()) < 1e-5,
+        "{:?} vs {:?}",
+        r.t_n.value,
+        v.t_n.value
+    );
+    assert!((r.t_n.time_us.unwrap() - v.t_n.time_us.unwrap()).abs() < 1e-3);
+    assert!(r.t_n.time_us.unwrap() < 15.0, "the first rattle, not a later one");
+    assert_eq!(r.t_n.flag, None);
 }
 
 #[test]
@@ -138,8 +143,8 @@ fn error_estimates_of_first_order_and_floor_runs() {
         ..RunConfig::default()
     };
     let o = run_with_error_estimate(&spec, &cfg(Method::VerletPlain { dt_us: None })).unwrap();
-    let true_err = (o.t_n.unwrap() - truth.t_n.unwrap()).abs();
-    let est = o.t_n_err.unwrap();
+    let true_err = (o.t_n.value.unwrap() - truth.t_n.value.unwrap()).abs();
+    let est = o.t_n.err.unwrap();
     assert!(
         est >= 0.7 * true_err && est <= 3.0 * true_err,
         "estimate {est:e}, true {true_err:e}"
@@ -148,7 +153,7 @@ fn error_estimates_of_first_order_and_floor_runs() {
     // looser one and says so.
     let o = run_with_error_estimate(&spec, &cfg(rk45(1e-14))).unwrap();
     assert_eq!(o.error_basis, Some(hertzchain_study::ErrorBasis::LooserBound));
-    assert!(o.t_n_err.unwrap() > 0.0);
+    assert!(o.t_n.err.unwrap() > 0.0);
 }
 
 #[test]
@@ -179,8 +184,8 @@ fn two_grains_flag_their_force_ratio() {
     // construction, and the outcome says so.
     let spec = ChainSpec::doney_sen_tapered(2, 0.1, 0.05);
     let o = with(&spec, Method::Rk45(Rk45Settings::default()));
-    assert_eq!(o.f_n, Some(1.0));
-    assert_eq!(o.f_n_flag, Some(PeakFlag::SameContact));
+    assert_eq!(o.f_n.value, Some(1.0));
+    assert_eq!(o.f_n.flag, Some(PeakFlag::SameContact));
 }
 
 #[test]
@@ -191,8 +196,8 @@ fn a_free_end_plateau_at_t_end_is_flagged_unconfirmed() {
     let mut spec = ChainSpec::doney_sen_tapered(5, 0.05, 0.0);
     spec.right = hertzchain_core::End::Free;
     let o = with(&spec, Method::Rk45(Rk45Settings::default()));
-    assert!(o.t_n.is_some());
-    assert_eq!(o.t_n_flag, Some(PeakFlag::Unconfirmed));
+    assert!(o.t_n.value.is_some());
+    assert_eq!(o.t_n.flag, Some(PeakFlag::Unconfirmed));
 }
 
 #[test]
@@ -223,12 +228,12 @@ fn a_plateau_maximum_survives_rounding_at_the_separation() {
     let reference = with(&spec, rk45(1e-12));
     let o = with(&spec, Method::Rk45(Rk45Settings::default()));
     assert!(
-        rel(o.t_n.unwrap(), reference.t_n.unwrap()) < 1e-6,
+        rel(o.t_n.value.unwrap(), reference.t_n.value.unwrap()) < 1e-6,
         "{:?} vs {:?}",
-        o.t_n,
-        reference.t_n
+        o.t_n.value,
+        reference.t_n.value
     );
-    assert!(o.t_out_time_us.unwrap() < 20.0);
+    assert!(o.t_n.time_us.unwrap() < 20.0);
 }
 
 #[test]
@@ -265,8 +270,13 @@ fn a_one_step_dip_of_the_force_is_its_first_peak() {
     };
     let r = with(&spec, rk45(1e-12));
     let v = with(&spec, verlet());
-    assert!(rel(r.f_n.unwrap(), v.f_n.unwrap()) < 1e-4, "{:?} vs {:?}", r.f_n, v.f_n);
-    assert!((r.f_out_time_us.unwrap() - 8.1379).abs() < 1e-3);
+    assert!(
+        rel(r.f_n.value.unwrap(), v.f_n.value.unwrap()) < 1e-4,
+        "{:?} vs {:?}",
+        r.f_n.value,
+        v.f_n.value
+    );
+    assert!((r.f_n.time_us.unwrap() - 8.1379).abs() < 1e-3);
 }
 
 #[test]
@@ -282,15 +292,16 @@ fn verlet_enters_the_sliding_mode_before_its_blend_unloads_a_tiny_grain() {
     let spec = ChainSpec::doney_sen_tapered(20, 0.3, 0.05);
     let r = with(&spec, rk45(1e-10));
     let v = with(&spec, verlet());
-    assert!(rel(r.f_n.unwrap(), v.f_n.unwrap()) < 1e-5, "{:?} vs {:?}", r.f_n, v.f_n);
+    assert!(
+        rel(r.f_n.value.unwrap(), v.f_n.value.unwrap()) < 1e-5,
+        "{:?} vs {:?}",
+        r.f_n.value,
+        v.f_n.value
+    );
     // The peak sits where the contact starts to slide, on a flat top: its
     // time is the harness tolerance (2e-3 relative) apart at most.
-    assert!((r.f_out_time_us.unwrap() - v.f_out_time_us.unwrap()).abs() < 0.04);
-    assert!(
-        (r.f_out_time_us.unwrap() - 20.977).abs() < 0.01,
-        "{:?}",
-        r.f_out_time_us
-    );
+    assert!((r.f_n.time_us.unwrap() - v.f_n.time_us.unwrap()).abs() < 0.04);
+    assert!((r.f_n.time_us.unwrap() - 20.977).abs() < 0.01, "{:?}", r.f_n.time_us);
 }
 
 #[test]
@@ -321,9 +332,9 @@ fn rk45_error_estimate_covers_a_sliding_entry_that_flips_below_the_rerun() {
     };
     let est = run_with_error_estimate(&spec, &cfg).unwrap();
     let tight = with(&spec, rk45(1e-13));
-    let actual = (est.t_n.unwrap() - tight.t_n.unwrap()).abs();
+    let actual = (est.t_n.value.unwrap() - tight.t_n.value.unwrap()).abs();
     assert!(est.slide_events.unwrap() > 0);
-    assert!(actual <= 3.0 * est.t_n_err.unwrap(), "±{:?} vs {actual:e}", est.t_n_err);
+    assert!(actual <= 3.0 * est.t_n.err.unwrap(), "±{:?} vs {actual:e}", est.t_n.err);
     // The run really is that far off (else the test shows nothing).
-    assert!(actual > 1e-8 * tight.t_n.unwrap(), "{actual:e}");
+    assert!(actual > 1e-8 * tight.t_n.value.unwrap(), "{actual:e}");
 }

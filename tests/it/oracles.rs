@@ -124,15 +124,19 @@ fn t_n_and_f_n_are_scale_invariant() {
             // The default step scales exactly like the dynamics (R · v^{−1/5}),
             // so the discrete runs agree to rounding.
             let o = ratios(&scaled(n, q, omega, r1, v0), None);
-            let (t, f) = (o.t_n.unwrap(), o.f_n.unwrap());
+            let (t, f) = (o.t_n.value.unwrap(), o.f_n.value.unwrap());
             assert!(
-                rel(t, base.t_n.unwrap()) < 1e-9,
+                rel(t, base.t_n.value.unwrap()) < 1e-9,
                 "T_N {t} vs {:?} at R1 = {r1}, v0 = {v0}",
-                base.t_n
+                base.t_n.value
             );
-            assert!(rel(f, base.f_n.unwrap()) < 1e-9, "F_N {f} vs {:?}", base.f_n);
+            assert!(
+                rel(f, base.f_n.value.unwrap()) < 1e-9,
+                "F_N {f} vs {:?}",
+                base.f_n.value
+            );
             let scale_t = (r1 / 5.0) * (v0 / 0.01f64).powf(-0.2);
-            assert!(rel(o.t_out_time_us.unwrap(), scale_t * base.t_out_time_us.unwrap()) < 1e-9);
+            assert!(rel(o.t_n.time_us.unwrap(), scale_t * base.t_n.time_us.unwrap()) < 1e-9);
         }
         // With one fixed step for all, they agree to the integrator's error.
         let dt = 1e-3;
@@ -140,8 +144,18 @@ fn t_n_and_f_n_are_scale_invariant() {
         let b = ratios(&scaled(n, q, omega, 10.0, 0.01), Some(dt));
         let c = ratios(&scaled(n, q, omega, 5.0, 0.1), Some(dt));
         for o in [b, c] {
-            assert!(rel(o.t_n.unwrap(), a.t_n.unwrap()) < 1e-5, "{:?} vs {:?}", o.t_n, a.t_n);
-            assert!(rel(o.f_n.unwrap(), a.f_n.unwrap()) < 1e-5, "{:?} vs {:?}", o.f_n, a.f_n);
+            assert!(
+                rel(o.t_n.value.unwrap(), a.t_n.value.unwrap()) < 1e-5,
+                "{:?} vs {:?}",
+                o.t_n.value,
+                a.t_n.value
+            );
+            assert!(
+                rel(o.f_n.value.unwrap(), a.f_n.value.unwrap()) < 1e-5,
+                "{:?} vs {:?}",
+                o.f_n.value,
+                a.f_n.value
+            );
         }
     }
 }
@@ -163,11 +177,11 @@ fn observed_order(dts: &[f64], errs: &[f64]) -> f64 {
 fn verlet_is_second_order_with_and_without_loss() {
     for omega in [0.0, 0.05] {
         let spec = ChainSpec::doney_sen_tapered(20, 0.1, omega);
-        let reference = ratios(&spec, Some(6.25e-5)).t_n.unwrap();
+        let reference = ratios(&spec, Some(6.25e-5)).t_n.value.unwrap();
         let dts = [4e-3, 2e-3, 1e-3, 5e-4];
         let errs: Vec<f64> = dts
             .iter()
-            .map(|&dt| rel(ratios(&spec, Some(dt)).t_n.unwrap(), reference))
+            .map(|&dt| rel(ratios(&spec, Some(dt)).t_n.value.unwrap(), reference))
             .collect();
         let p = observed_order(&dts, &errs);
         assert!(

@@ -13,7 +13,7 @@ fn ratios(n: usize, q: f64, omega: f64) -> hertzchain_study::RunOutcome {
 #[test]
 fn monodisperse_t_n_is_eq17_a() {
     // Eq. (17): A = 0.35544 = T_N(N = 20, q = ω = 0); Sec. II.B: "≈ 0.35".
-    let t = ratios(20, 0.0, 0.0).t_n.unwrap();
+    let t = ratios(20, 0.0, 0.0).t_n.value.unwrap();
     assert!((t - 0.35544).abs() < 5e-4, "T_N = {t}");
 }
 
@@ -21,7 +21,7 @@ fn monodisperse_t_n_is_eq17_a() {
 fn eighty_percent_of_the_force_absorbed() {
     // Sec. II.B: "~80% of the input force can be absorbed by a TC with
     // N = 20, q = 0.10 and ω = 0.04".
-    let f = ratios(20, 0.1, 0.04).f_n.unwrap();
+    let f = ratios(20, 0.1, 0.04).f_n.value.unwrap();
     assert!((f - 0.2).abs() < 0.02, "F_N = {f}");
 }
 
@@ -29,7 +29,7 @@ fn eighty_percent_of_the_force_absorbed() {
 fn first_arrival_at_35_us() {
     // Appendix: for N = 20, q = 0.1 (Fig. 3, ω = 0.05) the initial arrival
     // at the last grain is at about 35 µs.
-    let t = ratios(20, 0.1, 0.05).t_out_time_us.unwrap();
+    let t = ratios(20, 0.1, 0.05).t_n.time_us.unwrap();
     assert!((t - 35.0).abs() < 1.0, "first arrival at {t} µs");
 }
 
@@ -98,7 +98,7 @@ fn hertz_and_hard_sphere(ns: &[usize], qs: &[f64]) -> Vec<(usize, f64, f64, f64)
     let mut rows = Vec::new();
     for &n in ns {
         for &q in qs {
-            let hertz = ratios(n, q, 0.0).t_n.unwrap();
+            let hertz = ratios(n, q, 0.0).t_n.value.unwrap();
             let hard = hertzchain_hardsphere::eq12(n, q).unwrap();
             rows.push((n, q, hertz, hard));
         }

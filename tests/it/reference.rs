@@ -62,15 +62,23 @@ fn rk45_and_verlet_agree_on_the_papers_chains() {
         let verlet = outcome(&spec, Method::Verlet { dt_us: None });
         let dt = verlet.dt_us / 8.0;
         let fine = outcome(&spec, Method::Verlet { dt_us: Some(dt) });
-        let (t, f) = (reference.t_n.unwrap(), reference.f_n.unwrap());
+        let (t, f) = (reference.t_n.value.unwrap(), reference.f_n.value.unwrap());
         // The reference converges (measured: rtol 1e-12 is within ~2e-9 of
         // rtol 1e-14, rtol 1e-10 within ~5e-8) ...
-        assert!(rel(tight.t_n.unwrap(), t) < 1e-7 && rel(tight.f_n.unwrap(), f) < 1e-7);
+        assert!(rel(tight.t_n.value.unwrap(), t) < 1e-7 && rel(tight.f_n.value.unwrap(), f) < 1e-7);
         // ... and the independent integrators agree to Verlet's error.
-        assert!(rel(fine.t_n.unwrap(), t) < 2e-8, "T_N {:?} vs {t} ({spec:?})", fine.t_n);
-        assert!(rel(fine.f_n.unwrap(), f) < 2e-8, "F_N {:?} vs {f}", fine.f_n);
-        assert!(rel(verlet.t_n.unwrap(), t) < 1e-6 && rel(verlet.f_n.unwrap(), f) < 1e-6);
-        assert!(rel(fine.t_out_time_us.unwrap(), reference.t_out_time_us.unwrap()) < 1e-8);
+        assert!(
+            rel(fine.t_n.value.unwrap(), t) < 2e-8,
+            "T_N {:?} vs {t} ({spec:?})",
+            fine.t_n.value
+        );
+        assert!(
+            rel(fine.f_n.value.unwrap(), f) < 2e-8,
+            "F_N {:?} vs {f}",
+            fine.f_n.value
+        );
+        assert!(rel(verlet.t_n.value.unwrap(), t) < 1e-6 && rel(verlet.f_n.value.unwrap(), f) < 1e-6);
+        assert!(rel(fine.t_n.time_us.unwrap(), reference.t_n.time_us.unwrap()) < 1e-8);
     }
 }
 
@@ -81,8 +89,13 @@ fn sliding_mode_scene_runs_and_converges() {
     let a = outcome(&spec, rk45(1e-10));
     let b = outcome(&spec, rk45(1e-12));
     assert!(a.slide_events.unwrap() > 100, "{:?}", a.slide_events);
-    assert!(rel(a.t_n.unwrap(), b.t_n.unwrap()) < 1e-7);
-    assert!(rel(a.f_n.unwrap(), b.f_n.unwrap()) < 1e-8, "{:?} vs {:?}", a.f_n, b.f_n);
+    assert!(rel(a.t_n.value.unwrap(), b.t_n.value.unwrap()) < 1e-7);
+    assert!(
+        rel(a.f_n.value.unwrap(), b.f_n.value.unwrap()) < 1e-8,
+        "{:?} vs {:?}",
+        a.f_n.value,
+        b.f_n.value
+    );
     let verlet = outcome(&spec, Method::Verlet { dt_us: None });
     assert!(verlet.slide_events.unwrap() > 100, "{:?}", verlet.slide_events);
     let plain_chain = outcome(
@@ -91,10 +104,10 @@ fn sliding_mode_scene_runs_and_converges() {
     );
     assert_eq!(plain_chain.slide_events, Some(0));
     assert!(
-        rel(verlet.t_n.unwrap(), b.t_n.unwrap()) < 1e-6,
+        rel(verlet.t_n.value.unwrap(), b.t_n.value.unwrap()) < 1e-6,
         "{:?} vs {:?}",
-        verlet.t_n,
-        b.t_n
+        verlet.t_n.value,
+        b.t_n.value
     );
 }
 
@@ -119,7 +132,10 @@ fn error_estimates_bracket_the_true_error() {
                 },
             )
             .unwrap();
-            for (x, err, t) in [(o.t_n, o.t_n_err, truth.t_n), (o.f_n, o.f_n_err, truth.f_n)] {
+            for (x, err, t) in [
+                (o.t_n.value, o.t_n.err, truth.t_n.value),
+                (o.f_n.value, o.f_n.err, truth.f_n.value),
+            ] {
                 let true_err = (x.unwrap() - t.unwrap()).abs();
                 let est = err.unwrap();
                 assert!(
@@ -142,7 +158,7 @@ fn error_estimate_of_verlet_in_the_sliding_mode_is_first_order() {
     // bound it without being far above it.
     use hertzchain_study::run_with_error_estimate;
     let spec = ChainSpec::doney_sen_tapered(30, 0.2, 0.1);
-    let truth = outcome(&spec, rk45(1e-12)).f_n.unwrap();
+    let truth = outcome(&spec, rk45(1e-12)).f_n.value.unwrap();
     let o = run_with_error_estimate(
         &spec,
         &RunConfig {
@@ -152,7 +168,7 @@ fn error_estimate_of_verlet_in_the_sliding_mode_is_first_order() {
     )
     .unwrap();
     assert!(o.slide_events.unwrap() > 0);
-    let (true_err, est) = ((o.f_n.unwrap() - truth).abs(), o.f_n_err.unwrap());
+    let (true_err, est) = ((o.f_n.value.unwrap() - truth).abs(), o.f_n.err.unwrap());
     assert!(
         est >= true_err && est <= 10.0 * true_err + 1e-6 * truth,
         "estimate {est:e} vs true error {true_err:e}"
@@ -326,14 +342,18 @@ fn rk45_redoes_steps_that_hide_a_switch_and_its_reversal() {
     let loose = outcome(&spec, rk45(1e-9));
     let tight = outcome(&spec, rk45(1e-12));
     assert!(
-        rel(loose.f_n.unwrap(), tight.f_n.unwrap()) < 1e-7,
+        rel(loose.f_n.value.unwrap(), tight.f_n.value.unwrap()) < 1e-7,
         "F_N {:?} vs {:?}",
-        loose.f_n,
-        tight.f_n
+        loose.f_n.value,
+        tight.f_n.value
     );
     // The fixed-step integrator, with its own sliding solve, agrees.
     let verlet = outcome(&spec, Method::Verlet { dt_us: Some(5e-4) });
-    assert!(rel(verlet.f_n.unwrap(), tight.f_n.unwrap()) < 1e-7, "{:?}", verlet.f_n);
+    assert!(
+        rel(verlet.f_n.value.unwrap(), tight.f_n.value.unwrap()) < 1e-7,
+        "{:?}",
+        verlet.f_n.value
+    );
 }
 
 /// The first maximum of one contact's applied force, from the samples an
@@ -367,7 +387,7 @@ fn the_force_peak_at_a_sliding_entry_is_the_smooth_switch_limit() {
     let spec = ChainSpec::doney_sen_tapered(30, 0.2, 0.1);
     let filippov = outcome(&spec, rk45(1e-12));
     let f_out = filippov.f_out_kn.unwrap();
-    assert!((filippov.f_out_time_us.unwrap() - 17.4532).abs() < 1e-3);
+    assert!((filippov.f_n.time_us.unwrap() - 17.4532).abs() < 1e-3);
     let chain = spec.build().unwrap();
     let model = hertzchain_contact::Model::new(chain.clone()).unwrap();
     let smooth = |w: f64| {
@@ -412,7 +432,7 @@ fn force_ratio_has_no_jump_where_the_last_contact_starts_to_slide() {
             &ChainSpec::doney_sen_tapered(20, 0.1, w),
             Method::Rk45(Rk45Settings::default()),
         );
-        let (f, t) = (o.f_n.unwrap(), o.t_n.unwrap());
+        let (f, t) = (o.f_n.value.unwrap(), o.t_n.value.unwrap());
         if let Some((f0, t0)) = last {
             assert!(f < f0 && f > 0.85 * f0, "ω = {w}: F_N {f0} → {f}");
             assert!(t < t0);

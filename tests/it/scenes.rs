@@ -100,7 +100,7 @@ fn ensemble_statistics_are_those_of_its_realisations() {
     let t: Vec<f64> = e
         .realisations
         .iter()
-        .map(|r| r.outcome.as_ref().unwrap().t_n.unwrap())
+        .map(|r| r.outcome.as_ref().unwrap().t_n.value.unwrap())
         .collect();
     let direct = Stats::of(&t).unwrap();
     assert_eq!(e.t_n, Some(direct));

@@ -27,7 +27,7 @@ fn dt_sweep_past_the_stability_limit_never_returns_nan() {
         match verlet(&spec, Some(dt)) {
             Ok(o) => {
                 assert!(factor <= 1.0, "dt = {factor} × limit was accepted");
-                for x in [o.t_n, o.f_n] {
+                for x in [o.t_n.value, o.f_n.value] {
                     assert!(x.is_none_or(f64::is_finite), "non-finite result at dt = {dt}");
                 }
             }
@@ -49,8 +49,8 @@ fn impact_speeds_from_1e_6_to_1_mm_per_us() {
         let mut s = ChainSpec::doney_sen_tapered(15, 0.08, 0.03);
         s.initial = Initial::Struck { velocity_mm_per_us: v };
         let o = verlet(&s, None).unwrap();
-        assert!(rel(o.t_n.unwrap(), base.t_n.unwrap()) < 1e-9, "v0 = {v}");
-        assert!(rel(o.f_n.unwrap(), base.f_n.unwrap()) < 1e-9, "v0 = {v}");
+        assert!(rel(o.t_n.value.unwrap(), base.t_n.value.unwrap()) < 1e-9, "v0 = {v}");
+        assert!(rel(o.f_n.value.unwrap(), base.f_n.value.unwrap()) < 1e-9, "v0 = {v}");
     }
 }
 
@@ -74,13 +74,18 @@ fn strong_taper_tiny_end_grains() {
         )
         .unwrap();
         assert!(
-            rel(v.t_n.unwrap(), r.t_n.unwrap()) < 1e-6,
+            rel(v.t_n.value.unwrap(), r.t_n.value.unwrap()) < 1e-6,
             "ω = {omega}: {:?} vs {:?}",
-            v.t_n,
-            r.t_n
+            v.t_n.value,
+            r.t_n.value
         );
         if omega == 0.0 {
-            assert!(rel(v.f_n.unwrap(), r.f_n.unwrap()) < 1e-6, "{:?} vs {:?}", v.f_n, r.f_n);
+            assert!(
+                rel(v.f_n.value.unwrap(), r.f_n.value.unwrap()) < 1e-6,
+                "{:?} vs {:?}",
+                v.f_n.value,
+                r.f_n.value
+            );
         }
     }
 }

@@ -312,8 +312,8 @@ fn rel(a: f64, b: f64) -> f64 {
 
 fn compare(what: &str, a: &RunOutcome, b: &RunOutcome, tol: f64) -> Option<String> {
     let pairs = [
-        ("T_N", a.t_n, b.t_n, tol),
-        ("F_N", a.f_n, b.f_n, tol),
+        ("T_N", a.t_n.value, b.t_n.value, tol),
+        ("F_N", a.f_n.value, b.f_n.value, tol),
         ("F_in", a.f_in_kn, b.f_in_kn, tol),
     ];
     for (name, x, y, tol) in pairs {
@@ -329,15 +329,15 @@ fn compare(what: &str, a: &RunOutcome, b: &RunOutcome, tol: f64) -> Option<Strin
     for (name, x, y, ok) in [
         (
             "t(T_out)",
-            a.t_out_time_us,
-            b.t_out_time_us,
-            confirmed(a.t_n_flag) && confirmed(b.t_n_flag),
+            a.t_n.time_us,
+            b.t_n.time_us,
+            confirmed(a.t_n.flag) && confirmed(b.t_n.flag),
         ),
         (
             "t(F_out)",
-            a.f_out_time_us,
-            b.f_out_time_us,
-            confirmed(a.f_n_flag) && confirmed(b.f_n_flag),
+            a.f_n.time_us,
+            b.f_n.time_us,
+            confirmed(a.f_n.flag) && confirmed(b.f_n.flag),
         ),
     ] {
         if !ok {
@@ -387,7 +387,7 @@ fn case(spec: &ChainSpec) -> Verdict {
             ));
         }
     };
-    if [def.t_n_flag, def.f_n_flag, reference.t_n_flag, reference.f_n_flag]
+    if [def.t_n.flag, def.f_n.flag, reference.t_n.flag, reference.f_n.flag]
         .iter()
         .flatten()
         .any(|f| *f == hertzchain_study::PeakFlag::NearNoise)
@@ -398,12 +398,12 @@ fn case(spec: &ChainSpec) -> Verdict {
     // last grain settling into its drift, sooner with damping) is not a
     // first peak: where runs differ over one, they are not compared.
     let unconfirmed = [
-        def.t_n_flag,
-        def.f_n_flag,
-        reference.t_n_flag,
-        reference.f_n_flag,
-        verlet.t_n_flag,
-        verlet.f_n_flag,
+        def.t_n.flag,
+        def.f_n.flag,
+        reference.t_n.flag,
+        reference.f_n.flag,
+        verlet.t_n.flag,
+        verlet.f_n.flag,
     ]
     .iter()
     .flatten()
@@ -415,7 +415,8 @@ fn case(spec: &ChainSpec) -> Verdict {
         (None, _, None) => true,
         _ => false,
     };
-    let honest = bracketed(def.t_n, def.t_n_err, reference.t_n) && bracketed(def.f_n, def.f_n_err, reference.f_n);
+    let honest = bracketed(def.t_n.value, def.t_n.err, reference.t_n.value)
+        && bracketed(def.f_n.value, def.f_n.err, reference.f_n.value);
     if let Some(d) = compare("rk45 default vs 1e-12", &def, &reference, TOL_RK45) {
         if unconfirmed {
             return Verdict::Uncompared(format!("unconfirmed peak: {d}"));
@@ -445,8 +446,8 @@ fn case(spec: &ChainSpec) -> Verdict {
     // The error estimate brackets the default run's distance from the
     // tight one (to a factor 3, above rounding).
     for (name, x, err, truth) in [
-        ("T_N", def.t_n, def.t_n_err, reference.t_n),
-        ("F_N", def.f_n, def.f_n_err, reference.f_n),
+        ("T_N", def.t_n.value, def.t_n.err, reference.t_n.value),
+        ("F_N", def.f_n.value, def.f_n.err, reference.f_n.value),
     ] {
         if let (Some(x), Some(err), Some(truth)) = (x, err, truth) {
             let actual = (x - truth).abs();
@@ -456,7 +457,9 @@ fn case(spec: &ChainSpec) -> Verdict {
                 // tiny precursor, rtol 1e-11 to 1e-13 can move the value
                 // more than the default run is off.)
                 let mid = run(spec, &config(Method::Rk45(Rk45Settings::with_rtol(1e-11))));
-                let moved = mid.ok().and_then(|m| if name == "T_N" { m.t_n } else { m.f_n });
+                let moved = mid
+                    .ok()
+                    .and_then(|m| if name == "T_N" { m.t_n.value } else { m.f_n.value });
                 return match moved {
                     Some(m) if (m - truth).abs() > 0.3 * actual => Verdict::Uncompared(format!("ill-conditioned: {d}")),
                     _ => Verdict::Disagree(d),
@@ -487,7 +490,7 @@ pub fn diff(root: &Path, args: &[String]) -> Result<()> {
             match run(&spec, &config(m)) {
                 Ok(o) => println!(
                     "{name:>13}: T_N {:?} at {:?}, F_N {:?} at {:?}, F_in at {:?}, flags {:?} {:?}",
-                    o.t_n, o.t_out_time_us, o.f_n, o.f_out_time_us, o.f_in_time_us, o.t_n_flag, o.f_n_flag
+                    o.t_n.value, o.t_n.time_us, o.f_n.value, o.f_n.time_us, o.f_in_time_us, o.t_n.flag, o.f_n.flag
                 ),
                 Err(e) => println!("{name:>13}: error: {e}"),
             }

@@ -266,14 +266,14 @@ enum Outcome {
 fn finite(o: &RunOutcome) -> Result<(), String> {
     let mut bad = Vec::new();
     for (name, x) in [
-        ("t_n", o.t_n),
-        ("f_n", o.f_n),
+        ("t_n", o.t_n.value),
+        ("f_n", o.f_n.value),
         ("t_out_j", o.t_out_j),
         ("f_in_kn", o.f_in_kn),
         ("f_out_kn", o.f_out_kn),
-        ("t_out_time_us", o.t_out_time_us),
+        ("t_out_time_us", o.t_n.time_us),
         ("f_in_time_us", o.f_in_time_us),
-        ("f_out_time_us", o.f_out_time_us),
+        ("f_out_time_us", o.f_n.time_us),
         ("f_n_compression", o.f_n_compression),
         ("t_in_j", Some(o.t_in_j)),
         ("dt_us", Some(o.dt_us)),

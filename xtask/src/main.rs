@@ -248,7 +248,7 @@ fn ratios(spec: &ChainSpec, dt: Option<f64>) -> Result<RunOutcome> {
             ..RunConfig::default()
         },
     )?;
-    if out.t_n.is_none() || out.f_n.is_none() {
+    if out.t_n.value.is_none() || out.f_n.value.is_none() {
         bail!("no first peaks for {spec:?}");
     }
     Ok(out)
@@ -285,29 +285,29 @@ fn accuracy(check: bool) -> Result<()> {
         let a = ratios(spec, Some(d.dt_us / 16.0))?;
         let b = ratios(spec, Some(d.dt_us / 32.0))?;
         let rich = |x: f64, y: f64| y + (y - x) / 3.0;
-        let t_ref = rich(a.t_n.unwrap(), b.t_n.unwrap());
-        let f_ref = rich(a.f_n.unwrap(), b.f_n.unwrap());
-        let et = (d.t_n.unwrap() / t_ref - 1.0).abs();
-        let ef = (d.f_n.unwrap() / f_ref - 1.0).abs();
-        let spread = (b.t_n.unwrap() / t_ref - 1.0)
+        let t_ref = rich(a.t_n.value.unwrap(), b.t_n.value.unwrap());
+        let f_ref = rich(a.f_n.value.unwrap(), b.f_n.value.unwrap());
+        let et = (d.t_n.value.unwrap() / t_ref - 1.0).abs();
+        let ef = (d.f_n.value.unwrap() / f_ref - 1.0).abs();
+        let spread = (b.t_n.value.unwrap() / t_ref - 1.0)
             .abs()
-            .max((b.f_n.unwrap() / f_ref - 1.0).abs());
+            .max((b.f_n.value.unwrap() / f_ref - 1.0).abs());
         worst = worst.max(et).max(ef);
         writeln!(
             md,
             "| {name} | {:.4e} | {} | {:.9} | {et:.1e} | {:.9} | {ef:.1e} | {spread:.0e} |",
             d.dt_us,
             d.steps,
-            d.t_n.unwrap(),
-            d.f_n.unwrap()
+            d.t_n.value.unwrap(),
+            d.f_n.value.unwrap()
         )?;
         writeln!(
             csv,
             "{name},{},{},{},{et},{},{ef},{spread}",
             d.dt_us,
             d.steps,
-            d.t_n.unwrap(),
-            d.f_n.unwrap()
+            d.t_n.value.unwrap(),
+            d.f_n.value.unwrap()
         )?;
         eprintln!("{name}: T_N err {et:.1e}, F_N err {ef:.1e}");
     }
@@ -329,7 +329,10 @@ fn hardsphere_vs_hertz() -> Result<()> {
     let mut rows = Vec::new();
     for &n in &ns {
         for &q in &qs {
-            let hertz = ratios(&ChainSpec::doney_sen_tapered(n, q, 0.0), None)?.t_n.unwrap();
+            let hertz = ratios(&ChainSpec::doney_sen_tapered(n, q, 0.0), None)?
+                .t_n
+                .value
+                .unwrap();
             let hard = hertzchain_hardsphere::eq12(n, q)?;
             rows.push((n, q, hertz, hard));
         }
@@ -408,7 +411,7 @@ fn stress() -> Result<()> {
             let (steps, result) = match r {
                 Ok(o) => {
                     let mut s = String::new();
-                    if let (Some(t), Some(f)) = (o.t_n, o.f_n) {
+                    if let (Some(t), Some(f)) = (o.t_n.value, o.f_n.value) {
                         write!(s, "T_N = {t:.9e}, F_N = {f:.9e}")?;
                     }
                     if let Some(e) = o.energy {

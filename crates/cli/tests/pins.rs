@@ -194,13 +194,13 @@ fn pin_scene(out: &mut String, name: &str, text: &str, t_end_us: f64, label: &st
         opt(r.slide_events),
         r.stop_reason,
         bits(Some(r.stopped_at_us)),
-        bits(r.t_n),
-        bits(r.f_n),
-        bits(r.t_out_time_us),
+        bits(r.t_n.value),
+        bits(r.f_n.value),
+        bits(r.t_n.time_us),
         bits(r.f_in_time_us),
-        bits(r.f_out_time_us),
-        r.t_n_flag,
-        r.f_n_flag,
+        bits(r.f_n.time_us),
+        r.t_n.flag,
+        r.f_n.flag,
     )
     .unwrap();
     // The integrator alone, every state read.

@@ -373,8 +373,8 @@ impl Design {
                     };
                     let m = o.maxima;
                     [
-                        confirmed(o.t_n, o.t_n_flag),
-                        confirmed(o.f_n, o.f_n_flag),
+                        confirmed(o.t_n.value, o.t_n.flag),
+                        confirmed(o.f_n.value, o.f_n.flag),
                         m.and_then(|m| m.t_n_max),
                         m.and_then(|m| m.f_n_max),
                         m.map(|m| m.f_wall_max_kn),

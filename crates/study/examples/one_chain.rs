@@ -16,14 +16,14 @@ fn main() -> Result<(), hertzchain_study::Error> {
     let out = run_with_error_estimate(&spec, &cfg)?;
     println!(
         "T_N = {:.9} ± {:.1e} (first peak at {:.3} µs)",
-        out.t_n.unwrap_or(f64::NAN),
-        out.t_n_err.unwrap_or(f64::NAN),
-        out.t_out_time_us.unwrap_or(f64::NAN)
+        out.t_n.value.unwrap_or(f64::NAN),
+        out.t_n.err.unwrap_or(f64::NAN),
+        out.t_n.time_us.unwrap_or(f64::NAN)
     );
     println!(
         "F_N = {:.9} ± {:.1e} ({} steps of {}, stopped: {})",
-        out.f_n.unwrap_or(f64::NAN),
-        out.f_n_err.unwrap_or(f64::NAN),
+        out.f_n.value.unwrap_or(f64::NAN),
+        out.f_n.err.unwrap_or(f64::NAN),
         out.steps,
         out.integrator,
         out.stop_reason

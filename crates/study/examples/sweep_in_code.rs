@@ -17,7 +17,7 @@ fn main() {
             (
                 q,
                 out.map_err(|e| e.to_string())
-                    .and_then(|o| o.t_n.ok_or("no peak".into())),
+                    .and_then(|o| o.t_n.value.ok_or("no peak".into())),
             )
         })
         .collect();

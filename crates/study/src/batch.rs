@@ -210,20 +210,26 @@ fn outcome(lanes: &VerletLanes, lane: usize, f: &InFlight, reason: crate::Stop, 
     let r = &f.probe;
     let (t_out, f_in, f_out) = (r.t_out(), r.f_in(), r.f_out());
     RunOutcome {
-        t_n: r.t_n(),
-        f_n: r.f_n(),
+        t_n: crate::Ratio {
+            value: r.t_n(),
+            time_us: t_out.map(|p| p.t_us),
+            flag: r.t_n_flag(),
+            err: None,
+        },
+        f_n: crate::Ratio {
+            value: r.f_n(),
+            time_us: f_out.map(|p| p.t_us),
+            flag: r.f_n_flag(),
+            err: None,
+        },
         t_in_j: f.t_in_j,
         t_out_j: t_out.map(|p| p.value),
-        t_out_time_us: t_out.map(|p| p.t_us),
         f_in_kn: f_in.map(|p| p.value),
         f_out_kn: f_out.map(|p| p.value),
         f_in_time_us: f_in.map(|p| p.t_us),
-        f_out_time_us: f_out.map(|p| p.t_us),
         f_out_compression_kn: r.f_out_compression().map(|p| p.value),
         f_out_compression_time_us: r.f_out_compression().map(|p| p.t_us),
         f_n_compression: r.f_n_compression(),
-        t_n_flag: r.t_n_flag(),
-        f_n_flag: r.f_n_flag(),
         dt_us: lanes.dt_us(lane),
         steps: lanes.steps(lane),
         integrator: hertzchain_integrate::Method::Verlet { dt_us },
@@ -234,8 +240,6 @@ fn outcome(lanes: &VerletLanes, lane: usize, f: &InFlight, reason: crate::Stop, 
         // there; every other lane held none.
         slide_events: Some(0),
         held_unsolved: None,
-        t_n_err: None,
-        f_n_err: None,
         error_basis: None,
         stop_reason: reason,
         grains: f.chain_len,
@@ -356,10 +360,10 @@ mod tests {
             let (g, e) = (r.unwrap(), scalar(&specs[i], None, 1000.0).unwrap());
             assert_eq!(g.steps, e.steps, "chain {i}: the same first peaks");
             for (a, b) in [
-                (g.t_n, e.t_n),
-                (g.f_n, e.f_n),
-                (g.t_out_time_us, e.t_out_time_us),
-                (g.f_out_time_us, e.f_out_time_us),
+                (g.t_n.value, e.t_n.value),
+                (g.f_n.value, e.f_n.value),
+                (g.t_n.time_us, e.t_n.time_us),
+                (g.f_n.time_us, e.f_n.time_us),
             ] {
                 let (a, b) = (a.unwrap(), b.unwrap());
                 worst = worst.max((a / b - 1.0).abs());

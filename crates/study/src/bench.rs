@@ -239,10 +239,10 @@ pub fn work_precision(size: BenchSize, mut progress: impl FnMut(&BenchPoint)) ->
                 parameter: if parameter.is_nan() { out.dt_us } else { parameter },
                 wall_s: wall,
                 steps: out.steps,
-                t_n_rel_err: rel(out.t_n, reference.t_n),
-                f_n_rel_err: rel(out.f_n, reference.f_n),
-                t_out_time_rel_err: rel(out.t_out_time_us, reference.t_out_time_us),
-                f_out_time_rel_err: rel(out.f_out_time_us, reference.f_out_time_us),
+                t_n_rel_err: rel(out.t_n.value, reference.t_n.value),
+                f_n_rel_err: rel(out.f_n.value, reference.f_n.value),
+                t_out_time_rel_err: rel(out.t_n.time_us, reference.t_n.time_us),
+                f_out_time_rel_err: rel(out.f_n.time_us, reference.f_n.time_us),
                 energy_rel_err,
             };
             progress(&p);

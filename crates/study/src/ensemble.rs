@@ -132,8 +132,8 @@ pub fn run_ensemble(spec: &ChainSpec, cfg: &RunConfig, size: u32) -> Result<Ense
     Ok(Ensemble {
         size,
         failed: realisations.iter().filter(|r| r.outcome.is_none()).count(),
-        t_n: Stats::of(&pick(|o| o.t_n)),
-        f_n: Stats::of(&pick(|o| o.f_n)),
+        t_n: Stats::of(&pick(|o| o.t_n.value)),
+        f_n: Stats::of(&pick(|o| o.f_n.value)),
         realisations,
     })
 }

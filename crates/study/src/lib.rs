@@ -27,7 +27,7 @@
 //! // The paper's chain (N = 20, q = 0.1, ω = 0.05) at the defaults.
 //! let spec = ChainSpec::doney_sen_tapered(20, 0.1, 0.05);
 //! let out = run(&spec, &RunConfig::default())?;
-//! assert!((out.t_n.expect("a first peak") - 0.0402).abs() < 1e-3);
+//! assert!((out.t_n.value.expect("a first peak") - 0.0402).abs() < 1e-3);
 //! // A time series kept in memory (no file): every 50th Verlet step of grain 20.
 //! let cfg = RunConfig {
 //!     method: hertzchain_integrate::Method::Verlet { dt_us: None },
@@ -73,8 +73,8 @@ pub use observe::{
     RatioProbe, SeriesRecorder, SeriesTable, Transmission, TransmissionProbe,
 };
 pub use run::{
-    EnergyReport, ErrorBasis, NoWatch, RunConfig, RunOutcome, SeriesSpec, Stop, Until, estimate_cost, noise_amplitude,
-    run, run_observed, run_with_error_estimate, run_with_error_estimate_observed,
+    EnergyReport, ErrorBasis, NoWatch, Ratio, RunConfig, RunOutcome, SeriesSpec, Stop, Until, estimate_cost,
+    noise_amplitude, run, run_observed, run_with_error_estimate, run_with_error_estimate_observed,
 };
 
 /// Result type of this crate.

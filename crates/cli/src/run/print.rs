@@ -85,20 +85,20 @@ pub(crate) fn print_table(spec: &ChainSpec, o: &RunOutcome) {
     }
     println!(
         "T_N            {}   (T_out = {} J at {} µs; T_in = {} J){}",
-        f(o.t_n),
+        f(o.t_n.value),
         f(o.t_out_j),
-        t(o.t_out_time_us),
+        t(o.t_n.time_us),
         sig9(o.t_in_j),
-        flag(o.t_n_flag)
+        flag(o.t_n.flag)
     );
     println!(
         "F_N            {}   (F_out = {} kN at {} µs; F_in = {} kN at {} µs){}",
-        f(o.f_n),
+        f(o.f_n.value),
         f(o.f_out_kn),
-        t(o.f_out_time_us),
+        t(o.f_n.time_us),
         f(o.f_in_kn),
         t(o.f_in_time_us),
-        flag(o.f_n_flag)
+        flag(o.f_n.flag)
     );
     if let (Some(fc), Some(fnc)) = (o.f_out_compression_kn, o.f_n_compression)
         && o.f_out_kn.is_some_and(|f| (f - fc).abs() > 1e-9 * fc)
@@ -110,7 +110,7 @@ pub(crate) fn print_table(spec: &ChainSpec, o: &RunOutcome) {
             t(o.f_out_compression_time_us)
         );
     }
-    for (which, fl) in [("T_N", o.t_n_flag), ("F_N", o.f_n_flag)] {
+    for (which, fl) in [("T_N", o.t_n.flag), ("F_N", o.f_n.flag)] {
         let note = match fl {
             Some(hertzchain_study::PeakFlag::NearNoise) => {
                 "lies within 10× of the noise floor: a rattle of a tiny grain, sensitive to any change of the scene"
@@ -131,7 +131,7 @@ pub(crate) fn print_table(spec: &ChainSpec, o: &RunOutcome) {
 /// The table's lines after the ratios: error estimate, integrator, events,
 /// energy.
 fn print_rest(o: &RunOutcome) {
-    if let (Some(te), Some(fe)) = (o.t_n_err, o.f_n_err) {
+    if let (Some(te), Some(fe)) = (o.t_n.err, o.f_n.err) {
         let how = match o.error_basis {
             Some(hertzchain_study::ErrorBasis::LooserBound) => {
                 "an upper bound from a 100× looser rerun: rtol is at its floor"

@@ -88,8 +88,8 @@ pub fn run_with_error_estimate_observed<X: Observer>(
         _ => 0.0,
     };
     let est = |a: Option<f64>, b: Option<f64>| Some((factor * (a? - b?).abs()).max(floor * a?.abs()));
-    out.t_n_err = est(out.t_n, second.t_n);
-    out.f_n_err = est(out.f_n, second.f_n);
+    out.t_n.err = est(out.t_n.value, second.t_n.value);
+    out.f_n.err = est(out.f_n.value, second.f_n.value);
     out.error_basis = Some(basis);
     Ok(out)
 }

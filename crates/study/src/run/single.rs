@@ -1,7 +1,7 @@
 //! One run: the probes a configuration asks for, fed by the chosen
 //! integrator until the observables are known (or t_end, a budget, Ctrl-C).
 
-use super::{config::RunConfig, config::Until, outcome::EnergyReport, outcome::RunOutcome};
+use super::{config::RunConfig, config::Until, outcome::EnergyReport, outcome::Ratio, outcome::RunOutcome};
 use crate::observe::NOISE_AMPLITUDE;
 use crate::{EnergyProbe, RatioProbe, Result, SeriesRecorder};
 use hertzchain_contact::Model;
@@ -115,8 +115,8 @@ impl Observer for NoWatch {
 /// let spec = ChainSpec::doney_sen_tapered(20, 0.1, 0.05);
 /// let cfg = RunConfig { method: Method::Rk45(Rk45Settings::default()), ..RunConfig::default() };
 /// let out = run(&spec, &cfg)?;
-/// assert!((out.t_n.unwrap() - 0.0402185).abs() < 1e-6);
-/// assert!((out.f_n.unwrap() - 0.1894566).abs() < 1e-6);
+/// assert!((out.t_n.value.unwrap() - 0.0402185).abs() < 1e-6);
+/// assert!((out.f_n.value.unwrap() - 0.1894566).abs() < 1e-6);
 /// assert_eq!(out.stop_reason, Stop::FirstPeaks);
 /// # Ok::<(), hertzchain_study::Error>(())
 /// ```
@@ -188,26 +188,30 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
     let f_in = r.and_then(|r| r.f_in());
     let f_out = r.and_then(|r| r.f_out());
     Ok(RunOutcome {
-        t_n: r.and_then(|r| r.t_n()),
-        f_n: r.and_then(|r| r.f_n()),
+        t_n: Ratio {
+            value: r.and_then(|r| r.t_n()),
+            time_us: t_out.map(|p| p.t_us),
+            flag: r.and_then(|r| r.t_n_flag()),
+            err: None,
+        },
+        f_n: Ratio {
+            value: r.and_then(|r| r.f_n()),
+            time_us: f_out.map(|p| p.t_us),
+            flag: r.and_then(|r| r.f_n_flag()),
+            err: None,
+        },
         t_in_j: r.map_or(chain.initial_kinetic_energy_j(), |r| r.input_energy_j()),
         t_out_j: t_out.map(|p| p.value),
-        t_out_time_us: t_out.map(|p| p.t_us),
         f_in_kn: f_in.map(|p| p.value),
         f_out_kn: f_out.map(|p| p.value),
         f_in_time_us: f_in.map(|p| p.t_us),
-        f_out_time_us: f_out.map(|p| p.t_us),
         f_out_compression_kn: r.and_then(|r| r.f_out_compression()).map(|p| p.value),
         f_out_compression_time_us: r.and_then(|r| r.f_out_compression()).map(|p| p.t_us),
         f_n_compression: r.and_then(|r| r.f_n_compression()),
-        t_n_flag: r.and_then(|r| r.t_n_flag()),
-        f_n_flag: r.and_then(|r| r.f_n_flag()),
         dt_us: stats.dt_us,
         steps: stats.steps,
         integrator: cfg.method,
         stopped_at_us: stats.stopped_at_us,
-        t_n_err: None,
-        f_n_err: None,
         error_basis: None,
         events: ms.rk45.map(|c| c.events()),
         rejected_steps: ms.rk45.map(|c| c.rejected),

@@ -141,7 +141,7 @@ impl Scene {
     ///     "omega = 0.05\n[chain]\nkind = \"tapered\"\ngrains = 10\ntaper = 0.05\n[run]\nintegrator = \"rk45\"\n",
     /// )?;
     /// let out = run(&scene.chain, &scene.run.to_config(None, false)?)?;
-    /// assert!(out.t_n.unwrap() > 0.0 && out.t_n.unwrap() < 1.0);
+    /// assert!(out.t_n.value.unwrap() > 0.0 && out.t_n.value.unwrap() < 1.0);
     /// // Unknown keys are errors that name the key and its line.
     /// let e = Scene::parse("omgea = 0.1\n[chain]\nkind = \"tapered\"\ngrains = 3\ntaper = 0.1\n").unwrap_err();
     /// assert!(e.to_string().contains("omgea") && e.to_string().contains("line 1"));

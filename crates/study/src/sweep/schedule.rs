@@ -142,7 +142,7 @@ fn point_result(config: &SweepConfig, index: usize, r: Result<crate::RunOutcome>
     match r {
         Ok(o) => {
             let transmission = o.transmission.and_then(|t| t.ratio);
-            let status = if (o.t_n.is_some() && o.f_n.is_some()) || transmission.is_some() {
+            let status = if (o.t_n.value.is_some() && o.f_n.value.is_some()) || transmission.is_some() {
                 PointStatus::Ok
             } else {
                 PointStatus::NoFirstPeak {
@@ -151,14 +151,14 @@ fn point_result(config: &SweepConfig, index: usize, r: Result<crate::RunOutcome>
             };
             PointResult {
                 index,
-                t_n: o.t_n,
-                f_n: o.f_n,
+                t_n: o.t_n.value,
+                f_n: o.f_n.value,
                 f_n_compression: o.f_n_compression,
-                t_n_flag: o.t_n_flag,
-                f_n_flag: o.f_n_flag,
-                t_out_time_us: o.t_out_time_us,
+                t_n_flag: o.t_n.flag,
+                f_n_flag: o.f_n.flag,
+                t_out_time_us: o.t_n.time_us,
                 f_in_time_us: o.f_in_time_us,
-                f_out_time_us: o.f_out_time_us,
+                f_out_time_us: o.f_n.time_us,
                 steps: o.steps,
                 dt_us: o.dt_us,
                 transmission,
