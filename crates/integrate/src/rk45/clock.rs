@@ -15,8 +15,9 @@ impl<'c> Rk45<'c> {
         }
     }
 
-    /// [`Self::clock`]'s work, kept out of line: inlined into the step's
-    /// loops it slowed undriven chains by up to 1.8× (N = 1000).
+    /// [`Self::clock`]'s work, kept out of line so that undriven chains'
+    /// step loops stay tight (docs/speed.md, "Code shaped by a
+    /// measurement").
     #[cold]
     #[inline(never)]
     pub(super) fn set_drive_time(&mut self, t: f64, left: bool) {

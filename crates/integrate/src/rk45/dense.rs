@@ -57,9 +57,9 @@ impl<'c> Rk45<'c> {
         if self.driver.is_some() {
             self.clock(self.t + th * self.h_dense, th >= 1.0);
         }
-        // (Through plain slices: the same loop written on `self` after the
-        // drive's `&mut self` call ran 1.8× slower on long chains. Over the
-        // window: past it the dense state is the state, +0.)
+        // (Through plain slices, not `self`'s fields after the drive's
+        // `&mut self` call: docs/speed.md, "Code shaped by a measurement".
+        // Over the window: past it the dense state is the state, +0.)
         let (n, w) = (self.n, self.window.live);
         if w == n {
             self.dense_span(th, 0, len);
