@@ -338,3 +338,31 @@ fn rk45_error_estimate_covers_a_sliding_entry_that_flips_below_the_rerun() {
     // The run really is that far off (else the test shows nothing).
     assert!(actual > 1e-8 * tight.t_n.value.unwrap(), "{actual:e}");
 }
+
+#[test]
+fn a_step_budget_runs_a_chain_too_stiff_to_reach_t_end() {
+    // Forty grains at q = 0.3: the default Verlet step would need 6.8e12
+    // steps to reach 1000 µs, beyond the bound. Without a budget the run
+    // is refused; a budget the user set was refused too ("too many
+    // steps"), where it should run to the budget.
+    let spec = ChainSpec::doney_sen_tapered(40, 0.3, 0.0);
+    let cfg = |method, max_steps| RunConfig {
+        method,
+        max_steps,
+        until: Until::TEnd,
+        ..RunConfig::default()
+    };
+    match run(&spec, &cfg(verlet(), None)) {
+        Err(Error::Integrate(IntegrateError::TooManySteps { steps })) => assert!(steps > 1e12, "{steps}"),
+        other => panic!("an unbounded run past the step bound must be refused: {other:?}"),
+    }
+    assert!(hertzchain_study::estimate_cost(&spec, &cfg(verlet(), None)).is_err());
+    for method in [verlet(), rk45(1e-9)] {
+        let out = run(&spec, &cfg(method, Some(2000))).unwrap();
+        assert_eq!(out.stop_reason, hertzchain_study::Stop::MaxSteps, "{method}");
+        assert_eq!(out.steps, 2000, "{method}");
+        assert!(out.stopped_at_us > 0.0 && out.stopped_at_us < 1000.0);
+        let e = hertzchain_study::estimate_cost(&spec, &cfg(method, Some(2000))).unwrap();
+        assert_eq!(e.steps, 2000.0, "{method}");
+    }
+}

@@ -1408,3 +1408,66 @@ fn overlay_draws_several_series_and_names_a_missing_column() {
         &["FILE.csv:COLUMN"],
     );
 }
+
+#[test]
+fn an_rk45_series_without_an_interval_samples_the_verlet_grid_and_says_so() {
+    // Was refused ("needs --sample-us"); now the RK45 series takes the time
+    // grid a Verlet series of the scene would have, and says its interval.
+    let chain = [
+        "run", "--grains", "10", "--taper", "0.05", "--omega", "0.05", "--t-end", "40",
+    ];
+    let (rk, vv) = (tmp("rk45-series.csv"), tmp("verlet-series.csv"));
+    let run = |extra: &[&str], path: &Path| {
+        let mut args: Vec<&str> = chain.to_vec();
+        args.extend(extra);
+        args.extend(["--series", path.to_str().unwrap()]);
+        let out = hertzchain(&args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        (
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+            std::fs::read_to_string(path).unwrap(),
+        )
+    };
+    let (note, rk_csv) = run(&["--integrator", "rk45"], &rk);
+    let (_, vv_csv) = run(&["--integrator", "verlet"], &vv);
+    assert!(
+        note.contains("samples the dense output every") && note.contains("--sample-us"),
+        "{note}"
+    );
+    let times = |csv: &str| -> Vec<f64> {
+        csv.lines()
+            .skip(1)
+            .map(|l| l.split(',').next().unwrap().parse().unwrap())
+            .collect()
+    };
+    let (a, b) = (times(&rk_csv), times(&vv_csv));
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(&b) {
+        assert!((x - y).abs() < 1e-9 * y.max(1.0), "{x} vs {y}");
+    }
+    // The same trajectory, sampled by two integrators: the first grain's
+    // velocity agrees to Verlet's error.
+    let v1 = |csv: &str| -> Vec<f64> {
+        csv.lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(2).unwrap().parse().unwrap())
+            .collect()
+    };
+    for (x, y) in v1(&rk_csv).iter().zip(&v1(&vv_csv)) {
+        assert!((x - y).abs() < 1e-5, "{x} vs {y}");
+    }
+}
+
+#[test]
+fn a_step_budget_runs_what_t_end_alone_would_refuse() {
+    // N = 40, q = 0.3: 6.8e12 default Verlet steps to 1 ms.
+    let args = ["run", "--grains", "40", "--taper", "0.3", "--integrator", "verlet"];
+    check_error(&args, &["too many", "--max-steps"]);
+    let mut capped = args.to_vec();
+    capped.extend(["--max-steps", "5000", "--format", "json"]);
+    let out = hertzchain(&capped);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["stop_reason"], "max-steps");
+    assert_eq!(v["steps"], 5000);
+}

@@ -31,7 +31,10 @@ pub enum Error {
         t_end_us: f64,
     },
     /// The run would take more steps than can be counted sensibly.
-    #[error("t_end / dt = {steps:.3e} steps is too many (at most 1e12): raise dt or lower t_end")]
+    #[error(
+        "t_end / dt = {steps:.3e} steps is too many (at most 1e12): raise `run.dt_us` or lower `run.t_end_us`, \
+         or give a budget of steps (`run.max_steps`) to run that many"
+    )]
     TooManySteps {
         /// t_end / dt.
         steps: f64,

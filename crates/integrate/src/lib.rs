@@ -207,8 +207,15 @@ pub fn run_method<O: Observer>(
     }
 }
 
-/// Most fixed steps a run may take (t_end / dt), beyond which it is refused.
+/// Most fixed steps a run may take (t_end / dt), beyond which it is refused
+/// (unless its observer's budget of steps ends it sooner,
+/// [`Observer::step_budget`]).
 pub const MAX_FIXED_STEPS: f64 = 1e12;
+
+/// A step budget that ends a run within [`MAX_FIXED_STEPS`].
+pub fn within_bound(budget: Option<u64>) -> Option<u64> {
+    budget.filter(|&b| b as f64 <= MAX_FIXED_STEPS)
+}
 
 /// The number of fixed steps of size `dt_us` that end at or before
 /// `t_end_us`: ⌊t_end / dt⌋, with a quotient within 1e-9 below an integer

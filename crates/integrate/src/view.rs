@@ -88,6 +88,15 @@ pub trait Observer {
     fn substep_reads(&self) -> Reads {
         Reads::All
     }
+
+    /// The step at which this observer halts the run whatever it sees
+    /// (a budget of steps), asked once when a run starts. A run that would
+    /// need more steps to reach its end time than an integrator accepts
+    /// ([`crate::MAX_FIXED_STEPS`]) still runs when its budget is within
+    /// that bound: it ends at the budget. The default is none.
+    fn step_budget(&self) -> Option<u64> {
+        None
+    }
 }
 
 /// The part of a state inside a step that an observer reads

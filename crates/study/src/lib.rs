@@ -73,8 +73,8 @@ pub use observe::{
     RatioProbe, SeriesRecorder, SeriesTable, Transmission, TransmissionProbe,
 };
 pub use run::{
-    EnergyReport, ErrorBasis, NoWatch, Ratio, RunConfig, RunOutcome, SeriesSpec, Stop, Until, estimate_cost,
-    noise_amplitude, run, run_observed, run_with_error_estimate, run_with_error_estimate_observed,
+    EnergyReport, ErrorBasis, NoWatch, Ratio, RunConfig, RunOutcome, SeriesSpec, Stop, Until, default_sample_us,
+    estimate_cost, noise_amplitude, run, run_observed, run_with_error_estimate, run_with_error_estimate_observed,
 };
 
 /// Result type of this crate.

@@ -121,7 +121,8 @@ pub(crate) struct RunArgs {
     #[arg(long, value_name = "LIST", requires = "series")]
     contacts_out: Option<String>,
     /// With --integrator rk45: write the series from the dense output every
-    /// this many µs (RK45 steps are not uniform).
+    /// this many µs (RK45 steps are not uniform) [default: --every × the
+    /// default Verlet step].
     #[arg(long, value_name = "US", requires = "series", allow_hyphen_values = true)]
     sample_us: Option<f64>,
     /// Stop cleanly after K steps (stop reason `max-steps`), reporting what
@@ -229,6 +230,18 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
             e => e.into(),
         })?;
     cfg.maxima = a.maxima;
+    if let (hertzchain_integrate::Method::Rk45(_), Some(series)) = (cfg.method, &mut cfg.series)
+        && series.sample_us.is_none()
+    {
+        // (Said, and fixed here so that the series and the note agree.)
+        let dt = hertzchain_study::default_sample_us(&spec, series.every)?;
+        series.sample_us = Some(dt);
+        eprintln!(
+            "note: the RK45 series samples the dense output every {dt:.4e} µs (--every {} × the default Verlet \
+             step); --sample-us sets the interval",
+            series.every
+        );
+    }
     if let Some(m) = ensemble {
         if cfg.series.is_some() || a.estimate_error {
             bail!("an ensemble ([disorder] ensemble = M) reports ratios: drop --series and --estimate-error");

@@ -73,8 +73,23 @@ pub(crate) fn sig9(x: f64) -> String {
     }
 }
 
+/// A time in µs to 0.1 ns, or with four significant digits below 1 ns.
+fn time_us(t: f64) -> String {
+    if t == 0.0 || t.abs() >= 1e-3 {
+        format!("{t:.4}")
+    } else {
+        format!("{t:.3e}")
+    }
+}
+
 pub(crate) fn print_table(spec: &ChainSpec, o: &RunOutcome) {
-    let f = |x: Option<f64>| x.map_or("not reached by t_end".to_string(), sig9);
+    // (A value not seen: by t_end, or before the run was cut short.)
+    let missing = match o.stop_reason {
+        hertzchain_study::Stop::MaxSteps => "not reached within --max-steps",
+        hertzchain_study::Stop::Interrupted => "not reached before the interrupt",
+        _ => "not reached by t_end",
+    };
+    let f = |x: Option<f64>| x.map_or(missing.to_string(), sig9);
     let t = |x: Option<f64>| x.map_or("—".to_string(), |x| format!("{x:.4}"));
     let flag = |x: Option<hertzchain_study::PeakFlag>| x.map_or(String::new(), |f| format!("   [{f}]"));
     println!("chain          {}", describe(spec));
@@ -141,8 +156,12 @@ fn print_rest(o: &RunOutcome) {
         println!("error est.     T_N ± {te:.2e}, F_N ± {fe:.2e} ({how})");
     }
     println!(
-        "integrator     {}, dt = {:.6e} µs, {} steps, stopped at {:.4} µs ({})",
-        o.integrator, o.dt_us, o.steps, o.stopped_at_us, o.stop_reason
+        "integrator     {}, dt = {:.6e} µs, {} steps, stopped at {} µs ({})",
+        o.integrator,
+        o.dt_us,
+        o.steps,
+        time_us(o.stopped_at_us),
+        o.stop_reason
     );
     if let (Some(ev), Some(rej)) = (o.events, o.rejected_steps) {
         println!(

@@ -370,7 +370,9 @@ impl<'c> Rk45<'c> {
         if !(t_end_us.is_finite() && t_end_us >= 0.0) {
             return Err(Error::InvalidEndTime { t_end_us });
         }
-        self.scales.check_finishable(t_end_us)?;
+        if crate::within_bound(observer.step_budget()).is_none() {
+            self.scales.check_finishable(t_end_us)?;
+        }
         self.rhs(false, 0);
         self.fill_view();
         let mut first = self.view();

@@ -292,7 +292,12 @@ impl<'c> Verlet<'c> {
         if !(t_end_us.is_finite() && t_end_us >= 0.0) {
             return Err(Error::InvalidEndTime { t_end_us });
         }
-        let last = crate::fixed_steps(t_end_us, self.dt_us)?;
+        let last = match crate::fixed_steps(t_end_us, self.dt_us) {
+            // (Too many steps to reach t_end, but the observer halts the
+            // run at its budget first.)
+            Err(Error::TooManySteps { .. }) if let Some(b) = crate::within_bound(observer.step_budget()) => b,
+            steps => steps?,
+        };
         if let Some(reason) = observer.observe(&self.view()).stop_reason() {
             return Ok(self.stats(reason));
         }

@@ -234,10 +234,8 @@ impl Observer for SeriesRecorder {
             t.values.extend_from_slice(&self.row);
         }
         if let Some(w) = &mut self.writer {
-            // Rust's shortest round-trip text of each value (a mode code
-            // prints as its integer).
             self.text.clear();
-            self.text.extend(self.row.iter().map(f64::to_string));
+            self.text.extend(self.row.iter().map(|&v| csv_number(v)));
             if let Err(e) = w.write_record(&self.text) {
                 self.error = Some(e.to_string());
             }
@@ -245,5 +243,42 @@ impl Observer for SeriesRecorder {
         self.rows += 1;
         // A recorder never has "everything it needs": it never ends a run.
         Flow::Continue
+    }
+}
+
+/// The shortest text that reads back as `v`: an integer (a mode code, a
+/// zero) as an integer, others as Rust's round-trip form, in exponent
+/// notation where that is shorter (1e-300, not 300 zeros).
+fn csv_number(v: f64) -> String {
+    if v == v.trunc() && v.abs() < 1e16 {
+        format!("{v}")
+    } else {
+        format!("{v:?}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::csv_number;
+
+    #[test]
+    fn csv_numbers_read_back_exactly_and_stay_short() {
+        for v in [
+            0.0,
+            1.0,
+            -2.0,
+            0.1,
+            0.49653658660590805,
+            6.6131e-300,
+            -1.8e-200,
+            2.5e20,
+            1e-5,
+            123456.789,
+        ] {
+            let t = csv_number(v);
+            assert_eq!(t.parse::<f64>().unwrap(), v, "{t}");
+            assert!(t.len() <= 24, "{t}");
+        }
+        assert_eq!(csv_number(3.0), "3");
     }
 }

@@ -32,9 +32,9 @@ pub struct SeriesSpec {
     pub grains: Vec<usize>,
     /// Contacts to record, 0…N (0 the left end, N the right end).
     pub contacts: Vec<usize>,
-    /// RK45 runs: sample the dense output every this many µs instead
-    /// (required for an adaptive integrator's series, which has no fixed
-    /// steps).
+    /// RK45 runs: sample the dense output every this many µs (an adaptive
+    /// integrator has no fixed steps); default [`crate::default_sample_us`]
+    /// (`every` × the default Verlet step).
     pub sample_us: Option<f64>,
 }
 

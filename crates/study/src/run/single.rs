@@ -6,7 +6,7 @@ use crate::observe::NOISE_AMPLITUDE;
 use crate::{EnergyProbe, RatioProbe, Result, SeriesRecorder};
 use hertzchain_contact::Model;
 use hertzchain_core::ChainSpec;
-use hertzchain_integrate::{Flow, Halt, Method, Observer, Reads, StepView, run_method};
+use hertzchain_integrate::{Flow, Halt, Method, Observer, Reads, StepView, TimeScales, run_method};
 
 struct Probes<'x, X: Observer> {
     ratios: Option<RatioProbe>,
@@ -59,6 +59,12 @@ impl<X: Observer> Observer for Probes<'_, X> {
             .map_or(Reads::Contacts(Vec::new()), |r| r.substep_reads());
         ratios.union(self.extra.substep_reads())
     }
+    fn step_budget(&self) -> Option<u64> {
+        match (self.max_steps, self.extra.step_budget()) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        }
+    }
 }
 
 /// The noise floor of the ratio probes for `method` ([`NOISE_AMPLITUDE`]),
@@ -71,15 +77,28 @@ pub fn noise_amplitude(method: Method) -> f64 {
     }
 }
 
+/// The interval at which an RK45 series samples its dense output when
+/// `series.sample_us` is not given: every `every`-th step of the default
+/// Verlet step (the time grid a Verlet series of the scene would have), µs.
+pub fn default_sample_us(spec: &ChainSpec, every: u64) -> Result<f64> {
+    let model = Model::new(spec.build()?)?;
+    Ok(every.max(1) as f64 * TimeScales::new(&model)?.default_dt_us())
+}
+
 /// What running `spec` with `cfg` to its end time will cost, estimated
 /// before it starts ([`hertzchain_integrate::TimeScales::estimate`]).
 pub fn estimate_cost(spec: &ChainSpec, cfg: &RunConfig) -> Result<hertzchain_integrate::CostEstimate> {
     let model = Model::new(spec.build()?)?;
     let chain = model.chain();
     let scales = hertzchain_integrate::TimeScales::new(&model)?;
-    scales.check_finishable(cfg.t_end_us)?;
+    // (A budget of steps within the bound ends the run before t_end: the
+    // bound's refusals are for runs that would count to it.)
+    let capped = hertzchain_integrate::within_bound(cfg.max_steps).is_some();
+    if !capped {
+        scales.check_finishable(cfg.t_end_us)?;
+    }
     let mut e = scales.estimate(cfg.method, chain.len(), cfg.t_end_us);
-    if !matches!(cfg.method, Method::Rk45(_)) && e.steps > hertzchain_integrate::MAX_FIXED_STEPS {
+    if !capped && !matches!(cfg.method, Method::Rk45(_)) && e.steps > hertzchain_integrate::MAX_FIXED_STEPS {
         return Err(hertzchain_integrate::Error::TooManySteps { steps: e.steps }.into());
     }
     if let Some(m) = cfg.max_steps
@@ -167,13 +186,12 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
             s.sample_us = Some(dt);
             Method::Rk45(s)
         }
-        (Method::Rk45(s), None) if cfg.series.is_some() && s.sample_us.is_none() => {
-            return Err(crate::Error::InvalidSetting {
-                name: "series".into(),
-                value: "rk45".into(),
-                allowed: "an RK45 series needs a sample interval (`series.sample_us`): its steps are not uniform"
-                    .into(),
-            });
+        (Method::Rk45(mut s), None)
+            if s.sample_us.is_none()
+                && let Some(series) = &cfg.series =>
+        {
+            s.sample_us = Some(series.every.max(1) as f64 * TimeScales::new(&model)?.default_dt_us());
+            Method::Rk45(s)
         }
         (m, _) => m,
     };

@@ -82,14 +82,6 @@ impl RunDef {
                         "`run.dt_us` sets the Verlet step; the RK45 integrator adapts its step to `run.rtol`/`run.atol`",
                     ));
                 }
-                if series.is_some() && !sampled {
-                    return Err(bad(
-                        "series",
-                        "rk45".into(),
-                        "a series with `run.integrator` rk45 needs `series.sample_us` US (the interval of the samples \
-                         taken from its dense output; its steps are not uniform), e.g. `series.sample_us` 0.01",
-                    ));
-                }
                 let rtol = self.rtol.unwrap_or(Rk45Settings::DEFAULT_RTOL);
                 Method::Rk45(Rk45Settings::new(rtol, self.atol.unwrap_or(rtol))?)
             }
