@@ -31,7 +31,7 @@ use hertzchain_integrate::{Method, Rk45Settings};
 use hertzchain_study::{RunConfig, RunOutcome, Until, estimate_cost, run, run_with_error_estimate};
 use rayon::prelude::*;
 
-use crate::harness::{Rng, flag_u64};
+use crate::harness::Rng;
 
 /// Relative agreement of RK45 at its default tolerance with rtol = 1e-12.
 const TOL_RK45: f64 = 2e-5;
@@ -471,14 +471,9 @@ fn case(spec: &ChainSpec) -> Verdict {
 }
 
 /// Runs the harness.
-pub fn diff(root: &Path, args: &[String]) -> Result<()> {
-    let get = |flag: &str, default: u64| flag_u64(args, flag, default);
-    let cases = get("--cases", 1000)?;
-    let seed = get("--seed", 1)?;
-    let strict = args.iter().any(|a| a == "--strict");
-    if let Some(i) = args.iter().position(|a| a == "--case") {
+pub fn diff(root: &Path, cases: u64, seed: u64, strict: bool, one: Option<u64>) -> Result<()> {
+    if let Some(index) = one {
         // One case in full: its scene and the three runs.
-        let index: u64 = args.get(i + 1).and_then(|v| v.parse().ok()).unwrap_or(0);
         let spec = scene(seed, index);
         println!("{}", serde_json::to_string_pretty(&spec)?);
         for (name, m) in [

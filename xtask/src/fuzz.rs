@@ -21,7 +21,7 @@ use hertzchain_study::{RunConfig, RunOutcome, Until, run};
 use rayon::prelude::*;
 use toml::Value;
 
-use crate::harness::{Rng, flag_u64};
+use crate::harness::Rng;
 
 /// Valid scenes the mutations start from.
 const BASES: [&str; 6] = [
@@ -331,12 +331,8 @@ fn one(text: &str) -> Outcome {
 }
 
 /// Runs the fuzzer.
-pub fn fuzz(args: &[String]) -> Result<()> {
-    let get = |flag: &str, default: u64| flag_u64(args, flag, default);
-    let cases = get("--cases", 20_000)?;
-    let seed = get("--seed", 1)?;
-    if let Some(i) = args.iter().position(|a| a == "--show") {
-        let index: u64 = args.get(i + 1).and_then(|v| v.parse().ok()).unwrap_or(0);
+pub fn fuzz(cases: u64, seed: u64, show: Option<u64>) -> Result<()> {
+    if let Some(index) = show {
         println!("{}", input(seed, index));
         return Ok(());
     }

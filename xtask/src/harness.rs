@@ -28,14 +28,3 @@ impl Rng {
         (self.next() % n.max(1) as u64) as usize
     }
 }
-
-/// The whole number after `flag` in `args`, or `default` if the flag is absent.
-pub fn flag_u64(args: &[String], flag: &str, default: u64) -> anyhow::Result<u64> {
-    match args.iter().position(|a| a == flag) {
-        Some(i) => match args.get(i + 1).and_then(|v| v.parse().ok()) {
-            Some(v) => Ok(v),
-            None => anyhow::bail!("{flag} needs a whole number"),
-        },
-        None => Ok(default),
-    }
-}

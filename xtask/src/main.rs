@@ -64,23 +64,113 @@ fn root() -> PathBuf {
         .to_path_buf()
 }
 
+/// Project tasks for hertzchain (`cargo xtask <task>`; the module docs
+/// list what each writes).
+#[derive(clap::Parser)]
+#[command(name = "cargo xtask", bin_name = "cargo xtask")]
+struct Cli {
+    #[command(subcommand)]
+    task: Task,
+}
+
+#[derive(clap::Subcommand)]
+enum Task {
+    /// Every claim of data/paper/claims.toml and Figs. 1–10, with REPORT.md.
+    Reproduce {
+        /// Coarse grids (the same code paths), into target/reproduced-quick.
+        #[arg(long)]
+        quick: bool,
+        /// Fail on a claim that disagrees without an explanation.
+        #[arg(long)]
+        check: bool,
+    },
+    /// The differential harness: random scenes through RK45 and Verlet.
+    Diff {
+        /// Scenes drawn.
+        #[arg(long, default_value_t = 1000)]
+        cases: u64,
+        /// The draw's seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Fail on a default off within its own error estimate too.
+        #[arg(long)]
+        strict: bool,
+        /// Show one case in full (its scene and the runs) instead.
+        #[arg(long, value_name = "INDEX")]
+        case: Option<u64>,
+    },
+    /// Structured fuzzing of scene files.
+    Fuzz {
+        /// Inputs drawn.
+        #[arg(long, default_value_t = 20_000)]
+        cases: u64,
+        /// The draw's seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Print one input instead.
+        #[arg(long, value_name = "INDEX")]
+        show: Option<u64>,
+    },
+    /// The default step's error on T_N and F_N (data/bench/accuracy.md).
+    Accuracy {
+        /// Fail if an error exceeds 1e-6 relative.
+        #[arg(long)]
+        check: bool,
+    },
+    /// The work–precision benchmark (data/bench/work_precision.*).
+    Bench {
+        /// Fewer settings.
+        #[arg(long)]
+        quick: bool,
+    },
+    /// The long stress runs (data/bench/stress.md).
+    Stress,
+    /// Time to T_N and F_N, the paper's protocol against the defaults.
+    Speed,
+    /// A one-node Slurm cluster runs a sharded sweep and checks it.
+    Slurm,
+    /// Hertz T_N against the hard-sphere Eq. (12).
+    Hardsphere,
+    /// One figure per feature beyond the paper (data/gallery/).
+    Gallery,
+    /// The worked design study (data/design/).
+    Design,
+    /// Every test: nextest (installed when missing), doc tests, pytest.
+    Test {
+        /// Arguments for nextest.
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        nextest: Vec<String>,
+    },
+    /// The Python package's tests alone.
+    Pytest,
+    /// hertzchain against a hand-written numba Verlet (data/bench/peers.md).
+    Peers {
+        /// Timed repetitions (the median is kept).
+        #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
+        repeat: u64,
+    },
+    /// Runs .ci/run.
+    Ci,
+}
+
 fn main() -> Result<()> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    match args.first().map(String::as_str) {
-        Some("accuracy") => accuracy(args.iter().any(|a| a == "--check")),
-        Some("hardsphere") => hardsphere_vs_hertz(),
-        Some("stress") => stress(),
-        Some("speed") => speed::speed(&root()),
-        Some("diff") => diff::diff(&root(), &args[1..]),
-        Some("fuzz") => fuzz::fuzz(&args[1..]),
-        Some("gallery") => gallery::gallery(&root()),
-        Some("design") => design::design(&root()),
-        Some("reproduce") => reproduce::reproduce(
-            &root(),
-            args.iter().any(|a| a == "--quick"),
-            args.iter().any(|a| a == "--check"),
-        ),
-        Some("slurm") => {
+    let cli = <Cli as clap::Parser>::parse();
+    match cli.task {
+        Task::Accuracy { check } => accuracy(check),
+        Task::Hardsphere => hardsphere_vs_hertz(),
+        Task::Stress => stress(),
+        Task::Speed => speed::speed(&root()),
+        Task::Diff {
+            cases,
+            seed,
+            strict,
+            case,
+        } => diff::diff(&root(), cases, seed, strict, case),
+        Task::Fuzz { cases, seed, show } => fuzz::fuzz(cases, seed, show),
+        Task::Gallery => gallery::gallery(&root()),
+        Task::Design => design::design(&root()),
+        Task::Reproduce { quick, check } => reproduce::reproduce(&root(), quick, check),
+        Task::Slurm => {
             let status = Command::new("bash")
                 .arg(root().join("xtask/slurm/selftest.sh"))
                 .status()?;
@@ -89,7 +179,7 @@ fn main() -> Result<()> {
             }
             Ok(())
         }
-        Some("bench") => {
+        Task::Bench { quick } => {
             // The work–precision benchmark needs optimised code: run the
             // release binary.
             let mut cmd = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
@@ -104,7 +194,7 @@ fn main() -> Result<()> {
                 "--out",
                 "data/bench",
             ]);
-            if args.iter().any(|a| a == "--quick") {
+            if quick {
                 cmd.arg("--quick");
             }
             if !cmd.status()?.success() {
@@ -112,21 +202,15 @@ fn main() -> Result<()> {
             }
             Ok(())
         }
-        Some("test") => test(&args[1..]),
-        Some("pytest") => pytest(),
-        Some("peers") => peers::peers(&root(), &args[1..]),
-        Some("ci") => {
+        Task::Test { nextest } => test(&nextest),
+        Task::Pytest => pytest(),
+        Task::Peers { repeat } => peers::peers(&root(), repeat as usize),
+        Task::Ci => {
             let status = Command::new("bash").arg(root().join(".ci/run")).status()?;
             if !status.success() {
                 bail!(".ci/run failed");
             }
             Ok(())
-        }
-        _ => {
-            eprintln!(
-                "usage: cargo xtask <reproduce [--quick] [--check] | diff [--cases N] [--seed S] | fuzz [--cases N] [--seed S] | accuracy [--check] | bench [--quick] | stress | speed | slurm | hardsphere | gallery | design | test | pytest | peers [--repeat R] | ci>"
-            );
-            std::process::exit(2);
         }
     }
 }
@@ -478,4 +562,51 @@ fn stress() -> Result<()> {
     std::fs::write(dir.join("stress.md"), md)?;
     println!("wrote data/bench/stress.md");
     Ok(())
+}
+
+#[cfg(test)]
+mod cli_tests {
+    use super::{Cli, Task};
+    use clap::{CommandFactory, Parser};
+
+    fn parse(args: &[&str]) -> Result<Task, clap::Error> {
+        Cli::try_parse_from(std::iter::once("xtask").chain(args.iter().copied())).map(|c| c.task)
+    }
+
+    #[test]
+    fn every_flag_ci_and_the_docs_use_parses_and_unknown_ones_are_refused() {
+        Cli::command().debug_assert();
+        for args in [
+            &["reproduce", "--quick", "--check"][..],
+            &["diff", "--cases", "1500", "--seed", "1"],
+            &["diff", "--strict", "--case", "7"],
+            &["fuzz", "--cases", "20000", "--seed", "1"],
+            &["fuzz", "--show", "3"],
+            &["accuracy", "--check"],
+            &["bench", "--quick"],
+            &["peers", "--repeat", "3"],
+            &["test", "--no-fail-fast", "pins"],
+            &["stress"],
+            &["ci"],
+        ] {
+            assert!(parse(args).is_ok(), "{args:?}: {}", parse(args).err().unwrap());
+        }
+        assert!(matches!(
+            parse(&["diff", "--cases", "5"]),
+            Ok(Task::Diff {
+                cases: 5,
+                seed: 1,
+                strict: false,
+                case: None
+            })
+        ));
+        for args in [
+            &["reproduce", "--study", "all"][..],
+            &["diff", "--cases", "many"],
+            &["peers", "--repeat", "0"],
+            &["frob"],
+        ] {
+            assert!(parse(args).is_err(), "{args:?} was accepted");
+        }
+    }
 }

@@ -109,15 +109,7 @@ fn median(v: &mut [f64]) -> f64 {
     }
 }
 
-pub fn peers(root: &Path, args: &[String]) -> Result<()> {
-    let repeat: usize = match args.iter().position(|a| a == "--repeat") {
-        Some(i) => args
-            .get(i + 1)
-            .and_then(|v| v.parse().ok())
-            .filter(|&r| r >= 1)
-            .context("--repeat R: a count ≥ 1")?,
-        None => 5,
-    };
+pub fn peers(root: &Path, repeat: usize) -> Result<()> {
     let python = crate::venv_python(root)?;
     crate::pip_install(&python, &["numba", "numpy"])?;
     let bin = crate::reproduce::Bin::release(root, root.join("target/peers"))?.path;
