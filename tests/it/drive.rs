@@ -289,13 +289,20 @@ fn a_sine_driven_run_reports_its_transmission_with_either_integrator() {
             ..s.run.to_config(None, false).unwrap()
         };
         let o = run(&s.chain, &cfg).unwrap();
-        // "auto" runs a sine drive to t_end.
+        // "auto" runs a sine drive to t_end, and the cost estimate's
+        // note says so (it said "it stops at its first peaks").
         assert_eq!(o.stop_reason, hertzchain_study::Stop::TEnd);
+        assert!(!hertzchain_study::stops_at_first_peaks(&s.chain, &cfg).unwrap());
         let t = o.transmission.unwrap();
         assert!((t.window_us - 150.0).abs() < 0.02, "{t:?}");
         got.push(t.ratio.unwrap());
     }
     assert!(rel(got[0], got[1]) < 1e-4, "{got:?}");
+    // A struck chain does stop at its first peaks, as predicted.
+    let struck = ChainSpec::doney_sen_tapered(10, 0.05, 0.05);
+    let cfg = RunConfig::default();
+    assert!(hertzchain_study::stops_at_first_peaks(&struck, &cfg).unwrap());
+    assert_eq!(run(&struck, &cfg).unwrap().stop_reason, hertzchain_study::Stop::FirstPeaks);
 }
 
 #[test]

@@ -279,7 +279,7 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
     // A long run says so before it starts and shows its progress.
     let long = match hertzchain_study::estimate_cost(&spec, &cfg) {
         Ok(e) if e.seconds > watch::LONG_RUN_S => {
-            let early = cfg.series.is_none() && cfg.until != Until::TEnd;
+            let early = hertzchain_study::stops_at_first_peaks(&spec, &cfg).unwrap_or(false);
             eprintln!("{}", watch::announce(&e, cfg.method.name(), early));
             true
         }

@@ -85,6 +85,32 @@ pub fn default_sample_us(spec: &ChainSpec, every: u64) -> Result<f64> {
     Ok(every.max(1) as f64 * TimeScales::new(&model)?.default_dt_us())
 }
 
+/// Whether a run of `model` with `cfg` ends once its ratios are known
+/// rather than at t_end.
+fn stops_when_known(model: &Model, cfg: &RunConfig) -> bool {
+    let chain = model.chain();
+    let at_rest = (model.preloaded() || model.driven()) && chain.initial_kinetic_energy_j() == 0.0;
+    match cfg.until {
+        // (A sine-driven chain runs to t_end: its transmission is measured
+        // over the last periods.)
+        Until::Auto => {
+            cfg.series.is_none()
+                && cfg.ratios
+                && !at_rest
+                && crate::observe::TransmissionProbe::new(model, cfg.t_end_us).is_none()
+        }
+        Until::FirstPeaks => !at_rest,
+        Until::TEnd => false,
+    }
+}
+
+/// Whether a run of `spec` with `cfg` ends at its first peaks (once T_N
+/// and F_N are known) rather than at t_end: a cost estimate to t_end is
+/// then an upper bound.
+pub fn stops_at_first_peaks(spec: &ChainSpec, cfg: &RunConfig) -> Result<bool> {
+    Ok(stops_when_known(&Model::new(spec.build()?)?, cfg))
+}
+
 /// What running `spec` with `cfg` to its end time will cost, estimated
 /// before it starts ([`hertzchain_integrate::TimeScales::estimate`]).
 pub fn estimate_cost(spec: &ChainSpec, cfg: &RunConfig) -> Result<hertzchain_integrate::CostEstimate> {
@@ -164,13 +190,7 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
         None => None,
     };
     let transmission = crate::observe::TransmissionProbe::new(&model, cfg.t_end_us);
-    let stop_when_known = match cfg.until {
-        // (A sine-driven chain runs to t_end: its transmission is measured
-        // over the last periods.)
-        Until::Auto => series.is_none() && ratios.is_some() && transmission.is_none(),
-        Until::FirstPeaks => !at_rest,
-        Until::TEnd => false,
-    };
+    let stop_when_known = stops_when_known(&model, cfg);
     let mut probes = Probes {
         ratios,
         energy: cfg.energy.then(|| EnergyProbe::new(chain)),
