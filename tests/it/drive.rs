@@ -302,7 +302,10 @@ fn a_sine_driven_run_reports_its_transmission_with_either_integrator() {
     let struck = ChainSpec::doney_sen_tapered(10, 0.05, 0.05);
     let cfg = RunConfig::default();
     assert!(hertzchain_study::stops_at_first_peaks(&struck, &cfg).unwrap());
-    assert_eq!(run(&struck, &cfg).unwrap().stop_reason, hertzchain_study::Stop::FirstPeaks);
+    assert_eq!(
+        run(&struck, &cfg).unwrap().stop_reason,
+        hertzchain_study::Stop::FirstPeaks
+    );
 }
 
 #[test]

@@ -94,6 +94,7 @@
 
 mod doc;
 mod file;
+mod locate;
 mod run_def;
 
 pub use doc::{Key, SceneDoc};
@@ -152,7 +153,7 @@ impl Scene {
     }
 
     fn parse_text(text: &str) -> std::result::Result<Scene, String> {
-        let file: SceneFile = toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())?;
+        let file: SceneFile = toml::from_str(text).map_err(|e| locate::message(text, &e))?;
         file.resolve()
     }
 }
