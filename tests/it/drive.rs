@@ -331,3 +331,71 @@ fn bad_drives_are_refused_with_the_key_and_the_reason() {
     let e = err("[[force]]\ngrain = 1\nkind = \"half-sine\"\namplitude_kn = 1.0\nduration_us = 1.0\nwidth = 2\n");
     assert!(e.contains("width"), "{e}");
 }
+
+#[test]
+fn t_in_under_a_drive_still_acting_does_not_depend_on_when_the_run_stops() {
+    // A step force that never ends: T_in = KE0 + W was taken at the end of
+    // the run, so T_N was 0.27481314 (RK45 default), 0.27482231 (rtol
+    // 1e-12), 0.27482359 (Verlet) and 0.27300120 (run to 60 µs). T_in is
+    // now the work up to T_out's peak, interpolated to its time.
+    let text = "[chain]\nkind = \"tapered\"\ngrains = 8\ntaper = 0.05\n\
+                [[force]]\ngrain = 1\nkind = \"step\"\namplitude_kn = 0.05\n\
+                [impulse]\nvelocity_mm_per_us = 0.01\n";
+    let s = Scene::parse(text).unwrap();
+    let at = |method: Method, until: hertzchain_study::Until, t_end_us: f64| {
+        let cfg = RunConfig {
+            method,
+            until,
+            t_end_us,
+            ..s.run.to_config(None, false).unwrap()
+        };
+        run(&s.chain, &cfg).unwrap()
+    };
+    use hertzchain_study::Until;
+    let reference = at(rk45(1e-12), Until::Auto, 1000.0);
+    let runs = [
+        (
+            "rk45 default",
+            at(Method::Rk45(Rk45Settings::default()), Until::Auto, 1000.0),
+            1e-7,
+        ),
+        (
+            "rk45 to 60 µs",
+            at(Method::Rk45(Rk45Settings::default()), Until::TEnd, 60.0),
+            1e-7,
+        ),
+        (
+            "verlet dt 1e-4",
+            at(Method::Verlet { dt_us: Some(1e-4) }, Until::Auto, 1000.0),
+            1e-7,
+        ),
+        // (Verlet's default step: its own error on T_out, ~4e-7.)
+        (
+            "verlet default",
+            at(Method::Verlet { dt_us: None }, Until::Auto, 1000.0),
+            1e-6,
+        ),
+        (
+            "verlet to 60 µs",
+            at(Method::Verlet { dt_us: None }, Until::TEnd, 60.0),
+            1e-6,
+        ),
+    ];
+    let t_n = |o: &hertzchain_study::RunOutcome| o.t_n.value.unwrap();
+    for (name, o, tol) in &runs {
+        assert!(
+            rel(o.t_in_j, reference.t_in_j) < 1e-7,
+            "{name}: T_in {} vs {}",
+            o.t_in_j,
+            reference.t_in_j
+        );
+        assert!(
+            rel(t_n(o), t_n(&reference)) < *tol,
+            "{name}: T_N {} vs {}",
+            t_n(o),
+            t_n(&reference)
+        );
+    }
+    // T_in includes the work done by the time of the peak.
+    assert!(reference.t_in_j > s.chain.build().unwrap().initial_kinetic_energy_j());
+}

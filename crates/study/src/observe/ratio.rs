@@ -41,6 +41,51 @@ pub struct RatioProbe {
     /// Whether the scene has a drive (without one its power is 0 and the
     /// work quadrature is not fed: its sum stays the +0 it would reach).
     driven: bool,
+    /// A driven run's last samples of the work, (t µs, W J, P J/µs), and
+    /// their copy from when T_out's peak last moved: the work up to the
+    /// peak's time is interpolated from it ([`Self::input_energy_j`]).
+    work_recent: WorkSamples,
+    work_at_peak: Option<WorkSamples>,
+    snapshot_due: bool,
+}
+
+/// The last [`WorkSamples::LEN`] samples of a drive's work, oldest first
+/// once full.
+#[derive(Clone, Copy, Debug, Default)]
+struct WorkSamples {
+    samples: [(f64, f64, f64); WorkSamples::LEN],
+    count: usize,
+}
+
+impl WorkSamples {
+    /// More than the peak finder looks back (its kink check keeps four).
+    const LEN: usize = 8;
+
+    fn push(&mut self, sample: (f64, f64, f64)) {
+        self.samples[self.count % Self::LEN] = sample;
+        self.count += 1;
+    }
+
+    /// The work at `t`: cubic Hermite in (W, dW/dt = P) between the two
+    /// samples about `t`, or `None` when `t` is outside them.
+    fn at(&self, t: f64) -> Option<f64> {
+        let n = self.count.min(Self::LEN);
+        let ordered: Vec<_> = (0..n).map(|k| self.samples[(self.count - n + k) % Self::LEN]).collect();
+        let pair = ordered.windows(2).find(|w| w[0].0 <= t && t <= w[1].0)?;
+        let ((t0, w0, p0), (t1, w1, p1)) = (pair[0], pair[1]);
+        let h = t1 - t0;
+        if h <= 0.0 {
+            return Some(w1);
+        }
+        let x = (t - t0) / h;
+        let (x2, x3) = (x * x, x * x * x);
+        Some(
+            (2.0 * x3 - 3.0 * x2 + 1.0) * w0
+                + (x3 - 2.0 * x2 + x) * h * p0
+                + (-2.0 * x3 + 3.0 * x2) * w1
+                + (x3 - x2) * h * p1,
+        )
+    }
 }
 
 impl RatioProbe {
@@ -106,6 +151,9 @@ impl RatioProbe {
             t_in_j: t_in,
             work: Quadrature::new(),
             driven: model.driven(),
+            work_recent: WorkSamples::default(),
+            work_at_peak: None,
+            snapshot_due: false,
         })
     }
 
@@ -114,9 +162,25 @@ impl RatioProbe {
         self.work.sum()[0]
     }
 
-    /// T_in: the initial kinetic energy plus the work a drive did by the
-    /// last state seen, J.
+    /// T_in: the initial kinetic energy plus the work a drive did up to
+    /// the time of T_out's peak (by the last state seen while it is not
+    /// found), J. A drive still acting when the run stops then gives the
+    /// same T_in whenever the run stops and whatever the integrator's
+    /// steps (the work between the samples about the peak is interpolated
+    /// to it).
     pub fn input_energy_j(&self) -> f64 {
+        let samples = if self.snapshot_due {
+            Some(&self.work_recent)
+        } else {
+            self.work_at_peak.as_ref()
+        };
+        let at_peak = self.t_out().zip(samples).and_then(|(p, w)| w.at(p.t_us));
+        self.t_in_j + at_peak.unwrap_or(self.work_j())
+    }
+
+    /// The initial kinetic energy plus all the work a drive did by the
+    /// last state seen, J.
+    pub fn total_input_energy_j(&self) -> f64 {
         self.t_in_j + self.work_j()
     }
     /// Whether all the peaks are known.
@@ -263,9 +327,16 @@ impl Observer for RatioProbe {
             force_kn: s.contact_force_kn(c),
             held: s.contact_sliding(c),
         };
-        if self.driven {
-            self.work.push(s, [s.drive_power]);
-        }
+        // (The work is known at step ends: the samples are taken there.)
+        let (step_end, peak_before) = if self.driven {
+            let end = self.work.push(s, [s.drive_power]);
+            if end {
+                self.work_recent.push((s.t_us, self.work_j(), s.drive_power));
+            }
+            (end, self.ke.peak().map(|p| p.t_us))
+        } else {
+            (false, None)
+        };
         let (want_in, want_out) = self.wants_contacts();
         let c_in = if want_in {
             contact(self.c_in)
@@ -284,6 +355,18 @@ impl Observer for RatioProbe {
             c_in,
             c_out,
         );
+        if self.driven {
+            let peak = self.ke.peak().map(|p| p.t_us);
+            if peak.is_some() && (peak != peak_before || self.work_at_peak.is_none()) {
+                self.snapshot_due = true;
+            }
+            // (Taken at the step end after the peak moved, so that the
+            // samples bracket it.)
+            if step_end && self.snapshot_due {
+                self.work_at_peak = Some(self.work_recent);
+                self.snapshot_due = false;
+            }
+        }
         if done { Flow::Stop } else { Flow::Continue }
     }
     /// The two contacts followed and the last grain's two (its

@@ -267,7 +267,7 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
         transmission: probes.transmission.and_then(|t| t.result()),
         maxima: probes
             .maxima
-            .map(|m| m.result(r.map_or(chain.initial_kinetic_energy_j(), |r| r.input_energy_j()))),
+            .map(|m| m.result(r.map_or(chain.initial_kinetic_energy_j(), |r| r.total_input_energy_j()))),
         series: series_table,
     })
 }
