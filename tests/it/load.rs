@@ -430,3 +430,25 @@ fn a_strong_pulse_on_a_precompressed_chain_travels_at_nesterenkos_speed() {
         assert!(v > c0, "a solitary wave is supersonic");
     }
 }
+
+#[test]
+fn first_peaks_of_a_precompressed_lossy_chain_are_flagged_ill_posed() {
+    // docs called them ill-posed, but nothing said so in a result: Verlet's
+    // default step picks another first peak at F0 = 0.01 kN, ω = 0.05.
+    let base = "[chain]\nkind = \"tapered\"\ngrains = 10\ntaper = 0.05\n[load]\nforce_kn = 0.01\n\
+                [impulse]\nvelocity_mm_per_us = 0.01\n";
+    let flags = |text: &str| {
+        let s = hertzchain_study::scene::Scene::parse(text).unwrap();
+        let o = hertzchain_study::run(&s.chain, &s.run.to_config(None, false).unwrap()).unwrap();
+        (o.t_n.flag, o.f_n.flag)
+    };
+    use hertzchain_study::PeakFlag::IllPosed;
+    assert_eq!(
+        flags(&format!("omega = 0.05\n{base}")),
+        (Some(IllPosed), Some(IllPosed))
+    );
+    // Elastic, or lossy without a load: well posed.
+    assert_eq!(flags(base), (None, None));
+    let struck = "omega = 0.05\n[chain]\nkind = \"tapered\"\ngrains = 10\ntaper = 0.05\n";
+    assert_eq!(flags(struck), (None, None));
+}

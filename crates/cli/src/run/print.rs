@@ -136,6 +136,11 @@ pub(crate) fn print_table(spec: &ChainSpec, o: &RunOutcome) {
             Some(hertzchain_study::PeakFlag::SameContact) => {
                 "is 1 by construction: with N = 2, grains 1–2 are both the struck and the last contact"
             }
+            Some(hertzchain_study::PeakFlag::IllPosed) => {
+                "is ill-posed on a precompressed lossy chain (the loss law drops a loaded contact's force by ω F0 \
+                 at every reversal, so which maximum comes first depends on the resolution): use --maxima \
+                 (--until t-end), or a dashpot ([dissipation]) for the loss"
+            }
             _ => continue,
         };
         println!("note           {which} {note}");

@@ -50,6 +50,13 @@ pub enum PeakFlag {
     /// N = 2: grains 1–2 are both the struck and the last contact, so
     /// F_N = 1 by construction.
     SameContact,
+    /// A precompressed chain with restitutive loss (ω > 0): the loss law
+    /// drops a loaded contact's force by ω F0 at every reversal of the
+    /// linear precursor ahead of the pulse, so which maximum comes first
+    /// depends on the integrator's resolution (Verlet's default step picks
+    /// another at F0 = 0.01 kN, ω = 0.05). The maxima over the run
+    /// (`maxima`) or a dashpot for the loss are well posed.
+    IllPosed,
 }
 
 impl std::fmt::Display for PeakFlag {
@@ -58,6 +65,7 @@ impl std::fmt::Display for PeakFlag {
             PeakFlag::NearNoise => "near-noise",
             PeakFlag::Unconfirmed => "unconfirmed",
             PeakFlag::SameContact => "same-contact",
+            PeakFlag::IllPosed => "ill-posed",
         })
     }
 }

@@ -47,6 +47,8 @@ pub struct RatioProbe {
     work_recent: WorkSamples,
     work_at_peak: Option<WorkSamples>,
     snapshot_due: bool,
+    /// A precompressed lossy chain ([`PeakFlag::IllPosed`]).
+    ill_posed: bool,
 }
 
 /// The last [`WorkSamples::LEN`] samples of a drive's work, oldest first
@@ -154,6 +156,7 @@ impl RatioProbe {
             work_recent: WorkSamples::default(),
             work_at_peak: None,
             snapshot_due: false,
+            ill_posed: model.preloaded() && table.lossy(),
         })
     }
 
@@ -236,7 +239,7 @@ impl RatioProbe {
         } else if p.value * p.value < NEAR_NOISE_FACTOR * self.ke.threshold() * self.ke.threshold() {
             Some(PeakFlag::NearNoise)
         } else {
-            None
+            self.ill_posed.then_some(PeakFlag::IllPosed)
         }
     }
     /// The caveat on F_N, if any.
@@ -251,7 +254,7 @@ impl RatioProbe {
         } else if out.value < NEAR_NOISE_FACTOR * self.f_out.floor_kn() {
             Some(PeakFlag::NearNoise)
         } else {
-            None
+            self.ill_posed.then_some(PeakFlag::IllPosed)
         }
     }
 }
