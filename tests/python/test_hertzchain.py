@@ -105,7 +105,8 @@ BAD = [
     ({"taper": 1.5}, ["--taper", 1.5]),
     ({"omega": 2.0}, ["--omega", 2]),
     ({"grains": 10, "integrator": "verlet", "rtol": 1e-9}, ["--grains", 10, "--integrator", "verlet", "--rtol", 1e-9]),
-    ({"series": True, "integrator": "rk45"}, ["--series", "/dev/null", "--integrator", "rk45"]),
+    ({"series": True, "integrator": "verlet", "sample_us": 0.01},
+     ["--series", "/dev/null", "--integrator", "verlet", "--sample-us", 0.01]),
     ({"radius_mm": -1.0}, ["--radius", -1]),
 ]
 
@@ -114,6 +115,19 @@ BAD = [
 # (both translate the library's `run.rtol`-style names).
 FLAG_KWARGS = {"--rtol": "rtol", "--atol": "atol", "--integrator": "integrator", "--dt": "dt_us",
                "--sample-us": "sample_us", "--series": "series", "--every": "every"}
+
+
+def test_an_rk45_series_without_an_interval_takes_the_verlet_grid(cli, tmp_path):
+    # (Was refused; both front ends now sample every K-th default Verlet step.)
+    csv_path = tmp_path / "rk45.csv"
+    cli("run", "--grains", 10, "--taper", 0.05, "--integrator", "rk45", "--series", csv_path, "--t-end", 40)
+    r = hc.run(grains=10, taper=0.05, integrator="rk45", series=True, series_grains=[1, 10], t_end_us=40.0)
+    v = hc.run(grains=10, taper=0.05, integrator="verlet", series=True, t_end_us=40.0)
+    with csv_path.open(newline="") as f:
+        rows = list(csv.reader(f))
+    ref = np.array([[float(x) for x in row] for row in rows[1:]])
+    assert np.array_equal(r.series.values, ref)
+    assert np.allclose(r.series.t_us, v.series.t_us, rtol=1e-9, atol=1e-12)
 
 
 @pytest.mark.parametrize("kwargs,flags", BAD)

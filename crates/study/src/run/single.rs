@@ -185,7 +185,23 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
     } else {
         None
     };
-    let series = match &cfg.series {
+    // (An RK45 series samples its dense output; without an interval, at
+    // `every` default Verlet steps: [`default_sample_us`].)
+    let series_spec = match &cfg.series {
+        Some(spec)
+            if spec.sample_us.is_none()
+                && let Method::Rk45(settings) = cfg.method =>
+        {
+            let mut spec = spec.clone();
+            spec.sample_us = Some(match settings.sample_us {
+                Some(dt) => dt,
+                None => spec.every.max(1) as f64 * TimeScales::new(&model)?.default_dt_us(),
+            });
+            Some(spec)
+        }
+        other => other.clone(),
+    };
+    let series = match &series_spec {
         Some(s) => Some(SeriesRecorder::create(s, chain, cfg.energy)?),
         None => None,
     };
@@ -201,16 +217,9 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
         max_steps: cfg.max_steps,
         extra: watch,
     };
-    let method = match (cfg.method, cfg.series.as_ref().and_then(|s| s.sample_us)) {
+    let method = match (cfg.method, series_spec.as_ref().and_then(|s| s.sample_us)) {
         (Method::Rk45(mut s), Some(dt)) => {
             s.sample_us = Some(dt);
-            Method::Rk45(s)
-        }
-        (Method::Rk45(mut s), None)
-            if s.sample_us.is_none()
-                && let Some(series) = &cfg.series =>
-        {
-            s.sample_us = Some(series.every.max(1) as f64 * TimeScales::new(&model)?.default_dt_us());
             Method::Rk45(s)
         }
         (m, _) => m,
