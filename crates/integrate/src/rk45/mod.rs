@@ -30,6 +30,7 @@ mod forces;
 mod guard;
 mod output;
 mod prefilter;
+mod search;
 mod settings;
 mod stepping;
 mod tableau;
