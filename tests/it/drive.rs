@@ -399,3 +399,55 @@ fn t_in_under_a_drive_still_acting_does_not_depend_on_when_the_run_stops() {
     // T_in includes the work done by the time of the peak.
     assert!(reference.t_in_j > s.chain.build().unwrap().initial_kinetic_energy_j());
 }
+
+#[test]
+fn a_drive_that_presses_grains_through_each_other_ends_in_an_error_naming_it() {
+    // A 60 mm ramp into five 5 mm grains between walls exited 0 with
+    // overlaps of 12 mm, forces of 2e4 kN and E_final 4.2e5 J; a 1e6 kN
+    // step force likewise.
+    let base = "[chain]\nkind = \"monodisperse\"\ngrains = 5\n[run]\nt_end_us = 100.0\n";
+    let ramp = "[left.motion]\nkind = \"ramp\"\namplitude_mm = 60.0\nduration_us = 50.0\n";
+    let force = "[[force]]\ngrain = 1\nkind = \"step\"\namplitude_kn = 1e6\n";
+    for (drive, key) in [
+        (ramp, "left.motion (ramp)"),
+        (force, "[[force]] no. 1 (step on grain 1)"),
+    ] {
+        let s = Scene::parse(&format!("{base}{drive}")).unwrap();
+        for method in [Method::Rk45(Rk45Settings::default()), Method::Verlet { dt_us: None }] {
+            let cfg = RunConfig {
+                method,
+                energy: true,
+                ..s.run.to_config(None, false).unwrap()
+            };
+            match run(&s.chain, &cfg) {
+                Err(hertzchain_study::Error::DriveOutOfRange {
+                    drive,
+                    t_us,
+                    overlap_mm,
+                    limit_mm,
+                    ..
+                }) => {
+                    assert_eq!(drive, key);
+                    assert_eq!(limit_mm, 5.0);
+                    // Caught at the step that crossed, not after.
+                    assert!(overlap_mm > limit_mm && overlap_mm < 1.2 * limit_mm, "{overlap_mm}");
+                    assert!(t_us > 0.0 && t_us < 100.0, "{t_us}");
+                }
+                other => panic!("{drive} with {method:?}: {other:?}"),
+            }
+        }
+    }
+    // A slow piston spread over many contacts stays in range and runs.
+    let piston = "[chain]\nkind = \"monodisperse\"\ngrains = 40\n[run]\nt_end_us = 400.0\n\
+                  [left.motion]\nkind = \"ramp\"\namplitude_mm = 2.0\nduration_us = 400.0\n";
+    let s = Scene::parse(piston).unwrap();
+    for method in [Method::Rk45(Rk45Settings::default()), Method::Verlet { dt_us: None }] {
+        let cfg = RunConfig {
+            method,
+            ..s.run.to_config(None, false).unwrap()
+        };
+        let out = run(&s.chain, &cfg).unwrap();
+        assert_eq!(out.stop_reason, hertzchain_study::Stop::TEnd);
+        assert!(out.stopped_at_us > 399.9, "{}", out.stopped_at_us);
+    }
+}

@@ -246,6 +246,9 @@ pub enum StopReason {
     MaxSteps,
     /// The run was interrupted ([`Halt::Interrupted`]).
     Interrupted,
+    /// An observer found the state outside the model's range
+    /// ([`Halt::OutOfRange`]).
+    OutOfRange,
 }
 
 /// What a finished run reports about its stepping.

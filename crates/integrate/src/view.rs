@@ -12,6 +12,10 @@ pub enum Halt {
     MaxSteps,
     /// The user interrupted the run (Ctrl-C).
     Interrupted,
+    /// The state left the model's range (an overlap beyond what the
+    /// contact law describes): what the observer saw is an error, not a
+    /// result.
+    OutOfRange,
 }
 
 /// What an observer tells the integrator after each state.
@@ -44,6 +48,7 @@ impl Flow {
             Flow::Stop => Some(crate::StopReason::ObserverDone),
             Flow::Halt(Halt::MaxSteps) => Some(crate::StopReason::MaxSteps),
             Flow::Halt(Halt::Interrupted) => Some(crate::StopReason::Interrupted),
+            Flow::Halt(Halt::OutOfRange) => Some(crate::StopReason::OutOfRange),
         }
     }
 }

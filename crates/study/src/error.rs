@@ -37,6 +37,25 @@ pub enum Error {
         /// The system's reason.
         message: String,
     },
+    /// A drive pressed a contact beyond the contact law's range during a
+    /// run ([`crate::observe::RangeGuard`]).
+    #[error(
+        "the drive {drive} pressed contact {contact} to an overlap of {overlap_mm:.3e} mm at t = {t_us:.6} µs, \
+         beyond its limit of {limit_mm} mm (the smaller radius): the contact law has left its range and the grains \
+         would pass through each other; give the drive a smaller amplitude or spread it over a longer time"
+    )]
+    DriveOutOfRange {
+        /// The drive's parts by their scene keys.
+        drive: String,
+        /// Human-readable contact.
+        contact: String,
+        /// When, µs.
+        t_us: f64,
+        /// The overlap, mm.
+        overlap_mm: f64,
+        /// The limit, mm.
+        limit_mm: f64,
+    },
     /// A ratio was requested but nothing carries energy into the chain.
     #[error(
         "T_N and F_N are ratios to the input, but grain 1 is at rest (v0 = 0): \

@@ -1,10 +1,12 @@
 //! Observables as observers: the ratio probe (T_N, F_N and their peaks), the
-//! energy ledger, time series, the transmission of a sine drive, maxima.
+//! energy ledger, time series, the transmission of a sine drive, maxima,
+//! and the guard of the contact law's range under a drive.
 
 mod energy;
 mod force_peak;
 mod maxima;
 mod quadrature;
+mod range;
 mod ratio;
 mod series;
 mod transmission;
@@ -12,6 +14,7 @@ mod transmission;
 pub use energy::{EnergyProbe, Ledger};
 pub use force_peak::ContactSample;
 pub use maxima::{MaxProbe, Maxima};
+pub use range::{RangeGuard, describe_drive};
 pub use ratio::RatioProbe;
 pub use series::{SeriesRecorder, SeriesTable};
 pub use transmission::{Transmission, TransmissionProbe};

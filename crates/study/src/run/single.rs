@@ -14,6 +14,7 @@ struct Probes<'x, X: Observer> {
     transmission: Option<crate::observe::TransmissionProbe>,
     maxima: Option<crate::observe::MaxProbe>,
     series: Option<SeriesRecorder>,
+    range: Option<crate::observe::RangeGuard>,
     stop_when_known: bool,
     max_steps: Option<u64>,
     extra: &'x mut X,
@@ -22,6 +23,11 @@ struct Probes<'x, X: Observer> {
 impl<X: Observer> Observer for Probes<'_, X> {
     fn observe(&mut self, s: &StepView<'_>) -> Flow {
         if let Flow::Halt(h) = self.extra.observe(s) {
+            return Flow::Halt(h);
+        }
+        if let Some(g) = &mut self.range
+            && let Flow::Halt(h) = g.observe(s)
+        {
             return Flow::Halt(h);
         }
         if self.max_steps.is_some_and(|m| s.step >= m) {
@@ -213,6 +219,7 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
         transmission,
         maxima: (cfg.maxima && chain.len() >= 2).then(|| crate::observe::MaxProbe::new(chain)),
         series,
+        range: model.driven().then(|| crate::observe::RangeGuard::new(chain)),
         stop_when_known,
         max_steps: cfg.max_steps,
         extra: watch,
@@ -225,6 +232,15 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
         (m, _) => m,
     };
     let ms = run_method(&model, method, cfg.t_end_us, &mut probes)?;
+    if let (Some(b), Some(drive)) = (probes.range.as_ref().and_then(|g| g.breach()), chain.drive()) {
+        return Err(crate::Error::DriveOutOfRange {
+            drive: crate::observe::describe_drive(drive),
+            contact: chain.describe_contact(b.contact),
+            t_us: b.t_us,
+            overlap_mm: b.overlap_mm,
+            limit_mm: b.limit_mm,
+        });
+    }
     let stats = ms.run;
     let series_table = match probes.series.take() {
         Some(w) => w.finish()?,
