@@ -298,6 +298,25 @@ fn a_sine_driven_run_reports_its_transmission_with_either_integrator() {
         got.push(t.ratio.unwrap());
     }
     assert!(rel(got[0], got[1]) < 1e-4, "{got:?}");
+    // RK45's default converges on it: the mean squares are Simpson's rule
+    // on its dense output from exactly the window's start, and its error
+    // norm is sized by the motion about the load, not by the static
+    // overlap (0.9967697 at rtol 1e-9 against 0.9967674 at 1e-13, 2.3e-6
+    // apart, from a trapezoid over its steps and a norm sized by δ0).
+    // Verlet at dt = 1e-3 µs is the independent reference (6e-10 from
+    // its dt → 0 limit).
+    let ratio_of = |method: Method| {
+        let cfg = RunConfig {
+            method,
+            ..s.run.to_config(None, false).unwrap()
+        };
+        run(&s.chain, &cfg).unwrap().transmission.unwrap().ratio.unwrap()
+    };
+    let default = ratio_of(Method::Rk45(Rk45Settings::default()));
+    let tight = ratio_of(rk45(1e-12));
+    let verlet = ratio_of(Method::Verlet { dt_us: Some(1e-3) });
+    assert!(rel(default, tight) < 1e-8, "{default} vs {tight}");
+    assert!(rel(verlet, tight) < 1e-8, "{verlet} vs {tight}");
     // A struck chain does stop at its first peaks, as predicted.
     let struck = ChainSpec::doney_sen_tapered(10, 0.05, 0.05);
     let cfg = RunConfig::default();

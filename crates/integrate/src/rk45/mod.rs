@@ -186,24 +186,39 @@ impl<'c> Rk45<'c> {
         let n = chain.len();
         let mut inv_mass_p = vec![0.0; n + 2];
         inv_mass_p[1..=n].copy_from_slice(chain.inv_mass());
-        // Scales of the error norm: the fastest initial speed and the
-        // largest binary overlap at it; a precompression adds its static
-        // overlaps and the speed its stored energy would give the chain's
-        // mass (the only scales of a loaded chain left at rest).
-        let stored = model.initial_potential_j();
-        let v_load = (2.0 * stored / chain.mass_mg().iter().sum::<f64>()).sqrt();
-        // A drive's: the speed its energy scale would give the chain.
-        let v_drive = (2.0 * model.drive_energy_scale_j() / chain.mass_mg().iter().sum::<f64>()).sqrt();
-        let v0 = chain
-            .velocity0()
-            .iter()
-            .fold(v_load.max(v_drive), |a, v| a.max(v.abs()));
-        let d_scale = (0..table.len())
+        // Scales of the error norm: the dynamic part of the motion — the
+        // fastest initial speed (or the speed a drive's energy scale would
+        // give the chain's mass) and the largest binary overlap at it, or a
+        // wall's largest displacement. A precompression's static overlaps,
+        // and the speed its stored energy would give the chain's mass, only
+        // where nothing else sets a scale (a loaded chain left at rest): a
+        // norm sized by them lets a small motion about the load (a linear
+        // study) converge only slowly in rtol.
+        let mass: f64 = chain.mass_mg().iter().sum();
+        let v_drive = (2.0 * model.drive_energy_scale_j() / mass).sqrt();
+        let v_dyn = chain.velocity0().iter().fold(v_drive, |a, v| a.max(v.abs()));
+        let v0 = if v_dyn > 0.0 {
+            v_dyn
+        } else {
+            (2.0 * model.initial_potential_j() / mass).sqrt()
+        };
+        let wall_mm = chain.drive().map_or(0.0, |d| {
+            [&d.left, &d.right]
+                .iter()
+                .filter_map(|m| m.as_ref())
+                .map(|m| m.max_displacement_mm())
+                .fold(0.0, f64::max)
+        });
+        let d_dyn = (0..table.len())
             .filter_map(|c| table.binary(c, v0))
             .map(|b| b.delta_max_mm())
-            .fold(0.0f64, f64::max)
-            .max(model.static_overlap_mm().iter().copied().fold(0.0, f64::max))
-            .max(f64::MIN_POSITIVE);
+            .fold(wall_mm, f64::max);
+        let d_scale = if d_dyn > 0.0 {
+            d_dyn
+        } else {
+            model.static_overlap_mm().iter().copied().fold(0.0, f64::max)
+        }
+        .max(f64::MIN_POSITIVE);
         let mut scale = vec![v0; 2 * n];
         scale[..n].fill(d_scale);
         let mut y = vec![0.0; 2 * n];

@@ -1,7 +1,7 @@
 //! `TransmissionProbe`: the amplitude a sine drive transmits to the far end,
 //! measured over the run's last periods.
 
-use super::ratio::ratio;
+use super::{quadrature::Quadrature, ratio::ratio};
 use hertzchain_contact::Model;
 use hertzchain_integrate::{Flow, Observer, StepView};
 use serde::{Deserialize, Serialize};
@@ -10,16 +10,20 @@ use serde::{Deserialize, Serialize};
 /// the dynamic force (less its value at t = 0) on the far end's contact and
 /// on the driven wall's contact, over the last periods of the run (the last
 /// five, at most the run's second half). Their ratio is the transmission
-/// that a frequency sweep turns into a spectrum.
+/// that a frequency sweep turns into a spectrum. The mean squares are
+/// integrals over the states the integrator shows (Simpson's rule on RK45's
+/// dense output, the trapezoid rule on Verlet's steps), from exactly the
+/// window's start.
 #[derive(Clone, Debug)]
 pub struct TransmissionProbe {
     c_far: usize,
     c_drive: usize,
     start_us: f64,
     f0: [f64; 2],
-    sums: [f64; 2],
-    last: Option<(f64, [f64; 2])>,
-    span_us: f64,
+    squares: Quadrature<2>,
+    /// The first state's time and the last step end's, µs.
+    first_us: Option<f64>,
+    last_end_us: f64,
 }
 
 /// What [`TransmissionProbe`] measured.
@@ -55,24 +59,24 @@ impl TransmissionProbe {
             c_drive,
             start_us: t_end_us - window,
             f0: [0.0; 2],
-            sums: [0.0; 2],
-            last: None,
-            span_us: 0.0,
+            squares: Quadrature::from(t_end_us - window),
+            first_us: None,
+            last_end_us: f64::NEG_INFINITY,
         })
     }
 
     /// The result, once the run covered part of the window.
     pub fn result(&self) -> Option<Transmission> {
-        if !(self.span_us > 0.0) {
+        let span_us = self.last_end_us - self.start_us.max(self.first_us?);
+        if !(span_us > 0.0) {
             return None;
         }
-        let far = (self.sums[0] / self.span_us).sqrt();
-        let drive = (self.sums[1] / self.span_us).sqrt();
+        let [far, drive] = self.squares.sum().map(|q| (q / span_us).sqrt());
         Some(Transmission {
             far_rms_kn: far,
             drive_rms_kn: drive,
             ratio: ratio(far, drive),
-            window_us: self.span_us,
+            window_us: span_us,
         })
     }
 }
@@ -84,18 +88,10 @@ impl Observer for TransmissionProbe {
             self.f0 = f;
         }
         let sq = [(f[0] - self.f0[0]).powi(2), (f[1] - self.f0[1]).powi(2)];
-        if s.t_us >= self.start_us
-            && let Some((t0, q0)) = self.last
-        {
-            let dt = s.t_us - t0.max(self.start_us);
-            if dt > 0.0 {
-                for k in 0..2 {
-                    self.sums[k] += 0.5 * (q0[k] + sq[k]) * dt;
-                }
-                self.span_us += dt;
-            }
+        self.first_us.get_or_insert(s.t_us);
+        if self.squares.push(s, sq) {
+            self.last_end_us = s.t_us;
         }
-        self.last = Some((s.t_us, sq));
         Flow::Continue
     }
 }
