@@ -470,3 +470,37 @@ fn a_drive_that_presses_grains_through_each_other_ends_in_an_error_naming_it() {
         assert!(out.stopped_at_us > 399.9, "{}", out.stopped_at_us);
     }
 }
+
+#[test]
+fn a_walls_work_across_the_corners_of_its_motion_is_second_order_in_verlets_step() {
+    // A table motion (corners at 3, 6 and 12 µs): the trapezoid rule on the
+    // power at the step ends took one of the wall's two velocities for the
+    // whole step at each corner, so Verlet's work_in_j was 0.7 % high at
+    // its default step and the ledger's residual halved with dt (1.4e-7,
+    // 6.9e-8 J at dt = 5e-3, 2.5e-3 µs, where the corners fall on step ends).
+    let text = "[chain]\nkind = \"monodisperse\"\ngrains = 10\n\
+                [left.motion]\nkind = \"table\"\nt_us = [0.0, 3.0, 6.0, 12.0]\nu_mm = [0.0, 2e-3, 2e-3, 0.0]\n\
+                [run]\nt_end_us = 60.0\n";
+    let s = Scene::parse(text).unwrap();
+    let ledger = |method: Method| {
+        let cfg = RunConfig {
+            method,
+            energy: true,
+            ..s.run.to_config(None, false).unwrap()
+        };
+        run(&s.chain, &cfg).unwrap().energy.unwrap().ledger
+    };
+    let reference = ledger(rk45(1e-12));
+    assert!(reference.balance_residual_j.abs() < 1e-12, "{reference:?}");
+    let default = ledger(Method::Verlet { dt_us: None });
+    assert!(
+        rel(default.work_in_j, reference.work_in_j) < 2e-5,
+        "{default:?} vs {reference:?}"
+    );
+    let coarse = ledger(Method::Verlet { dt_us: Some(5e-3) });
+    let fine = ledger(Method::Verlet { dt_us: Some(2.5e-3) });
+    let order = (coarse.balance_residual_j / fine.balance_residual_j).abs().log2();
+    assert!(order > 1.7, "order {order}: {coarse:?} {fine:?}");
+    assert!(coarse.balance_residual_j.abs() < 1e-10, "{coarse:?}");
+    assert!(rel(fine.work_in_j, reference.work_in_j) < 1e-6, "{fine:?}");
+}

@@ -1,7 +1,7 @@
 //! `EnergyProbe`: the chain's energy at every state and the ledger of where
 //! it went (dissipated by each mechanism, the drive's work).
 
-use super::quadrature::Quadrature;
+use super::{corners::CornerWork, quadrature::Quadrature};
 use hertzchain_core::Chain;
 use hertzchain_integrate::{Flow, Observer, StepView};
 use serde::{Deserialize, Serialize};
@@ -14,8 +14,9 @@ use serde::{Deserialize, Serialize};
 /// back). So `dissipated = E₀ − KE − PE` is exact whenever contacts are open,
 /// and at ω = 0 the deviation measures the integrator's energy error.
 ///
-/// Beside it the probe keeps a ledger by mechanism, each a trapezoidal
-/// quadrature over the states seen of its power: the work of a drive
+/// Beside it the probe keeps a ledger by mechanism, each a quadrature over
+/// the states seen of its power (`Quadrature`; a wall's work across a
+/// corner of its motion inside a step exactly, `CornerWork`): the work of a drive
 /// (walls' contact forces × their velocities, external forces × their
 /// grains' velocities), the loss to ω (the loading force less the
 /// unloading branch's, times |dδ/dt|, while a contact opens), to dashpots (the applied force less the elastic one,
@@ -37,6 +38,7 @@ pub struct EnergyProbe {
     mechanical0_j: f64,
     seen: bool,
     quadrature: Quadrature<4>,
+    corners: Option<CornerWork>,
 }
 
 /// Energy by mechanism over a run, J ([`EnergyProbe`]).
@@ -69,6 +71,7 @@ impl EnergyProbe {
             mechanical0_j: 0.0,
             seen: false,
             quadrature: Quadrature::new(),
+            corners: CornerWork::new(chain),
         }
     }
 
@@ -129,10 +132,14 @@ impl Observer for EnergyProbe {
             self.mechanical0_j = mech;
             self.seen = true;
         }
+        if let Some(c) = &mut self.corners {
+            c.push(s);
+        }
         if !self.quadrature.push(s, p) {
             return Flow::Continue;
         }
-        let [w, lo, ld, lr] = self.quadrature.sum();
+        let [mut w, lo, ld, lr] = self.quadrature.sum();
+        w += self.corners.as_ref().map_or(0.0, |c| c.correction_j);
         let l = &mut self.ledger;
         (
             l.work_in_j,

@@ -2,6 +2,7 @@
 //! energy ledger, time series, the transmission of a sine drive, maxima,
 //! and the guard of the contact law's range under a drive.
 
+mod corners;
 mod energy;
 mod force_peak;
 mod maxima;
