@@ -366,3 +366,28 @@ fn a_step_budget_runs_a_chain_too_stiff_to_reach_t_end() {
         assert_eq!(e.steps, 2000.0, "{method}");
     }
 }
+
+#[test]
+fn a_grain_flying_free_after_its_last_contact_keeps_its_plateau_maximum_at_any_tolerance() {
+    // `cargo xtask diff --seed 101 --case 1886`: the last grain leaves its
+    // contacts under a dashpot and flies at constant speed; the contact
+    // left at rounding level pushed its kinetic energy up by ~1e-9 after
+    // the maximum, which dropped the maximum at rtol 1e-11 and 1e-12
+    // (T_N 0.00178 at 26.09 µs, a later, smaller one) but not at the
+    // default (0.0711 at 14.32 µs).
+    let text = "omega = 0.261928652053418\n[chain]\nkind = \"monodisperse\"\ngrains = 8\n\
+                radius_mm = 3.6657493072344036\n[right]\nkind = \"wall\"\nmaterial = \"st\"\n\
+                [materials.st]\ndensity_mg_per_mm3 = 7.8\nd_coef_mm2_per_kn = 0.006825\n\
+                [dissipation]\nmodel = \"viscous\"\ngamma = 90.21941222402191\n\
+                [impulse]\nvelocities_mm_per_us = [0.0, 0.002385363179722726, 0.0, 0.0, \
+                0.00901011511516851, -0.0010621826859261475, -0.004416688776108634, -0.003104121356114855]\n\
+                [run]\nt_end_us = 100.0\n";
+    let spec = hertzchain_study::scene::Scene::parse(text).unwrap().chain;
+    let default = with(&spec, Method::Rk45(Rk45Settings::default()));
+    for method in [rk45(1e-11), rk45(1e-12), verlet()] {
+        let o = with(&spec, method);
+        let (a, b) = (o.t_n.value.unwrap(), default.t_n.value.unwrap());
+        assert!(rel(a, b) < 1e-5, "{method:?}: T_N {a} vs {b}");
+        assert!((o.t_n.time_us.unwrap() - 14.32).abs() < 0.02, "{:?}", o.t_n.time_us);
+    }
+}

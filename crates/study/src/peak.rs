@@ -112,8 +112,14 @@ pub const PROMINENCE: f64 = 1e-4;
 /// the same plateau (the candidate takes the higher value and keeps its
 /// time); above it, the candidate was not a maximum. Where a contact opens
 /// at a located event, the overlap left at rounding level still pushes for
-/// a moment: a grain's speed then creeps up by ~1e-12 after its maximum.
-pub const PLATEAU: f64 = 1e-10;
+/// a moment: a grain's speed then creeps up after its maximum, by ~1e-12
+/// on the paper's chains and by up to 1e-9 on a grain that leaves its last
+/// contact to fly free under a dashpot (1e-10 dropped that plateau's
+/// maximum at rtol 1e-11 and 1e-12 but not at 1e-9, whose T_N was then 40×
+/// theirs: `cargo xtask diff --seed 101 --case 1886`). A true second
+/// maximum within 1e-8 of the first, after a dip of less than
+/// [`PROMINENCE`], is the same peak for every purpose here.
+pub const PLATEAU: f64 = 1e-8;
 
 /// Finds the first local maximum of a sampled signal whose value reaches
 /// `threshold` (smaller maxima are numerical noise ahead of the pulse) and
