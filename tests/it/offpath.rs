@@ -391,3 +391,41 @@ fn a_grain_flying_free_after_its_last_contact_keeps_its_plateau_maximum_at_any_t
         assert!((o.t_n.time_us.unwrap() - 14.32).abs() < 0.02, "{:?}", o.t_n.time_us);
     }
 }
+
+#[test]
+fn a_default_whose_error_estimate_exceeds_its_promise_is_tightened_and_says_so() {
+    // `cargo xtask diff --seed 1 --case 954`: RK45 at its default found
+    // T_N 0.0058 at 25.3 µs where rtol 1e-11 and 1e-12 (and Verlet) find
+    // 0.1218 at 3.46 µs; its own estimate (a rerun at 1e-11) said ±0.12,
+    // but the run handed back the plain number.
+    let text = "omega = 0.22276870242593336\n[chain]\nkind = \"inverse\"\ngrains = 6\n\
+                taper = 0.011839982911494185\nradius_mm = 1.3785643275786206\n\
+                [left]\nkind = \"wall\"\nmaterial = \"st\"\n\
+                [materials.st]\ndensity_mg_per_mm3 = 7.8\nd_coef_mm2_per_kn = 0.006825\n\
+                [dissipation]\nmodel = \"kuwabara-kono\"\ngamma = 120.87773227446169\n\
+                [impulse]\nvelocities_mm_per_us = [0.0, 0.006497205747030176, -0.005734528734617286, 0.0, \
+                -0.01075246303456378, 0.00909250986883605]\n";
+    let spec = hertzchain_study::scene::Scene::parse(text).unwrap().chain;
+    let cfg = RunConfig {
+        method: Method::Rk45(Rk45Settings::default()),
+        ..RunConfig::default()
+    };
+    let plain = run(&spec, &cfg).unwrap();
+    let reference = with(&spec, rk45(1e-12));
+    let t_ref = reference.t_n.value.unwrap();
+    // (Still what the plain default finds: the case stays a case.)
+    assert!(rel(plain.t_n.value.unwrap(), t_ref) > 0.5, "{:?}", plain.t_n);
+    assert_eq!(plain.rtol_used, None);
+    let estimated = run_with_error_estimate(&spec, &cfg).unwrap();
+    let used = estimated.rtol_used.expect("tightened");
+    assert!(used < 1e-9, "{used}");
+    let t = estimated.t_n;
+    assert!(rel(t.value.unwrap(), t_ref) < 2e-5, "{t:?} vs {t_ref}");
+    // The estimate now meets the promise and brackets the distance.
+    assert!(t.err.unwrap() <= hertzchain_study::rk45_promise(1e-9) * t_ref, "{t:?}");
+    assert!((t.value.unwrap() - t_ref).abs() <= 3.0 * t.err.unwrap() + 1e-8 * t_ref, "{t:?}");
+    assert_ne!(t.flag, Some(PeakFlag::Unconverged));
+    // A run whose estimate meets its promise keeps its own tolerance.
+    let paper = ChainSpec::doney_sen_tapered(20, 0.1, 0.05);
+    assert_eq!(run_with_error_estimate(&paper, &cfg).unwrap().rtol_used, None);
+}

@@ -24,6 +24,7 @@
 
 use std::path::Path;
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use anyhow::{Result, bail};
 use hertzchain_core::{ChainSpec, End, Initial, Material, Shape};
@@ -352,6 +353,12 @@ fn compare(what: &str, a: &RunOutcome, b: &RunOutcome, tol: f64) -> Option<Strin
     None
 }
 
+/// Cases whose default run's error estimate exceeded its promise, so that
+/// its ratios come from a tightened rerun (`rtol_used`), and those still
+/// flagged unconverged at the floor.
+static TIGHTENED: AtomicU64 = AtomicU64::new(0);
+static UNCONVERGED: AtomicU64 = AtomicU64::new(0);
+
 fn case(spec: &ChainSpec) -> Verdict {
     let tight = config(Method::Rk45(Rk45Settings::with_rtol(1e-12)));
     match estimate_cost(spec, &tight) {
@@ -359,6 +366,14 @@ fn case(spec: &ChainSpec) -> Verdict {
         _ => return Verdict::Skipped,
     }
     let def = run_with_error_estimate(spec, &config(Method::Rk45(Rk45Settings::default())));
+    if let Ok(d) = &def {
+        if d.rtol_used.is_some() {
+            TIGHTENED.fetch_add(1, Ordering::Relaxed);
+        }
+        if [d.t_n.flag, d.f_n.flag].contains(&Some(hertzchain_study::PeakFlag::Unconverged)) {
+            UNCONVERGED.fetch_add(1, Ordering::Relaxed);
+        }
+    }
     let reference = run(spec, &tight);
     let verlet = run(spec, &config(Method::Verlet { dt_us: None }));
     let (def, reference, verlet) = match (def, reference, verlet) {
@@ -393,6 +408,10 @@ fn case(spec: &ChainSpec) -> Verdict {
         .any(|f| *f == hertzchain_study::PeakFlag::NearNoise)
     {
         return Verdict::Uncompared("near-noise".into());
+    }
+    // The default said it has not converged: flagged, not silently wrong.
+    if [def.t_n.flag, def.f_n.flag].contains(&Some(hertzchain_study::PeakFlag::Unconverged)) {
+        return Verdict::Uncompared("flagged unconverged".into());
     }
     // A value that is the largest before t_end rather than a peak (a free
     // last grain settling into its drift, sooner with damping) is not a
@@ -541,6 +560,12 @@ pub fn diff(root: &Path, cases: u64, seed: u64, strict: bool, one: Option<u64>) 
         start.elapsed().as_secs_f64(),
         bad.len(),
         if strict { " (failures: --strict)" } else { "" }
+    );
+    println!(
+        "diff: {} default runs tightened (their error estimate above the promise: ratios from rtol_used), {} of \
+         them flagged unconverged",
+        TIGHTENED.load(Ordering::Relaxed),
+        UNCONVERGED.load(Ordering::Relaxed)
     );
     if !bad.is_empty() {
         bail!("{} cases disagree; their scenes are in {}", bad.len(), out.display());

@@ -293,6 +293,22 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
     };
     w.finish();
     let out = out?;
+    if let (Some(r), hertzchain_integrate::Method::Rk45(s)) = (out.rtol_used, cfg.method) {
+        eprintln!(
+            "note: the error estimate at rtol {:e} exceeded what it promises ({:.0e} relative); the ratios \
+             come from a rerun at rtol {r:e} (rtol_used)",
+            s.rtol,
+            hertzchain_study::rk45_promise(s.rtol)
+        );
+    }
+    for (which, r) in [("T_N", &out.t_n), ("F_N", &out.f_n)] {
+        if r.flag == Some(hertzchain_study::PeakFlag::Unconverged) {
+            eprintln!(
+                "warning: {which} is not converged: its error estimate stays above the promise down to rtol 1e-14 \
+                 (a first peak decided by a grazing event moves with the resolution); do not quote it as a number"
+            );
+        }
+    }
     if out.stop_reason.halted() {
         match a.format {
             Format::Json => println!("{}", serde_json::to_string_pretty(&out)?),

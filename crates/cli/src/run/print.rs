@@ -141,6 +141,9 @@ pub(crate) fn print_table(spec: &ChainSpec, o: &RunOutcome) {
                  at every reversal, so which maximum comes first depends on the resolution): use --maxima \
                  (--until t-end), or a dashpot ([dissipation]) for the loss"
             }
+            Some(hertzchain_study::PeakFlag::Unconverged) => {
+                "is not converged: its error estimate stays above what the tolerance promises down to rtol 1e-14"
+            }
             _ => continue,
         };
         println!("note           {which} {note}");
@@ -159,6 +162,11 @@ fn print_rest(o: &RunOutcome) {
             _ => "from a refined rerun",
         };
         println!("error est.     T_N ± {te:.2e}, F_N ± {fe:.2e} ({how})");
+        if let Some(r) = o.rtol_used {
+            println!(
+                "tightened      the ratios come from rtol {r:e}: the estimate at the run's rtol exceeded its promise"
+            );
+        }
     }
     println!(
         "integrator     {}, dt = {:.6e} µs, {} steps, stopped at {} µs ({})",

@@ -61,6 +61,11 @@ pub enum PeakFlag {
     /// another at F0 = 0.01 kN, ω = 0.05). The maxima over the run
     /// (`maxima`) or a dashpot for the loss are well posed.
     IllPosed,
+    /// The run's error estimate stayed above what the tolerance promises
+    /// even at RK45's tightest tolerance ([`crate::run_with_error_estimate`]):
+    /// the value is not converged (a first peak decided by a grazing event
+    /// moves with the resolution).
+    Unconverged,
 }
 
 impl std::fmt::Display for PeakFlag {
@@ -70,6 +75,7 @@ impl std::fmt::Display for PeakFlag {
             PeakFlag::Unconfirmed => "unconfirmed",
             PeakFlag::SameContact => "same-contact",
             PeakFlag::IllPosed => "ill-posed",
+            PeakFlag::Unconverged => "unconverged",
         })
     }
 }

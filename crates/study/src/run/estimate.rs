@@ -72,6 +72,49 @@ pub fn run_with_error_estimate_observed<X: Observer>(
         },
         watch,
     )?;
+    let est = estimator(spec, cfg.method, basis, factor, first_order);
+    out.t_n.err = est(out.t_n.value, second.t_n.value);
+    out.f_n.err = est(out.f_n.value, second.f_n.value);
+    out.error_basis = Some(basis);
+    if let (Method::Rk45(base), Method::Rk45(fine), ErrorBasis::TighterTolerance) = (cfg.method, other, basis)
+        && beyond_promise(&out, base.rtol)
+    {
+        tighten(spec, cfg, watch, &mut out, base.rtol, fine, second, first_order)?;
+    }
+    Ok(out)
+}
+
+/// What an RK45 run at rtol promises for T_N and F_N, relative: 2e-5 at
+/// the default 1e-9 (what `cargo xtask diff` holds the default to),
+/// proportional to rtol.
+pub fn rk45_promise(rtol: f64) -> f64 {
+    2e4 * rtol
+}
+
+/// Whether a ratio's error estimate exceeds the promise of `rtol`
+/// (values near the noise floor, or 1 by construction, aside).
+fn beyond_promise(out: &RunOutcome, rtol: f64) -> bool {
+    [&out.t_n, &out.f_n].iter().any(|r| ratio_beyond(r, rtol))
+}
+
+fn ratio_beyond(r: &super::outcome::Ratio, rtol: f64) -> bool {
+    use crate::PeakFlag::{NearNoise, SameContact};
+    match (r.value, r.err) {
+        (Some(x), Some(e)) => !matches!(r.flag, Some(NearNoise | SameContact)) && e > rk45_promise(rtol) * x.abs(),
+        _ => false,
+    }
+}
+
+/// The error estimate of a value from the refined run's: `factor` times
+/// their distance, at least 100 rtol |X| where contacts slid or a dashpot
+/// is clipped (see below).
+fn estimator(
+    spec: &ChainSpec,
+    method: Method,
+    basis: ErrorBasis,
+    factor: f64,
+    first_order: bool,
+) -> impl Fn(Option<f64>, Option<f64>) -> Option<f64> {
     // RK45 decides a sliding entry where |dδ/dt| is within its event
     // tolerance, so at a grazing touch of dδ/dt = 0 a run and its 100×
     // tighter rerun can make the same decision that a tighter one still
@@ -83,13 +126,89 @@ pub fn run_with_error_estimate_observed<X: Observer>(
     // locate that kink, and its error there need not fall with the
     // tolerance (diff seed 7, case 7018: F_N 1e-7 off, estimate 8.5e-9).
     let clipped = spec.dissipation.is_some_and(|d| d.gamma > 0.0);
-    let floor = match cfg.method {
+    let floor = match method {
         Method::Rk45(s) if basis == ErrorBasis::TighterTolerance && (first_order || clipped) => 100.0 * s.rtol,
         _ => 0.0,
     };
-    let est = |a: Option<f64>, b: Option<f64>| Some((factor * (a? - b?).abs()).max(floor * a?.abs()));
-    out.t_n.err = est(out.t_n.value, second.t_n.value);
-    out.f_n.err = est(out.f_n.value, second.f_n.value);
-    out.error_basis = Some(basis);
-    Ok(out)
+    move |a: Option<f64>, b: Option<f64>| Some((factor * (a? - b?).abs()).max(floor * a?.abs()))
+}
+
+/// An RK45 run whose error estimate exceeds the promise of its tolerance
+/// `rtol`: its ratios are replaced by those of the 100× tighter run
+/// (`fine`, `second`), estimated in turn by one 100× tighter still, until
+/// the estimate meets the promise of `rtol` or the tolerance reaches its
+/// floor (1e-14); `rtol_used` says which tolerance the ratios come from,
+/// and a ratio still beyond the promise there is flagged
+/// [`crate::PeakFlag::Unconverged`]. The rest of the outcome (energy,
+/// series, counts) is the first run's.
+#[allow(clippy::too_many_arguments)]
+fn tighten<X: Observer>(
+    spec: &ChainSpec,
+    cfg: &RunConfig,
+    watch: &mut X,
+    out: &mut RunOutcome,
+    rtol: f64,
+    mut fine: hertzchain_integrate::Rk45Settings,
+    mut ratios: RunOutcome,
+    first_order: bool,
+) -> Result<()> {
+    loop {
+        let next_rtol = (fine.rtol * 1e-2).max(1e-14);
+        let f = fine.rtol / next_rtol;
+        let mut next = fine;
+        next.rtol = next_rtol;
+        next.atol = (fine.atol / f).max(1e-16);
+        let refined = run_observed(
+            spec,
+            &RunConfig {
+                method: Method::Rk45(next),
+                energy: false,
+                series: None,
+                ..cfg.clone()
+            },
+            watch,
+        )?;
+        let first_order = first_order || ratios.slide_events.is_some_and(|h| h > 0);
+        let est = estimator(
+            spec,
+            Method::Rk45(fine),
+            ErrorBasis::TighterTolerance,
+            f / (f - 1.0),
+            first_order,
+        );
+        let t_err = est(ratios.t_n.value, refined.t_n.value);
+        let f_err = est(ratios.f_n.value, refined.f_n.value);
+        take_ratios(out, &ratios);
+        out.t_n.err = t_err;
+        out.f_n.err = f_err;
+        out.rtol_used = Some(fine.rtol);
+        let floor = next_rtol <= 1e-14 || f < 10.0;
+        if !beyond_promise(out, rtol) {
+            return Ok(());
+        }
+        if floor {
+            for r in [&mut out.t_n, &mut out.f_n] {
+                if ratio_beyond(r, rtol) {
+                    r.flag = Some(crate::PeakFlag::Unconverged);
+                }
+            }
+            return Ok(());
+        }
+        fine = next;
+        ratios = refined;
+    }
+}
+
+/// The ratios' part of `from` into `out`: T_N, F_N and what they are made of.
+fn take_ratios(out: &mut RunOutcome, from: &RunOutcome) {
+    out.t_n = from.t_n;
+    out.f_n = from.f_n;
+    out.t_in_j = from.t_in_j;
+    out.t_out_j = from.t_out_j;
+    out.f_in_kn = from.f_in_kn;
+    out.f_out_kn = from.f_out_kn;
+    out.f_in_time_us = from.f_in_time_us;
+    out.f_out_compression_kn = from.f_out_compression_kn;
+    out.f_out_compression_time_us = from.f_out_compression_time_us;
+    out.f_n_compression = from.f_n_compression;
 }

@@ -84,6 +84,10 @@ pub struct RunOutcome {
     pub held_unsolved: Option<u64>,
     /// How the ratios' `err` were estimated.
     pub error_basis: Option<ErrorBasis>,
+    /// The RK45 tolerance the ratios come from where an error estimate
+    /// above the promise tightened it ([`crate::run_with_error_estimate`]);
+    /// absent otherwise (the run's own).
+    pub rtol_used: Option<f64>,
     /// Why the run ended.
     pub stop_reason: Stop,
     /// Number of grains.
@@ -141,6 +145,7 @@ impl From<&RunOutcome> for Wire {
             t_n_err: o.t_n.err,
             f_n_err: o.f_n.err,
             error_basis: o.error_basis,
+            rtol_used: o.rtol_used,
             stop_reason: o.stop_reason,
             grains: o.grains,
             energy: o.energy,
@@ -182,6 +187,7 @@ impl From<Wire> for RunOutcome {
             slide_events: w.slide_events,
             held_unsolved: w.held_unsolved,
             error_basis: w.error_basis,
+            rtol_used: w.rtol_used,
             stop_reason: w.stop_reason,
             grains: w.grains,
             energy: w.energy,
@@ -267,6 +273,9 @@ struct Wire {
     /// How `t_n_err` and `f_n_err` were estimated.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     error_basis: Option<ErrorBasis>,
+    /// The tightened RK45 tolerance the ratios come from.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    rtol_used: Option<f64>,
     /// Why the run ended.
     stop_reason: Stop,
     /// Number of grains.

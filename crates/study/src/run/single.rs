@@ -276,6 +276,7 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
         integrator: cfg.method,
         stopped_at_us: stats.stopped_at_us,
         error_basis: None,
+        rtol_used: None,
         events: ms.rk45.map(|c| c.events()),
         rejected_steps: ms.rk45.map(|c| c.rejected),
         slide_events: ms.rk45.map(|c| c.slide_events).or(ms.held),
