@@ -423,7 +423,10 @@ fn a_default_whose_error_estimate_exceeds_its_promise_is_tightened_and_says_so()
     assert!(rel(t.value.unwrap(), t_ref) < 2e-5, "{t:?} vs {t_ref}");
     // The estimate now meets the promise and brackets the distance.
     assert!(t.err.unwrap() <= hertzchain_study::rk45_promise(1e-9) * t_ref, "{t:?}");
-    assert!((t.value.unwrap() - t_ref).abs() <= 3.0 * t.err.unwrap() + 1e-8 * t_ref, "{t:?}");
+    assert!(
+        (t.value.unwrap() - t_ref).abs() <= 3.0 * t.err.unwrap() + 1e-8 * t_ref,
+        "{t:?}"
+    );
     assert_ne!(t.flag, Some(PeakFlag::Unconverged));
     // A run whose estimate meets its promise keeps its own tolerance.
     let paper = ChainSpec::doney_sen_tapered(20, 0.1, 0.05);

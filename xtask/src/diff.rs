@@ -376,6 +376,15 @@ fn case(spec: &ChainSpec) -> Verdict {
     }
     let reference = run(spec, &tight);
     let verlet = run(spec, &config(Method::Verlet { dt_us: None }));
+    // A default tightened below the reference's tolerance is judged
+    // against the floor's (rtol 1e-14): the reference at 1e-12 is then the
+    // less accurate of the two.
+    let reference = match &def {
+        Ok(d) if d.rtol_used.is_some_and(|r| r <= 1e-12) => {
+            run(spec, &config(Method::Rk45(Rk45Settings::with_rtol(1e-14))))
+        }
+        _ => reference,
+    };
     let (def, reference, verlet) = match (def, reference, verlet) {
         (Ok(a), Ok(b), Ok(c)) => (a, b, c),
         (Err(a), Err(b), Err(c)) => {
@@ -475,11 +484,20 @@ fn case(spec: &ChainSpec) -> Verdict {
                 // Is the reference itself converged? (On a flat maximum of a
                 // tiny precursor, rtol 1e-11 to 1e-13 can move the value
                 // more than the default run is off.)
+                let value = |o: RunOutcome| if name == "T_N" { o.t_n.value } else { o.f_n.value };
                 let mid = run(spec, &config(Method::Rk45(Rk45Settings::with_rtol(1e-11))));
-                let moved = mid
-                    .ok()
-                    .and_then(|m| if name == "T_N" { m.t_n.value } else { m.f_n.value });
+                let moved = mid.ok().and_then(value);
+                // A tightened default: does its tolerance changed by 0.1 %
+                // (another step sequence, the same accuracy) give the same
+                // value? Where it does not, the scene moves with the step
+                // sequence itself.
+                let wobble = def
+                    .rtol_used
+                    .and_then(|r| run(spec, &config(Method::Rk45(Rk45Settings::with_rtol(1.001 * r)))).ok())
+                    .and_then(value)
+                    .is_some_and(|m| (m - x).abs() > 0.3 * actual);
                 return match moved {
+                    _ if wobble => Verdict::Uncompared(format!("ill-conditioned (the step sequence moves it): {d}")),
                     Some(m) if (m - truth).abs() > 0.3 * actual => Verdict::Uncompared(format!("ill-conditioned: {d}")),
                     _ => Verdict::Disagree(d),
                 };
@@ -508,6 +526,13 @@ pub fn diff(root: &Path, cases: u64, seed: u64, strict: bool, one: Option<u64>) 
                 ),
                 Err(e) => println!("{name:>13}: error: {e}"),
             }
+        }
+        match run_with_error_estimate(&spec, &config(Method::Rk45(Rk45Settings::default()))) {
+            Ok(o) => println!(
+                "rk45 estimated: T_N {:?} ± {:?}, F_N {:?} ± {:?}, flags {:?} {:?}, rtol_used {:?}",
+                o.t_n.value, o.t_n.err, o.f_n.value, o.f_n.err, o.t_n.flag, o.f_n.flag, o.rtol_used
+            ),
+            Err(e) => println!("rk45 estimated: error: {e}"),
         }
         println!("verdict: {:?}", case(&spec));
         return Ok(());
