@@ -432,3 +432,29 @@ fn a_default_whose_error_estimate_exceeds_its_promise_is_tightened_and_says_so()
     let paper = ChainSpec::doney_sen_tapered(20, 0.1, 0.05);
     assert_eq!(run_with_error_estimate(&paper, &cfg).unwrap().rtol_used, None);
 }
+
+#[test]
+fn an_rk45_run_beyond_a_day_of_steps_is_refused_unless_a_budget_ends_it() {
+    // `--taper 0.5` (N = 20): the last contact's contact time is 4e-7 µs,
+    // and RK45 was announced at ≈ 1.2e11 steps (11 days) and started.
+    let spec = ChainSpec::doney_sen_tapered(20, 0.5, 0.05);
+    let cfg = RunConfig::default();
+    match run(&spec, &cfg) {
+        Err(Error::Integrate(IntegrateError::Rk45TooManySteps { steps, contact, .. })) => {
+            assert!(steps > hertzchain_integrate::MAX_RK45_STEPS, "{steps}");
+            assert_eq!(contact, 19);
+        }
+        other => panic!("{other:?}"),
+    }
+    // The cost estimate refuses alike (no "long run" note before the refusal).
+    assert!(hertzchain_study::estimate_cost(&spec, &cfg).is_err());
+    let capped = RunConfig {
+        max_steps: Some(1000),
+        ..cfg.clone()
+    };
+    let out = run(&spec, &capped).unwrap();
+    assert_eq!(out.stop_reason, hertzchain_study::Stop::MaxSteps);
+    assert_eq!(out.steps, 1000);
+    // The paper's chains are far inside the bound.
+    assert!(run(&ChainSpec::doney_sen_tapered(20, 0.1, 0.05), &cfg).is_ok());
+}

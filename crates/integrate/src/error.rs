@@ -39,6 +39,22 @@ pub enum Error {
         /// t_end / dt.
         steps: f64,
     },
+    /// An RK45 run estimated beyond [`crate::MAX_RK45_STEPS`] without a
+    /// budget of steps that ends it sooner.
+    #[error(
+        "this rk45 run is estimated at ≈ {steps:.1e} steps, more than 1e10 (the bound Verlet's 1e12 steps is in \
+         time): its step follows the shortest contact time, {contact_time_us:.3e} µs at contact {contact}; lower \
+         `run.t_end_us`, use fewer grains or a smaller taper, or give a budget of steps (`run.max_steps`) to run \
+         that many"
+    )]
+    Rk45TooManySteps {
+        /// The estimate ([`crate::TimeScales::estimate`]).
+        steps: f64,
+        /// The shortest contact time, µs.
+        contact_time_us: f64,
+        /// The contact (0…N) it belongs to.
+        contact: usize,
+    },
     /// The run cannot finish: even one step per shortest contact time
     /// makes too many.
     #[error(

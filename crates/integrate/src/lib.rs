@@ -195,6 +195,7 @@ pub fn run_method<O: Observer>(
             })
         }
         Method::Rk45(settings) => {
+            check_rk45_bound(model, method, t_end_us, observer.step_budget())?;
             let mut s = Rk45::new(model, settings)?;
             let run = s.run(t_end_us, observer)?;
             Ok(MethodStats {
@@ -205,6 +206,35 @@ pub fn run_method<O: Observer>(
             })
         }
     }
+}
+
+/// Most steps an RK45 run is estimated to take ([`TimeScales::estimate`]),
+/// beyond which it is refused unless its observer's budget of steps is
+/// within it: the bound [`MAX_FIXED_STEPS`] sets for Verlet, in time (an
+/// RK45 step costs ~100 Verlet steps; about a day on one core at N = 20).
+pub const MAX_RK45_STEPS: f64 = 1e10;
+
+/// [`Error::Rk45TooManySteps`] for an RK45 run of `model` to `t_end_us`
+/// estimated above [`MAX_RK45_STEPS`] without a `budget` within it.
+pub fn check_rk45_bound(
+    model: &hertzchain_contact::Model,
+    method: Method,
+    t_end_us: f64,
+    budget: Option<u64>,
+) -> Result<()> {
+    if budget.is_some_and(|b| b as f64 <= MAX_RK45_STEPS) {
+        return Ok(());
+    }
+    let scales = TimeScales::new(model)?;
+    let e = scales.estimate(method, model.chain().len(), t_end_us);
+    if e.steps > MAX_RK45_STEPS {
+        return Err(Error::Rk45TooManySteps {
+            steps: e.steps,
+            contact_time_us: e.contact_time_min_us,
+            contact: e.contact_min,
+        });
+    }
+    Ok(())
 }
 
 /// Most fixed steps a run may take (t_end / dt), beyond which it is refused

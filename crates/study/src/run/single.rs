@@ -129,6 +129,9 @@ pub fn estimate_cost(spec: &ChainSpec, cfg: &RunConfig) -> Result<hertzchain_int
     if !capped {
         scales.check_finishable(cfg.t_end_us)?;
     }
+    if let Method::Rk45(_) = cfg.method {
+        hertzchain_integrate::check_rk45_bound(&model, cfg.method, cfg.t_end_us, cfg.max_steps)?;
+    }
     let mut e = scales.estimate(cfg.method, chain.len(), cfg.t_end_us);
     if !capped && !matches!(cfg.method, Method::Rk45(_)) && e.steps > hertzchain_integrate::MAX_FIXED_STEPS {
         return Err(hertzchain_integrate::Error::TooManySteps { steps: e.steps }.into());
