@@ -226,6 +226,8 @@ pub fn check_rk45_bound(
         return Ok(());
     }
     let scales = TimeScales::new(model)?;
+    // (A run that cannot finish at all says so first.)
+    scales.check_finishable(t_end_us)?;
     let e = scales.estimate(method, model.chain().len(), t_end_us);
     if e.steps > MAX_RK45_STEPS {
         return Err(Error::Rk45TooManySteps {
