@@ -87,8 +87,12 @@ pub fn noise_amplitude(method: Method) -> f64 {
 /// `series.sample_us` is not given: every `every`-th step of the default
 /// Verlet step (the time grid a Verlet series of the scene would have), µs.
 pub fn default_sample_us(spec: &ChainSpec, every: u64) -> Result<f64> {
-    let model = Model::new(spec.build()?)?;
-    Ok(every.max(1) as f64 * TimeScales::new(&model)?.default_dt_us())
+    sample_interval(&Model::new(spec.build()?)?, every)
+}
+
+/// [`default_sample_us`] of a built model.
+fn sample_interval(model: &Model, every: u64) -> Result<f64> {
+    Ok(every.max(1) as f64 * TimeScales::new(model)?.default_dt_us())
 }
 
 /// Whether a run of `model` with `cfg` ends once its ratios are known
@@ -204,7 +208,7 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
             let mut spec = spec.clone();
             spec.sample_us = Some(match settings.sample_us {
                 Some(dt) => dt,
-                None => spec.every.max(1) as f64 * TimeScales::new(&model)?.default_dt_us(),
+                None => sample_interval(&model, spec.every)?,
             });
             Some(spec)
         }
