@@ -269,14 +269,16 @@ fn test(extra: &[String]) -> Result<()> {
 
 /// The Python package's tests in a virtual environment of their own
 /// (`target/python-venv`): installs the test requirements and the package
-/// from `crates/python` (maturin builds it, release), builds the release
-/// CLI the tests compare with, runs `pytest tests/python`.
+/// from `crates/python` (maturin builds it, release), builds the CLI the
+/// tests compare with (the test profile's), runs `pytest tests/python`.
 fn pytest() -> Result<()> {
     let root = root();
     let python = venv_python(&root)?;
     pip_install(&python, &["maturin>=1.9,<2", "numpy", "pandas", "pytest"])?;
     pip_install(&python, &["--force-reinstall", "--no-deps", "./crates/python"])?;
-    let cli = reproduce::Bin::release(&root, root.join("target"))?.path;
+    // (The CLI the tests compare with in the test profile the Rust tests
+    // built: a release build of it cost 4.5 of CI's 24 minutes.)
+    let cli = reproduce::Bin::test_profile(&root)?;
     let status = Command::new(&python)
         .current_dir(&root)
         .args(["-m", "pytest", "-q", "tests/python"])

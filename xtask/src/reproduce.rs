@@ -37,6 +37,21 @@ impl Bin {
         })
     }
 
+    /// The test profile's binary (dev, opt-level 3: what the tests just
+    /// built, so no release build of its own) under `root`.
+    pub(crate) fn test_profile(root: &Path) -> Result<PathBuf> {
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        if !Command::new(cargo)
+            .current_dir(root)
+            .args(["build", "-q", "-p", "hertzchain-cli"])
+            .status()?
+            .success()
+        {
+            bail!("building hertzchain failed");
+        }
+        Ok(root.join("target/debug/hertzchain"))
+    }
+
     pub(crate) fn run(&self, args: &[&str]) -> Result<String> {
         let o = Command::new(&self.path)
             .args(args)
