@@ -12,6 +12,8 @@ use anyhow::{Context, Result, bail};
 use hertzchain_core::ChainSpec;
 use serde_json::Value;
 
+use crate::claims::{Claim, ClaimsFile, VALUE, claims_table, explanations};
+
 pub(crate) struct Bin {
     pub(crate) path: PathBuf,
     pub(crate) out: PathBuf,
@@ -55,32 +57,6 @@ impl Bin {
     pub(crate) fn p(&self, name: &str) -> String {
         self.out.join(name).to_string_lossy().into_owned()
     }
-}
-
-struct Claim {
-    id: &'static str,
-    ours: String,
-    ok: bool,
-}
-
-/// One entry of `data/paper/claims.toml`.
-#[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ClaimDef {
-    id: String,
-    #[serde(rename = "where")]
-    location: String,
-    statement: String,
-    paper: String,
-    tolerance: String,
-    test: Option<String>,
-    explanation: Option<String>,
-}
-
-#[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ClaimsFile {
-    claim: Vec<ClaimDef>,
 }
 
 /// A `run --series` CSV: header and rows.
@@ -128,7 +104,7 @@ fn num(v: &Value, k: &str) -> Result<f64> {
 }
 
 pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
-    let defs: ClaimsFile = toml::from_str(&std::fs::read_to_string(root.join("data/paper/claims.toml"))?)
+    let defs = ClaimsFile::parse(&std::fs::read_to_string(root.join("data/paper/claims.toml"))?)
         .context("data/paper/claims.toml")?;
     // Quick mode shares the test profile's build (dev, opt-level 3); the full
     // reproduction builds in release.
@@ -160,7 +136,15 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     };
     let mut claims = Vec::new();
     let mut evidence = String::new();
-    let mut claim = |id: &'static str, ours: String, ok: bool| claims.push(Claim { id, ours, ok });
+    // (Each claim's measured quantities; what agreeing means is in the
+    // claims file: `crate::claims`.)
+    let mut claim = |id: &'static str, ours: String, measured: &[(&'static str, &[f64])]| {
+        claims.push(Claim {
+            id,
+            ours,
+            measured: measured.iter().map(|&(q, x)| (q, x.to_vec())).collect(),
+        })
+    };
 
     // Geometry and input.
     let len: f64 = ChainSpec::doney_sen_tapered(10, 0.08, 0.0)
@@ -168,9 +152,8 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
         .iter()
         .map(|r| 2.0 * r)
         .sum();
-    claim("fig1-length", format!("{len:.2} mm"), (len - 70.7).abs() < 0.05);
+    claim("fig1-length", format!("{len:.2} mm"), &[(VALUE, &[len])]);
     let radii = ChainSpec::doney_sen_tapered(15, 0.1, 0.05).radii_mm()?;
-    let paper_radii = [1.74, 1.57, 1.41, 1.27, 1.14];
     claim(
         "fig4-radii",
         radii[10..]
@@ -179,22 +162,22 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
             .collect::<Vec<_>>()
             .join(", ")
             + " mm",
-        radii[10..].iter().zip(paper_radii).all(|(r, p)| (r - p).abs() < 0.005),
+        &[(VALUE, &radii[10..])],
     );
     let r = b.json(&["run", "--grains", "20", "--taper", "0", "--omega", "0"])?;
     let t = num(&r, "t_n")?;
-    claim("monodisperse-a", format!("{t:.5}"), (t - 0.35544).abs() < 5e-4);
+    claim("monodisperse-a", format!("{t:.5}"), &[(VALUE, &[t])]);
     let tin = num(&r, "t_in_j")?;
-    claim("t-in", format!("{tin:.6} J"), (tin - 0.0838).abs() < 5e-5);
+    claim("t-in", format!("{tin:.6} J"), &[(VALUE, &[tin])]);
     let r = b.json(&["run", "--grains", "20", "--taper", "0.1", "--omega", "0.04"])?;
     let f = num(&r, "f_n")?;
-    claim("force-80-percent", format!("{f:.4}"), (f - 0.2).abs() < 0.02);
+    claim("force-80-percent", format!("{f:.4}"), &[(VALUE, &[f])]);
     let r = b.json(&["run", "--grains", "20", "--taper", "0.1", "--omega", "0.05"])?;
     let ta = num(&r, "t_out_time_us")?;
-    claim("first-arrival", format!("{ta:.2} µs"), (ta - 35.0).abs() < 1.0);
+    claim("first-arrival", format!("{ta:.2} µs"), &[(VALUE, &[ta])]);
     let hs = b.json(&["hardsphere", "--grains", "10", "--taper", "0", "--loss", "0"])?;
     let h = num(&hs, "t_n")?;
-    claim("eq12-eq15-limits", format!("{h}"), h == 1.0);
+    claim("eq12-eq15-limits", format!("{h}"), &[(VALUE, &[h])]);
 
     // The monodisperse wave (Sec. II.A): every grain and the energy split.
     let all = b.p("n15_q0_all_grains.csv");
@@ -221,7 +204,7 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     let t = s.col("t_us")?;
     let ke: Vec<Vec<f64>> = (1..=15).map(|g| s.col(&format!("ke_j_g{g}"))).collect::<Result<_>>()?;
     let i13 = argmax(&ke[12]);
-    claim("grain13-peak", format!("{:.2} µs", t[i13]), (t[i13] - 62.5).abs() < 1.0);
+    claim("grain13-peak", format!("{:.2} µs", t[i13]), &[(VALUE, &[t[i13]])]);
     let (pe, e) = (s.col("pe_j")?, s.col("e_total_j")?);
     let window: Vec<usize> = (0..t.len()).filter(|&i| (40.0..=120.0).contains(&t[i])).collect();
     let ipe = window
@@ -232,7 +215,7 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     claim(
         "potential-maximum",
         format!("{:.2} µs, {:.1} % of the energy", t[ipe], 100.0 * share),
-        (t[ipe] - 77.0).abs() < 2.0 && share >= 0.95,
+        &[("time", &[t[ipe]]), ("share", &[share])],
     );
     let tail: Vec<f64> = (0..t.len()).map(|i| (10..15).map(|g| ke[g][i]).sum()).collect();
     let on: Vec<f64> = (0..t.len()).filter(|&i| tail[i] > 1e-3 * tin).map(|i| t[i]).collect();
@@ -240,7 +223,7 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     claim(
         "window-40-120",
         format!("{w0:.1}–{w1:.1} µs"),
-        w0 >= 35.0 && w1 <= 125.0 && (w0 - 40.0).abs() <= 10.0 && (w1 - 120.0).abs() <= 10.0,
+        &[("start", &[w0]), ("end", &[w1])],
     );
     // Width at an interior grain's peak (grain 8 of 15).
     let i8 = argmax(&ke[7]);
@@ -257,7 +240,11 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
             t[i8],
             100.0 * three
         ),
-        three >= 0.95 && behind.min(ahead) >= 1e-5 && beyond < 1e-8,
+        &[
+            ("three_grains", &[three]),
+            ("next_layer", &[behind.min(ahead)]),
+            ("beyond", &[beyond]),
+        ],
     );
 
     // The late spike (Appendix): last grain's kinetic energy to 300 µs.
@@ -326,7 +313,7 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     claim(
         "late-spike",
         format!("{ts:.1} µs, {ratio:.2} × the first arrival"),
-        (ts - 225.0).abs() <= 10.0 && ratio > 1.0,
+        &[("time", &[ts]), ("over_first", &[ratio])],
     );
     claim(
         "late-spike-omega",
@@ -335,7 +322,10 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
             .map(|(n, w)| format!("N = {n}: {}", w.map_or("none".into(), |w| format!("ω ≤ {w:.2}"))))
             .collect::<Vec<_>>()
             .join("; "),
-        largest.iter().all(|(_, w)| *w == Some(0.03)),
+        &[(
+            VALUE,
+            &largest.iter().map(|(_, w)| w.unwrap_or(f64::NAN)).collect::<Vec<_>>(),
+        )],
     );
     evidence.push_str(
         "### The late spike and the first-peak rule\n\n\
@@ -612,7 +602,7 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
             at(20, 0.0, 0.0)?,
             at(20, 0.1, 0.0)?
         ),
-        (1.5..=2.5).contains(&median),
+        &[(VALUE, &[median])],
     );
     let tn = |n: u32, q: f64| -> Result<f64> {
         Ok(grid_rows
@@ -635,7 +625,7 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
             "ln(T_N(q)/T_N(0))/q² = {} at q = 0.04, 0.06, 0.08, 0.1 (max/min {spread:.2})",
             g.iter().map(|x| format!("{x:.1}")).collect::<Vec<_>>().join(", ")
         ),
-        spread <= 1.3,
+        &[(VALUE, &[spread])],
     );
     let dec: Vec<f64> = [5, 10, 15]
         .iter()
@@ -648,7 +638,7 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
             "decrements {} (max/min {dspread:.2})",
             dec.iter().map(|x| format!("{x:.3}")).collect::<Vec<_>>().join(", ")
         ),
-        dspread <= 1.5,
+        &[(VALUE, &[dspread])],
     );
     let hs = |q: &str| -> Result<f64> {
         num(
@@ -660,7 +650,7 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     claim(
         "hard-sphere-normalization",
         format!("Hertz / Eq. 12 = {r0:.3} at q = 0, {r1:.3} at q = 0.1"),
-        (r1 / r0 - 1.0).abs() <= 0.2,
+        &[(VALUE, &[r1 / r0])],
     );
 
     // Figures 8–9: hard-sphere surfaces, data and plot.
@@ -697,17 +687,17 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
         fit = b.json(&["fit", "--input", &s20, "--grains", "20", "--plot", &b.p(fig)])?;
     }
     let a = num(&fit, "a")?;
-    claim("eq17-a", format!("{a:.5}"), (a - 0.35544).abs() < 5e-4);
+    claim("eq17-a", format!("{a:.5}"), &[(VALUE, &[a])]);
     let pr = fit["published_eq17"]["rms_log_residual"]
         .as_f64()
         .context("no published_eq17.rms_log_residual")?;
-    claim("eq17-published", format!("{pr:.2e}"), pr < 0.02);
+    claim("eq17-published", format!("{pr:.2e}"), &[(VALUE, &[pr])]);
     let free = b.json(&["fit", "--input", &s20, "--grains", "20", "--form", "free"])?;
     let (c, e) = (num(&free, "c_exponent")?, num(&free, "e_exponent")?);
     claim(
         "eq17-exponents",
         format!("C = {c:.3}, E = {e:.3}"),
-        c > 1.0 && e <= 1.05,
+        &[("c", &[c]), ("e", &[e])],
     );
 
     // The report.
@@ -724,14 +714,9 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     )?;
     md.push_str(&table);
     md.push_str("\n## Disagreements\n\n");
-    for d in defs.claim.iter().filter(|d| d.explanation.is_some()) {
-        if claims.iter().any(|c| c.id == d.id && !c.ok) {
-            writeln!(
-                md,
-                "### {}\n\n{}\n",
-                d.id,
-                d.explanation.as_deref().unwrap_or_default().trim()
-            )?;
+    for (id, explanation) in explanations(&defs) {
+        if disagree.contains(&id) {
+            writeln!(md, "### {id}\n\n{}\n", explanation.trim())?;
         }
     }
     md.push_str("## Evidence\n\n");
@@ -781,9 +766,10 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     );
     std::fs::write(out.join("REPORT.md"), md)?;
     println!(
-        "reproduced {} claims ({disagree} disagree, {} explained) and 10 figures in {wall:.1} s (after the build); wrote {}",
+        "reproduced {} claims ({} disagree, {} explained) and 10 figures in {wall:.1} s (after the build); wrote {}",
         claims.len(),
-        disagree - problems.iter().filter(|p| p.contains("no explanation")).count(),
+        disagree.len(),
+        disagree.len() - problems.iter().filter(|p| p.contains("no explanation")).count(),
         out.join("REPORT.md").display()
     );
     println!("accuracy: {accuracy}");
@@ -798,51 +784,6 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
 
 /// (N, q, ω) in hundredths → (T_N, F_N).
 type Grid = std::collections::HashMap<(u32, i64, i64), (f64, f64)>;
-
-/// The claims table in claims-file order, what `--check` objects to, and
-/// the number of disagreements.
-fn claims_table(defs: &ClaimsFile, claims: &[Claim]) -> (String, Vec<String>, usize) {
-    let mut problems = Vec::new();
-    for c in claims {
-        if !defs.claim.iter().any(|d| d.id == c.id) {
-            problems.push(format!(
-                "claim `{}` is computed but not listed in data/paper/claims.toml",
-                c.id
-            ));
-        }
-    }
-    let mut md = String::from(
-        "| claim | where | statement | paper | hertzchain | tolerance | verdict |\n|---|---|---|---|---|---|---|\n",
-    );
-    let mut disagree = 0;
-    for d in &defs.claim {
-        let Some(c) = claims.iter().find(|c| c.id == d.id) else {
-            problems.push(format!("claim `{}` of data/paper/claims.toml is not computed", d.id));
-            continue;
-        };
-        let verdict = match (c.ok, &d.explanation) {
-            (true, _) => "agrees".to_string(),
-            (false, Some(_)) => {
-                disagree += 1;
-                format!("**disagrees** (explained [below](#{}))", d.id)
-            }
-            (false, None) => {
-                disagree += 1;
-                problems.push(format!(
-                    "claim `{}` disagrees ({}) and has no explanation",
-                    d.id, c.ours
-                ));
-                "**disagrees** (unexplained)".to_string()
-            }
-        };
-        let tested = d.test.as_deref().map(|t| format!(" Test: `{t}`.")).unwrap_or_default();
-        md.push_str(&format!(
-            "| {} | {} | {}{tested} | {} | {} | {} | {verdict} |\n",
-            d.id, d.location, d.statement, d.paper, c.ours, d.tolerance
-        ));
-    }
-    (md, problems, disagree)
-}
 
 /// Grid key with q and ω in hundredths.
 fn key(n: u32, q: f64, w: f64) -> (u32, i64, i64) {
@@ -881,71 +822,3 @@ pub(crate) fn read_column(path: &Path, name: &str) -> Result<Grid1> {
 }
 
 pub(crate) type Grid1 = std::collections::HashMap<(u32, i64, i64), f64>;
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn defs(text: &str) -> ClaimsFile {
-        toml::from_str(text).unwrap()
-    }
-
-    const TWO: &str = r#"
-[[claim]]
-id = "a"
-where = "Eq. 1"
-statement = "s"
-paper = "1"
-tolerance = "± 0.1"
-
-[[claim]]
-id = "b"
-where = "Fig. 2"
-statement = "s"
-paper = "2"
-tolerance = "± 0.1"
-explanation = "why"
-"#;
-
-    fn claim(id: &'static str, ok: bool) -> Claim {
-        Claim {
-            id,
-            ours: "x".into(),
-            ok,
-        }
-    }
-
-    #[test]
-    fn check_passes_agreements_and_explained_disagreements() {
-        let (table, problems, disagree) = claims_table(&defs(TWO), &[claim("a", true), claim("b", false)]);
-        assert!(problems.is_empty(), "{problems:?}");
-        assert_eq!(disagree, 1);
-        assert!(table.contains("| a |") && table.contains("explained"));
-    }
-
-    #[test]
-    fn check_objects_to_unexplained_missing_and_unlisted_claims() {
-        let (_, p, _) = claims_table(&defs(TWO), &[claim("a", false), claim("b", true)]);
-        assert!(p.len() == 1 && p[0].contains("`a` disagrees"), "{p:?}");
-        let (_, p, _) = claims_table(&defs(TWO), &[claim("a", true)]);
-        assert!(
-            p.len() == 1 && p[0].contains("`b` of data/paper/claims.toml is not computed"),
-            "{p:?}"
-        );
-        let (_, p, _) = claims_table(&defs(TWO), &[claim("a", true), claim("b", true), claim("c", true)]);
-        assert!(p.len() == 1 && p[0].contains("`c` is computed but not listed"), "{p:?}");
-    }
-
-    #[test]
-    fn the_claims_file_parses_and_ids_are_unique() {
-        let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
-        let d: ClaimsFile =
-            toml::from_str(&std::fs::read_to_string(root.join("data/paper/claims.toml")).unwrap()).unwrap();
-        let mut ids: Vec<&str> = d.claim.iter().map(|c| c.id.as_str()).collect();
-        let n = ids.len();
-        ids.sort();
-        ids.dedup();
-        assert_eq!(ids.len(), n, "duplicate claim ids");
-        assert!(n >= 20);
-    }
-}
