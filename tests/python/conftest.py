@@ -1,7 +1,8 @@
 """Shared fixtures: the CLI binary the Python package is compared with.
 
-`cargo xtask pytest` builds it (release) and sets HERTZCHAIN_BIN; without
-that variable the tests use target/release/hertzchain of this checkout.
+`cargo xtask pytest` builds it (the test profile's, target/debug) and sets
+HERTZCHAIN_BIN; without that variable the tests use target/debug/hertzchain
+of this checkout.
 """
 
 import json
@@ -16,7 +17,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 @pytest.fixture(scope="session")
 def cli():
-    path = pathlib.Path(os.environ.get("HERTZCHAIN_BIN", ROOT / "target" / "release" / "hertzchain"))
+    path = pathlib.Path(os.environ.get("HERTZCHAIN_BIN", ROOT / "target" / "debug" / "hertzchain"))
     if not path.exists():
         pytest.fail(f"the hertzchain binary is missing at {path}: run `cargo xtask pytest` (it builds it)")
 
