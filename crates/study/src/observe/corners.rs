@@ -9,12 +9,7 @@
 use hertzchain_core::{Chain, Motion};
 use hertzchain_integrate::StepView;
 
-/// Gauss–Legendre nodes and weights on [0, 1], three points.
-const GAUSS3: [(f64, f64); 3] = [
-    (0.112_701_665_379_258_31, 5.0 / 18.0),
-    (0.5, 8.0 / 18.0),
-    (0.887_298_334_620_741_7, 5.0 / 18.0),
-];
+use super::quadrature::GAUSS3;
 
 /// A step end as the correction needs it.
 #[derive(Clone, Copy, Debug)]

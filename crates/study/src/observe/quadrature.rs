@@ -19,7 +19,7 @@ pub(crate) struct Quadrature<const K: usize> {
 
 /// Gauss–Legendre nodes and weights on [0, 1], three points (exact for
 /// the quartic through a step's five Simpson points).
-const GAUSS3: [(f64, f64); 3] = [
+pub(crate) const GAUSS3: [(f64, f64); 3] = [
     (0.112_701_665_379_258_31, 5.0 / 18.0),
     (0.5, 8.0 / 18.0),
     (0.887_298_334_620_741_7, 5.0 / 18.0),

@@ -44,13 +44,8 @@ pub fn run_with_error_estimate_observed<X: Observer>(
             ErrorBasis::HalfStep,
         ),
         Method::Rk45(s) => {
-            let rtol = (s.rtol * 1e-2).max(1e-14);
-            let f = s.rtol / rtol;
+            let (fine, f) = tighter(s);
             if f >= 10.0 {
-                let mut fine = s;
-                fine.rtol = rtol;
-                fine.atol = (s.atol / f).max(1e-16);
-                fine.sample_us = None;
                 (Method::Rk45(fine), f / (f - 1.0), ErrorBasis::TighterTolerance)
             } else {
                 let mut loose = s;
@@ -82,6 +77,18 @@ pub fn run_with_error_estimate_observed<X: Observer>(
         tighten(spec, cfg, watch, &mut out, base.rtol, fine, second, first_order)?;
     }
     Ok(out)
+}
+
+/// `s` 100× tighter (rtol at least its floor 1e-14, atol by the same
+/// factor, no samples), and the factor f it came to.
+fn tighter(s: hertzchain_integrate::Rk45Settings) -> (hertzchain_integrate::Rk45Settings, f64) {
+    let rtol = (s.rtol * 1e-2).max(1e-14);
+    let f = s.rtol / rtol;
+    let mut fine = s;
+    fine.rtol = rtol;
+    fine.atol = (s.atol / f).max(1e-16);
+    fine.sample_us = None;
+    (fine, f)
 }
 
 /// What an RK45 run at rtol promises for T_N and F_N, relative: 2e-5 at
@@ -153,11 +160,8 @@ fn tighten<X: Observer>(
     first_order: bool,
 ) -> Result<()> {
     loop {
-        let next_rtol = (fine.rtol * 1e-2).max(1e-14);
-        let f = fine.rtol / next_rtol;
-        let mut next = fine;
-        next.rtol = next_rtol;
-        next.atol = (fine.atol / f).max(1e-16);
+        let (next, f) = tighter(fine);
+        let next_rtol = next.rtol;
         let refined = run_observed(
             spec,
             &RunConfig {
