@@ -5,6 +5,7 @@ mod damping;
 mod drive;
 mod laws;
 mod load;
+mod observables;
 mod offpath;
 mod oracles;
 mod paper;

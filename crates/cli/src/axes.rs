@@ -70,8 +70,11 @@ pub fn parse_axis(name: &str, s: &str) -> Result<Vec<f64>> {
 }
 
 /// A list of grain (`first` = 1) or contact (`first` = 0) numbers up to
-/// `n`; `N` or `last` means `n`.
+/// `n`; `N` or `last` means `n`, `all` every number first…n.
 pub fn parse_numbers_out(flag: &str, what: &str, list: &str, first: usize, n: usize) -> Result<Vec<usize>> {
+    if list.trim().eq_ignore_ascii_case("all") {
+        return Ok((first..=n).collect());
+    }
     list.split(',')
         .map(|s| {
             let s = s.trim();
@@ -103,6 +106,14 @@ mod tests {
         assert_eq!(
             parse_numbers_out("contacts-out", "contact", "0,N", 0, 20).unwrap(),
             vec![0, 20]
+        );
+        assert_eq!(
+            parse_numbers_out("grains-out", "grain", "all", 1, 4).unwrap(),
+            vec![1, 2, 3, 4]
+        );
+        assert_eq!(
+            parse_numbers_out("contacts-out", "contact", "all", 0, 2).unwrap(),
+            vec![0, 1, 2]
         );
     }
 

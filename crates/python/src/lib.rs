@@ -150,7 +150,7 @@ type Table<'py> = (Vec<String>, Bound<'py, PyArray2<f64>>);
 /// when asked.
 #[pyfunction]
 #[allow(clippy::too_many_arguments)]
-#[pyo3(signature = (scene, run, energy, maxima, estimate_error, series, every, grains, contacts, sample_us))]
+#[pyo3(signature = (scene, run, energy, maxima, estimate_error, series, every, grains, contacts, sample_us, sensors, wave, restitution))]
 fn run<'py>(
     py: Python<'py>,
     scene: &str,
@@ -163,6 +163,9 @@ fn run<'py>(
     grains: Option<Vec<usize>>,
     contacts: Vec<usize>,
     sample_us: Option<f64>,
+    sensors: Vec<usize>,
+    wave: Option<(usize, usize)>,
+    restitution: bool,
 ) -> PyResult<(String, Option<Table<'py>>)> {
     let scene = Scene::parse(scene).map_err(value_error)?;
     let flags: RunDef = serde_json::from_str(run).map_err(|e| value_error(format!("run settings: {e}")))?;
@@ -172,6 +175,7 @@ fn run<'py>(
         every,
         grains: grains.unwrap_or_else(|| (1..=n).collect()),
         contacts,
+        sensors,
         sample_us,
     });
     let mut cfg = scene.run.overlay(&flags).to_config(spec, energy).map_err(|e| match e {
@@ -179,6 +183,8 @@ fn run<'py>(
         e => value_error(e),
     })?;
     cfg.maxima = maxima;
+    cfg.wave = wave;
+    cfg.restitution = restitution;
     if let Some(m) = scene.ensemble {
         if series || estimate_error {
             return Err(value_error(

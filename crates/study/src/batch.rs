@@ -247,6 +247,8 @@ fn outcome(lanes: &VerletLanes, lane: usize, f: &InFlight, reason: crate::Stop, 
         energy: None,
         transmission: None,
         maxima: None,
+        wave: None,
+        restitution: None,
         series: None,
     }
 }

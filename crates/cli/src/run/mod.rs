@@ -107,19 +107,37 @@ pub(crate) struct RunArgs {
     /// objectives; add --until t-end to cover the whole event).
     #[arg(long)]
     maxima: bool,
+    /// Also measure the leading pulse between grains A and B (A < B): its
+    /// speed from the peak times of their velocities over the distance of
+    /// their centres at rest, its largest contact force and its width
+    /// (JSON key `wave`); the run goes on until the pulse has passed B.
+    #[arg(long, value_name = "A,B")]
+    wave: Option<String>,
+    /// Also measure the coefficient of restitution of a two-body scene
+    /// (two grains with free ends) once they separate (JSON key
+    /// `restitution`).
+    #[arg(long)]
+    restitution: bool,
     /// Write a time series CSV of the --grains-out grains.
     #[arg(long, value_name = "FILE.csv")]
     series: Option<PathBuf>,
     /// Write every K-th step to the series.
     #[arg(long, value_name = "K", default_value_t = 100, requires = "series")]
     every: u64,
-    /// Grains in the series, numbered from 1; `N` means the last grain.
+    /// Grains in the series, numbered from 1; `N` means the last grain,
+    /// `all` every grain.
     #[arg(long, value_name = "LIST", default_value = "1,N", requires = "series")]
     grains_out: String,
     /// Contacts in the series (overlap, rate, applied force, mode): 0 is the
-    /// left end, j joins grains j and j + 1, `N` the right end.
+    /// left end, j joins grains j and j + 1, `N` the right end, `all` every
+    /// contact.
     #[arg(long, value_name = "LIST", requires = "series")]
     contacts_out: Option<String>,
+    /// Sensor grains in the series (the syntax of --grains-out): columns
+    /// `sensor_kn_gI`, the mean of grain I's two contact forces, as a gauge
+    /// inside a bead reads them.
+    #[arg(long, value_name = "LIST", requires = "series")]
+    sensors: Option<String>,
     /// With --integrator rk45: write the series from the dense output every
     /// this many µs (RK45 steps are not uniform) [default: --every × the
     /// default Verlet step].
@@ -201,6 +219,10 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
                 Some(list) => parse_numbers_out("contacts-out", "contact", list, 0, n)?,
                 None => Vec::new(),
             },
+            sensors: match &a.sensors {
+                Some(list) => parse_numbers_out("sensors", "grain", list, 1, n)?,
+                None => Vec::new(),
+            },
             sample_us: a.sample_us,
         }),
         None => None,
@@ -230,6 +252,11 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
             e => e.into(),
         })?;
     cfg.maxima = a.maxima;
+    cfg.wave = match &a.wave {
+        Some(w) => Some(parse_wave(w, n)?),
+        None => None,
+    };
+    cfg.restitution = a.restitution;
     if let (hertzchain_integrate::Method::Rk45(_), Some(series)) = (cfg.method, &mut cfg.series)
         && series.sample_us.is_none()
     {
@@ -325,7 +352,7 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
     // A run that only measures ratios must find them; one that writes a
     // series or runs to t_end, or a loaded chain left at rest (T_in = 0:
     // no ratios), reports what it found.
-    let ratios_only = cfg.series.is_none() && cfg.until != Until::TEnd && out.t_in_j > 0.0;
+    let ratios_only = cfg.series.is_none() && cfg.until != Until::TEnd && out.t_in_j > 0.0 && !cfg.restitution;
     let missing = [
         (out.t_out_j.is_none(), "the last grain's kinetic energy"),
         (out.f_in_kn.is_none(), "the contact force between grains 1 and 2"),
@@ -338,11 +365,29 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
             cfg.t_end_us
         );
     }
+    if let (Some((ga, gb)), None) = (cfg.wave, &out.wave) {
+        bail!(
+            "the pulse was not seen at both grains {ga} and {gb} (no velocity peak above the noise floor) before \
+             t_end = {} µs; raise --t-end",
+            cfg.t_end_us
+        );
+    }
     match a.format {
         Format::Json => println!("{}", serde_json::to_string_pretty(&out)?),
         Format::Table => print_table(&spec, &out),
     }
     Ok(())
+}
+
+/// `--wave A,B`: two grains numbered from 1 (`N` the last), A < B.
+fn parse_wave(text: &str, n: usize) -> Result<(usize, usize)> {
+    let g = parse_numbers_out("wave", "grain", text, 1, n)?;
+    match g[..] {
+        [a, b] if 1 <= a && a < b && b <= n => Ok((a, b)),
+        _ => bail!(
+            "--wave {text}: give two grains A,B with 1 ≤ A < B ≤ {n} (this chain's grains), A the nearer to the impulse"
+        ),
+    }
 }
 
 /// A run stopped by Ctrl-C (exit status 130, after its partial results).

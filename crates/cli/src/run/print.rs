@@ -93,6 +93,14 @@ pub(crate) fn print_table(spec: &ChainSpec, o: &RunOutcome) {
     let t = |x: Option<f64>| x.map_or("—".to_string(), |x| format!("{x:.4}"));
     let flag = |x: Option<hertzchain_study::PeakFlag>| x.map_or(String::new(), |f| format!("   [{f}]"));
     println!("chain          {}", describe(spec));
+    if let Some(e) = o.restitution {
+        println!(
+            "restitution    e = {}   (the pair separated by {} µs)",
+            sig9(e),
+            time_us(o.stopped_at_us)
+        );
+        return print_rest(o);
+    }
     if o.t_in_j == 0.0 {
         // A loaded or driven chain started at rest: no input to compare with.
         println!("T_N, F_N       none: nothing was struck (T_in = 0: the chain starts at rest)");
@@ -214,6 +222,18 @@ fn print_rest(o: &RunOutcome) {
             sig9(m.f_wall_max_kn),
             m.f_wall_max_time_us,
             o.stopped_at_us
+        );
+    }
+    if let Some(w) = &o.wave {
+        println!(
+            "wave           speed {} mm/µs, peak force {} kN, width {} grains (FWHM); peak velocity {} mm/µs; \
+             peaks at {} and {} µs",
+            sig9(w.speed_mm_per_us),
+            sig9(w.peak_force_kn),
+            w.width_grains.map_or("not seen".to_string(), sig9),
+            sig9(w.peak_velocity_mm_per_us),
+            time_us(w.time_a_us),
+            time_us(w.time_b_us)
         );
     }
     if let Some(t) = &o.transmission {

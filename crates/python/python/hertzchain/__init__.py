@@ -30,7 +30,7 @@ import math
 import os
 import pathlib
 import tempfile
-from typing import Any, Iterable, Mapping, Optional, Sequence, Union
+from typing import Any, Iterable, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -209,6 +209,9 @@ def run_scene(
     series_grains: Optional[Iterable[int]] = None,
     contacts: Union[None, str, Iterable[int]] = None,
     sample_us: Optional[float] = None,
+    sensors: Optional[Iterable[int]] = None,
+    wave: Optional[Tuple[int, int]] = None,
+    restitution: bool = False,
 ) -> RunResult:
     """Runs a scene (TOML text, a ``pathlib.Path`` or a dict; see
     ``scene_text``) as ``hertzchain run --scene`` does.
@@ -225,6 +228,13 @@ def run_scene(
     ``series_grains`` (default all, numbered from 1) and the contacts
     ``contacts`` (a list, "all", or none) into ``result.series``; a run
     with a series goes to ``t_end_us`` unless ``until`` says otherwise.
+    ``sensors`` (grains, numbered from 1) add the series columns
+    ``sensor_kn_gI``, the mean of grain I's two contact forces.
+
+    ``wave=(A, B)`` measures the leading pulse between grains A < B
+    (``result["wave"]``: speed, peak force, width); ``restitution=True`` the
+    coefficient of restitution of a two-body scene (``result["restitution"]``),
+    as the CLI's ``--wave`` and ``--restitution``.
 
     A scene with ``[disorder] ensemble = M`` returns the ensemble's
     dictionary (``realisations``, ``t_n``/``f_n`` statistics) instead.
@@ -260,6 +270,9 @@ def run_scene(
         grain_list,
         contact_list,
         sample_us,
+        [int(g) for g in sensors] if sensors is not None else [],
+        (int(wave[0]), int(wave[1])) if wave is not None else None,
+        bool(restitution),
     )
     result = RunResult(json.loads(out))
     result.scene = text

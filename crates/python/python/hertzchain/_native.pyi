@@ -30,6 +30,9 @@ def run(
     grains: Optional[Sequence[int]],
     contacts: Sequence[int],
     sample_us: Optional[float],
+    sensors: Sequence[int],
+    wave: Optional[Tuple[int, int]],
+    restitution: bool,
 ) -> Tuple[str, Optional[Tuple[List[str], npt.NDArray[np.float64]]]]:
     """One run: the outcome's JSON (the CLI's) and the series (columns, rows x columns) when asked."""
 

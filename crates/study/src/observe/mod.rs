@@ -1,6 +1,7 @@
 //! Observables as observers: the ratio probe (T_N, F_N and their peaks), the
-//! energy ledger, time series, the transmission of a sine drive, maxima,
-//! and the guard of the contact law's range under a drive.
+//! energy ledger, time series (with sensor grains), the transmission of a
+//! sine drive, maxima, the leading wave between two grains, a pair's
+//! restitution, and the guard of the contact law's range under a drive.
 
 mod corners;
 mod energy;
@@ -9,16 +10,20 @@ mod maxima;
 mod quadrature;
 mod range;
 mod ratio;
+mod restitution;
 mod series;
 mod transmission;
+mod wave;
 
 pub use energy::{EnergyProbe, Ledger};
 pub use force_peak::ContactSample;
 pub use maxima::{MaxProbe, Maxima};
 pub use range::{RangeGuard, describe_drive};
 pub use ratio::RatioProbe;
+pub use restitution::RestitutionProbe;
 pub use series::{SeriesRecorder, SeriesTable};
 pub use transmission::{Transmission, TransmissionProbe};
+pub use wave::{Wave, WaveProbe};
 
 use serde::{Deserialize, Serialize};
 

@@ -15,7 +15,10 @@ use std::path::PathBuf;
 /// positive towards grain N), per contact j (0 = left end, j = grains j and
 /// j + 1, N = right end) `delta_mm_cj`, `rate_mm_per_us_cj`, `force_kn_cj`
 /// (the force as applied, branch factor included) and `mode_cj`
-/// (0 open, 1 loading, 2 unloading, 3 sliding, [`hertzchain_integrate::ContactMode::code`]), and
+/// (0 open, 1 loading, 2 unloading, 3 sliding, [`hertzchain_integrate::ContactMode::code`]), per
+/// sensor grain I `sensor_kn_gI` (the mean of the forces of its two
+/// contacts I − 1 and I, as a gauge inside a bead reads them; an absent
+/// end contact counts as 0), and
 /// with energy `ke_total_j`, `pe_j`, `e_total_j` and the ledger's
 /// `work_in_j`, `dissipated_omega_j`, `dissipated_dashpot_j`,
 /// `dissipated_drag_j` ([`EnergyProbe`]; on an adaptive integrator's samples,
@@ -35,6 +38,7 @@ pub struct SeriesRecorder {
     sampled: bool,
     grains: Vec<usize>,
     contacts: Vec<usize>,
+    sensors: Vec<usize>,
     mass_mg: Vec<f64>,
     energy: bool,
     ledger: Option<EnergyProbe>,
@@ -95,6 +99,15 @@ impl SeriesRecorder {
                 });
             }
         }
+        for &g in &spec.sensors {
+            if g == 0 || g > n {
+                return Err(Error::InvalidSetting {
+                    name: "sensors".into(),
+                    value: g.to_string(),
+                    allowed: format!("sensor grains are numbered 1…{n}"),
+                });
+            }
+        }
         for &c in &spec.contacts {
             if c > n {
                 return Err(Error::InvalidSetting {
@@ -114,6 +127,9 @@ impl SeriesRecorder {
             for col in ["delta_mm", "rate_mm_per_us", "force_kn", "mode"] {
                 header.push(format!("{col}_c{c}"));
             }
+        }
+        for g in &spec.sensors {
+            header.push(format!("sensor_kn_g{g}"));
         }
         if energy {
             header.extend(
@@ -156,6 +172,7 @@ impl SeriesRecorder {
             sampled: spec.sample_us.is_some(),
             grains: spec.grains.iter().map(|g| g - 1).collect(),
             contacts: spec.contacts.clone(),
+            sensors: spec.sensors.clone(),
             mass_mg: chain.mass_mg().to_vec(),
             energy,
             ledger: energy.then(|| EnergyProbe::new(chain)),
@@ -215,6 +232,9 @@ impl Observer for SeriesRecorder {
             self.row.push(s.overlap_rate(c));
             self.row.push(s.contact_force_kn(c));
             self.row.push(f64::from(s.contact_mode(c).code()));
+        }
+        for &g in &self.sensors {
+            self.row.push(0.5 * (s.contact_force_kn(g - 1) + s.contact_force_kn(g)));
         }
         if self.energy {
             let ke = s.kinetic_energy_j(&self.mass_mg);

@@ -32,6 +32,9 @@ pub struct SeriesSpec {
     pub grains: Vec<usize>,
     /// Contacts to record, 0…N (0 the left end, N the right end).
     pub contacts: Vec<usize>,
+    /// Sensor grains, numbered from 1: the column `sensor_kn_gI`, the mean
+    /// of grain I's two contact forces (a gauge inside a bead).
+    pub sensors: Vec<usize>,
     /// RK45 runs: sample the dense output every this many µs (an adaptive
     /// integrator has no fixed steps); default [`crate::default_sample_us`]
     /// (`every` × the default Verlet step).
@@ -61,6 +64,14 @@ pub struct RunConfig {
     /// Also take the largest forces and energy over the whole run
     /// ([`RunOutcome::maxima`], [`crate::observe::MaxProbe`]).
     pub maxima: bool,
+    /// Also measure the leading pulse between grains A and B, numbered
+    /// from 1 ([`RunOutcome::wave`], [`crate::observe::WaveProbe`]); the run
+    /// goes on until it has passed B.
+    pub wave: Option<(usize, usize)>,
+    /// Also measure the coefficient of restitution of a two-body scene
+    /// ([`RunOutcome::restitution`], [`crate::observe::RestitutionProbe`]);
+    /// the run goes on until the bodies separate.
+    pub restitution: bool,
 }
 
 impl Default for RunConfig {
@@ -74,6 +85,8 @@ impl Default for RunConfig {
             series: None,
             max_steps: None,
             maxima: false,
+            wave: None,
+            restitution: false,
         }
     }
 }

@@ -100,6 +100,12 @@ pub struct RunOutcome {
     /// The largest forces and energy over the run, when asked for
     /// ([`RunConfig::maxima`]).
     pub maxima: Option<crate::observe::Maxima>,
+    /// The leading pulse between two grains, when asked for
+    /// ([`RunConfig::wave`]).
+    pub wave: Option<crate::observe::Wave>,
+    /// The coefficient of restitution of a two-body scene, when asked for
+    /// ([`RunConfig::restitution`]).
+    pub restitution: Option<f64>,
     /// The time series kept in memory (a [`SeriesSpec`] without a path);
     /// not part of the serialised outcome.
     pub series: Option<crate::observe::SeriesTable>,
@@ -151,6 +157,8 @@ impl From<&RunOutcome> for Wire {
             energy: o.energy,
             transmission: o.transmission,
             maxima: o.maxima,
+            wave: o.wave,
+            restitution: o.restitution,
         }
     }
 }
@@ -193,6 +201,8 @@ impl From<Wire> for RunOutcome {
             energy: w.energy,
             transmission: w.transmission,
             maxima: w.maxima,
+            wave: w.wave,
+            restitution: w.restitution,
             series: None,
         }
     }
@@ -291,4 +301,10 @@ struct Wire {
     /// ([`RunConfig::maxima`]).
     #[serde(flatten, default, skip_serializing_if = "Option::is_none")]
     maxima: Option<crate::observe::Maxima>,
+    /// The leading pulse between two grains, when asked for.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    wave: Option<crate::observe::Wave>,
+    /// The coefficient of restitution of a two-body scene, when asked for.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    restitution: Option<f64>,
 }

@@ -13,6 +13,8 @@ struct Probes<'x, X: Observer> {
     energy: Option<EnergyProbe>,
     transmission: Option<crate::observe::TransmissionProbe>,
     maxima: Option<crate::observe::MaxProbe>,
+    wave: Option<crate::observe::WaveProbe>,
+    restitution: Option<crate::observe::RestitutionProbe>,
     series: Option<SeriesRecorder>,
     range: Option<crate::observe::RangeGuard>,
     stop_when_known: bool,
@@ -45,10 +47,18 @@ impl<X: Observer> Observer for Probes<'_, X> {
         if let Some(m) = &mut self.maxima {
             m.observe(s);
         }
+        if let Some(w) = &mut self.wave {
+            w.observe(s);
+        }
+        if let Some(r) = &mut self.restitution {
+            r.observe(s);
+        }
         if let Some(w) = &mut self.series {
             w.observe(s);
         }
-        let known = self.ratios.as_ref().is_none_or(|r| r.done());
+        let known = self.ratios.as_ref().is_none_or(|r| r.done())
+            && self.wave.as_ref().is_none_or(|w| w.done())
+            && self.restitution.as_ref().is_none_or(|r| r.done());
         if self.stop_when_known && known {
             Flow::Stop
         } else {
@@ -56,7 +66,13 @@ impl<X: Observer> Observer for Probes<'_, X> {
         }
     }
     fn substep_reads(&self) -> Reads {
-        if self.energy.is_some() || self.transmission.is_some() || self.maxima.is_some() || self.series.is_some() {
+        if self.energy.is_some()
+            || self.transmission.is_some()
+            || self.maxima.is_some()
+            || self.wave.is_some()
+            || self.restitution.is_some()
+            || self.series.is_some()
+        {
             return Reads::All;
         }
         let ratios = self
@@ -105,7 +121,7 @@ fn stops_when_known(model: &Model, cfg: &RunConfig) -> bool {
         // over the last periods.)
         Until::Auto => {
             cfg.series.is_none()
-                && cfg.ratios
+                && (cfg.ratios || cfg.wave.is_some() || cfg.restitution)
                 && !at_rest
                 && crate::observe::TransmissionProbe::new(model, cfg.t_end_us).is_none()
         }
@@ -193,7 +209,7 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
     // has no ratios (T_in = 0).
     // So may a driven one; with an impulse, a drive's work counts into T_in.
     let at_rest = (model.preloaded() || model.driven()) && chain.initial_kinetic_energy_j() == 0.0;
-    let ratios = if cfg.ratios && !at_rest {
+    let ratios = if cfg.ratios && !at_rest && !cfg.restitution {
         Some(RatioProbe::with_noise_amplitude(&model, noise_amplitude(cfg.method))?)
     } else {
         None
@@ -225,6 +241,19 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
         energy: cfg.energy.then(|| EnergyProbe::new(chain)),
         transmission,
         maxima: (cfg.maxima && chain.len() >= 2).then(|| crate::observe::MaxProbe::new(chain)),
+        wave: match cfg.wave {
+            Some((a, b)) => Some(crate::observe::WaveProbe::new(
+                &model,
+                a,
+                b,
+                noise_amplitude(cfg.method),
+            )?),
+            None => None,
+        },
+        restitution: match cfg.restitution {
+            true => Some(crate::observe::RestitutionProbe::new(&model)?),
+            false => None,
+        },
         series,
         range: model.driven().then(|| crate::observe::RangeGuard::new(chain)),
         stop_when_known,
@@ -249,6 +278,12 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
         });
     }
     let stats = ms.run;
+    if let Some(r) = &probes.restitution
+        && !r.done()
+        && !crate::Stop::from(stats.reason).halted()
+    {
+        return Err(crate::observe::RestitutionProbe::never_separated(cfg.t_end_us));
+    }
     let series_table = match probes.series.take() {
         Some(w) => w.finish()?,
         None => None,
@@ -301,6 +336,8 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
         maxima: probes
             .maxima
             .map(|m| m.result(r.map_or(chain.initial_kinetic_energy_j(), |r| r.total_input_energy_j()))),
+        wave: probes.wave.as_ref().and_then(|w| w.result()),
+        restitution: probes.restitution.as_ref().and_then(|r| r.result()),
         series: series_table,
     })
 }

@@ -125,6 +125,8 @@ impl RunDef {
             series,
             max_steps: self.max_steps,
             maxima: false,
+            wave: None,
+            restitution: false,
         })
     }
 }
