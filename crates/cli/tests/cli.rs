@@ -1471,3 +1471,118 @@ fn a_step_budget_runs_what_t_end_alone_would_refuse() {
     assert_eq!(v["stop_reason"], "max-steps");
     assert_eq!(v["steps"], 5000);
 }
+
+#[test]
+fn the_studies_observables_from_the_command_line_and_their_refusals() {
+    let mono = scene(
+        "wave.toml",
+        "[chain]\nkind = \"monodisperse\"\ngrains = 30\n[right]\nkind = \"free\"\n[impulse]\nvelocity_mm_per_us = 0.01\n",
+    );
+    let out = hertzchain(&["run", "--scene", &mono, "--wave", "5,25", "--format", "json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let w = &v["wave"];
+    // A Hertz solitary wave of a 5 mm SiC chain struck at 10 m/s moves at
+    // about 2 mm/µs and is about 1.6 spacings wide at half height.
+    let speed = w["speed_mm_per_us"].as_f64().unwrap();
+    assert!((1.9..2.2).contains(&speed), "{w}");
+    assert!(
+        w["width_grains"].as_f64().is_some() && w["peak_force_kn"].as_f64().unwrap() > 0.0,
+        "{w}"
+    );
+    check_error(
+        &["run", "--scene", &mono, "--wave", "25,5"],
+        &["--wave 25,5", "1 ≤ A < B ≤ 30"],
+    );
+    check_error(
+        &["run", "--scene", &mono, "--wave", "5,31"],
+        &["--wave 5,31", "1 ≤ A < B ≤ 30"],
+    );
+    check_error(&["run", "--scene", &mono, "--wave", "5"], &["--wave 5", "two grains"]);
+    check_error(
+        &["run", "--scene", &mono, "--restitution"],
+        &["restitution", "two bodies"],
+    );
+    let pair = scene(
+        "pair.toml",
+        "omega = 0.36\n[chain]\nkind = \"monodisperse\"\ngrains = 2\n[left]\nkind = \"free\"\n[right]\nkind = \"free\"\n",
+    );
+    let out = hertzchain(&[
+        "run",
+        "--scene",
+        &pair,
+        "--restitution",
+        "--format",
+        "json",
+        "--rtol",
+        "1e-12",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!((v["restitution"].as_f64().unwrap() - 0.8).abs() < 1e-9, "{v}");
+    // Every grain and a sensor per grain, then the space–time map.
+    let csv = tmp("all.csv");
+    let out = hertzchain(&[
+        "run",
+        "--scene",
+        &mono,
+        "--series",
+        csv.to_str().unwrap(),
+        "--grains-out",
+        "all",
+        "--sensors",
+        "all",
+        "--t-end",
+        "60",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let header = std::fs::read_to_string(&csv)
+        .unwrap()
+        .lines()
+        .next()
+        .unwrap()
+        .to_string();
+    assert!(
+        header.contains("v_mm_per_us_g30") && header.contains("sensor_kn_g30"),
+        "{header}"
+    );
+    let png = tmp("spacetime.png");
+    for q in ["v", "ke", "sensor"] {
+        let out = hertzchain(&[
+            "plot",
+            "spacetime",
+            "--input",
+            csv.to_str().unwrap(),
+            "--quantity",
+            q,
+            "--out",
+            png.to_str().unwrap(),
+        ]);
+        assert!(out.status.success(), "{q}: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(std::fs::metadata(&png).unwrap().len() > 10_000);
+    }
+    let one = tmp("one.csv");
+    let out = hertzchain(&[
+        "run",
+        "--scene",
+        &mono,
+        "--series",
+        one.to_str().unwrap(),
+        "--grains-out",
+        "1",
+        "--t-end",
+        "5",
+    ]);
+    assert!(out.status.success());
+    check_error(
+        &[
+            "plot",
+            "spacetime",
+            "--input",
+            one.to_str().unwrap(),
+            "--out",
+            png.to_str().unwrap(),
+        ],
+        &["at least two grains", "--grains-out all"],
+    );
+}

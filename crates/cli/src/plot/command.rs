@@ -79,6 +79,27 @@ pub(crate) enum PlotCommand {
         #[arg(long, value_name = "FILE.png")]
         out: PathBuf,
     },
+    /// The space–time map of a `run --series` CSV: grain against time,
+    /// coloured by a grain quantity (write the series with --grains-out
+    /// all).
+    Spacetime {
+        /// The series CSV.
+        #[arg(long, value_name = "FILE.csv")]
+        input: PathBuf,
+        /// What colours the map: v (velocity), ke (kinetic energy, log
+        /// scale by default) or sensor (a sensor grain's force).
+        #[arg(long, value_name = "v|ke|sensor", default_value = "v")]
+        quantity: String,
+        /// Log colour scale (of the magnitude, six decades).
+        #[arg(long, conflicts_with = "linear")]
+        log: bool,
+        /// Linear colour scale.
+        #[arg(long)]
+        linear: bool,
+        /// PNG (or .svg) to write.
+        #[arg(long, value_name = "FILE.png")]
+        out: PathBuf,
+    },
     /// A `run --series` CSV against time, one panel per column (Figs. 2–5).
     Series {
         /// The series CSV.
@@ -114,6 +135,13 @@ pub(crate) fn plot_command(c: &PlotCommand) -> Result<()> {
             .map_err(anyhow::Error::from)
             .and_then(|c| super::line(&c, out, x, y, by.as_deref())),
         PlotCommand::Series { input, columns, out } => super::series(input, columns.as_deref(), out),
+        PlotCommand::Spacetime {
+            input,
+            quantity,
+            log,
+            linear,
+            out,
+        } => super::spacetime(input, quantity, (*log || *linear).then_some(*log), out),
         PlotCommand::Overlay {
             inputs,
             log_y,

@@ -31,6 +31,7 @@ mod line;
 mod overlay;
 mod phase;
 mod series;
+mod spacetime;
 mod work_precision;
 
 pub use chain::chain;
@@ -43,6 +44,7 @@ pub use line::line;
 pub use overlay::overlay;
 pub use phase::phase;
 pub use series::series;
+pub use spacetime::spacetime;
 pub use work_precision::work_precision;
 
 /// Registers the embedded font once; text then needs no system fonts.
