@@ -1,17 +1,49 @@
-//! The paper's claims as data: `data/paper/claims.toml` says what each claim
-//! is and, in `[[claim.check]]` entries, what agreeing means in numbers;
-//! `reproduce` measures each claim's quantities, and the verdicts come from
-//! comparing the two here (the numbers live in the claims file only).
+//! A study's claims as data: `data/studies/NAME/claims.toml` names the
+//! study and its sources (`[study]`, each source with its DOI), says what
+//! each claim is and, in `[[claim.check]]` entries, what agreeing means in
+//! numbers; `reproduce` measures each claim's quantities, and the verdicts
+//! come from comparing the two here (the numbers live in the claims file
+//! only).
 
 use std::fmt::Write as _;
 
 use anyhow::{Result, bail};
 
-/// One entry of `data/paper/claims.toml`.
+/// A study: its title, what it checks, and the publications its claims
+/// come from.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct StudyMeta {
+    pub(crate) title: String,
+    pub(crate) summary: String,
+    pub(crate) sources: Vec<Source>,
+}
+
+/// A publication a claim comes from.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct Source {
+    /// How claims name it.
+    pub(crate) key: String,
+    /// Authors, journal, volume, page (year).
+    pub(crate) cite: String,
+    pub(crate) doi: String,
+}
+
+impl Source {
+    /// The citation linked to its DOI, for the reports.
+    pub(crate) fn link(&self) -> String {
+        format!("[{}](https://doi.org/{})", self.cite, self.doi)
+    }
+}
+
+/// One claim of a study's claims file.
 #[derive(serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct ClaimDef {
     pub(crate) id: String,
+    /// The key of its source (default: the study's first).
+    source: Option<String>,
     #[serde(rename = "where")]
     location: String,
     statement: String,
@@ -111,14 +143,41 @@ impl Check {
 #[derive(serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct ClaimsFile {
+    pub(crate) study: StudyMeta,
     pub(crate) claim: Vec<ClaimDef>,
 }
 
 impl ClaimsFile {
+    /// The source a claim comes from.
+    fn source_of(&self, d: &ClaimDef) -> &Source {
+        d.source
+            .as_ref()
+            .and_then(|k| self.study.sources.iter().find(|s| &s.key == k))
+            .unwrap_or(&self.study.sources[0])
+    }
+
     /// Reads and checks a claims file's text.
     pub(crate) fn parse(text: &str) -> Result<ClaimsFile> {
         let f: ClaimsFile = toml::from_str(text)?;
+        if f.study.sources.is_empty() {
+            bail!("[study] lists no sources");
+        }
+        for s in &f.study.sources {
+            if !s.doi.starts_with("10.") {
+                bail!("source `{}`: `{}` is not a DOI (10.…)", s.key, s.doi);
+            }
+        }
+        let mut ids: Vec<&str> = f.claim.iter().map(|c| c.id.as_str()).collect();
+        ids.sort_unstable();
+        if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
+            bail!("claim `{}` is listed twice", w[0]);
+        }
         for d in &f.claim {
+            if let Some(k) = &d.source
+                && !f.study.sources.iter().any(|s| &s.key == k)
+            {
+                bail!("claim `{}`: source `{k}` is not among [study] sources", d.id);
+            }
             if d.check.is_empty() {
                 bail!("claim `{}` has no [[claim.check]]", d.id);
             }
@@ -145,18 +204,18 @@ pub(crate) fn claims_table<'d>(defs: &'d ClaimsFile, claims: &[Claim]) -> (Strin
     for c in claims {
         if !defs.claim.iter().any(|d| d.id == c.id) {
             problems.push(format!(
-                "claim `{}` is computed but not listed in data/paper/claims.toml",
+                "claim `{}` is computed but not listed in the study's claims.toml",
                 c.id
             ));
         }
     }
     let mut md = String::from(
-        "| claim | where | statement | paper | hertzchain | tolerance | verdict |\n|---|---|---|---|---|---|---|\n",
+        "| claim | source | where | statement | paper | hertzchain | tolerance | verdict |\n|---|---|---|---|---|---|---|---|\n",
     );
     let mut disagree = Vec::new();
     for d in &defs.claim {
         let Some(c) = claims.iter().find(|c| c.id == d.id) else {
-            problems.push(format!("claim `{}` of data/paper/claims.toml is not computed", d.id));
+            problems.push(format!("claim `{}` of the study's claims.toml is not computed", d.id));
             continue;
         };
         let mut ok = true;
@@ -192,8 +251,13 @@ pub(crate) fn claims_table<'d>(defs: &'d ClaimsFile, claims: &[Claim]) -> (Strin
         let tolerance = d.check.iter().map(Check::describe).collect::<Vec<_>>().join("; ");
         let _ = writeln!(
             md,
-            "| {} | {} | {}{tested} | {} | {} | {tolerance} | {verdict} |",
-            d.id, d.location, d.statement, d.paper, c.ours
+            "| {} | {} | {} | {}{tested} | {} | {} | {tolerance} | {verdict} |",
+            d.id,
+            defs.source_of(d).link(),
+            d.location,
+            d.statement,
+            d.paper,
+            c.ours
         );
     }
     (md, problems, disagree)
@@ -212,6 +276,11 @@ mod tests {
     use std::path::Path;
 
     const TWO: &str = r#"
+[study]
+title = "t"
+summary = "s"
+sources = [{ key = "p", cite = "A, J. 1, 2 (2000)", doi = "10.1/x" }]
+
 [[claim]]
 id = "a"
 where = "Eq. 1"
@@ -259,7 +328,7 @@ why = "w"
         assert!(p.len() == 1 && p[0].contains("`a` disagrees"), "{p:?}");
         let (_, p, _) = claims_table(&defs, &[claim("a", VALUE, 1.0)]);
         assert!(
-            p.len() == 1 && p[0].contains("`b` of data/paper/claims.toml is not computed"),
+            p.len() == 1 && p[0].contains("`b` of the study's claims.toml is not computed"),
             "{p:?}"
         );
         let (_, p, _) = claims_table(
@@ -295,14 +364,42 @@ why = "w"
     }
 
     #[test]
-    fn the_claims_file_parses_and_ids_are_unique() {
+    fn every_studys_claims_file_parses_with_three_claims_or_more() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
-        let d = ClaimsFile::parse(&std::fs::read_to_string(root.join("data/paper/claims.toml")).unwrap()).unwrap();
-        let mut ids: Vec<&str> = d.claim.iter().map(|c| c.id.as_str()).collect();
-        let n = ids.len();
-        ids.sort();
-        ids.dedup();
-        assert_eq!(ids.len(), n, "duplicate claim ids");
-        assert!(n >= 20);
+        let mut studies = 0;
+        for e in std::fs::read_dir(root.join("data/studies")).unwrap() {
+            let path = e.unwrap().path().join("claims.toml");
+            if path.exists() {
+                let d = ClaimsFile::parse(&std::fs::read_to_string(&path).unwrap())
+                    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                assert!(d.claim.len() >= 3, "{}", path.display());
+                studies += 1;
+            }
+        }
+        assert!(studies >= 1);
+    }
+
+    #[test]
+    fn a_claims_file_with_a_repeated_id_or_an_unknown_source_is_refused() {
+        let twice = TWO.replace("id = \"b\"", "id = \"a\"");
+        assert!(
+            ClaimsFile::parse(&twice)
+                .unwrap_err()
+                .to_string()
+                .contains("listed twice")
+        );
+        let unknown = TWO.replace("id = \"b\"", "id = \"b\"\nsource = \"q\"");
+        assert!(
+            ClaimsFile::parse(&unknown)
+                .unwrap_err()
+                .to_string()
+                .contains("source `q`")
+        );
+        let table = claims_table(
+            &ClaimsFile::parse(TWO).unwrap(),
+            &[claim("a", VALUE, 1.0), claim("b", "x", 1.0)],
+        )
+        .0;
+        assert!(table.contains("[A, J. 1, 2 (2000)](https://doi.org/10.1/x)"), "{table}");
     }
 }

@@ -1,14 +1,16 @@
 //! Project tasks: `cargo xtask <task>`.
 //!
-//! - `reproduce [--quick] [--check]`: every claim of `data/paper/claims.toml`
-//!   and Figs. 1–10 under `data/reproduced/`, with `REPORT.md`.
+//! - `reproduce [--quick] [--check]`: every claim of `data/studies/doney-sen-2005/claims.toml`
+//!   and Figs. 1–10 under `data/studies/doney-sen-2005/`, with `REPORT.md`;
+//!   `--study NAME|all`: the field's studies (`studies/`), each into
+//!   `data/studies/NAME/` (`--quick`: `target/studies-quick/NAME/`).
 //! - `accuracy [--check]`: measures the default step's error on T_N and F_N
 //!   for a fixed set of scenes against a Richardson-extrapolated reference
 //!   and writes `data/bench/accuracy.md` and `.csv`; with `--check`, fails
 //!   if any error exceeds 1e-6 relative.
 //! - `hardsphere`: Hertz T_N (ω = 0) against the hard-sphere Eq. (12) over
 //!   N = 3…20, q = 0…0.1, with one scale factor fitted by least squares in
-//!   log T_N; writes `data/reproduced/hardsphere_vs_hertz.{md,csv}`.
+//!   log T_N; writes `data/studies/doney-sen-2005/hardsphere_vs_hertz.{md,csv}`.
 //! - `bench [--quick]`: the work–precision benchmark of the integrators
 //!   (`hertzchain bench`), written to `data/bench/work_precision.{csv,md,png}`.
 //! - `stress`: the long stress runs (1e8 Verlet steps of energy drift, a
@@ -53,6 +55,7 @@ mod harness;
 mod peers;
 mod reproduce;
 mod speed;
+mod studies;
 
 use anyhow::{Context, Result, bail};
 use hertzchain_core::ChainSpec;
@@ -76,7 +79,7 @@ struct Cli {
 
 #[derive(clap::Subcommand)]
 enum Task {
-    /// Every claim of data/paper/claims.toml and Figs. 1–10, with REPORT.md.
+    /// Every claim of data/studies/doney-sen-2005/claims.toml and Figs. 1–10, with REPORT.md.
     Reproduce {
         /// Coarse grids (the same code paths), into target/reproduced-quick.
         #[arg(long)]
@@ -84,6 +87,10 @@ enum Task {
         /// Fail on a claim that disagrees without an explanation.
         #[arg(long)]
         check: bool,
+        /// One of the field's studies under data/studies/ by name, or `all`
+        /// (Doney–Sen included) [default: the Doney–Sen paper only].
+        #[arg(long, value_name = "NAME")]
+        study: Option<String>,
     },
     /// The differential harness: random scenes through RK45 and Verlet.
     Diff {
@@ -170,7 +177,10 @@ fn main() -> Result<()> {
         Task::Fuzz { cases, seed, show } => fuzz::fuzz(cases, seed, show),
         Task::Gallery => gallery::gallery(&root()),
         Task::Design => design::design(&root()),
-        Task::Reproduce { quick, check } => reproduce::reproduce(&root(), quick, check),
+        Task::Reproduce { quick, check, study } => match study {
+            None => reproduce::reproduce(&root(), quick, check),
+            Some(name) => studies::reproduce(&root(), &name, quick, check),
+        },
         Task::Slurm => {
             let status = Command::new("bash")
                 .arg(root().join("xtask/slurm/selftest.sh"))
@@ -461,7 +471,7 @@ fn hardsphere_vs_hertz() -> Result<()> {
         }
         md.push('\n');
     }
-    let dir = root().join("data/reproduced");
+    let dir = root().join("data/studies/doney-sen-2005");
     std::fs::create_dir_all(&dir)?;
     std::fs::write(dir.join("hardsphere_vs_hertz.md"), md)?;
     std::fs::write(dir.join("hardsphere_vs_hertz.csv"), csv)?;
@@ -581,6 +591,8 @@ mod cli_tests {
         Cli::command().debug_assert();
         for args in [
             &["reproduce", "--quick", "--check"][..],
+            &["reproduce", "--quick", "--study", "all", "--check"],
+            &["reproduce", "--study", "nesterenko-solitary-wave"],
             &["diff", "--cases", "1500", "--seed", "1"],
             &["diff", "--strict", "--case", "7"],
             &["fuzz", "--cases", "20000", "--seed", "1"],
@@ -604,7 +616,7 @@ mod cli_tests {
             })
         ));
         for args in [
-            &["reproduce", "--study", "all"][..],
+            &["reproduce", "--study"][..],
             &["diff", "--cases", "many"],
             &["peers", "--repeat", "0"],
             &["frob"],
