@@ -21,6 +21,7 @@ use crate::claims::{Claim, ClaimsFile, claims_table, explanations};
 use crate::reproduce::Bin;
 
 mod nesterenko;
+mod restitution;
 
 /// The Doney–Sen reproduction, which `crate::reproduce` runs.
 pub(crate) const DONEY_SEN: &str = "doney-sen-2005";
@@ -31,10 +32,16 @@ struct Study {
     run: fn(&Ctx) -> Result<Outcome>,
 }
 
-const STUDIES: &[Study] = &[Study {
-    name: "nesterenko-solitary-wave",
-    run: nesterenko::run,
-}];
+const STUDIES: &[Study] = &[
+    Study {
+        name: "nesterenko-solitary-wave",
+        run: nesterenko::run,
+    },
+    Study {
+        name: "viscoelastic-restitution",
+        run: restitution::run,
+    },
+];
 
 /// Every study's name, Doney–Sen first.
 pub(crate) fn names() -> Vec<&'static str> {
@@ -141,14 +148,13 @@ pub(crate) fn write_report(
     writeln!(md, ".\n\n{made}\n")?;
     md.push_str(table);
     md.push_str("\n## Disagreements\n\n");
-    let mut any = false;
-    for (id, explanation) in explanations(defs) {
-        if disagree.contains(&id) {
-            writeln!(md, "### {id}\n\n{}\n", explanation.trim())?;
-            any = true;
+    for &id in disagree {
+        match explanations(defs).find(|&(e, _)| e == id) {
+            Some((_, explanation)) => writeln!(md, "### {id}\n\n{}\n", explanation.trim())?,
+            None => writeln!(md, "### {id}\n\nUnexplained.\n")?,
         }
     }
-    if !any {
+    if disagree.is_empty() {
         md.push_str("None: every claim agrees.\n\n");
     }
     if !evidence.is_empty() {
