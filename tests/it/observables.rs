@@ -5,60 +5,8 @@
 use hertzchain_integrate::{Method, Rk45Settings};
 use hertzchain_study::scene::Scene;
 use hertzchain_study::{RunConfig, SeriesSpec, Until, run};
+use hertzchain_tests::closed_form::linear_chain_wave;
 use hertzchain_tests::rel;
-
-/// J_n(x) by the trapezoid rule on Bessel's integral (1/π) ∫₀^π cos(nτ −
-/// x sin τ) dτ: the integrand is smooth and periodic, so the rule converges
-/// geometrically once its points outnumber n + x.
-fn bessel_j(n: i32, x: f64) -> f64 {
-    let m = 4000;
-    let h = std::f64::consts::PI / m as f64;
-    let f = |t: f64| (f64::from(n) * t - x * t.sin()).cos();
-    let inner: f64 = (1..m).map(|i| f(i as f64 * h)).sum();
-    (inner + 0.5 * (f(0.0) + f(std::f64::consts::PI))) * h / std::f64::consts::PI
-}
-
-/// The velocity of grain j (from 1) of a linear chain (spring k, mass m)
-/// behind a fixed wall when grain 1 is struck at v0, in units of v0, at
-/// x = ω t with ω = 2 √(k/m): by the image method (grain −1 struck at −v0
-/// keeps the wall's grain 0 at rest) v_j = J_{2j−2}(x) − J_{2j+2}(x).
-fn linear_velocity(j: i32, x: f64) -> f64 {
-    bessel_j(2 * j - 2, x) - bessel_j(2 * j + 2, x)
-}
-
-/// The first maximum of `f` above `floor` on x ∈ (from, 400): a scan in
-/// steps of 0.01, then bisection on the centred difference.
-fn first_max(f: &dyn Fn(f64) -> f64, floor: f64, from: f64) -> f64 {
-    let slope = |x: f64| f(x + 1e-6) - f(x - 1e-6);
-    let mut x = from;
-    while x < 400.0 {
-        if slope(x) > 0.0 && slope(x + 0.01) <= 0.0 && f(x) > floor {
-            let (mut lo, mut hi) = (x, x + 0.01);
-            for _ in 0..50 {
-                let mid = 0.5 * (lo + hi);
-                if slope(mid) > 0.0 { lo = mid } else { hi = mid }
-            }
-            return 0.5 * (lo + hi);
-        }
-        x += 0.01;
-    }
-    panic!("no maximum");
-}
-
-/// The first x from `from` stepping by `step` (either way) where `f` falls
-/// to `level`, refined by bisection.
-fn crossing(f: &dyn Fn(f64) -> f64, level: f64, from: f64, step: f64) -> f64 {
-    let mut x = from;
-    while f(x + step) > level {
-        x += step;
-    }
-    let (mut a, mut b) = (x, x + step);
-    for _ in 0..60 {
-        let mid = 0.5 * (a + b);
-        if f(mid) > level { a = mid } else { b = mid }
-    }
-    0.5 * (a + b)
-}
 
 const LINEAR: &str = r#"
 [chain]
@@ -81,20 +29,9 @@ fn the_wave_of_a_linear_chain_has_the_bessel_solutions_speed_peak_and_width() {
     let (k, m, r) = (50.0, chain.mass_mg()[0], 5.0);
     let omega = 2.0 * (k / m).sqrt();
     let (a, b) = (20, 60);
-    // (J_ν's first maximum lies beyond ν: the scans start a little before
-    // the orders 2A − 2 and 2B − 2, where the functions are still tiny.)
-    let xa = first_max(&|x| linear_velocity(a, x), 1e-3, f64::from(2 * a - 8));
-    let xb = first_max(&|x| linear_velocity(b, x), 1e-3, f64::from(2 * b - 8));
-    let peak = linear_velocity(b, xb);
-    let half = |x: f64| linear_velocity(b, x);
-    let (x0, x1) = (
-        crossing(&half, 0.5 * peak, xb, -0.01),
-        crossing(&half, 0.5 * peak, xb, 0.01),
-    );
     // Centres at rest: 2R less the static overlap F0/k.
     let spacing = 2.0 * r - 0.5 / k;
-    let speed = f64::from(b - a) * spacing * omega / (xb - xa);
-    let width = (x1 - x0) / omega * speed / spacing;
+    let (speed, xb, peak, width) = linear_chain_wave(a, b, omega, spacing);
     for (method, tol) in [
         (Method::Rk45(Rk45Settings::new(1e-11, 1e-11).unwrap()), 1e-7),
         (Method::Verlet { dt_us: None }, 1e-5),

@@ -2,6 +2,8 @@
 //!
 //! Each returns the scene and, where one exists, the exact answer.
 
+pub mod closed_form;
+
 use hertzchain_contact::{BinaryCollision, Model};
 use hertzchain_core::{ChainSpec, End, Initial, Material, Shape};
 use hertzchain_integrate::{Flow, Method, Observer, Rk45Counts, StepView, run_method};

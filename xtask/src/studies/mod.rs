@@ -21,6 +21,7 @@ use crate::claims::{Claim, ClaimsFile, claims_table, explanations};
 use crate::reproduce::Bin;
 
 mod nesterenko;
+mod precompressed;
 mod restitution;
 
 /// The Doney–Sen reproduction, which `crate::reproduce` runs.
@@ -36,6 +37,10 @@ const STUDIES: &[Study] = &[
     Study {
         name: "nesterenko-solitary-wave",
         run: nesterenko::run,
+    },
+    Study {
+        name: "precompressed-chains",
+        run: precompressed::run,
     },
     Study {
         name: "viscoelastic-restitution",
