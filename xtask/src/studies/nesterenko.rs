@@ -37,6 +37,18 @@ fn nesterenko_speed(force_kn: f64) -> f64 {
     0.6802 * (3.0 / (D * 2.0 * R * RHO.powf(1.5))).cbrt() * force_kn.powf(1.0 / 6.0)
 }
 
+/// The continuum wave's speed in terms of its peak grain velocity,
+/// V = (4/5)^{2/5} c^{4/5} v_m^{1/5}, with c = a^{5/4} √(k/m) (the
+/// continuum equation u_tt = c² ∂x[(−u_x)^{3/2}] + …, a the diameter,
+/// k = √(R/2)/D the pair's Hertz constant).
+fn continuum_speed(vm: f64) -> f64 {
+    let a = 2.0 * R;
+    let k = (R / 2.0).sqrt() / D;
+    let m = RHO * std::f64::consts::PI * a.powi(3) / 6.0;
+    let c = a.powf(1.25) * (k / m).sqrt();
+    0.8_f64.powf(0.4) * c.powf(0.8) * vm.powf(0.2)
+}
+
 pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
     let mut out = Outcome::default();
     let velocities: &[f64] = if ctx.quick {
@@ -72,7 +84,7 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
                 "| {n} | {v} | {c:.5} | {f:.5} | {width:.5} | {:.5} | {vn} |",
                 vm / v
             )?;
-            pts.push((f.ln(), c.ln(), width, c / nesterenko_speed(f)));
+            pts.push((f.ln(), c.ln(), width, c / nesterenko_speed(f), c / continuum_speed(vm)));
         }
         laws.push((n, pts));
     }
@@ -96,6 +108,15 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
             ratios.iter().map(|r| format!("{r:.4}")).collect::<Vec<_>>().join(", ")
         ),
         &[("value", &ratios)],
+    );
+    let by_vm: Vec<f64> = hertz.iter().map(|p| p.4).collect();
+    out.claim(
+        "speed-peak-velocity",
+        format!(
+            "V / ((4/5)^(2/5) c^(4/5) v_m^(1/5)) = {}",
+            by_vm.iter().map(|r| format!("{r:.5}")).collect::<Vec<_>>().join(", ")
+        ),
+        &[("value", &by_vm)],
     );
     let widths: Vec<f64> = hertz.iter().map(|p| p.2).collect();
     let (lo, hi) = widths
@@ -162,6 +183,14 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
         rows += 1;
     }
     let share = ke / (ke + pe);
+    // The energy in the wave: the window's mean over the input ½ m v0².
+    let mass = RHO * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3);
+    let fraction = (ke + pe) / rows as f64 / (0.5 * mass * 0.01 * 0.01);
+    out.claim(
+        "energy-in-wave",
+        format!("{fraction:.5} of ½ m v0² in grains peak ± 8 (mean over {rows} samples)"),
+        &[("value", &[fraction])],
+    );
     out.claim(
         "kinetic-share",
         format!("{share:.5} (time average over {rows} samples)"),
