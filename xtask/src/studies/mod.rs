@@ -23,6 +23,7 @@ use crate::reproduce::Bin;
 mod nesterenko;
 mod precompressed;
 mod restitution;
+mod shock;
 
 /// The Doney–Sen reproduction, which `crate::reproduce` runs.
 pub(crate) const DONEY_SEN: &str = "doney-sen-2005";
@@ -34,6 +35,10 @@ struct Study {
 }
 
 const STUDIES: &[Study] = &[
+    Study {
+        name: "dissipative-shock",
+        run: shock::run,
+    },
     Study {
         name: "nesterenko-solitary-wave",
         run: nesterenko::run,
