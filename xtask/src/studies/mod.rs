@@ -20,6 +20,7 @@ use serde_json::Value;
 use crate::claims::{Claim, ClaimsFile, claims_table, explanations};
 use crate::reproduce::Bin;
 
+mod gravity;
 mod nesterenko;
 mod precompressed;
 mod restitution;
@@ -38,6 +39,10 @@ const STUDIES: &[Study] = &[
     Study {
         name: "dissipative-shock",
         run: shock::run,
+    },
+    Study {
+        name: "gravity-column",
+        run: gravity::run,
     },
     Study {
         name: "nesterenko-solitary-wave",
