@@ -20,6 +20,7 @@ use serde_json::Value;
 use crate::claims::{Claim, ClaimsFile, claims_table, explanations};
 use crate::reproduce::Bin;
 
+mod collisions;
 mod gravity;
 mod nesterenko;
 mod precompressed;
@@ -51,6 +52,10 @@ const STUDIES: &[Study] = &[
     Study {
         name: "precompressed-chains",
         run: precompressed::run,
+    },
+    Study {
+        name: "solitary-wave-collisions",
+        run: collisions::run,
     },
     Study {
         name: "viscoelastic-restitution",

@@ -1,0 +1,196 @@
+//! Head-on collisions of solitary waves: a free chain of 5 mm SiC grains
+//! struck at both ends with equal and opposite velocities, so two equal
+//! waves meet in the middle (at the middle contact for an even N, at the
+//! middle grain for an odd one). The force at contact 20 (RK45 dense
+//! output sampled every 0.01 µs, each peak refined by a parabola through
+//! the three samples around it) shows the incident wave, the other wave
+//! after it has crossed, and the secondary waves the collision leaves.
+//! The predictions: the waves cross; the chain's scale invariance makes
+//! every ratio of forces and every shift in grains independent of the
+//! amplitude; the secondary waves are stronger for an even N.
+
+use std::fmt::Write as _;
+
+use anyhow::{Context, Result};
+
+use super::{Ctx, Outcome, Series};
+
+const R: f64 = 5.0;
+
+fn scene(n: usize, v: f64, both: bool) -> String {
+    let mut vs = vec![0.0; n];
+    vs[0] = v;
+    if both {
+        vs[n - 1] = -v;
+    }
+    let list = vs.iter().map(|x| format!("{x:e}")).collect::<Vec<_>>().join(", ");
+    format!(
+        "# {}\n\
+         [chain]\nkind = \"monodisperse\"\ngrains = {n}\nradius_mm = {R}\n\n\
+         [left]\nkind = \"free\"\n\n[right]\nkind = \"free\"\n\n\
+         [impulse]\nvelocities_mm_per_us = [{list}]\n\n\
+         [run]\nintegrator = \"rk45\"\nt_end_us = {}\nuntil = \"t-end\"\n",
+        if both {
+            "Two equal solitary waves launched from both ends meet in the middle."
+        } else {
+            "One solitary wave, the reference for the collision's phase shift."
+        },
+        // Long enough for the secondary waves to pass contact 20.
+        600.0 * (0.01 / v).powf(0.2)
+    )
+}
+
+/// The force peaks (time, force) above `floor` at `contact`, each refined
+/// by the parabola through its sample and the two beside it.
+fn peaks(s: &Series, contact: usize, floor: f64) -> Result<Vec<(f64, f64)>> {
+    let (t, f) = (s.col("t_us")?, s.col(&format!("force_kn_c{contact}"))?);
+    let mut out = Vec::new();
+    for w in s.rows.windows(3) {
+        let (a, b, c) = (w[0][f], w[1][f], w[2][f]);
+        if b > a && b >= c && b > floor {
+            let h = w[1][t] - w[0][t];
+            let denom = a - 2.0 * b + c;
+            let x = if denom < 0.0 { 0.5 * (a - c) / denom } else { 0.0 };
+            out.push((w[1][t] + x * h, b - 0.25 * (a - c) * x));
+        }
+    }
+    Ok(out)
+}
+
+/// (incident force, crossed force, largest secondary force, crossed wave's
+/// arrival time) at contact 20 of the two-ended run.
+fn collision(ctx: &Ctx, n: usize, v: f64) -> Result<(f64, f64, f64, f64)> {
+    let path = ctx.scene(&format!("collision_n{n}_v{v}"), &scene(n, v, true))?;
+    let csv = ctx.p(&format!("collision_n{n}_v{v}.csv"));
+    let sample = format!("{}", 0.01 * (0.01 / v).powf(0.2));
+    ctx.run(
+        &path,
+        &["--series", &csv, "--contacts-out", "20", "--sample-us", &sample],
+    )?;
+    let p = peaks(&Series::read(&csv)?, 20, 1e-6)?;
+    let [incident, crossed, secondary, ..] = p[..] else {
+        return None.with_context(|| format!("fewer than three force peaks at contact 20 (N = {n}, v0 = {v}): {p:?}"));
+    };
+    Ok((incident.1, crossed.1, secondary.1, crossed.0))
+}
+
+pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
+    let mut out = Outcome::default();
+    let velocities: &[f64] = if ctx.quick { &[0.01, 0.03] } else { &[0.003, 0.01, 0.03] };
+    let mut evidence = String::from(
+        "Force peaks at contact 20 (RK45 at its default tolerance):\n\n\
+         | N | v0, mm/µs | incident, kN | crossed, kN | secondary, kN | secondary / incident | phase shift, grains |\n\
+         |---|---|---|---|---|---|---|\n",
+    );
+    let (mut crossed, mut secondary, mut shifts) = (Vec::new(), Vec::new(), Vec::new());
+    for &v in velocities {
+        let (fi, fc, fs, tc) = collision(ctx, 80, v)?;
+        // Without the collision: one wave from grain 1 reaches contact 60
+        // (as far from its start as contact 20 is from grain 80), peaking
+        // there at the undisturbed time; the speed converts the shift to
+        // grains.
+        let path = ctx.scene(&format!("single_n80_v{v}"), &scene(80, v, false))?;
+        let csv = ctx.p(&format!("single_n80_v{v}.csv"));
+        let sample = format!("{}", 0.01 * (0.01 / v).powf(0.2));
+        ctx.run(
+            &path,
+            &["--series", &csv, "--contacts-out", "20,60", "--sample-us", &sample],
+        )?;
+        let s = Series::read(&csv)?;
+        let (p20, p60) = (peaks(&s, 20, 1e-6)?, peaks(&s, 60, 1e-6)?);
+        let (t20, t60) = (p20.first().context("no peak")?.0, p60.first().context("no peak")?.0);
+        let speed = 40.0 / (t60 - t20);
+        let shift = (tc - t60) * speed;
+        writeln!(
+            evidence,
+            "| 80 | {v} | {fi:.5} | {fc:.5} | {fs:.5} | {:.6} | {shift:.5} |",
+            fs / fi
+        )?;
+        crossed.push(fc / fi);
+        secondary.push(fs / fi);
+        shifts.push(shift);
+    }
+    out.claim(
+        "waves-cross",
+        format!(
+            "crossed over incident force: {}",
+            crossed.iter().map(|x| format!("{x:.5}")).collect::<Vec<_>>().join(", ")
+        ),
+        &[("value", &crossed)],
+    );
+    let spread = |x: &[f64]| {
+        let (lo, hi) = x
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &y| (a.min(y), b.max(y)));
+        (hi - lo) / lo.abs()
+    };
+    let smallest = shifts.iter().map(|s| s.abs()).fold(f64::INFINITY, f64::min);
+    out.claim(
+        "phase-shift",
+        format!(
+            "{} grains against the undisturbed wave (negative: ahead of it; relative spread {:.1e})",
+            shifts.iter().map(|x| format!("{x:.5}")).collect::<Vec<_>>().join(", "),
+            spread(&shifts)
+        ),
+        &[("magnitude", &[smallest]), ("spread", &[spread(&shifts)])],
+    );
+    out.claim(
+        "secondary-proportional",
+        format!(
+            "secondary over incident force: {} (relative spread {:.1e})",
+            secondary
+                .iter()
+                .map(|x| format!("{x:.6}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            spread(&secondary)
+        ),
+        &[("ratio", &secondary), ("spread", &[spread(&secondary)])],
+    );
+    let (fi_odd, _, fs_odd, _) = collision(ctx, 81, 0.01)?;
+    let even = secondary[velocities.iter().position(|&v| v == 0.01).context("v0 = 0.01 is run")?];
+    let odd = fs_odd / fi_odd;
+    writeln!(
+        evidence,
+        "\nN = 81 (the waves meet at grain 41), v0 = 0.01 mm/µs: secondary over incident {odd:.6}, against {even:.6} for N = 80."
+    )?;
+    out.claim(
+        "even-stronger",
+        format!(
+            "secondary over incident: N = 80 {even:.5}, N = 81 {odd:.5} (ratio {:.3})",
+            even / odd
+        ),
+        &[("value", &[even / odd])],
+    );
+    let csv = ctx.p("collision_all_n80.csv");
+    let path = ctx.scene("collision_n80_series", &scene(80, 0.01, true))?;
+    ctx.run(
+        &path,
+        &[
+            "--integrator",
+            "verlet",
+            "--series",
+            &csv,
+            "--grains-out",
+            "all",
+            "--every",
+            "100",
+        ],
+    )?;
+    ctx.hertzchain(&[
+        "plot",
+        "spacetime",
+        "--input",
+        &csv,
+        "--out",
+        &ctx.p("spacetime_ke.png"),
+        "--quantity",
+        "ke",
+    ])?;
+    out.figures.push((
+        "spacetime_ke.png".into(),
+        "Kinetic energy (log scale) against grain and time, N = 80: the two waves cross in the middle and leave secondary waves behind".into(),
+    ));
+    out.evidence = evidence;
+    Ok(out)
+}
