@@ -26,6 +26,7 @@ mod nesterenko;
 mod precompressed;
 mod restitution;
 mod shock;
+mod tapered;
 
 /// The Doney–Sen reproduction, which `crate::reproduce` runs.
 pub(crate) const DONEY_SEN: &str = "doney-sen-2005";
@@ -56,6 +57,10 @@ const STUDIES: &[Study] = &[
     Study {
         name: "solitary-wave-collisions",
         run: collisions::run,
+    },
+    Study {
+        name: "tapered-chains",
+        run: tapered::run,
     },
     Study {
         name: "viscoelastic-restitution",
