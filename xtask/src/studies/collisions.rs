@@ -13,7 +13,7 @@ use std::fmt::Write as _;
 
 use anyhow::{Context, Result};
 
-use super::{Ctx, Outcome, Series};
+use super::{Ctx, Outcome, Series, force_peaks};
 
 const R: f64 = 5.0;
 
@@ -40,23 +40,6 @@ fn scene(n: usize, v: f64, both: bool) -> String {
     )
 }
 
-/// The force peaks (time, force) above `floor` at `contact`, each refined
-/// by the parabola through its sample and the two beside it.
-fn peaks(s: &Series, contact: usize, floor: f64) -> Result<Vec<(f64, f64)>> {
-    let (t, f) = (s.col("t_us")?, s.col(&format!("force_kn_c{contact}"))?);
-    let mut out = Vec::new();
-    for w in s.rows.windows(3) {
-        let (a, b, c) = (w[0][f], w[1][f], w[2][f]);
-        if b > a && b >= c && b > floor {
-            let h = w[1][t] - w[0][t];
-            let denom = a - 2.0 * b + c;
-            let x = if denom < 0.0 { 0.5 * (a - c) / denom } else { 0.0 };
-            out.push((w[1][t] + x * h, b - 0.25 * (a - c) * x));
-        }
-    }
-    Ok(out)
-}
-
 /// (incident force, crossed force, largest secondary force, crossed wave's
 /// arrival time) at contact 20 of the two-ended run.
 fn collision(ctx: &Ctx, n: usize, v: f64) -> Result<(f64, f64, f64, f64)> {
@@ -67,7 +50,7 @@ fn collision(ctx: &Ctx, n: usize, v: f64) -> Result<(f64, f64, f64, f64)> {
         &path,
         &["--series", &csv, "--contacts-out", "20", "--sample-us", &sample],
     )?;
-    let p = peaks(&Series::read(&csv)?, 20, 1e-6)?;
+    let p = force_peaks(&Series::read(&csv)?, 20, 1e-6)?;
     let [incident, crossed, secondary, ..] = p[..] else {
         return None.with_context(|| format!("fewer than three force peaks at contact 20 (N = {n}, v0 = {v}): {p:?}"));
     };
@@ -97,7 +80,7 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
             &["--series", &csv, "--contacts-out", "20,60", "--sample-us", &sample],
         )?;
         let s = Series::read(&csv)?;
-        let (p20, p60) = (peaks(&s, 20, 1e-6)?, peaks(&s, 60, 1e-6)?);
+        let (p20, p60) = (force_peaks(&s, 20, 1e-6)?, force_peaks(&s, 60, 1e-6)?);
         let (t20, t60) = (p20.first().context("no peak")?.0, p60.first().context("no peak")?.0);
         let speed = 40.0 / (t60 - t20);
         let shift = (tc - t60) * speed;

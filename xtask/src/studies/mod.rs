@@ -26,6 +26,7 @@ mod nesterenko;
 mod precompressed;
 mod restitution;
 mod shock;
+mod striker;
 mod tapered;
 
 /// The Doney–Sen reproduction, which `crate::reproduce` runs.
@@ -57,6 +58,10 @@ const STUDIES: &[Study] = &[
     Study {
         name: "solitary-wave-collisions",
         run: collisions::run,
+    },
+    Study {
+        name: "solitary-wave-trains",
+        run: striker::run,
     },
     Study {
         name: "tapered-chains",
@@ -392,6 +397,23 @@ fn write_index(root: &Path, lines: &[String], wall: f64) -> Result<()> {
     )?;
     std::fs::write(root.join("data/studies/README.md"), md)?;
     Ok(())
+}
+
+/// The force peaks (time, force) above `floor` at `contact`, each refined
+/// by the parabola through its sample and the two beside it.
+pub(crate) fn force_peaks(s: &Series, contact: usize, floor: f64) -> Result<Vec<(f64, f64)>> {
+    let (t, f) = (s.col("t_us")?, s.col(&format!("force_kn_c{contact}"))?);
+    let mut out = Vec::new();
+    for w in s.rows.windows(3) {
+        let (a, b, c) = (w[0][f], w[1][f], w[2][f]);
+        if b > a && b >= c && b > floor {
+            let h = w[1][t] - w[0][t];
+            let denom = a - 2.0 * b + c;
+            let x = if denom < 0.0 { 0.5 * (a - c) / denom } else { 0.0 };
+            out.push((w[1][t] + x * h, b - 0.25 * (a - c) * x));
+        }
+    }
+    Ok(out)
 }
 
 /// Least-squares slope of y against x.
