@@ -11,7 +11,7 @@ use anyhow::{Result, bail};
 
 /// A study: its title, what it checks, and the publications its claims
 /// come from.
-#[derive(serde::Deserialize)]
+#[derive(Debug, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct StudyMeta {
     pub(crate) title: String,
@@ -20,7 +20,7 @@ pub(crate) struct StudyMeta {
 }
 
 /// A publication a claim comes from.
-#[derive(serde::Deserialize)]
+#[derive(Debug, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct Source {
     /// How claims name it.
@@ -38,7 +38,7 @@ impl Source {
 }
 
 /// One claim of a study's claims file.
-#[derive(serde::Deserialize)]
+#[derive(Debug, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct ClaimDef {
     pub(crate) id: String,
@@ -140,7 +140,7 @@ impl Check {
     }
 }
 
-#[derive(serde::Deserialize)]
+#[derive(Debug, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct ClaimsFile {
     pub(crate) study: StudyMeta,

@@ -740,9 +740,18 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
         ("fig4_q0.png", "Fig. 4(a)–(c) analogue: grains 11–15, N = 15, q = 0"),
         ("fig4_q0.1.png", "Fig. 4(d)–(f) analogue: grains 11–15, N = 15, q = 0.1"),
         ("fig5_q0.png", "Fig. 5 analogue: head and tail forces, N = 15, q = 0"),
-        ("fig5_q0.1.png", "Fig. 5 analogue: head and tail forces, N = 15, q = 0.1"),
-        ("fig6_fig7_phase.png", "Figs. 6–7 analogue: T_N(N, q) and F_N(N, q) per ω"),
-        ("fig8_hardsphere.png", "Fig. 8 analogue: hard-sphere T_N (Eq. 15) of tapered chains"),
+        (
+            "fig5_q0.1.png",
+            "Fig. 5 analogue: head and tail forces, N = 15, q = 0.1",
+        ),
+        (
+            "fig6_fig7_phase.png",
+            "Figs. 6–7 analogue: T_N(N, q) and F_N(N, q) per ω",
+        ),
+        (
+            "fig8_hardsphere.png",
+            "Fig. 8 analogue: hard-sphere T_N (Eq. 15) of tapered chains",
+        ),
         ("fig9_inverse.png", "Fig. 9 analogue: hard-sphere T_N of inverse chains"),
         (
             "fig10_fit.png",

@@ -320,10 +320,10 @@ pub(crate) fn reproduce(root: &Path, which: &str, quick: bool, check: bool) -> R
     let bin = build(root, quick)?;
     let t0 = Instant::now();
     let mut failed = Vec::new();
-    if selected.contains(&DONEY_SEN) {
-        if let Err(e) = crate::reproduce::reproduce(root, quick, check) {
-            failed.push(format!("{DONEY_SEN}: {e:#}"));
-        }
+    if selected.contains(&DONEY_SEN)
+        && let Err(e) = crate::reproduce::reproduce(root, quick, check)
+    {
+        failed.push(format!("{DONEY_SEN}: {e:#}"));
     }
     let mut lines = Vec::new();
     let studies: Vec<&Study> = STUDIES.iter().filter(|s| selected.contains(&s.name)).collect();
