@@ -297,3 +297,25 @@ def test_ctrl_c_interrupts_a_sweep_and_resume_completes_it(tmp_path):
              out=one_go, integrator="rk45", rtol=1e-12)
     assert (out / "results.csv").read_bytes() == (one_go / "results.csv").read_bytes()
     assert len(resumed) == 37 * 18
+
+
+def test_the_studies_observables_equal_the_cli(cli, tmp_path):
+    chain = tmp_path / "chain.toml"
+    chain.write_text('[chain]\nkind = "monodisperse"\ngrains = 40\n[right]\nkind = "free"\n')
+    r = hc.run_scene(chain, wave=(10, 30))
+    assert dict(r) == cli.json("run", "--scene", chain, "--wave", "10,30")
+    assert r.wave["speed_mm_per_us"] > 0 and r.wave["time_b_us"] > r.wave["time_a_us"]
+    pair = tmp_path / "pair.toml"
+    pair.write_text('[chain]\nkind = "monodisperse"\ngrains = 2\n[left]\nkind = "free"\n[right]\nkind = "free"\n')
+    e = hc.run_scene(pair, restitution=True)
+    assert dict(e) == cli.json("run", "--scene", pair, "--restitution")
+    assert abs(e.restitution - 1.0) < 1e-6  # an elastic pair
+    csv_path = tmp_path / "sensors.csv"
+    cli("run", "--scene", chain, "--series", csv_path, "--grains-out", "1,N", "--sensors", "5,10", "--t-end", 50)
+    s = hc.run_scene(chain, series=True, series_grains=[1, 40], sensors=[5, 10], t_end_us=50.0)
+    with csv_path.open(newline="") as f:
+        rows = list(csv.reader(f))
+    assert s.series.columns == rows[0] and "sensor_kn_g10" in rows[0]
+    assert np.array_equal(s.series.values, np.array([[float(x) for x in row] for row in rows[1:]]))
+    with pytest.raises(ValueError, match="two bodies"):
+        hc.run_scene(chain, restitution=True)

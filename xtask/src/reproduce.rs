@@ -13,6 +13,7 @@ use hertzchain_core::ChainSpec;
 use serde_json::Value;
 
 use crate::claims::{Claim, ClaimsFile, VALUE, claims_table};
+use crate::studies::Series;
 
 pub(crate) struct Bin {
     pub(crate) path: PathBuf,
@@ -74,41 +75,6 @@ impl Bin {
     }
 }
 
-/// A `run --series` CSV: header and rows.
-struct Series {
-    header: Vec<String>,
-    rows: Vec<Vec<f64>>,
-}
-
-impl Series {
-    fn read(path: &str) -> Result<Self> {
-        let text = std::fs::read_to_string(path).with_context(|| format!("read {path}"))?;
-        let mut lines = text.lines();
-        let header = lines
-            .next()
-            .context("empty series")?
-            .split(',')
-            .map(String::from)
-            .collect();
-        let rows = lines
-            .map(|l| {
-                l.split(',')
-                    .map(|x| x.parse::<f64>().map_err(Into::into))
-                    .collect::<Result<Vec<f64>>>()
-            })
-            .collect::<Result<Vec<_>>>()?;
-        Ok(Series { header, rows })
-    }
-    fn col(&self, name: &str) -> Result<Vec<f64>> {
-        let k = self
-            .header
-            .iter()
-            .position(|h| h == name)
-            .with_context(|| format!("no column {name}"))?;
-        Ok(self.rows.iter().map(|r| r[k]).collect())
-    }
-}
-
 /// Index of the largest value.
 fn argmax(x: &[f64]) -> usize {
     (0..x.len()).fold(0, |b, i| if x[i] > x[b] { i } else { b })
@@ -125,15 +91,7 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
     .context("data/studies/doney-sen-2005/claims.toml")?;
     // Quick mode shares the test profile's build (dev, opt-level 3); the full
     // reproduction builds in release.
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let mut build = Command::new(cargo);
-    build.current_dir(root).args(["build", "-q", "-p", "hertzchain-cli"]);
-    if !quick {
-        build.arg("--release");
-    }
-    if !build.status()?.success() {
-        bail!("building hertzchain failed");
-    }
+    let path = crate::studies::build(root, quick)?;
     // Wall time from here: the build is not part of the reproduction.
     let t0 = Instant::now();
     // The quick run (CI) must not overwrite the committed full reproduction.
@@ -143,14 +101,7 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
         root.join("data/studies/doney-sen-2005")
     };
     std::fs::create_dir_all(&out)?;
-    let b = Bin {
-        path: root.join(if quick {
-            "target/debug/hertzchain"
-        } else {
-            "target/release/hertzchain"
-        }),
-        out: out.clone(),
-    };
+    let b = Bin { path, out: out.clone() };
     let mut claims = Vec::new();
     let mut evidence = String::new();
     // (Each claim's measured quantities; what agreeing means is in the
@@ -218,11 +169,13 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
         "--energy",
     ])?;
     let s = Series::read(&all)?;
-    let t = s.col("t_us")?;
-    let ke: Vec<Vec<f64>> = (1..=15).map(|g| s.col(&format!("ke_j_g{g}"))).collect::<Result<_>>()?;
+    let t = s.column("t_us")?;
+    let ke: Vec<Vec<f64>> = (1..=15)
+        .map(|g| s.column(&format!("ke_j_g{g}")))
+        .collect::<Result<_>>()?;
     let i13 = argmax(&ke[12]);
     claim("grain13-peak", format!("{:.2} µs", t[i13]), &[(VALUE, &[t[i13]])]);
-    let (pe, e) = (s.col("pe_j")?, s.col("e_total_j")?);
+    let (pe, e) = (s.column("pe_j")?, s.column("e_total_j")?);
     let window: Vec<usize> = (0..t.len()).filter(|&i| (40.0..=120.0).contains(&t[i])).collect();
     let ipe = window
         .iter()
@@ -292,7 +245,7 @@ pub fn reproduce(root: &Path, quick: bool, check: bool) -> Result<()> {
                 "300",
             ])?;
             let s = Series::read(&csv)?;
-            let (t, k) = (s.col("t_us")?, s.col(&format!("ke_j_g{n}"))?);
+            let (t, k) = (s.column("t_us")?, s.column(&format!("ke_j_g{n}"))?);
             let first = b.json(&[
                 "run",
                 "--grains",

@@ -94,7 +94,7 @@ impl ContactLaw {
 }
 
 /// ln Γ(x) for x > 0 (Lanczos, g = 7, nine terms: relative error ~1e-15).
-fn ln_gamma(x: f64) -> f64 {
+pub fn ln_gamma(x: f64) -> f64 {
     const G: f64 = 7.0;
     const C: [f64; 9] = [
         0.999_999_999_999_809_9,

@@ -29,7 +29,7 @@ mod model;
 mod table;
 
 pub use binary::{BinaryCollision, CONTACT_TIME_FACTOR};
-pub use law::ContactLaw;
+pub use law::{ContactLaw, ln_gamma};
 pub use model::{Error, Model};
 pub use table::{ContactTable, Dashpot};
 

@@ -13,7 +13,7 @@ use std::fmt::Write as _;
 
 use anyhow::{Context, Result};
 
-use super::{Ctx, Outcome, Series, force_peaks};
+use super::{Ctx, Outcome, Series, force_peaks, list, range};
 
 const R: f64 = 5.0;
 
@@ -95,16 +95,11 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
     }
     out.claim(
         "waves-cross",
-        format!(
-            "crossed over incident force: {}",
-            crossed.iter().map(|x| format!("{x:.5}")).collect::<Vec<_>>().join(", ")
-        ),
+        format!("crossed over incident force: {}", list(&crossed, 5, false)),
         &[("value", &crossed)],
     );
     let spread = |x: &[f64]| {
-        let (lo, hi) = x
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &y| (a.min(y), b.max(y)));
+        let (lo, hi) = range(x);
         (hi - lo) / lo.abs()
     };
     let smallest = shifts.iter().map(|s| s.abs()).fold(f64::INFINITY, f64::min);
@@ -112,7 +107,7 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
         "phase-shift",
         format!(
             "{} grains against the undisturbed wave (negative: ahead of it; relative spread {:.1e})",
-            shifts.iter().map(|x| format!("{x:.5}")).collect::<Vec<_>>().join(", "),
+            list(&shifts, 5, false),
             spread(&shifts)
         ),
         &[("magnitude", &[smallest]), ("spread", &[spread(&shifts)])],
@@ -121,11 +116,7 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
         "secondary-proportional",
         format!(
             "secondary over incident force: {} (relative spread {:.1e})",
-            secondary
-                .iter()
-                .map(|x| format!("{x:.6}"))
-                .collect::<Vec<_>>()
-                .join(", "),
+            list(&secondary, 6, false),
             spread(&secondary)
         ),
         &[("ratio", &secondary), ("spread", &[spread(&secondary)])],
@@ -160,20 +151,7 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
             "100",
         ],
     )?;
-    ctx.hertzchain(&[
-        "plot",
-        "spacetime",
-        "--input",
-        &csv,
-        "--out",
-        &ctx.p("spacetime_ke.png"),
-        "--quantity",
-        "ke",
-    ])?;
-    out.figures.push((
-        "spacetime_ke.png".into(),
-        "Kinetic energy (log scale) against grain and time, N = 80: the two waves cross in the middle and leave secondary waves behind".into(),
-    ));
+    ctx.spacetime(&mut out, &csv, "spacetime_ke.png", "ke", "Kinetic energy (log scale) against grain and time, N = 80: the two waves cross in the middle and leave secondary waves behind")?;
     out.evidence = evidence;
     Ok(out)
 }

@@ -124,20 +124,7 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
             "t-end",
         ],
     )?;
-    ctx.hertzchain(&[
-        "plot",
-        "spacetime",
-        "--input",
-        &csv,
-        "--out",
-        &ctx.p("spacetime_v.png"),
-        "--quantity",
-        "v",
-    ])?;
-    out.figures.push((
-        "spacetime_v.png".into(),
-        "Grain velocity against depth and time (p = 3/2): the pulse speeds up and spreads into an oscillatory train as it goes down".into(),
-    ));
+    ctx.spacetime(&mut out, &csv, "spacetime_v.png", "v", "Grain velocity against depth and time (p = 3/2): the pulse speeds up and spreads into an oscillatory train as it goes down")?;
     out.evidence = evidence;
     Ok(out)
 }

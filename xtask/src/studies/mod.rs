@@ -113,6 +113,40 @@ impl Ctx {
     pub(crate) fn p(&self, name: &str) -> String {
         self.bin.p(name)
     }
+
+    /// `hertzchain plot spacetime` of the series `csv` into the study's
+    /// `name`, with its caption among the report's figures.
+    pub(crate) fn spacetime(
+        &self,
+        out: &mut Outcome,
+        csv: &str,
+        name: &str,
+        quantity: &str,
+        caption: &str,
+    ) -> Result<()> {
+        self.hertzchain(&[
+            "plot",
+            "spacetime",
+            "--input",
+            csv,
+            "--out",
+            &self.p(name),
+            "--quantity",
+            quantity,
+        ])?;
+        out.figures.push((name.into(), caption.into()));
+        Ok(())
+    }
+}
+
+/// The sources as one table cell, each linked to its DOI.
+fn sources_cell(defs: &ClaimsFile) -> String {
+    defs.study
+        .sources
+        .iter()
+        .map(|s| s.link())
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 /// What a study measured: its claims, a paragraph or table of evidence,
@@ -166,15 +200,7 @@ pub(crate) fn write_report(
 ) -> Result<()> {
     let mut md = format!("# {}\n\n{}\n\n", defs.study.title, defs.study.summary.trim());
     md.push_str("Sources: ");
-    md.push_str(
-        &defs
-            .study
-            .sources
-            .iter()
-            .map(|s| s.link())
-            .collect::<Vec<_>>()
-            .join("; "),
-    );
+    md.push_str(&sources_cell(defs));
     writeln!(md, ".\n\n{made}\n")?;
     md.push_str(table);
     md.push_str("\n## Disagreements\n\n");
@@ -261,12 +287,7 @@ fn run_study(root: &Path, study: &Study, bin: &Path, quick: bool) -> Result<Verd
         "| [{}]({}/REPORT.md) | {} | {} | {} | {} | {} | {wall:.0} s |",
         defs.study.title,
         study.name,
-        defs.study
-            .sources
-            .iter()
-            .map(|s| format!("[{}](https://doi.org/{})", s.cite, s.doi))
-            .collect::<Vec<_>>()
-            .join("; "),
+        sources_cell(&defs),
         defs.claim.len(),
         defs.claim.len() - disagree.len(),
         explained,
@@ -292,12 +313,7 @@ fn doney_sen_line(root: &Path) -> Result<String> {
     Ok(format!(
         "| [{}]({DONEY_SEN}/REPORT.md) | {} | {} | {agree} | {explained} | {} | {wall} |",
         defs.study.title,
-        defs.study
-            .sources
-            .iter()
-            .map(|s| format!("[{}](https://doi.org/{})", s.cite, s.doi))
-            .collect::<Vec<_>>()
-            .join("; "),
+        sources_cell(&defs),
         defs.claim.len(),
         defs.claim.len() - agree - explained,
     ))
@@ -357,7 +373,7 @@ pub(crate) fn reproduce(root: &Path, which: &str, quick: bool, check: bool) -> R
 
 /// Builds the hertzchain binary: release for the committed reports, the
 /// test profile (dev at opt-level 3, what the tests built) for `--quick`.
-fn build(root: &Path, quick: bool) -> Result<PathBuf> {
+pub(crate) fn build(root: &Path, quick: bool) -> Result<PathBuf> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut build = Command::new(cargo);
     build.current_dir(root).args(["build", "-q", "-p", "hertzchain-cli"]);
@@ -460,6 +476,34 @@ impl Series {
             .position(|h| h == name)
             .with_context(|| format!("no column {name}"))
     }
+
+    /// A column's values.
+    pub(crate) fn column(&self, name: &str) -> Result<Vec<f64>> {
+        let k = self.col(name)?;
+        Ok(self.rows.iter().map(|r| r[k]).collect())
+    }
+}
+
+/// The smallest and largest of `xs`.
+pub(crate) fn range(xs: &[f64]) -> (f64, f64) {
+    xs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| {
+        (lo.min(x), hi.max(x))
+    })
+}
+
+/// `xs` as the reports write them: each with `digits` decimals (or, with
+/// `exp`, in exponent notation), comma-separated.
+pub(crate) fn list(xs: &[f64], digits: usize, exp: bool) -> String {
+    xs.iter()
+        .map(|x| {
+            if exp {
+                format!("{x:.digits$e}")
+            } else {
+                format!("{x:.digits$}")
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 #[cfg(test)]

@@ -9,7 +9,7 @@ use std::fmt::Write as _;
 
 use anyhow::Result;
 
-use super::{Ctx, Outcome, Series, num, slope};
+use super::{Ctx, Outcome, Series, list, num, range, slope};
 
 /// SiC as the scenes use it (the default material): mg/mm³ and the Hertz
 /// elastic constant D = (3/2)(1 − σ²)/E, mm²/kN.
@@ -103,25 +103,17 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
     let ratios: Vec<f64> = hertz.iter().map(|p| p.3).collect();
     out.claim(
         "speed-prefactor",
-        format!(
-            "V / V_Nesterenko = {}",
-            ratios.iter().map(|r| format!("{r:.4}")).collect::<Vec<_>>().join(", ")
-        ),
+        format!("V / V_Nesterenko = {}", list(&ratios, 4, false)),
         &[("value", &ratios)],
     );
     let by_vm: Vec<f64> = hertz.iter().map(|p| p.4).collect();
     out.claim(
         "speed-peak-velocity",
-        format!(
-            "V / ((4/5)^(2/5) c^(4/5) v_m^(1/5)) = {}",
-            by_vm.iter().map(|r| format!("{r:.5}")).collect::<Vec<_>>().join(", ")
-        ),
+        format!("V / ((4/5)^(2/5) c^(4/5) v_m^(1/5)) = {}", list(&by_vm, 5, false)),
         &[("value", &by_vm)],
     );
     let widths: Vec<f64> = hertz.iter().map(|p| p.2).collect();
-    let (lo, hi) = widths
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &w| (a.min(w), b.max(w)));
+    let (lo, hi) = range(&widths);
     let spread = hi / lo - 1.0;
     out.claim(
         "width-amplitude",
@@ -214,17 +206,7 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
             "Kinetic energy on a log scale: the wave and the weak tail it leaves behind",
         ),
     ] {
-        ctx.hertzchain(&[
-            "plot",
-            "spacetime",
-            "--input",
-            &csv,
-            "--out",
-            &ctx.p(name),
-            "--quantity",
-            quantity,
-        ])?;
-        out.figures.push((name.into(), caption.into()));
+        ctx.spacetime(&mut out, &csv, name, quantity, caption)?;
     }
     out.evidence = evidence;
     Ok(out)

@@ -11,7 +11,7 @@ use std::fmt::Write as _;
 use anyhow::Result;
 use hertzchain_tests::closed_form::linear_chain_wave;
 
-use super::{Ctx, Outcome, num};
+use super::{Ctx, Outcome, list, num};
 
 const RHO: f64 = 3.2;
 const D: f64 = 0.003266;
@@ -110,8 +110,8 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
         "speed-law",
         format!(
             "V / Eq. (1) = {} at f_r = {}",
-            ratios.iter().map(|r| format!("{r:.4}")).collect::<Vec<_>>().join(", "),
-            frs.iter().map(|f| format!("{f:.3}")).collect::<Vec<_>>().join(", "),
+            list(&ratios, 4, false),
+            list(&frs, 3, false),
         ),
         &[("value", &ratios)],
     );
@@ -120,11 +120,7 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
         "speed-up",
         format!(
             "speed-up at the same dynamic force: up to {best:.3}; over Eq. (1)'s: {}",
-            speedup_ratios
-                .iter()
-                .map(|r| format!("{r:.4}"))
-                .collect::<Vec<_>>()
-                .join(", ")
+            list(&speedup_ratios, 4, false)
         ),
         &[("largest", &[best]), ("against_formula", &speedup_ratios)],
     );
@@ -170,20 +166,7 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
             "700",
         ],
     )?;
-    ctx.hertzchain(&[
-        "plot",
-        "spacetime",
-        "--input",
-        &csv,
-        "--out",
-        &ctx.p("spacetime_sensor.png"),
-        "--quantity",
-        "sensor",
-    ])?;
-    out.figures.push((
-        "spacetime_sensor.png".into(),
-        format!("Sensor force (the mean of a grain's two contact forces) against grain and time: v0 = 0.001 mm/µs into F0 = {F0} kN, reflected at the far wall"),
-    ));
+    ctx.spacetime(&mut out, &csv, "spacetime_sensor.png", "sensor", &format!("Sensor force (the mean of a grain's two contact forces) against grain and time: v0 = 0.001 mm/µs into F0 = {F0} kN, reflected at the far wall"))?;
     out.evidence = evidence;
     Ok(out)
 }

@@ -41,29 +41,9 @@ fn c1() -> f64 {
     0.8 * gamma(0.6) * gamma(1.5) / gamma(2.1) * 1.25_f64.powf(0.6)
 }
 
-/// Γ(z) for z > 0 (Lanczos, g = 7, nine terms: 1e-15 relative).
+/// Γ(z) for z > 0.
 fn gamma(z: f64) -> f64 {
-    const G: [f64; 9] = [
-        0.999_999_999_999_809_9,
-        676.520_368_121_885_1,
-        -1_259.139_216_722_402_8,
-        771.323_428_777_653_1,
-        -176.615_029_162_140_6,
-        12.507_343_278_686_905,
-        -0.138_571_095_265_720_12,
-        9.984_369_578_019_572e-6,
-        1.505_632_735_149_311_6e-7,
-    ];
-    if z < 0.5 {
-        return std::f64::consts::PI / ((std::f64::consts::PI * z).sin() * gamma(1.0 - z));
-    }
-    let z = z - 1.0;
-    let t = z + 7.5;
-    let s = G[1..]
-        .iter()
-        .enumerate()
-        .fold(G[0], |s, (i, g)| s + g / (z + i as f64 + 1.0));
-    (2.0 * std::f64::consts::PI).sqrt() * t.powf(z + 0.5) * (-t).exp() * s
+    hertzchain_contact::ln_gamma(z).exp()
 }
 
 /// The independent reference: ξ'' = −(ξ^{3/2} + x ξ^{1/2} ξ'), clipped at

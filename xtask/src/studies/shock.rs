@@ -22,7 +22,7 @@ use std::ops::{Add, Mul, Sub};
 
 use anyhow::{Context, Result};
 
-use super::{Ctx, Outcome, Series, num};
+use super::{Ctx, Outcome, Series, list, num, range};
 
 const RHO: f64 = 3.2;
 const D: f64 = 0.003266;
@@ -282,8 +282,8 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
         "critical-viscosity",
         format!(
             "γ_c = {gc:.2} kN·µs/mm; force overshoot {} below it, {} above",
-            below.iter().map(|x| format!("{x:.3}")).collect::<Vec<_>>().join(", "),
-            above.iter().map(|x| format!("{x:.1e}")).collect::<Vec<_>>().join(", ")
+            list(&below, 3, false),
+            list(&above, 1, true)
         ),
         &[("oscillatory_below", &below), ("monotonic_above", &above)],
     );
@@ -305,17 +305,11 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
         "front-speed",
         format!(
             "D / (V_p a/δ_s) = {} at V_p = {vps:?} mm/µs",
-            speed_ratios
-                .iter()
-                .map(|x| format!("{x:.5}"))
-                .collect::<Vec<_>>()
-                .join(", ")
+            list(&speed_ratios, 5, false)
         ),
         &[("value", &speed_ratios)],
     );
-    let (lo, hi) = compression
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &c| (a.min(c), b.max(c)));
+    let (lo, hi) = range(&compression);
     out.claim(
         "compression",
         format!("mean overlap behind the front / δ_s from {lo:.6} to {hi:.6} over every run"),
@@ -355,26 +349,18 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
         "dissipated-tenth",
         format!(
             "{} of the piston's work (γ = 2 and 8 γ_c, extrapolated in 1/t)",
-            shares.iter().map(|x| format!("{x:.5}")).collect::<Vec<_>>().join(", ")
+            list(&shares, 5, false)
         ),
         &[("value", &shares)],
     );
     if let Some(csv) = spacetime {
-        ctx.hertzchain(&[
-            "plot",
-            "spacetime",
-            "--input",
+        ctx.spacetime(
+            &mut out,
             &csv,
-            "--out",
-            &ctx.p("spacetime_oscillatory.png"),
-            "--quantity",
+            "spacetime_oscillatory.png",
             "v",
-        ])?;
-        out.figures.push((
-            "spacetime_oscillatory.png".into(),
-            "Grain velocity against grain and time at γ = γ_c/4: the front and the oscillations it leaves behind"
-                .into(),
-        ));
+            "Grain velocity against grain and time at γ = γ_c/4: the front and the oscillations it leaves behind",
+        )?;
     }
     out.evidence = evidence;
     Ok(out)

@@ -14,7 +14,7 @@ use std::fmt::Write as _;
 
 use anyhow::{Context, Result};
 
-use super::{Ctx, Outcome, Series, force_peaks};
+use super::{Ctx, Outcome, Series, force_peaks, range};
 
 const R: f64 = 5.0;
 const N: usize = 200;
@@ -156,9 +156,7 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
             worst = worst.max((s[k] / shapes[0][k] - 1.0).abs());
         }
     }
-    let (lo, hi) = taus
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    let (lo, hi) = range(&taus);
     out.claim(
         "masses-only",
         format!(
@@ -226,20 +224,7 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
             "1200",
         ],
     )?;
-    ctx.hertzchain(&[
-        "plot",
-        "spacetime",
-        "--input",
-        &csv,
-        "--out",
-        &ctx.p("spacetime_ke.png"),
-        "--quantity",
-        "ke",
-    ])?;
-    out.figures.push((
-        "spacetime_ke.png".into(),
-        "Kinetic energy (log scale) against grain and time: a striker of eight grains' mass sends a train of solitary waves of decreasing amplitude".into(),
-    ));
+    ctx.spacetime(&mut out, &csv, "spacetime_ke.png", "ke", "Kinetic energy (log scale) against grain and time: a striker of eight grains' mass sends a train of solitary waves of decreasing amplitude")?;
     out.evidence = evidence;
     Ok(out)
 }

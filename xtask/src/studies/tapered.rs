@@ -17,7 +17,7 @@ use std::fmt::Write as _;
 
 use anyhow::Result;
 
-use super::{Ctx, Outcome, Series};
+use super::{Ctx, Outcome, Series, list, range};
 
 const R: f64 = 5.0;
 
@@ -77,9 +77,7 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
         let p = peaks(ctx, q, n, t_end, sample)?;
         let g: Vec<f64> = (a..b).map(|j| p[j].0 / p[j - 1].0).collect();
         let mean = g.iter().sum::<f64>() / g.len() as f64;
-        let (lo, hi) = g
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| (l.min(x), h.max(x)));
+        let (lo, hi) = range(&g);
         let mu = (1.0 - q).powi(3);
         let bca = 2.0 / (1.0 + mu);
         // Successive transit times t_{j+1} − t_j, their ratios.
@@ -124,11 +122,7 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
         "constant-gain",
         format!(
             "relative spread of the gain per grain: {} (q = 0.05, 0.1)",
-            spreads
-                .iter()
-                .map(|x| format!("{x:.1e}"))
-                .collect::<Vec<_>>()
-                .join(", ")
+            list(&spreads, 1, true)
         ),
         &[("value", &spreads)],
     );
@@ -136,11 +130,7 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
         "transit-times",
         format!(
             "mean transit ratio over (1 − q) G^(−1/5): {}",
-            transits
-                .iter()
-                .map(|x| format!("{x:.5}"))
-                .collect::<Vec<_>>()
-                .join(", ")
+            list(&transits, 5, false)
         ),
         &[("value", &transits)],
     );
@@ -148,7 +138,7 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
         "gain-vs-binary-collisions",
         format!(
             "G / (2/(1 + μ)) = {} (q = 0.05, 0.1); G grows with q: {:.5} → {:.5}",
-            ratios.iter().map(|x| format!("{x:.4}")).collect::<Vec<_>>().join(", "),
+            list(&ratios, 4, false),
             gains[0],
             gains[1]
         ),
@@ -158,11 +148,7 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
         "energy-vs-binary-collisions",
         format!(
             "leading-grain energy over the BCA's: {} (q = 0.05 at grain 40, q = 0.1 at grain 30)",
-            energies
-                .iter()
-                .map(|x| format!("{x:.3}"))
-                .collect::<Vec<_>>()
-                .join(", ")
+            list(&energies, 3, false)
         ),
         &[("value", &energies)],
     );
@@ -179,20 +165,7 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
         )?;
     }
     let csv = ctx.p("tapered_q0.05.csv");
-    ctx.hertzchain(&[
-        "plot",
-        "spacetime",
-        "--input",
-        &csv,
-        "--out",
-        &ctx.p("spacetime_ke.png"),
-        "--quantity",
-        "ke",
-    ])?;
-    out.figures.push((
-        "spacetime_ke.png".into(),
-        "Kinetic energy (log scale) against grain and time, q = 0.05: the pulse speeds up as the grains shrink and leaves energy behind".into(),
-    ));
+    ctx.spacetime(&mut out, &csv, "spacetime_ke.png", "ke", "Kinetic energy (log scale) against grain and time, q = 0.05: the pulse speeds up as the grains shrink and leaves energy behind")?;
     out.evidence = evidence;
     Ok(out)
 }
