@@ -28,6 +28,7 @@ mod restitution;
 mod shock;
 mod striker;
 mod tapered;
+mod wall;
 
 /// The Doney–Sen reproduction, which `crate::reproduce` runs.
 pub(crate) const DONEY_SEN: &str = "doney-sen-2005";
@@ -70,6 +71,10 @@ const STUDIES: &[Study] = &[
     Study {
         name: "viscoelastic-restitution",
         run: restitution::run,
+    },
+    Study {
+        name: "wall-reflection",
+        run: wall::run,
     },
 ];
 
