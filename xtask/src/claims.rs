@@ -380,6 +380,19 @@ why = "w"
     }
 
     #[test]
+    fn the_guides_claims_file_example_parses() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
+        let guide = std::fs::read_to_string(root.join("docs/studies.md")).unwrap();
+        let block = guide
+            .split("```toml claims\n")
+            .nth(1)
+            .and_then(|rest| rest.split("\n```").next())
+            .expect("docs/studies.md has a ```toml claims block");
+        let f = ClaimsFile::parse(block).unwrap_or_else(|e| panic!("docs/studies.md: {e}\n{block}"));
+        assert_eq!(f.claim.len(), 1);
+    }
+
+    #[test]
     fn a_claims_file_with_a_repeated_id_or_an_unknown_source_is_refused() {
         let twice = TWO.replace("id = \"b\"", "id = \"a\"");
         assert!(
