@@ -208,7 +208,7 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
     ));
     out.claim(
         "strong-damping",
-        format!("largest |ε − ε_RK4| = {worst:.1e} over x = {strong:?}"),
+        format!("largest difference from the RK4 reference's ε: {worst:.1e} over x = {strong:?}"),
         &[("value", &[worst])],
     );
     writeln!(
