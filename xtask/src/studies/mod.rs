@@ -21,6 +21,7 @@ use crate::claims::{Claim, ClaimsFile, claims_table, explanations};
 use crate::reproduce::Bin;
 
 mod collisions;
+mod decorated;
 mod gravity;
 mod nesterenko;
 mod precompressed;
@@ -40,6 +41,10 @@ struct Study {
 }
 
 const STUDIES: &[Study] = &[
+    Study {
+        name: "decorated-tapered-chains",
+        run: decorated::run,
+    },
     Study {
         name: "dissipative-shock",
         run: shock::run,
