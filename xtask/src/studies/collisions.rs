@@ -138,19 +138,7 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
     );
     let csv = ctx.p("collision_all_n80.csv");
     let path = ctx.scene("collision_n80_series", &scene(80, 0.01, true))?;
-    ctx.run(
-        &path,
-        &[
-            "--integrator",
-            "verlet",
-            "--series",
-            &csv,
-            "--grains-out",
-            "all",
-            "--every",
-            "100",
-        ],
-    )?;
+    ctx.series_all(&path, &csv, &["--integrator", "verlet", "--every", "100"])?;
     ctx.spacetime(&mut out, &csv, "spacetime_ke.png", "ke", "Kinetic energy (log scale) against grain and time, N = 80: the two waves cross in the middle and leave secondary waves behind")?;
     out.evidence = evidence;
     Ok(out)

@@ -121,21 +121,7 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
         &scene(&decorated(0.3), "A decorated taper, s = 0.3"),
     )?;
     let csv = ctx.p("decorated_s0.3.csv");
-    ctx.run(
-        &path,
-        &[
-            "--series",
-            &csv,
-            "--grains-out",
-            "all",
-            "--every",
-            "20",
-            "--until",
-            "t-end",
-            "--t-end",
-            "200",
-        ],
-    )?;
+    ctx.series_all(&path, &csv, &["--every", "20", "--until", "t-end", "--t-end", "200"])?;
     ctx.spacetime(
         &mut out,
         &csv,

@@ -111,19 +111,7 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
         "column_p1.5_series",
         &scene(1.5).replace("t_end_us = 20000.0", "t_end_us = 2000.0"),
     )?;
-    ctx.run(
-        &path,
-        &[
-            "--series",
-            &csv,
-            "--grains-out",
-            "all",
-            "--every",
-            "200",
-            "--until",
-            "t-end",
-        ],
-    )?;
+    ctx.series_all(&path, &csv, &["--every", "200", "--until", "t-end"])?;
     ctx.spacetime(&mut out, &csv, "spacetime_v.png", "v", "Grain velocity against depth and time (p = 3/2): the pulse speeds up and spreads into an oscillatory train as it goes down")?;
     out.evidence = evidence;
     Ok(out)

@@ -124,6 +124,14 @@ impl Ctx {
         self.bin.p(name)
     }
 
+    /// Runs the scene at `path` with a series of every grain into `csv`
+    /// and the `extra` flags.
+    pub(crate) fn series_all(&self, path: &str, csv: &str, extra: &[&str]) -> Result<()> {
+        let mut args = vec!["--series", csv, "--grains-out", "all"];
+        args.extend_from_slice(extra);
+        self.run(path, &args).map(drop)
+    }
+
     /// `hertzchain plot spacetime` of the series `csv` into the study's
     /// `name`, with its caption among the report's figures.
     pub(crate) fn spacetime(

@@ -131,13 +131,10 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
     // the wave crosses grains 30–70.
     let path = ctx.scene("kinetic_share", &scene(0.01, 1.5))?;
     let csv = ctx.p("series_n1.5_v0.01.csv");
-    ctx.run(
+    ctx.series_all(
         &path,
+        &csv,
         &[
-            "--series",
-            &csv,
-            "--grains-out",
-            "all",
             "--contacts-out",
             "all",
             "--every",

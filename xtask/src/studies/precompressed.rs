@@ -149,13 +149,10 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
     // The figure: a moderately nonlinear wave over the static load.
     let path = ctx.scene("f0_series", &scene(Some(F0), 0.001))?;
     let csv = ctx.p("series_f0_v0.001.csv");
-    ctx.run(
+    ctx.series_all(
         &path,
+        &csv,
         &[
-            "--series",
-            &csv,
-            "--grains-out",
-            "all",
             "--sensors",
             "all",
             "--every",

@@ -191,19 +191,7 @@ fn t_end(vp: f64) -> f64 {
 fn front(ctx: &Ctx, name: &str, vp: f64, gamma: f64) -> Result<(f64, f64, f64, String)> {
     let path = ctx.scene(name, &scene(vp, gamma, t_end(vp), GRAINS))?;
     let csv = ctx.p(&format!("{name}.csv"));
-    ctx.run(
-        &path,
-        &[
-            "--series",
-            &csv,
-            "--grains-out",
-            "all",
-            "--contacts-out",
-            "all",
-            "--every",
-            "20",
-        ],
-    )?;
+    ctx.series_all(&path, &csv, &["--contacts-out", "all", "--every", "20"])?;
     let s = Series::read(&csv)?;
     let t = s.col("t_us")?;
     let crossing = |g: usize| -> Result<f64> {

@@ -209,20 +209,10 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
     );
     let csv = ctx.p("striker_r10_v0.01_all.csv");
     let path = ctx.scene("striker_r10_series", &striker(10.0, 0.01))?;
-    ctx.run(
+    ctx.series_all(
         &path,
-        &[
-            "--integrator",
-            "verlet",
-            "--series",
-            &csv,
-            "--grains-out",
-            "all",
-            "--every",
-            "200",
-            "--t-end",
-            "1200",
-        ],
+        &csv,
+        &["--integrator", "verlet", "--every", "200", "--t-end", "1200"],
     )?;
     ctx.spacetime(&mut out, &csv, "spacetime_ke.png", "ke", "Kinetic energy (log scale) against grain and time: a striker of eight grains' mass sends a train of solitary waves of decreasing amplitude")?;
     out.evidence = evidence;

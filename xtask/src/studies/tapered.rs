@@ -35,13 +35,10 @@ fn scene(q: f64, n: usize) -> String {
 fn peaks(ctx: &Ctx, q: f64, n: usize, t_end: f64, sample: f64) -> Result<Vec<(f64, f64)>> {
     let path = ctx.scene(&format!("tapered_q{q}_n{n}"), &scene(q, n))?;
     let csv = ctx.p(&format!("tapered_q{q}.csv"));
-    ctx.run(
+    ctx.series_all(
         &path,
+        &csv,
         &[
-            "--series",
-            &csv,
-            "--grains-out",
-            "all",
             "--sample-us",
             &sample.to_string(),
             "--until",

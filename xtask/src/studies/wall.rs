@@ -145,19 +145,7 @@ pub(crate) fn run(ctx: &Ctx) -> Result<Outcome> {
     );
     let path = ctx.scene("wall_series", &scene(40, Some(D), None, 0.01))?;
     let csv = ctx.p("wall_series.csv");
-    ctx.run(
-        &path,
-        &[
-            "--integrator",
-            "verlet",
-            "--series",
-            &csv,
-            "--grains-out",
-            "all",
-            "--every",
-            "50",
-        ],
-    )?;
+    ctx.series_all(&path, &csv, &["--integrator", "verlet", "--every", "50"])?;
     ctx.spacetime(
         &mut out,
         &csv,
