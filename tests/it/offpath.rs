@@ -458,3 +458,80 @@ fn an_rk45_run_beyond_a_day_of_steps_is_refused_unless_a_budget_ends_it() {
     // The paper's chains are far inside the bound.
     assert!(run(&ChainSpec::doney_sen_tapered(20, 0.1, 0.05), &cfg).is_ok());
 }
+
+#[test]
+fn a_sliding_contact_next_to_a_viscous_close_does_not_stall() {
+    // `cargo xtask diff --seed 101 --case 4789`: contact 6 slides while
+    // contact 7 closes under a γ = 170 viscous dashpot. The dashpot's jump
+    // came at δ > 0, before the close was located (the search locates a
+    // close only once δ passes d_tiny), so the held force of contact 6
+    // jumped past F without an event that explains it: its switch to
+    // loading was found at the jump, settled back to sliding, over and
+    // over, until the step size fell to 7e-15 µs (RK45 default and 1e-12
+    // both failed; Verlet ran). The jump now falls on the located close.
+    let spec = ChainSpec {
+        shape: hertzchain_core::Shape::Inverse {
+            grains: 11,
+            taper: 0.14337007237524152,
+            radius_mm: 4.678254920470512,
+        },
+        right: hertzchain_core::End::Free,
+        omega: 0.2954061141323937,
+        initial: Initial::Velocities {
+            velocities_mm_per_us: vec![
+                0.007283987793129144,
+                0.0,
+                0.0,
+                0.013008813231701971,
+                0.0023782516108514333,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+            ],
+        },
+        gaps_mm: Some(vec![
+            0.0,
+            0.0,
+            0.0,
+            0.0006867723162230662,
+            0.0,
+            0.000897362392367691,
+            0.0006168431063308049,
+            0.0,
+            0.0,
+            0.001382068233336593,
+            0.0,
+        ]),
+        dissipation: Some(hertzchain_core::Dissipation {
+            model: Some(hertzchain_core::DashpotModel::Viscous),
+            gamma: 169.9505554006423,
+            drag: 0.0,
+        }),
+        ..ChainSpec::doney_sen_tapered(11, 0.0, 0.0)
+    };
+    let verlet = with(&spec, verlet());
+    for method in [Method::Rk45(Rk45Settings::default()), rk45(1e-11), rk45(1e-12)] {
+        let o = run(
+            &spec,
+            &RunConfig {
+                method,
+                ..RunConfig::default()
+            },
+        )
+        .unwrap_or_else(|e| panic!("{method:?}: {e}"));
+        let (t, tv) = (o.t_n.value.unwrap(), verlet.t_n.value.unwrap());
+        let (f, fv) = (o.f_n.value.unwrap(), verlet.f_n.value.unwrap());
+        assert!(rel(t, tv) < 1e-5, "{method:?}: T_N {t} vs Verlet {tv}");
+        assert!(rel(f, fv) < 1e-5, "{method:?}: F_N {f} vs Verlet {fv}");
+    }
+    // The estimate's tighter rerun runs through too.
+    let cfg = RunConfig {
+        method: Method::Rk45(Rk45Settings::default()),
+        ..RunConfig::default()
+    };
+    let e = run_with_error_estimate(&spec, &cfg).unwrap();
+    assert!(e.t_n.err.is_some(), "{:?}", e.t_n);
+}

@@ -155,11 +155,23 @@ impl<'c> Rk45<'c> {
             for c in 0..=n {
                 let d = self.overlap_of(y, c);
                 // (Only contacts that exist: a free end's slot has k = 0.)
-                // A contact whose close was just located counts as closed
-                // within d_tiny of δ = 0, so the viscous dashpot's jump
-                // falls on the event and not inside the next step (which
-                // the step control could not pass at tight tolerances).
-                let closed = d > 0.0 || (self.side[c] > 0.0 && d > -self.d_tiny);
+                // The viscous dashpot's jump falls on the located close:
+                // a contact whose close was just located counts as closed
+                // within d_tiny of δ = 0, and one last seen opening only
+                // once its overlap passes d_tiny, where the search locates
+                // its close (below d_tiny no event exists). Otherwise the
+                // jump falls inside the next step, which the step control
+                // could not pass at tight tolerances, and a neighbour held
+                // in the sliding mode feels it without the close that
+                // causes it being located: its switch is found at the
+                // jump, over and over, a Zeno stall.
+                let closed = if self.side[c] > 0.0 {
+                    d > -self.d_tiny
+                } else if self.side[c] < 0.0 {
+                    d > self.d_tiny
+                } else {
+                    d > 0.0
+                };
                 if closed && self.table.k()[c] > 0.0 {
                     f[c] = dp.total(f[c], d.max(0.0), self.rate_of(y, c));
                 }
