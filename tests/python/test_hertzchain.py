@@ -36,7 +36,15 @@ CHAINS = [
         {"grains": 6, "taper": 0.1, "exponent": 2.0, "rtol": 1e-11, "estimate_error": True, "right": "free"},
         ["--grains", 6, "--taper", 0.1, "--exponent", 2, "--rtol", 1e-11, "--estimate-error", "--right", "free"],
     ),
+    ({"grains": 9, "taper": 0.05, "estimate_error": False}, ["--grains", 9, "--taper", 0.05, "--no-estimate-error"]),
 ]
+
+
+def test_an_rk45_run_estimates_its_error_unless_told_not_to():
+    assert hc.run().t_n_err is not None and hc.run().error_basis == "tighter-tolerance"
+    once = hc.run(estimate_error=False)
+    assert "t_n_err" not in once and once.t_n == hc.run().t_n
+    assert "t_n_err" not in hc.run(integrator="verlet")
 
 
 @pytest.mark.parametrize("kwargs,flags", CHAINS)

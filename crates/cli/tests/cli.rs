@@ -292,6 +292,31 @@ fn rk45_and_error_estimate_from_the_command_line() {
     for key in ["t_n_err", "f_n_err", "events", "rejected_steps"] {
         assert!(v[key].is_number(), "missing `{key}`");
     }
+    // A plain RK45 run checks itself (the same estimate, unasked); one
+    // told not to runs once and says nothing of its error; Verlet's default
+    // does not double itself.
+    let json = |args: &[&str]| -> serde_json::Value {
+        let out = hertzchain(args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let plain = json(&["run", "--grains", "8", "--format", "json"]);
+    assert_eq!(plain["integrator"], "rk45");
+    assert_eq!(plain["t_n_err"], v["t_n_err"]);
+    assert_eq!(plain["t_n"], v["t_n"]);
+    assert_eq!(plain["error_basis"], "tighter-tolerance");
+    let once = json(&["run", "--grains", "8", "--no-estimate-error", "--format", "json"]);
+    assert_eq!(once["t_n"], v["t_n"]);
+    assert!(
+        once.get("t_n_err").is_none() && once.get("error_basis").is_none(),
+        "{once}"
+    );
+    let verlet = json(&["run", "--grains", "8", "--integrator", "verlet", "--format", "json"]);
+    assert!(verlet.get("t_n_err").is_none(), "{verlet}");
+    check_error(
+        &["run", "--estimate-error", "--no-estimate-error"],
+        &["--estimate-error", "--no-estimate-error", "cannot be used with"],
+    );
     check_error(
         &["run", "--integrator", "rk45", "--rtol", "0"],
         &["rtol = 0", "1e-14 ≤ rtol ≤ 1e-2"],

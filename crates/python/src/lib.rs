@@ -157,7 +157,7 @@ fn run<'py>(
     run: &str,
     energy: bool,
     maxima: bool,
-    estimate_error: bool,
+    estimate_error: Option<bool>,
     series: bool,
     every: u64,
     grains: Option<Vec<usize>>,
@@ -166,7 +166,7 @@ fn run<'py>(
     sensors: Vec<usize>,
     wave: Option<(usize, usize)>,
     restitution: bool,
-) -> PyResult<(String, Option<Table<'py>>)> {
+) -> PyResult<(String, Option<Table<'py>>, Option<String>)> {
     let scene = Scene::parse(scene).map_err(value_error)?;
     let flags: RunDef = serde_json::from_str(run).map_err(|e| value_error(format!("run settings: {e}")))?;
     let n = scene.chain.grains();
@@ -186,21 +186,24 @@ fn run<'py>(
     cfg.wave = wave;
     cfg.restitution = restitution;
     if let Some(m) = scene.ensemble {
-        if series || estimate_error {
+        if series || estimate_error == Some(true) {
             return Err(value_error(
                 "an ensemble ([disorder] ensemble = M) reports ratios: drop series and estimate_error",
             ));
         }
         let e = interruptible(py, |_| hertzchain_study::ensemble::run_ensemble(&scene.chain, &cfg, m))?
             .map_err(value_error)?;
-        return Ok((serde_json::to_string(&e).map_err(value_error)?, None));
+        return Ok((serde_json::to_string(&e).map_err(value_error)?, None, None));
     }
-    let out = interruptible(py, |flag| {
+    // (None: as the CLI's default, an RK45 run with its error estimate.)
+    let (out, warning) = interruptible(py, |flag| {
         let mut watch = Interrupt(flag);
-        if estimate_error {
-            hertzchain_study::run_with_error_estimate_observed(&scene.chain, &cfg, &mut watch)
-        } else {
-            hertzchain_study::run_observed(&scene.chain, &cfg, &mut watch)
+        match estimate_error {
+            Some(true) => {
+                hertzchain_study::run_with_error_estimate_observed(&scene.chain, &cfg, &mut watch).map(|o| (o, None))
+            }
+            Some(false) => hertzchain_study::run_observed(&scene.chain, &cfg, &mut watch).map(|o| (o, None)),
+            None => hertzchain_study::run_checked_observed(&scene.chain, &cfg, &mut watch),
         }
     })?
     .map_err(value_error)?;
@@ -213,7 +216,7 @@ fn run<'py>(
         }
         None => None,
     };
-    Ok((json, table))
+    Ok((json, table, warning))
 }
 
 /// A sweep into `out`; returns the summary as JSON.

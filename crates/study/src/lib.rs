@@ -74,7 +74,7 @@ pub use observe::{
 };
 pub use run::{
     EnergyReport, ErrorBasis, NoWatch, Ratio, RunConfig, RunOutcome, SeriesSpec, Stop, Until, default_sample_us,
-    estimate_cost, noise_amplitude, rk45_promise, run, run_observed, run_with_error_estimate,
+    estimate_cost, noise_amplitude, rk45_promise, run, run_checked_observed, run_observed, run_with_error_estimate,
     run_with_error_estimate_observed, stops_at_first_peaks,
 };
 

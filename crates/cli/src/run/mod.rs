@@ -96,8 +96,14 @@ pub(crate) struct RunArgs {
     until: Option<UntilArg>,
     /// Rerun at half the step (Verlet) or a 100× tighter tolerance (RK45) and
     /// report the estimated error of T_N and F_N (`t_n_err`, `f_n_err`).
-    #[arg(long)]
+    /// [default: on for an RK45 run that is not announced as long]
+    #[arg(long, conflicts_with = "no_estimate_error")]
     estimate_error: bool,
+    /// Do not estimate the error of an RK45 run (one run instead of two;
+    /// the ratios then carry no `t_n_err`, `f_n_err` and no `unconverged`
+    /// check).
+    #[arg(long)]
+    no_estimate_error: bool,
     /// Also report total energy and the energy dissipated.
     #[arg(long)]
     energy: bool,
@@ -312,9 +318,29 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
         }
         _ => false,
     };
+    // An RK45 run checks itself unless told not to: a rerun 100× tighter
+    // is its error estimate, and where that exceeds what the tolerance
+    // promises the ratios come from the tighter run or are flagged
+    // unconverged (a plain number is never handed back unchecked). A run
+    // announced as long is not doubled unasked.
+    let rk45 = matches!(cfg.method, hertzchain_integrate::Method::Rk45(_));
+    let auto = rk45 && !a.estimate_error && !a.no_estimate_error && !long;
+    if rk45 && long && !a.estimate_error && !a.no_estimate_error {
+        eprintln!(
+            "note: the error of a run this long is not estimated (it would take a second run at a 100× \
+             tighter tolerance): add --estimate-error for it"
+        );
+    }
     let mut w = watch::RunWatch::new(cfg.t_end_us, long);
     let out = if a.estimate_error {
         hertzchain_study::run_with_error_estimate_observed(&spec, &cfg, &mut w)
+    } else if auto {
+        hertzchain_study::run_checked_observed(&spec, &cfg, &mut w).map(|(out, warning)| {
+            if let Some(warning) = warning {
+                eprintln!("warning: {warning}");
+            }
+            out
+        })
     } else {
         hertzchain_study::run_observed(&spec, &cfg, &mut w)
     };

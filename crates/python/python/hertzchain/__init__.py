@@ -30,6 +30,7 @@ import math
 import os
 import pathlib
 import tempfile
+import warnings as _warnings
 from typing import Any, Iterable, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
@@ -203,7 +204,7 @@ def run_scene(
     max_steps: Optional[int] = None,
     energy: bool = False,
     maxima: bool = False,
-    estimate_error: bool = False,
+    estimate_error: Optional[bool] = None,
     series: bool = False,
     every: int = 100,
     series_grains: Optional[Iterable[int]] = None,
@@ -222,6 +223,10 @@ def run_scene(
     ``dt_us``, ``rtol``, ``atol``, ``t_end_us`` (default 1000),
     ``until`` ("auto", "first-peaks", "t-end"), ``max_steps``; ``energy``,
     ``maxima`` and ``estimate_error`` add the CLI's keys of the same names.
+    As the CLI's, an RK45 run estimates its error by default
+    (``estimate_error=None``: ``t_n_err``, ``f_n_err``; a ratio beyond what
+    the tolerance promises comes from a tighter rerun, ``rtol_used``, or is
+    flagged ``unconverged`` with a ``RuntimeWarning``); ``False`` runs once.
 
     ``series=True`` records every ``every``-th Verlet step (or, with
     ``sample_us``, samples of RK45's dense output) of the grains
@@ -259,12 +264,12 @@ def run_scene(
     if contact_list is None:
         # "all": 0 … N, N from the scene (a run with no steps would also do).
         contact_list = list(range(_native.scene_grains(text) + 1))
-    out, table = _native.run(
+    out, table, warning = _native.run(
         text,
         run_json,
         bool(energy),
         bool(maxima),
-        bool(estimate_error),
+        None if estimate_error is None else bool(estimate_error),
         bool(series),
         int(every),
         grain_list,
@@ -275,6 +280,16 @@ def run_scene(
         bool(restitution),
     )
     result = RunResult(json.loads(out))
+    if warning is not None:
+        _warnings.warn(warning, RuntimeWarning, stacklevel=2)
+    for which in ("t_n", "f_n"):
+        if result.get(f"{which}_flag") == "unconverged":
+            _warnings.warn(
+                f"{which} is not converged: its error estimate stays above the promise down to rtol 1e-14; "
+                "do not quote it as a number",
+                RuntimeWarning,
+                stacklevel=2,
+            )
     result.scene = text
     result.series = None
     if table is not None:

@@ -24,7 +24,7 @@ def run(
     run: str,
     energy: bool,
     maxima: bool,
-    estimate_error: bool,
+    estimate_error: Optional[bool],
     series: bool,
     every: int,
     grains: Optional[Sequence[int]],
@@ -33,8 +33,9 @@ def run(
     sensors: Sequence[int],
     wave: Optional[Tuple[int, int]],
     restitution: bool,
-) -> Tuple[str, Optional[Tuple[List[str], npt.NDArray[np.float64]]]]:
-    """One run: the outcome's JSON (the CLI's) and the series (columns, rows x columns) when asked."""
+) -> Tuple[str, Optional[Tuple[List[str], npt.NDArray[np.float64]]], Optional[str]]:
+    """One run: the outcome's JSON (the CLI's), the series (columns, rows x columns) when asked, and a
+    warning when the run's default error estimate could not be made (estimate_error None)."""
 
 def sweep(
     scene: str,

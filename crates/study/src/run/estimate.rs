@@ -79,6 +79,37 @@ pub fn run_with_error_estimate_observed<X: Observer>(
     Ok(out)
 }
 
+/// A single run as the front ends make it by default: an RK45 run with its
+/// error estimate ([`run_with_error_estimate_observed`]: a ratio beyond
+/// what the tolerance promises comes from a tighter rerun or is flagged
+/// unconverged, never handed back unchecked), any other run plain. Where
+/// the estimate's rerun fails and the run alone does not, the run's own
+/// outcome comes back with a warning saying its ratios are unchecked.
+///
+/// # Errors
+///
+/// What [`run_observed`] returns for the run itself.
+pub fn run_checked_observed<X: Observer>(
+    spec: &ChainSpec,
+    cfg: &RunConfig,
+    watch: &mut X,
+) -> Result<(RunOutcome, Option<String>)> {
+    if !matches!(cfg.method, Method::Rk45(_)) {
+        return Ok((run_observed(spec, cfg, watch)?, None));
+    }
+    match run_with_error_estimate_observed(spec, cfg, watch) {
+        Ok(out) => Ok((out, None)),
+        Err(e) => {
+            let out = run_observed(spec, cfg, watch)?;
+            let warning = format!(
+                "the error of this run could not be estimated (the rerun at a 100× tighter tolerance failed: {e}); \
+                 its ratios are unchecked"
+            );
+            Ok((out, Some(warning)))
+        }
+    }
+}
+
 /// `s` 100× tighter (rtol at least its floor 1e-14, atol by the same
 /// factor, no samples), and the factor f it came to.
 fn tighter(s: hertzchain_integrate::Rk45Settings) -> (hertzchain_integrate::Rk45Settings, f64) {
