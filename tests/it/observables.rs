@@ -160,6 +160,7 @@ fn a_sensor_grain_reads_the_mean_of_its_two_contact_forces() {
             contacts: vec![],
             sensors: vec![1, 3, 6],
             sample_us: None,
+            times: vec![],
         }),
         method: Method::Verlet { dt_us: None },
         until: Until::TEnd,

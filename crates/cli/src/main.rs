@@ -1,6 +1,7 @@
 //! `hertzchain`: simulate impulses in chains of elastic spheres.
 mod axes;
 mod bench;
+mod calibrate;
 mod fit;
 mod hardsphere;
 mod keys;
@@ -66,6 +67,9 @@ enum Command {
     /// radii (and materials) of every grain, or any scene keys, under a
     /// mass or length budget; resumable.
     Optimize(Box<optimize::OptimizeArgs>),
+    /// Fit a scene to a measured trace (any real scene keys, a trigger
+    /// offset, gauge factors) by bounded least squares, with 95 % intervals.
+    Calibrate(Box<calibrate::CalibrateArgs>),
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -119,10 +123,11 @@ fn main() -> ExitCode {
         Command::Plot(c) => plot::plot_command(c),
         Command::Fit(a) => fit_command(a),
         Command::Optimize(a) => optimize::optimize_command(a),
+        Command::Calibrate(a) => calibrate::calibrate_command(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) if e.downcast_ref::<Interrupted>().is_some() => {
+        Err(e) if e.downcast_ref::<Interrupted>().is_some() || e.downcast_ref::<calibrate::Interrupted>().is_some() => {
             eprintln!("{e}");
             ExitCode::from(130)
         }

@@ -7,6 +7,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use hertzchain_design::{Constraint, Design, DesignConfig, Evaluation, KeyRange, Objective, Variables};
 
+use crate::calibrate::{key_ranges, range};
 use crate::{method_from_flags, plot};
 use hertzchain_integrate::Method;
 
@@ -19,10 +20,15 @@ pub(crate) struct OptimizeArgs {
     /// What varies: `radii` (every grain's radius, bounds --radius-mm), or
     /// scene keys with bounds, KEY=MIN:MAX[,KEY=MIN:MAX…] (e.g.
     /// chain.taper=0:0.3).
-    #[arg(long, value_name = "radii|KEY=MIN:MAX,…")]
-    vary: String,
+    #[arg(
+        long,
+        value_name = "radii|KEY=MIN:MAX,…",
+        required = true,
+        allow_hyphen_values = true
+    )]
+    vary: Vec<String>,
     /// Radius bounds of `--vary radii`, mm.
-    #[arg(long, value_name = "MIN:MAX", default_value = "1:6")]
+    #[arg(long, value_name = "MIN:MAX", default_value = "1:6", allow_hyphen_values = true)]
     radius_mm: String,
     /// With `--vary radii`: a material per grain chosen from these names
     /// ("sic" or the scene's [materials.NAME]).
@@ -85,40 +91,21 @@ pub(crate) struct OptimizeArgs {
     quiet: bool,
 }
 
-fn range(text: &str, what: &str) -> Result<(f64, f64)> {
-    let (a, b) = text
-        .split_once(':')
-        .with_context(|| format!("{what} = {text}: give MIN:MAX"))?;
-    let (a, b): (f64, f64) = (
-        a.trim()
-            .parse()
-            .with_context(|| format!("{what} = {text}: MIN is not a number"))?,
-        b.trim()
-            .parse()
-            .with_context(|| format!("{what} = {text}: MAX is not a number"))?,
-    );
-    Ok((a, b))
-}
-
 pub(crate) fn optimize_command(a: &OptimizeArgs) -> Result<()> {
     let base = std::fs::read_to_string(&a.scene).with_context(|| format!("read {}", a.scene.display()))?;
-    let variables = if a.vary == "radii" {
+    let variables = if a.vary.len() == 1 && a.vary[0].trim() == "radii" {
         let (lo, hi) = range(&a.radius_mm, "--radius-mm")?;
         Variables::Radii { lo, hi }
     } else {
-        let mut keys = Vec::new();
-        for part in a.vary.split(',') {
-            let (k, r) = part
-                .split_once('=')
-                .with_context(|| format!("--vary {part}: give radii, or KEY=MIN:MAX"))?;
-            let (lo, hi) = range(r, &format!("--vary {k}"))?;
-            keys.push(KeyRange {
-                key: k.trim().to_string(),
-                lo,
-                hi,
-            });
+        if a.vary.iter().any(|v| v.trim() == "radii") {
+            bail!("--vary radii varies every radius: give it alone, not with scene keys");
         }
-        Variables::Keys(keys)
+        Variables::Keys(
+            key_ranges(&a.vary)?
+                .into_iter()
+                .map(|(key, lo, hi)| KeyRange { key, lo, hi })
+                .collect(),
+        )
     };
     let mut robust = Vec::new();
     for r in &a.robust {
@@ -298,7 +285,7 @@ fn report(
         md,
         "`hertzchain optimize --scene {} --vary {} --objective {}{}{} --evaluations {} --particles {} --restarts {} --seed {}`\n",
         a.scene.display(),
-        a.vary,
+        a.vary.join(","),
         cfg.objective.text(),
         match cfg.constraint {
             Constraint::MassMg(m) => format!(" --mass-mg {m}"),

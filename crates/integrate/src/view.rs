@@ -102,6 +102,15 @@ pub trait Observer {
     fn step_budget(&self) -> Option<u64> {
         None
     }
+
+    /// Times (µs, increasing) at which this observer wants the state, asked
+    /// once when a run starts: an adaptive integrator shows it its dense
+    /// output at each of them (with [`StepView::sample`] set; a time 0 is
+    /// the initial state), besides its steps. A fixed-step integrator's
+    /// states are its steps; it ignores them. The default is none.
+    fn sample_times(&self) -> &[f64] {
+        &[]
+    }
 }
 
 /// The part of a state inside a step that an observer reads

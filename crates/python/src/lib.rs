@@ -177,6 +177,7 @@ fn run<'py>(
         contacts,
         sensors,
         sample_us,
+        times: Vec::new(),
     });
     let mut cfg = scene.run.overlay(&flags).to_config(spec, energy).map_err(|e| match e {
         Error::InvalidSetting { allowed, .. } => PyValueError::new_err(in_keywords(&allowed)),

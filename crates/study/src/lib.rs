@@ -32,7 +32,7 @@
 //! let cfg = RunConfig {
 //!     method: hertzchain_integrate::Method::Verlet { dt_us: None },
 //!     t_end_us: 60.0,
-//!     series: Some(SeriesSpec { path: None, every: 50, grains: vec![20], contacts: vec![], sensors: vec![], sample_us: None }),
+//!     series: Some(SeriesSpec { path: None, every: 50, grains: vec![20], contacts: vec![], sensors: vec![], sample_us: None, times: vec![] }),
 //!     ..RunConfig::default()
 //! };
 //! let table = run(&spec, &cfg)?.series.expect("kept in memory");

@@ -21,6 +21,7 @@ macro_rules! on_canvas {
     }};
 }
 
+mod calibration;
 mod chain;
 mod chains;
 mod command;
@@ -34,6 +35,7 @@ mod series;
 mod spacetime;
 mod work_precision;
 
+pub use calibration::calibration;
 pub use chain::chain;
 pub use chains::chains;
 pub(crate) use command::{PlotCommand, plot_command};

@@ -230,6 +230,7 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
                 None => Vec::new(),
             },
             sample_us: a.sample_us,
+            times: Vec::new(),
         }),
         None => None,
     };

@@ -150,6 +150,9 @@ pub struct Rk45<'c> {
     thetas: Vec<(f64, bool)>,
     /// Index of the next uniform sample (time `next_sample × sample_us`).
     next_sample: u64,
+    /// The observer's sample times ([`Observer::sample_times`]) and the
+    /// index of the next one not yet shown.
+    sample_times: (Vec<f64>, usize),
     /// Width of the smooth loss switch in relative velocity, mm/µs
     /// ([`Rk45::with_regularized_loss`]); `None`: the exact switch.
     regularized: Option<f64>,
@@ -280,6 +283,7 @@ impl<'c> Rk45<'c> {
             regularized: None,
             thetas: Vec::with_capacity(SUBSTEPS + 8),
             next_sample: 1,
+            sample_times: (Vec::new(), 0),
             driver: crate::drive::Driver::new(model),
             walls: Default::default(),
             drive_acc: Vec::new(),
@@ -391,8 +395,12 @@ impl<'c> Rk45<'c> {
         }
         self.rhs(false, 0);
         self.fill_view();
+        let times = observer.sample_times();
+        // (Times at or before the start are the initial state's.)
+        let shown = times.partition_point(|&t| t <= self.t);
+        self.sample_times = (times.to_vec(), shown);
         let mut first = self.view();
-        first.sample = self.settings.sample_us.is_some();
+        first.sample = self.settings.sample_us.is_some() || shown > 0;
         let plan = self.substep_plan(observer.substep_reads());
         if let Some(reason) = observer.observe(&first).stop_reason() {
             return Ok(self.stats(reason));

@@ -143,6 +143,16 @@ impl<'c> Rk45<'c> {
                 }
                 self.thetas.sort_by(|a, b| a.0.total_cmp(&b.0));
             }
+            let (times, next) = &mut self.sample_times;
+            if times.get(*next).is_some_and(|&t| t <= self.t + h) {
+                while let Some(&t) = times.get(*next)
+                    && t <= self.t + h
+                {
+                    self.thetas.push((((t - self.t) / h).clamp(0.0, 1.0), true));
+                    *next += 1;
+                }
+                self.thetas.sort_by(|a, b| a.0.total_cmp(&b.0));
+            }
             let mut theta_prev = 0.0;
             // (A sliding contact's force comes from a solve over its run of
             // contacts: the whole state then.)

@@ -39,6 +39,8 @@ pub struct SeriesRecorder {
     grains: Vec<usize>,
     contacts: Vec<usize>,
     sensors: Vec<usize>,
+    /// The sample times asked of an adaptive integrator (`SeriesSpec::times`).
+    times: Vec<f64>,
     mass_mg: Vec<f64>,
     energy: bool,
     ledger: Option<EnergyProbe>,
@@ -108,6 +110,13 @@ impl SeriesRecorder {
                 });
             }
         }
+        if !spec.times.windows(2).all(|w| w[0] < w[1]) || spec.times.iter().any(|t| !t.is_finite()) {
+            return Err(Error::InvalidSetting {
+                name: "times".into(),
+                value: format!("{} times", spec.times.len()),
+                allowed: "finite sample times in increasing order".into(),
+            });
+        }
         for &c in &spec.contacts {
             if c > n {
                 return Err(Error::InvalidSetting {
@@ -169,10 +178,11 @@ impl SeriesRecorder {
             writer,
             table,
             every: spec.every,
-            sampled: spec.sample_us.is_some(),
+            sampled: spec.sample_us.is_some() || !spec.times.is_empty(),
             grains: spec.grains.iter().map(|g| g - 1).collect(),
             contacts: spec.contacts.clone(),
             sensors: spec.sensors.clone(),
+            times: spec.times.clone(),
             mass_mg: chain.mass_mg().to_vec(),
             energy,
             ledger: energy.then(|| EnergyProbe::new(chain)),
@@ -263,6 +273,9 @@ impl Observer for SeriesRecorder {
         self.rows += 1;
         // A recorder never has "everything it needs": it never ends a run.
         Flow::Continue
+    }
+    fn sample_times(&self) -> &[f64] {
+        &self.times
     }
 }
 

@@ -39,6 +39,11 @@ pub struct SeriesSpec {
     /// integrator has no fixed steps); default [`crate::default_sample_us`]
     /// (`every` × the default Verlet step).
     pub sample_us: Option<f64>,
+    /// RK45 runs: rows at exactly these times, µs (increasing), from the
+    /// dense output, instead of uniform samples (what a fit to a measured
+    /// trace compares with its data; a time ≤ 0 gives the initial state's
+    /// row). Empty: uniform samples.
+    pub times: Vec<f64>,
 }
 
 /// How to run a scene and what to measure.

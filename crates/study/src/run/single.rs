@@ -81,6 +81,9 @@ impl<X: Observer> Observer for Probes<'_, X> {
             .map_or(Reads::Contacts(Vec::new()), |r| r.substep_reads());
         ratios.union(self.extra.substep_reads())
     }
+    fn sample_times(&self) -> &[f64] {
+        self.series.as_ref().map_or(&[], |s| s.sample_times())
+    }
     fn step_budget(&self) -> Option<u64> {
         match (self.max_steps, self.extra.step_budget()) {
             (Some(a), Some(b)) => Some(a.min(b)),
@@ -217,8 +220,16 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
     // (An RK45 series samples its dense output; without an interval, at
     // `every` default Verlet steps: [`default_sample_us`].)
     let series_spec = match &cfg.series {
+        Some(spec) if !spec.times.is_empty() && !matches!(cfg.method, Method::Rk45(_)) => {
+            return Err(crate::Error::InvalidSetting {
+                name: "times".into(),
+                value: cfg.method.name().into(),
+                allowed: "rows at chosen times come from RK45's dense output: run with RK45".into(),
+            });
+        }
         Some(spec)
             if spec.sample_us.is_none()
+                && spec.times.is_empty()
                 && let Method::Rk45(settings) = cfg.method =>
         {
             let mut spec = spec.clone();
