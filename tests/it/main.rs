@@ -1,6 +1,7 @@
 //! Cross-crate checks of hertzchain: exact oracles, the paper's numbers,
 //! scale invariance and the integrator's order. One test binary.
 
+mod calibrate;
 mod damping;
 mod drive;
 mod laws;

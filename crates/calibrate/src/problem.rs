@@ -125,7 +125,7 @@ impl Problem {
         }
         if !(Rk45Settings::RTOL_MIN..=1e-6).contains(&rtol) {
             return Err(setting(
-                "rtol",
+                "run.rtol",
                 format!("{rtol:e}"),
                 "1e-14 ≤ rtol ≤ 1e-6 (the Jacobian's finite differences need a tight solver)".into(),
             ));

@@ -25,6 +25,11 @@ pub(crate) const KEY_FLAGS: &[(&str, &str)] = &[
     ("force", "--force"),
     ("out", "--out"),
     ("vary", "--vary"),
+    ("signal", "--signal"),
+    ("weights", "--weights"),
+    ("signal-scale", "--signal-scale"),
+    ("time-shift-us", "--time-shift-us"),
+    ("data", "--data"),
 ];
 
 /// The flag that sets library setting `key`, if one does.

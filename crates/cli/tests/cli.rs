@@ -1611,3 +1611,196 @@ fn the_studies_observables_from_the_command_line_and_their_refusals() {
         &["at least two grains", "--grains-out all"],
     );
 }
+
+#[test]
+fn calibrate_fits_a_trace_and_refuses_bad_input_by_name() {
+    // A trace the scene makes itself (an RK45 series of its sensor), fitted
+    // from a start 20 % off in the striker's speed, the clock 2 µs late.
+    let base = "[chain]\nkind = \"monodisperse\"\ngrains = 6\n[right]\nkind = \"free\"\n\
+                [impulse]\nvelocity_mm_per_us = 0.012\n";
+    let truth = scene("cal-truth.toml", &base.replace("0.012", "0.01"));
+    let series = tmp("cal-series.csv");
+    let out = hertzchain(&[
+        "run",
+        "--scene",
+        &truth,
+        "--integrator",
+        "rk45",
+        "--rtol",
+        "1e-11",
+        "--series",
+        series.to_str().unwrap(),
+        "--sample-us",
+        "0.25",
+        "--sensors",
+        "3",
+        "--grains-out",
+        "6",
+        "--t-end",
+        "40",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&series).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let (t, g) = (0, header.iter().position(|h| *h == "sensor_kn_g3").unwrap());
+    let mut csv = String::from("time_us,gauge_kn,bad\n");
+    for l in lines {
+        let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+        csv += &format!("{},{},x\n", v[t] + 2.0, v[g]);
+    }
+    let data = scene("cal-data.csv", &csv);
+    let start = scene("cal-base.toml", base);
+    let dir = tmp("cal-out");
+    let d = dir.to_str().unwrap();
+    let args = |extra: &[&'static str]| -> Vec<String> {
+        let mut a: Vec<String> = [
+            "calibrate",
+            "--scene",
+            &start,
+            "--data",
+            &data,
+            "--time-column",
+            "time_us",
+            "--out",
+            d,
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let run = |extra: &[&'static str]| {
+        let a = args(extra);
+        hertzchain(&a.iter().map(String::as_str).collect::<Vec<_>>())
+    };
+    let out = run(&[
+        "--signal",
+        "gauge_kn=sensor_kn_g3",
+        "--vary",
+        "impulse.velocity_mm_per_us=0.005:0.02",
+        "--time-shift-us",
+        "-5:5",
+        "--quiet",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("calibration.json")).unwrap()).unwrap();
+    let v = &json["parameters"]["impulse.velocity_mm_per_us"];
+    let (lo, hi) = (v["ci95"][0].as_f64().unwrap(), v["ci95"][1].as_f64().unwrap());
+    // (Data without noise: the fit is the scene to the solvers' accuracy,
+    // and the interval as narrow as their disagreement.)
+    let value = v["value"].as_f64().unwrap();
+    assert!(
+        (value - 0.01).abs() < 1e-8 && lo <= value && value <= hi && hi - lo < 1e-6,
+        "{v}"
+    );
+    let s = &json["time_shift_us"]["value"];
+    assert!((s.as_f64().unwrap() - 2.0).abs() < 1e-3, "{s}");
+    assert_eq!(json["converged"], true);
+    for f in ["best.toml", "fit.png", "fit.csv", "report.md"] {
+        assert!(dir.join(f).exists(), "{f}");
+    }
+    let fail = |extra: &[&'static str], needles: &[&str]| {
+        let a = args(extra);
+        check_error(&a.iter().map(String::as_str).collect::<Vec<_>>(), needles);
+    };
+    let vary = ["--vary", "impulse.velocity_mm_per_us=0.005:0.02"];
+    let sig = ["--signal", "gauge_kn=sensor_kn_g3"];
+    fail(
+        &[&sig[..], &["--vary", "impulse.velocity_mm_per_us=0.02:0.005"]].concat(),
+        &["--vary", "MIN < MAX"],
+    );
+    fail(
+        &[&sig[..], &["--vary", "chain.grains=3:9"]].concat(),
+        &["chain.grains", "integer"],
+    );
+    fail(
+        &[&sig[..], &["--vary", "chain.nothing=0:1"]].concat(),
+        &["chain.nothing"],
+    );
+    fail(
+        &[&sig[..], &["--vary", "material.youngs_modulus_gpa=100:300"]].concat(),
+        &["material.youngs_modulus_gpa"],
+    );
+    fail(
+        &[&["--signal", "gauge=sensor_kn_g3"][..], &vary[..]].concat(),
+        &["--signal", "gauge", "gauge_kn"],
+    );
+    fail(
+        &[&["--signal", "bad=sensor_kn_g3"][..], &vary[..]].concat(),
+        &["bad", "finite numbers"],
+    );
+    fail(
+        &[&["--signal", "gauge_kn=sensor_kn_g9"][..], &vary[..]].concat(),
+        &["sensor_kn_g9", "1…6"],
+    );
+    fail(
+        &[&["--signal", "gauge_kn=speed"][..], &vary[..]].concat(),
+        &["speed", "a series column"],
+    );
+    fail(
+        &[&sig[..], &vary[..], &["--time-shift-us", "5:-5"]].concat(),
+        &["--time-shift-us", "MIN < MAX"],
+    );
+    fail(
+        &[&sig[..], &vary[..], &["--weights", "other=2"]].concat(),
+        &["--weights other"],
+    );
+    fail(
+        &[&sig[..], &vary[..], &["--rtol", "1e-3"]].concat(),
+        &["--rtol", "1e-6"],
+    );
+    fail(&sig, &["--vary", "at least one"]);
+    // The data file's own faults.
+    let bad_time = scene("cal-bad-time.csv", "time_us,gauge_kn\n0,1\n0,2\n");
+    check_error(
+        &[
+            "calibrate",
+            "--scene",
+            &start,
+            "--data",
+            &bad_time,
+            "--time-column",
+            "time_us",
+            "--out",
+            d,
+            "--signal",
+            "gauge_kn=sensor_kn_g3",
+            "--vary",
+            "impulse.velocity_mm_per_us=0.005:0.02",
+        ],
+        &["not increasing"],
+    );
+    check_error(
+        &[
+            "calibrate",
+            "--scene",
+            &start,
+            "--data",
+            &data,
+            "--out",
+            d,
+            "--signal",
+            "gauge_kn=sensor_kn_g3",
+            "--vary",
+            "impulse.velocity_mm_per_us=0.005:0.02",
+        ],
+        &["no time column `t_us`", "time_us"],
+    );
+    // Negative bounds parse in optimize too (one parser).
+    let out = hertzchain(&[
+        "optimize",
+        "--scene",
+        &start,
+        "--vary",
+        "omega=-1:6",
+        "--out",
+        d,
+        "--evaluations",
+        "1",
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("unexpected argument"), "{stderr}");
+}
