@@ -27,6 +27,8 @@
 //!   through parsing, validation and a capped run (see `fuzz.rs`).
 //! - `gallery`: one figure per feature beyond the paper (precompression,
 //!   dashpots, gravity, a sweep over the preload) into `data/gallery/`.
+//! - `calibration`: the worked example of `hertzchain calibrate` (a
+//!   synthetic gauge trace fitted back; `data/calibrate/`, docs/calibrate.md).
 //! - `design`: the worked design study of `hertzchain optimize` (N = 20,
 //!   the paper's impact and mass, minimise F_N; SiC, then SiC or steel per
 //!   grain) into `data/design/`.
@@ -46,6 +48,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod calibration;
 mod claims;
 mod design;
 mod diff;
@@ -143,6 +146,8 @@ enum Task {
     Gallery,
     /// The worked design study (data/design/).
     Design,
+    /// The worked calibration example (data/calibrate/, docs/calibrate.md).
+    Calibration,
     /// Every test: nextest (installed when missing), doc tests, pytest.
     Test {
         /// Arguments for nextest.
@@ -177,6 +182,7 @@ fn main() -> Result<()> {
         Task::Fuzz { cases, seed, show } => fuzz::fuzz(cases, seed, show),
         Task::Gallery => gallery::gallery(&root()),
         Task::Design => design::design(&root()),
+        Task::Calibration => calibration::calibration(&root()),
         Task::Reproduce { quick, check, study } => match study {
             None => reproduce::reproduce(&root(), quick, check),
             Some(name) => studies::reproduce(&root(), &name, quick, check),

@@ -348,7 +348,7 @@ pub fn calibrate(
             "interrupted: the values are the best found so far, not converged".into()
         } else {
             format!(
-                "not converged within {} evaluations: raise --max-evaluations",
+                "not converged within {} evaluations: raise the budget (`max_evaluations`)",
                 options.max_evaluations
             )
         });

@@ -41,7 +41,7 @@ pub(crate) fn best_toml(problem: &Problem, cal: &Calibration) -> Result<String> 
     let doc = problem.scene_doc(&cal.best)?;
     let mut head = String::from(
         "# The scene `hertzchain calibrate` fitted (calibration.json has the intervals).\n\
-         # `hertzchain run --scene best.toml --series F.csv` reruns it at the fit's tolerance.\n",
+         # Its run settings are the fit's (RK45 at the fit's tolerance, to its end time).\n",
     );
     if let Some(s) = &cal.time_shift_us {
         let _ = writeln!(

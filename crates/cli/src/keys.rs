@@ -30,6 +30,7 @@ pub(crate) const KEY_FLAGS: &[(&str, &str)] = &[
     ("signal-scale", "--signal-scale"),
     ("time-shift-us", "--time-shift-us"),
     ("data", "--data"),
+    ("max_evaluations", "--max-evaluations"),
 ];
 
 /// The flag that sets library setting `key`, if one does.
