@@ -125,12 +125,21 @@ fn library_strings_name_no_command_line_flag() {
     // Library messages name scene keys and options in backticks
     // (`run.rtol`, `resume`); the front ends translate them into their
     // flags (crates/cli/src/keys.rs) or keyword arguments.
-    let found: Vec<String> = ["core", "contact", "integrate", "study", "design", "calibrate", "fit", "hardsphere"]
-        .iter()
-        .flat_map(|c| sources(&format!("crates/{c}/src")))
-        .filter(|(_, t)| flag_mentions(&t[..t.find("#[cfg(test)]").unwrap_or(t.len())]) > 0)
-        .map(|(p, _)| p)
-        .collect();
+    let found: Vec<String> = [
+        "core",
+        "contact",
+        "integrate",
+        "study",
+        "design",
+        "calibrate",
+        "fit",
+        "hardsphere",
+    ]
+    .iter()
+    .flat_map(|c| sources(&format!("crates/{c}/src")))
+    .filter(|(_, t)| flag_mentions(&t[..t.find("#[cfg(test)]").unwrap_or(t.len())]) > 0)
+    .map(|(p, _)| p)
+    .collect();
     assert!(
         found.is_empty(),
         "command-line flags in library code:\n  {}",

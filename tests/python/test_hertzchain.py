@@ -327,3 +327,39 @@ def test_the_studies_observables_equal_the_cli(cli, tmp_path):
     assert np.array_equal(s.series.values, np.array([[float(x) for x in row] for row in rows[1:]]))
     with pytest.raises(ValueError, match="two bodies"):
         hc.run_scene(chain, restitution=True)
+
+
+def test_calibrate_equals_the_cli(cli, tmp_path):
+    import json
+
+    root = pathlib.Path(__file__).resolve().parents[2]
+    base, data = root / "data/calibrate/base.toml", root / "data/calibrate/gauge.csv"
+    vary = {"material.youngs_modulus_gpa": (150, 250), "dissipation.gamma": (0, 20)}
+    c = hc.calibrate(base, data, time_column="time_us", signals={"gauge_kn": "sensor_kn_g5"}, vary=vary,
+                     time_shift_us=(-10, 10))
+    cli("calibrate", "--scene", base, "--data", data, "--time-column", "time_us", "--signal",
+        "gauge_kn=sensor_kn_g5", "--vary", "material.youngs_modulus_gpa=150:250,dissipation.gamma=0:20",
+        "--time-shift-us", "-10:10", "--out", tmp_path, "--quiet")
+    theirs = json.loads((tmp_path / "calibration.json").read_text())
+    assert c.parameters == theirs["parameters"] and c.time_shift_us == theirs["time_shift_us"]
+    assert c.converged and c.evaluations == theirs["evaluations"]
+    lo, hi = c.ci95("material.youngs_modulus_gpa")
+    assert lo < 200.0 < hi and hi - lo < 10.0
+    assert c.ci95("time_shift_us")[0] < 3.7 < c.ci95("time_shift_us")[1]
+    best = c.traces["gauge_kn"]["best"]
+    assert best.shape == c.t_us.shape == c.traces["gauge_kn"]["data"].shape
+    assert np.sqrt(np.mean((best - c.traces["gauge_kn"]["data"]) ** 2)) == pytest.approx(
+        theirs["residual_rms_by_signal"]["gauge_kn"], rel=1e-12)
+    # Columns in memory give the same fit as the file.
+    with open(data) as f:
+        rows = list(csv.DictReader(f))
+    columns = {k: [float(r[k]) for r in rows] for k in rows[0]}
+    assert hc.calibrate(base, columns, time_column="time_us", signals={"gauge_kn": "sensor_kn_g5"}, vary=vary,
+                        time_shift_us=(-10, 10)).parameters == c.parameters
+    with pytest.raises(ValueError, match="no time column `t_us`"):
+        hc.calibrate(base, data, signals={"gauge_kn": "sensor_kn_g5"}, vary=vary)
+    with pytest.raises(ValueError, match="a series column"):
+        hc.calibrate(base, data, time_column="time_us", signals={"gauge_kn": "speed"}, vary=vary)
+    with pytest.warns(RuntimeWarning, match="not determined"):
+        hc.calibrate(base, data, time_column="time_us", signals={"gauge_kn": "sensor_kn_g5"},
+                     vary={**vary, "materials.wall.youngs_modulus_gpa": (100, 300)}, time_shift_us=(-10, 10))

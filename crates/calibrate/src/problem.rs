@@ -161,7 +161,8 @@ impl Problem {
                         return Err(setting(
                             "signal",
                             s.data_column.clone(),
-                            "a data column that is not all zeros (its RMS weights it; or give it a weight, `weights`)".into(),
+                            "a data column that is not all zeros (its RMS weights it; or give it a weight, `weights`)"
+                                .into(),
                         ));
                     }
                     1.0 / rms

@@ -220,6 +220,74 @@ fn run<'py>(
     Ok((json, table, warning))
 }
 
+/// One compared signal: (data column, series column, weight, scale bounds).
+type SignalArg = (String, String, Option<f64>, Option<(f64, f64)>);
+
+/// A calibration's traces: (data column, data, start, best).
+type TraceArg = (String, Vec<f64>, Vec<f64>, Vec<f64>);
+
+/// A scene fitted to the trace in `data` (a CSV file): the calibration's
+/// JSON (`calibration.json`), the data's times and each signal's traces;
+/// the files written into `out` when given (no figure: plot the traces).
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (scene, data, time_column, signals, keys, time_shift_us, rtol, starts, scan, max_evaluations, out))]
+fn calibrate(
+    py: Python<'_>,
+    scene: &str,
+    data: PathBuf,
+    time_column: &str,
+    signals: Vec<SignalArg>,
+    keys: Vec<(String, f64, f64)>,
+    time_shift_us: Option<(f64, f64)>,
+    rtol: f64,
+    starts: usize,
+    scan: usize,
+    max_evaluations: usize,
+    out: Option<PathBuf>,
+) -> PyResult<(String, Vec<f64>, Vec<TraceArg>)> {
+    use hertzchain_calibrate::{KeyBounds, Problem, Signal, SolverOptions, Trace};
+    let base = SceneDoc::parse(scene).map_err(value_error)?;
+    let trace = Trace::read(&data, time_column).map_err(value_error)?;
+    let signals = signals
+        .into_iter()
+        .map(|(d, s, weight, scale)| Signal {
+            data_column: d,
+            series_column: s,
+            weight,
+            scale,
+        })
+        .collect();
+    let keys = keys
+        .into_iter()
+        .map(|(key, lo, hi)| KeyBounds { key, lo, hi })
+        .collect();
+    let problem = Problem::new(base, trace, signals, keys, time_shift_us, rtol).map_err(value_error)?;
+    if starts == 0 {
+        return Err(value_error("starts = 0 is not allowed: give at least 1 descent"));
+    }
+    let options = SolverOptions {
+        max_evaluations,
+        scan,
+        starts,
+        ..SolverOptions::default()
+    };
+    let cal = interruptible(py, |flag| {
+        hertzchain_calibrate::calibrate(&problem, options, &|_| {}, &|| flag.load(Ordering::Relaxed))
+    })?
+    .map_err(value_error)?;
+    if let Some(dir) = out {
+        hertzchain_calibrate::write_outputs(&dir, &problem, &cal, "hertzchain.calibrate(...)").map_err(value_error)?;
+    }
+    let json = serde_json::to_string(&cal).map_err(value_error)?;
+    let traces = cal
+        .traces
+        .into_iter()
+        .map(|t| (t.data_column, t.data, t.start, t.best))
+        .collect();
+    Ok((json, cal.t_us, traces))
+}
+
 /// A sweep into `out`; returns the summary as JSON.
 #[pyfunction]
 #[allow(clippy::too_many_arguments)]
@@ -402,6 +470,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scene_grains, m)?)?;
     m.add_function(wrap_pyfunction!(paper_scene, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
     m.add_function(wrap_pyfunction!(hardsphere, m)?)?;
     m.add_function(wrap_pyfunction!(fit, m)?)?;

@@ -46,6 +46,8 @@ __all__ = [
     "run",
     "run_scene",
     "scene_text",
+    "calibrate",
+    "Calibration",
     "sweep",
     "load_sweep",
     "hardsphere",
@@ -177,6 +179,120 @@ def scene_text(scene: SceneLike) -> str:
     if isinstance(scene, Mapping):
         return _native.scene_text(json.dumps(_plain(_drop_none_deep(scene))))
     raise TypeError(f"scene: give TOML text, a pathlib.Path or a dict, not {type(scene).__name__}")
+
+
+class Calibration(dict):
+    """A calibration's result: ``calibration.json`` as a dictionary (keys
+    readable as attributes: ``c.parameters``, ``c.time_shift_us``,
+    ``c.converged``, ``c.warnings``), with ``t_us`` (the data's times) and
+    ``traces`` ({data column: {"data", "start", "best"}} as numpy arrays).
+    ``value(key)`` and ``ci95(key)`` read one fitted scene key."""
+
+    t_us: "np.ndarray"
+    traces: dict
+
+    def __getattr__(self, name: str) -> Any:
+        try:
+            return self[name]
+        except KeyError:
+            raise AttributeError(f"Calibration has no {name!r}; its keys are {sorted(self)}") from None
+
+    def value(self, key: str) -> float:
+        """The fitted value of scene key ``key`` (or "time_shift_us")."""
+        return self._estimate(key)["value"]
+
+    def ci95(self, key: str) -> Tuple[float, float]:
+        """The 95 % interval of ``key`` (the whole box where undetermined)."""
+        lo, hi = self._estimate(key)["ci95"]
+        return (lo, hi)
+
+    def _estimate(self, key: str) -> dict:
+        if key == "time_shift_us" and self.get("time_shift_us") is not None:
+            return self["time_shift_us"]
+        try:
+            return self["parameters"][key]
+        except KeyError:
+            raise KeyError(f"{key!r} was not fitted; the fitted keys are {sorted(self['parameters'])}") from None
+
+    def __repr__(self) -> str:
+        inner = ", ".join(f"{k}={v['value']!r}" for k, v in self["parameters"].items())
+        return f"Calibration({inner}, converged={self.get('converged')!r})"
+
+
+def calibrate(
+    scene: SceneLike,
+    data: Union[str, "os.PathLike[str]", Mapping[str, Any]],
+    *,
+    signals: Mapping[str, str],
+    vary: Optional[Mapping[str, Tuple[float, float]]] = None,
+    time_column: str = "t_us",
+    time_shift_us: Optional[Tuple[float, float]] = None,
+    weights: Optional[Mapping[str, float]] = None,
+    signal_scales: Optional[Mapping[str, Tuple[float, float]]] = None,
+    rtol: float = 1e-10,
+    starts: int = 3,
+    scan: Optional[int] = None,
+    max_evaluations: int = 2000,
+    out: Union[None, str, "os.PathLike[str]"] = None,
+) -> Calibration:
+    """Fits ``scene`` to a measured trace, as ``hertzchain calibrate`` does
+    (docs/calibrate.md).
+
+    ``data`` is a CSV file (a path) or a mapping of columns (a dict of
+    sequences or a pandas DataFrame) with the time column ``time_column``
+    (µs). ``signals`` maps data columns to the series columns they are
+    compared with (``{"gauge_kn": "sensor_kn_g5"}``); ``vary`` maps scene
+    keys to their bounds (``{"material.youngs_modulus_gpa": (150, 250)}``);
+    ``time_shift_us`` fits a trigger offset (t_data = t_sim + shift);
+    ``weights`` and ``signal_scales`` map data columns to a weight and to the
+    bounds of a fitted amplitude factor. With ``out``, the files of the CLI
+    are written there (all but ``fit.png``: plot ``traces``). Ctrl-C raises
+    ``KeyboardInterrupt``.
+    """
+    text = scene_text(scene)
+    weights = dict(weights or {})
+    scales = dict(signal_scales or {})
+    for name, m in (("weights", weights), ("signal_scales", scales)):
+        for col in m:
+            if col not in signals:
+                raise ValueError(f"{name}: {col!r} is not a data column of signals ({sorted(signals)})")
+    sig = [
+        (str(d), str(s), None if d not in weights else float(weights[d]),
+         None if d not in scales else (float(scales[d][0]), float(scales[d][1])))
+        for d, s in signals.items()
+    ]
+    keys = [(str(k), float(lo), float(hi)) for k, (lo, hi) in (vary or {}).items()]
+    shift = None if time_shift_us is None else (float(time_shift_us[0]), float(time_shift_us[1]))
+
+    def fit(path: str) -> Tuple[str, Any, Any]:
+        return _native.calibrate(
+            text, path, time_column, sig, keys, shift, float(rtol), int(starts),
+            0 if scan is None else int(scan), int(max_evaluations), None if out is None else os.fspath(out),
+        )
+
+    if isinstance(data, (str, os.PathLike)):
+        js, t_us, traces = fit(os.fspath(data))
+    else:
+        columns = {str(k): np.asarray(v, dtype=float) for k, v in data.items()}
+        rows = {len(v) for v in columns.values()}
+        if len(rows) != 1:
+            raise ValueError(f"data: the columns have different lengths ({sorted(rows)})")
+        with tempfile.TemporaryDirectory() as tmp:
+            path = os.path.join(tmp, "data.csv")
+            with open(path, "w", newline="") as f:
+                w = csv.writer(f)
+                w.writerow(list(columns))
+                for row in zip(*columns.values()):
+                    w.writerow([repr(float(x)) for x in row])
+            js, t_us, traces = fit(path)
+    result = Calibration(json.loads(js))
+    result.t_us = np.asarray(t_us)
+    result.traces = {
+        col: {"data": np.asarray(d), "start": np.asarray(s), "best": np.asarray(b)} for col, d, s, b in traces
+    }
+    for w in result.get("warnings", []):
+        _warnings.warn(w, RuntimeWarning, stacklevel=2)
+    return result
 
 
 def _drop_none_deep(d: Mapping[str, Any]) -> dict:

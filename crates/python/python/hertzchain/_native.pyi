@@ -37,6 +37,22 @@ def run(
     """One run: the outcome's JSON (the CLI's), the series (columns, rows x columns) when asked, and a
     warning when the run's default error estimate could not be made (estimate_error None)."""
 
+def calibrate(
+    scene: str,
+    data: str,
+    time_column: str,
+    signals: Sequence[Tuple[str, str, Optional[float], Optional[Tuple[float, float]]]],
+    keys: Sequence[Tuple[str, float, float]],
+    time_shift_us: Optional[Tuple[float, float]],
+    rtol: float,
+    starts: int,
+    scan: int,
+    max_evaluations: int,
+    out: Optional[str],
+) -> Tuple[str, List[float], List[Tuple[str, List[float], List[float], List[float]]]]:
+    """A scene fitted to the trace in a CSV file: calibration.json's text, the data's times, and per signal
+    (data column, data, start, best)."""
+
 def sweep(
     scene: str,
     axes: str,
