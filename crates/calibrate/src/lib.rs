@@ -187,6 +187,12 @@ pub struct Calibration {
     pub rtol: f64,
     /// The Jacobian's difference step of each parameter, in its units.
     pub jacobian_step: BTreeMap<String, f64>,
+    /// RMS of the solver's noise in the weighted residuals at the best fit
+    /// (the run at rtol against one 100× tighter).
+    pub solver_noise: Option<f64>,
+    /// What one difference step of each parameter moves the residuals by
+    /// (RMS), over the solver's noise (null where the noise is nil).
+    pub jacobian_snr: BTreeMap<String, Option<f64>>,
     /// Each run's end time, µs.
     pub t_end_us: f64,
     /// The descents.
@@ -264,12 +270,10 @@ pub fn calibrate(
         evaluations: 1.into(),
         stop,
     };
-    let scanned = solver.scan(&unit.u(&start_x));
-    let Some(best_scan) = scanned.first() else {
-        return Err(Error::Run {
-            message: "no point of the box could be run".into(),
-        });
-    };
+    let scanned = solver.scan(&unit.u(&start_x), start_eval.residual.clone());
+    let best_scan = scanned.first().ok_or_else(|| Error::Run {
+        message: "the scan ran no point".into(),
+    })?;
     progress(Progress::Scanned {
         points: scanned.len(),
         best_cost: best_scan.2,
@@ -302,8 +306,45 @@ pub fn calibrate(
         .map_err(|message| Error::Run { message })?;
     let jac = nalgebra::DMatrix::from_fn(jac_u.nrows(), p, |i, j| jac_u[(i, j)] / widths[j]);
     let unc = stats::uncertainty(&jac, &best.residual, &widths);
+    // The solver's noise in the residuals (the best point rerun 100×
+    // tighter), against what one difference step of each parameter moves
+    // them by: the step must stand well above the noise.
+    let tight = Problem {
+        rtol: (problem.rtol * 1e-2).max(1e-14),
+        ..problem.clone()
+    };
+    let noise = tight.evaluate(&x).ok().map(|e| {
+        let n = e.residual.len() as f64;
+        (e.residual
+            .iter()
+            .zip(&best.residual)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f64>()
+            / n)
+            .sqrt()
+    });
     let names = problem.names();
     let mut warnings = Vec::new();
+    let m_rows = jac_u.nrows() as f64;
+    let step_effect: Vec<f64> = (0..p)
+        .map(|j| options.fd_step * (jac_u.column(j).norm_squared() / m_rows).sqrt())
+        .collect();
+    let jacobian_snr: BTreeMap<String, Option<f64>> = names
+        .iter()
+        .zip(&step_effect)
+        .map(|(n, e)| (n.clone(), noise.filter(|&z| z > 0.0).map(|z| e / z)))
+        .collect();
+    for (j, n) in names.iter().enumerate() {
+        if let Some(Some(snr)) = jacobian_snr.get(n)
+            && unc.determined[j]
+            && *snr < 100.0
+        {
+            warnings.push(format!(
+                "`{n}`: one difference step moves the residuals only {snr:.1}× the solver's noise: tighten \
+                 `run.rtol`"
+            ));
+        }
+    }
     let mut parameters = BTreeMap::new();
     let mut time_shift_us = None;
     let mut signal_scales = BTreeMap::new();
@@ -397,6 +438,8 @@ pub fn calibrate(
             .zip(&widths)
             .map(|(n, w)| (n.clone(), options.fd_step * w))
             .collect(),
+        solver_noise: noise,
+        jacobian_snr,
         t_end_us: problem.t_end_us,
         starts: descents
             .iter()

@@ -454,8 +454,13 @@ fn check_key(base: &SceneDoc, k: &KeyBounds) -> Result<()> {
         let mut doc = base.clone();
         doc.set_str(&k.key, toml::Value::Float(v))
             .map_err(|e| bad(message(e)))?;
-        doc.into_scene()
+        let scene = doc
+            .into_scene()
             .map_err(|e| bad(format!("bounds the scene key takes (at {v}: {})", message(e))))?;
+        scene
+            .chain
+            .build()
+            .map_err(|e| bad(format!("bounds the scene key takes (at {v}: {e})")))?;
     }
     Ok(())
 }

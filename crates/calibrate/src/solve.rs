@@ -127,12 +127,12 @@ impl<R: Residuals> Solver<'_, R> {
         self.problem.at(u)
     }
 
-    /// The scan: the base point and `scan` Halton points, evaluated in
-    /// parallel; (u, cost) of those that ran, best first.
-    pub fn scan(&self, base: &[f64]) -> Vec<(Vec<f64>, Vec<f64>, f64)> {
+    /// The scan: the base point (its residuals `base_r` already known) and
+    /// `scan` Halton points, evaluated in parallel; (u, residuals, cost) of
+    /// those that ran, best first (never empty: the base is one).
+    pub fn scan(&self, base: &[f64], base_r: Vec<f64>) -> Vec<(Vec<f64>, Vec<f64>, f64)> {
         let p = base.len();
-        let mut points = vec![base.to_vec()];
-        points.extend((0..self.options.scan).map(|k| halton(k, p)));
+        let points: Vec<Vec<f64>> = (0..self.options.scan).map(|k| halton(k, p)).collect();
         let mut done: Vec<(Vec<f64>, Vec<f64>, f64)> = points
             .into_par_iter()
             .filter_map(|u| {
@@ -144,6 +144,8 @@ impl<R: Residuals> Solver<'_, R> {
                 c.is_finite().then_some((u, r, c))
             })
             .collect();
+        let c = cost(&base_r);
+        done.push((base.to_vec(), base_r, c));
         done.sort_by(|a, b| a.2.total_cmp(&b.2));
         done
     }

@@ -57,33 +57,37 @@ pub(crate) fn uncertainty(jac: &DMatrix<f64>, r: &[f64], width: &[f64]) -> Uncer
         })
     };
     let mut condition = 1.0;
-    for _round in 0..p {
-        let set: Vec<usize> = (0..p).filter(|&j| determined[j]).collect();
-        if set.is_empty() {
-            break;
-        }
-        let eig = SymmetricEigen::new(scaled(&set));
-        let max = eig.eigenvalues.max();
-        let min = eig.eigenvalues.min();
-        condition = if min > 0.0 { max / min } else { f64::INFINITY };
-        let k = eig.eigenvalues.imin();
-        if min > NEAR_SINGULAR * max {
-            break;
-        }
-        // The parameter that dominates the weakest direction goes first.
-        let v = eig.eigenvectors.column(k);
-        let worst = (0..set.len())
-            .max_by(|&i, &j| v[i].abs().total_cmp(&v[j].abs()))
-            .unwrap_or(0);
-        determined[set[worst]] = false;
-    }
-    let set: Vec<usize> = (0..p).filter(|&j| determined[j]).collect();
+    let t_quantile = t975(dof);
     let mut std_err = vec![None; p];
     let mut correlation = vec![vec![None; p]; p];
-    if !set.is_empty() {
-        let c = scaled(&set);
+    // Drop what the data cannot see, then what they pin no better than the
+    // box, and recompute the rest without it, until nothing changes: the
+    // intervals of the determined parameters are conditional on the others.
+    for _pass in 0..=p {
+        for _round in 0..p {
+            let set: Vec<usize> = (0..p).filter(|&j| determined[j]).collect();
+            if set.is_empty() {
+                break;
+            }
+            let eig = SymmetricEigen::new(scaled(&set));
+            let max = eig.eigenvalues.max();
+            let min = eig.eigenvalues.min();
+            condition = if min > 0.0 { max / min } else { f64::INFINITY };
+            if min > NEAR_SINGULAR * max {
+                break;
+            }
+            // The parameter that dominates the weakest direction goes first.
+            let v = eig.eigenvectors.column(eig.eigenvalues.imin());
+            let worst = (0..set.len())
+                .max_by(|&i, &j| v[i].abs().total_cmp(&v[j].abs()))
+                .unwrap_or(0);
+            determined[set[worst]] = false;
+        }
+        let set: Vec<usize> = (0..p).filter(|&j| determined[j]).collect();
+        std_err = vec![None; p];
+        correlation = vec![vec![None; p]; p];
         // (The set is well conditioned now: a plain inverse.)
-        if let Some(ci) = c.try_inverse() {
+        if let Some(ci) = scaled(&set).try_inverse() {
             for (i, &pi) in set.iter().enumerate() {
                 let var = s2 * ci[(i, i)] / (norm[pi] * norm[pi]);
                 std_err[pi] = (var >= 0.0).then(|| var.sqrt());
@@ -92,19 +96,22 @@ pub(crate) fn uncertainty(jac: &DMatrix<f64>, r: &[f64], width: &[f64]) -> Uncer
                 }
             }
         }
-    }
-    let t_quantile = t975(dof);
-    // An interval wider than the box: the data do not pin the value.
-    for j in 0..p {
-        if std_err[j].is_some_and(|e| t_quantile * e > width[j]) {
+        // An interval wider than the box: the data do not pin the value.
+        let wide: Vec<usize> = set
+            .iter()
+            .copied()
+            .filter(|&j| std_err[j].is_none_or(|e| t_quantile * e > width[j]))
+            .collect();
+        if wide.is_empty() {
+            break;
+        }
+        for j in wide {
             determined[j] = false;
         }
+    }
+    for j in 0..p {
         if !determined[j] {
             std_err[j] = None;
-            for k in 0..p {
-                correlation[j][k] = None;
-                correlation[k][j] = None;
-            }
         }
     }
     Uncertainty {

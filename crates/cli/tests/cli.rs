@@ -1753,6 +1753,77 @@ fn calibrate_fits_a_trace_and_refuses_bad_input_by_name() {
         &["--rtol", "1e-6"],
     );
     fail(&sig, &["--vary", "at least one"]);
+    fail(
+        &[&sig[..], &["--vary", "dissipation.gamma=-1:1"]].concat(),
+        &["dissipation.gamma", "-1"],
+    );
+    // A material given by D: its Young's modulus is refused by name.
+    let by_d = scene(
+        "cal-by-d.toml",
+        &format!("{base}[material]\ndensity_mg_per_mm3 = 3.2\nd_coef_mm2_per_kn = 0.003266\n"),
+    );
+    check_error(
+        &[
+            "calibrate",
+            "--scene",
+            &by_d,
+            "--data",
+            &data,
+            "--time-column",
+            "time_us",
+            "--out",
+            d,
+            "--signal",
+            "gauge_kn=sensor_kn_g3",
+            "--vary",
+            "material.youngs_modulus_gpa=100:300",
+        ],
+        &["d_coef_mm2_per_kn", "material.d_coef_mm2_per_kn"],
+    );
+    // A gauge 10 % hot: its amplitude factor is fitted back, the speed too.
+    let hot: String = csv
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            if i == 0 {
+                return format!("{l}\n");
+            }
+            let v: Vec<&str> = l.split(',').collect();
+            format!("{},{},x\n", v[0], 1.1 * v[1].parse::<f64>().unwrap())
+        })
+        .collect();
+    let hot_data = scene("cal-hot.csv", &hot);
+    let out = hertzchain(&[
+        "calibrate",
+        "--scene",
+        &start,
+        "--data",
+        &hot_data,
+        "--time-column",
+        "time_us",
+        "--out",
+        d,
+        "--quiet",
+        "--signal",
+        "gauge_kn=sensor_kn_g3",
+        "--vary",
+        "impulse.velocity_mm_per_us=0.005:0.02",
+        "--time-shift-us",
+        "-5:5",
+        "--signal-scale",
+        "gauge_kn=0.5:2",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("calibration.json")).unwrap()).unwrap();
+    let k = json["signal_scales"]["gauge_kn"]["value"].as_f64().unwrap();
+    let v = json["parameters"]["impulse.velocity_mm_per_us"]["value"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        (k - 1.1).abs() < 1e-6 && (v - 0.01).abs() < 1e-8,
+        "scale {k}, speed {v}"
+    );
     // The data file's own faults.
     let bad_time = scene("cal-bad-time.csv", "time_us,gauge_kn\n0,1\n0,2\n");
     check_error(
@@ -1803,4 +1874,61 @@ fn calibrate_fits_a_trace_and_refuses_bad_input_by_name() {
     ]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!stderr.contains("unexpected argument"), "{stderr}");
+}
+
+#[test]
+fn an_interrupted_calibration_writes_its_best_so_far() {
+    // A fit long enough to interrupt (a 60-grain chain, 300 µs of data):
+    // Ctrl-C ends it between simulations with its files written.
+    let base = scene(
+        "cal-long.toml",
+        "[chain]\nkind = \"monodisperse\"\ngrains = 60\n[impulse]\nvelocity_mm_per_us = 0.01\n",
+    );
+    let mut csv = String::from("t_us,gauge_kn\n");
+    for k in 0..300 {
+        csv += &format!("{k},{}\n", if (100..140).contains(&k) { 1.0 } else { 0.0 });
+    }
+    let data = scene("cal-long.csv", &csv);
+    let dir = tmp("cal-long-out");
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hertzchain"))
+        .args([
+            "calibrate",
+            "--scene",
+            &base,
+            "--data",
+            &data,
+            "--signal",
+            "gauge_kn=sensor_kn_g30",
+            "--vary",
+            "impulse.velocity_mm_per_us=0.001:0.05",
+            "--time-shift-us",
+            "-20:20",
+            "--max-evaluations",
+            "1000000",
+            "--scan",
+            "400",
+            "--quiet",
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("interrupted"), "{stderr}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("calibration.json")).unwrap()).unwrap();
+    assert_eq!(json["interrupted"], true);
+    assert_eq!(json["converged"], false);
+    assert!(json["parameters"]["impulse.velocity_mm_per_us"]["value"].is_number());
+    assert!(dir.join("best.toml").exists() && dir.join("fit.png").exists());
 }
