@@ -1891,7 +1891,7 @@ fn an_interrupted_calibration_writes_its_best_so_far() {
     let data = scene("cal-long.csv", &csv);
     let dir = tmp("cal-long-out");
     let _ = std::fs::remove_dir_all(&dir);
-    let mut child = Command::new(env!("CARGO_BIN_EXE_hertzchain"))
+    let child = Command::new(env!("CARGO_BIN_EXE_hertzchain"))
         .args([
             "calibrate",
             "--scene",
