@@ -220,3 +220,54 @@ fn a_viscous_jump_at_a_located_close_does_not_stall_rk45() {
     let actual = (est.t_n.value.unwrap() - tight.t_n.value.unwrap()).abs();
     assert!(actual <= 3.0 * est.t_n.err.unwrap(), "±{:?} vs {actual:e}", est.t_n.err);
 }
+
+#[test]
+fn verlet_stays_second_order_where_a_viscous_dashpot_closes_early_in_a_step() {
+    // Two free grains close a gap under a viscous dashpot. The dashpot
+    // jumps on at the close; where that falls in the first half of a step
+    // the share of the kick before t_{n+1/2} must still be given (it was
+    // clipped away: the grains' speeds were then 7e-5 off at dt = 2e-3,
+    // halving with dt), and a contact that touches and closes at t = 0 must
+    // not be given it twice (`cargo xtask diff` seed 303 case 1245).
+    let two = |gap: f64, v2: f64| ChainSpec {
+        shape: hertzchain_core::Shape::Explicit {
+            radii_mm: vec![2.0, 1.5],
+        },
+        left: hertzchain_core::End::Free,
+        right: hertzchain_core::End::Free,
+        initial: Initial::Velocities {
+            velocities_mm_per_us: vec![0.01, v2],
+        },
+        gaps_mm: Some(vec![gap]),
+        ..damped(
+            ChainSpec::doney_sen_tapered(2, 0.0, 0.0),
+            DashpotModel::Viscous,
+            5.0,
+            0.0,
+        )
+    };
+    // The speed of grain 2 after the pair has parted, by method.
+    let speed = |spec: &ChainSpec, method: Method| {
+        struct Last(f64);
+        impl Observer for Last {
+            fn observe(&mut self, s: &StepView<'_>) -> Flow {
+                self.0 = s.velocity_mm_per_us(1);
+                Flow::Continue
+            }
+        }
+        let mut last = Last(f64::NAN);
+        run_method(&Model::new(spec.build().unwrap()).unwrap(), method, 50.0, &mut last).unwrap();
+        last.0
+    };
+    for spec in [two(0.0123, 0.0), two(0.0, 0.002)] {
+        let reference = speed(&spec, Method::Rk45(Rk45Settings::with_rtol(1e-12)));
+        let err: Vec<f64> = [2e-3, 1e-3, 5e-4]
+            .iter()
+            .map(|&dt| rel(speed(&spec, Method::Verlet { dt_us: Some(dt) }), reference))
+            .collect();
+        assert!(err[0] < 3e-7, "{err:?}");
+        for w in err.windows(2) {
+            assert!(w[0] > 3.0 * w[1], "not second order in dt: {err:?}");
+        }
+    }
+}

@@ -39,6 +39,9 @@ impl<'c> Verlet<'c> {
                     let total = dp.unclipped(self.f[c], d, r);
                     self.total_prev[c] = total;
                     self.f[c] = total.max(0.0);
+                    // (Closed for the next step's share: its dashpot already
+                    // acted on the whole first half kick.)
+                    self.delta_prev[c] = f64::MAX;
                 }
             }
         }
@@ -67,12 +70,22 @@ impl<'c> Verlet<'c> {
             self.delta_prev[c] = d;
             if d > hertzchain_contact::OPEN_BELOW_MM && self.table.k()[c] > 0.0 {
                 // The viscous dashpot jumps on at closing: where the contact
-                // closed since the last step (δ linear between the steps),
-                // it acts on the part of the kick interval after the close.
+                // closed since the last step (δ linear between the steps, the
+                // close at t* = t_n + dt (−δ_n)/(δ_{n+1} − δ_n)), it acts on
+                // the part of the kick interval [t_{n+1/2}, t_{n+3/2}] after
+                // the close, and, where t* < t_{n+1/2}, also on
+                // [t*, t_{n+1/2}], which the last kick could not know of:
+                // that share is added to this kick (up to 1.5 of it), so the
+                // half-step velocities carry the dashpot's whole impulse.
+                // Clipped at one kick, the lost share left the grains off by
+                // a first-order impulse (`cargo xtask diff` seed 303 case
+                // 1245: T_N 1.1e-3 off at the default step, erratic in dt).
+                // (The Kuwabara–Kono dashpot vanishes at δ = 0: no jump.)
                 let closed = if before > hertzchain_contact::OPEN_BELOW_MM {
                     1.0
                 } else {
-                    (0.5 + d / (d - before.min(0.0))).min(1.0)
+                    let share = 0.5 + d / (d - before.min(0.0));
+                    if dp.kuwabara_kono { share.min(1.0) } else { share }
                 };
                 let total = dp.unclipped(self.f[c], d, closed * self.rate_pred[c]);
                 let prev = self.total_prev[c];
