@@ -23,6 +23,11 @@ pub struct TimeScales {
     /// Estimated Verlet stability limit 2/ω_max, µs, with ω_max² bounded by
     /// Gershgorin's theorem on M⁻¹K at each contact's peak stiffness.
     pub stability_limit_us: f64,
+    /// Shortest relaxation time of a contact's dashpot, µs: μ/γ (viscous;
+    /// μ the contact's reduced mass) or μ/(γ δ_max^{1/2}) (Kuwabara–Kono,
+    /// at the binary collision's δ_max); infinite without one. A strong
+    /// dashpot (γ ≳ μ/t_c) relaxes faster than the contact collides.
+    pub damping_time_min_us: f64,
 }
 
 impl TimeScales {
@@ -45,6 +50,8 @@ impl TimeScales {
         let n = chain.len();
         let mut tc_min = f64::INFINITY;
         let mut c_min = 0;
+        let mut damping_min = f64::INFINITY;
+        let dashpot = table.dashpot().filter(|d| d.gamma > 0.0);
         // Σ_c 2 s_c per grain (Gershgorin row sum of K for grain i).
         let mut row = vec![0.0; n];
         for c in 0..table.len() {
@@ -63,6 +70,14 @@ impl TimeScales {
             if tc < tc_min {
                 tc_min = tc;
                 c_min = c;
+            }
+            if let Some(d) = dashpot {
+                let rate = if d.kuwabara_kono {
+                    d.gamma * b.delta_max_mm().sqrt()
+                } else {
+                    d.gamma
+                };
+                damping_min = damping_min.min(b.mu_mg / rate);
             }
             let s = b.peak_stiffness_kn_per_mm();
             for i in bodies.into_iter().flatten() {
@@ -108,6 +123,7 @@ impl TimeScales {
             contact_time_min_us: tc_min,
             contact_min: c_min,
             stability_limit_us,
+            damping_time_min_us: damping_min,
         })
     }
 
@@ -159,10 +175,18 @@ impl TimeScales {
         Ok(())
     }
 
-    /// The default Verlet step: t_c,min / [`Self::STEPS_PER_CONTACT_TIME`], µs.
+    /// The default Verlet step: the shorter of t_c,min and the dashpots'
+    /// relaxation time, over [`Self::STEPS_PER_CONTACT_TIME`], µs.
+    ///
+    /// A strong dashpot's relaxation time μ/γ can be far below the contact
+    /// time, and Verlet's error grows as (dt γ/μ)² (measured: T_N 6.9e-3
+    /// off at t_c/1000 on `cargo xtask diff` seed 101 case 409, where
+    /// μ/γ = 12 such steps; 1.3e-4, 3.2e-5, 8e-6 at μ/γ over 87, 174, 348
+    /// steps), so the step resolves it as it does the contact time.
     pub fn default_dt_us(&self) -> f64 {
-        if self.contact_time_min_us.is_finite() {
-            self.contact_time_min_us / Self::STEPS_PER_CONTACT_TIME
+        let t = self.contact_time_min_us.min(self.damping_time_min_us);
+        if t.is_finite() {
+            t / Self::STEPS_PER_CONTACT_TIME
         } else {
             1.0
         }
