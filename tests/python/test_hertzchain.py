@@ -185,6 +185,8 @@ def test_a_sweep_equals_the_cli_sweep(cli, tmp_path):
     assert cols["grains"].dtype == np.int64
     assert np.array_equal(cols["t_n"], ref["t_n"].to_numpy())
     assert cols.metadata["points"] == 24
+    # Its length is its rows, as a DataFrame's; its columns are the file's.
+    assert len(cols) == len(df) == 24 and cols.columns == list(df.columns)
     # A run of one point equals its row.
     row = df[(df.grains == 5) & (df.taper == 0.05) & (df.omega == 0.05)].iloc[0]
     r = hc.run(grains=5, taper=0.05, omega=0.05)
@@ -363,3 +365,12 @@ def test_calibrate_equals_the_cli(cli, tmp_path):
     with pytest.warns(RuntimeWarning, match="not determined"):
         hc.calibrate(base, data, time_column="time_us", signals={"gauge_kn": "sensor_kn_g5"},
                      vary={**vary, "materials.wall.youngs_modulus_gpa": (100, 300)}, time_shift_us=(-10, 10))
+
+
+def test_dir_shows_the_api_only():
+    names = dir(hc)
+    assert names == sorted(hc.__all__)
+    for helper in ("np", "os", "json", "csv", "math", "tempfile", "pathlib"):
+        assert helper not in names
+    for api in ("run", "sweep", "calibrate", "load_sweep", "fit"):
+        assert api in names

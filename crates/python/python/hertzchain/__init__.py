@@ -571,9 +571,18 @@ def sweep(
 
 class Columns(dict):
     """A sweep as a dict of numpy arrays (when pandas is not installed),
-    with the folder's ``metadata``."""
+    with the folder's ``metadata``. ``len()`` is the number of rows (as a
+    DataFrame's), ``columns`` the column names."""
 
     metadata: dict
+
+    def __len__(self) -> int:
+        return len(next(iter(self.values()))) if dict.__len__(self) else 0
+
+    @property
+    def columns(self) -> list:
+        """The column names, in the file's order."""
+        return list(self.keys())
 
 
 def _column(values: list) -> np.ndarray:
@@ -710,3 +719,8 @@ def published_eq17(taper=None, omega=None, t_n=None) -> Fit:
         return Fit(json.loads(_native.published_eq17()))
     q, w, t = (np.asarray(x, dtype=float).ravel().tolist() for x in (taper, omega, t_n))
     return Fit(json.loads(_native.published_eq17(q, w, t)))
+
+
+def __dir__() -> list:
+    """The API only (PEP 562): not the modules this one imports."""
+    return sorted(__all__)
