@@ -87,23 +87,6 @@ fn rk45_rows_at_asked_times_are_its_dense_output_bit_for_bit() {
     assert!(e.contains("RK45"), "{e}");
 }
 
-/// A seeded standard normal (xorshift and Box–Muller): the noise of the
-/// synthetic measurement.
-struct Gauss(u64);
-
-impl Gauss {
-    fn uniform(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-    fn next(&mut self) -> f64 {
-        let (u, v) = (self.uniform(), self.uniform());
-        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-    }
-}
-
 #[test]
 fn a_synthetic_gauge_trace_gives_back_its_scene_within_the_intervals() {
     // The measurement: a gauge in bead 5 and a vibrometer on the last bead
@@ -123,7 +106,7 @@ fn a_synthetic_gauge_trace_gives_back_its_scene_within_the_intervals() {
         table.column("sensor_kn_g5").unwrap(),
         table.column("v_mm_per_us_g10").unwrap(),
     );
-    let mut noise = Gauss(0x9E37_79B9_7F4A_7C15);
+    let mut noise = hertzchain_tests::noise::Gauss(0x9E37_79B9_7F4A_7C15);
     let mut csv = String::from("time_us,gauge_kn,vib_mm_per_us\n");
     for (k, t) in t_data.iter().enumerate() {
         let (g, v) = if k < before {
@@ -131,7 +114,11 @@ fn a_synthetic_gauge_trace_gives_back_its_scene_within_the_intervals() {
         } else {
             (gauge[k - before], vib[k - before])
         };
-        csv += &format!("{t},{},{}\n", g + 0.0014 * noise.next(), v + 1e-5 * noise.next());
+        csv += &format!(
+            "{t},{},{}\n",
+            g + 0.0014 * noise.next_normal(),
+            v + 1e-5 * noise.next_normal()
+        );
     }
     let dir = std::env::temp_dir().join(format!("hertzchain-calibrate-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

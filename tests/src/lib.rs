@@ -3,6 +3,7 @@
 //! Each returns the scene and, where one exists, the exact answer.
 
 pub mod closed_form;
+pub mod noise;
 
 use hertzchain_contact::{BinaryCollision, Model};
 use hertzchain_core::{ChainSpec, End, Initial, Material, Shape};

@@ -21,22 +21,6 @@ pub(crate) const TRUTH: &str = "[material]\ndensity_mg_per_mm3 = 7.8\nyoungs_mod
      [left]\nkind = \"wall\"\nmaterial = \"wall\"\n\n[right]\nkind = \"free\"\n\n\
      [dissipation]\nmodel = \"viscous\"\ngamma = 6.0\n\n[impulse]\nvelocity_mm_per_us = 0.001\n";
 
-/// A seeded standard normal (xorshift64 and Box–Muller).
-struct Gauss(u64);
-
-impl Gauss {
-    fn uniform(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-    fn next(&mut self) -> f64 {
-        let (u, v) = (self.uniform(), self.uniform());
-        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-    }
-}
-
 pub fn calibration(root: &Path) -> Result<()> {
     let out = root.join("data/calibrate");
     let b = Bin::release(root, out.clone())?;
@@ -78,7 +62,7 @@ pub fn calibration(root: &Path) -> Result<()> {
     std::fs::remove_file(&series)?;
     // The recorder samples every 0.5 µs of its own clock, t_data = t_sim +
     // 3.7 µs: a row of the 0.1 µs series (the clock offset is a multiple).
-    let mut noise = Gauss(0x9E37_79B9_7F4A_7C15);
+    let mut noise = hertzchain_tests::noise::Gauss(0x9E37_79B9_7F4A_7C15);
     let mut csv = String::from("time_us,gauge_kn,vib_mm_per_us\n");
     for k in 0..rows {
         let t = k as f64 * dt;
@@ -95,7 +79,12 @@ pub fn calibration(root: &Path) -> Result<()> {
             );
             (s[cg], s[cv])
         };
-        let _ = writeln!(csv, "{t},{},{}", g + 0.0014 * noise.next(), v + 1e-5 * noise.next());
+        let _ = writeln!(
+            csv,
+            "{t},{},{}",
+            g + 0.0014 * noise.next_normal(),
+            v + 1e-5 * noise.next_normal()
+        );
     }
     std::fs::write(out.join("gauge.csv"), csv)?;
     let report = b.run(&[

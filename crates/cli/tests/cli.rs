@@ -1671,22 +1671,32 @@ fn calibrate_fits_a_trace_and_refuses_bad_input_by_name() {
         a.extend(extra.iter().map(|s| s.to_string()));
         a
     };
-    let run = |extra: &[&'static str]| {
-        let a = args(extra);
-        hertzchain(&a.iter().map(String::as_str).collect::<Vec<_>>())
+    // A fit that must succeed, and its calibration.json.
+    let fit = |data: &str, extra: &[&str]| -> serde_json::Value {
+        let mut a = vec![
+            "calibrate",
+            "--scene",
+            &start,
+            "--data",
+            data,
+            "--time-column",
+            "time_us",
+            "--out",
+            d,
+        ];
+        a.extend_from_slice(extra);
+        a.extend([
+            "--quiet",
+            "--signal",
+            "gauge_kn=sensor_kn_g3",
+            "--vary",
+            "impulse.velocity_mm_per_us=0.005:0.02",
+        ]);
+        let out = hertzchain(&a);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_str(&std::fs::read_to_string(dir.join("calibration.json")).unwrap()).unwrap()
     };
-    let out = run(&[
-        "--signal",
-        "gauge_kn=sensor_kn_g3",
-        "--vary",
-        "impulse.velocity_mm_per_us=0.005:0.02",
-        "--time-shift-us",
-        "-5:5",
-        "--quiet",
-    ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("calibration.json")).unwrap()).unwrap();
+    let json = fit(&data, &["--time-shift-us", "-5:5"]);
     let v = &json["parameters"]["impulse.velocity_mm_per_us"];
     let (lo, hi) = (v["ci95"][0].as_f64().unwrap(), v["ci95"][1].as_f64().unwrap());
     // (Data without noise: the fit is the scene to the solvers' accuracy,
@@ -1793,29 +1803,10 @@ fn calibrate_fits_a_trace_and_refuses_bad_input_by_name() {
         })
         .collect();
     let hot_data = scene("cal-hot.csv", &hot);
-    let out = hertzchain(&[
-        "calibrate",
-        "--scene",
-        &start,
-        "--data",
+    let json = fit(
         &hot_data,
-        "--time-column",
-        "time_us",
-        "--out",
-        d,
-        "--quiet",
-        "--signal",
-        "gauge_kn=sensor_kn_g3",
-        "--vary",
-        "impulse.velocity_mm_per_us=0.005:0.02",
-        "--time-shift-us",
-        "-5:5",
-        "--signal-scale",
-        "gauge_kn=0.5:2",
-    ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("calibration.json")).unwrap()).unwrap();
+        &["--time-shift-us", "-5:5", "--signal-scale", "gauge_kn=0.5:2"],
+    );
     let k = json["signal_scales"]["gauge_kn"]["value"].as_f64().unwrap();
     let v = json["parameters"]["impulse.velocity_mm_per_us"]["value"]
         .as_f64()
