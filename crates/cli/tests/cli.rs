@@ -1767,27 +1767,35 @@ fn calibrate_fits_a_trace_and_refuses_bad_input_by_name() {
         &[&sig[..], &["--vary", "dissipation.gamma=-1:1"]].concat(),
         &["dissipation.gamma", "-1"],
     );
+    // Refused with another scene or data file (`time_us` unless `t_us`).
+    let refused = |scene: &str, data: &str, time: &str, vary: &str, needles: &[&str]| {
+        let mut a = vec![
+            "calibrate",
+            "--scene",
+            scene,
+            "--data",
+            data,
+            "--out",
+            d,
+            "--signal",
+            "gauge_kn=sensor_kn_g3",
+        ];
+        if time != "t_us" {
+            a.extend(["--time-column", time]);
+        }
+        a.extend(["--vary", vary]);
+        check_error(&a, needles);
+    };
     // A material given by D: its Young's modulus is refused by name.
     let by_d = scene(
         "cal-by-d.toml",
         &format!("{base}[material]\ndensity_mg_per_mm3 = 3.2\nd_coef_mm2_per_kn = 0.003266\n"),
     );
-    check_error(
-        &[
-            "calibrate",
-            "--scene",
-            &by_d,
-            "--data",
-            &data,
-            "--time-column",
-            "time_us",
-            "--out",
-            d,
-            "--signal",
-            "gauge_kn=sensor_kn_g3",
-            "--vary",
-            "material.youngs_modulus_gpa=100:300",
-        ],
+    refused(
+        &by_d,
+        &data,
+        "time_us",
+        "material.youngs_modulus_gpa=100:300",
         &["d_coef_mm2_per_kn", "material.d_coef_mm2_per_kn"],
     );
     // A gauge 10 % hot: its amplitude factor is fitted back, the speed too.
@@ -1817,40 +1825,9 @@ fn calibrate_fits_a_trace_and_refuses_bad_input_by_name() {
     );
     // The data file's own faults.
     let bad_time = scene("cal-bad-time.csv", "time_us,gauge_kn\n0,1\n0,2\n");
-    check_error(
-        &[
-            "calibrate",
-            "--scene",
-            &start,
-            "--data",
-            &bad_time,
-            "--time-column",
-            "time_us",
-            "--out",
-            d,
-            "--signal",
-            "gauge_kn=sensor_kn_g3",
-            "--vary",
-            "impulse.velocity_mm_per_us=0.005:0.02",
-        ],
-        &["not increasing"],
-    );
-    check_error(
-        &[
-            "calibrate",
-            "--scene",
-            &start,
-            "--data",
-            &data,
-            "--out",
-            d,
-            "--signal",
-            "gauge_kn=sensor_kn_g3",
-            "--vary",
-            "impulse.velocity_mm_per_us=0.005:0.02",
-        ],
-        &["no time column `t_us`", "time_us"],
-    );
+    let speed = "impulse.velocity_mm_per_us=0.005:0.02";
+    refused(&start, &bad_time, "time_us", speed, &["not increasing"]);
+    refused(&start, &data, "t_us", speed, &["no time column `t_us`", "time_us"]);
     // Negative bounds parse in optimize too (one parser).
     let out = hertzchain(&[
         "optimize",
