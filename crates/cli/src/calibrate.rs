@@ -44,7 +44,7 @@ pub(crate) struct CalibrateArgs {
     #[arg(long, value_name = "DATA=MIN:MAX")]
     signal_scale: Vec<String>,
     /// RK45's tolerance in every run.
-    #[arg(long, default_value_t = 1e-10)]
+    #[arg(long, default_value = "1e-10")]
     rtol: f64,
     /// Descents, from the best points of the scan.
     #[arg(long, default_value_t = 3)]
