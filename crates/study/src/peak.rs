@@ -318,7 +318,14 @@ impl FirstMax {
         self.seen = (self.seen + 1).min(4);
         if let Some(c) = self.candidate {
             if s.y > c.value * (1.0 + PLATEAU) {
-                self.candidate = None;
+                // Higher, but no longer rising: the maximum is here. (A
+                // grain whose contact force is clipped to 0 inside an
+                // adaptive step flies free, dy = 0 exactly, while the dense
+                // output still climbs onto the plateau by ~1e-7: dropping
+                // the candidate left no rise for a later maximum to be
+                // found at, and the first peak was lost — `cargo xtask diff`
+                // seed 1 case 2507, T_N None at the default against 0.458.)
+                self.candidate = (s.dy <= 0.0).then_some(Peak { t_us: s.t, value: s.y });
             } else if s.y > c.value {
                 // Rounding on a plateau (a grain leaving a contact at
                 // constant speed, a held overlap) is the same maximum.
@@ -349,6 +356,38 @@ mod tests {
         };
         assert!((p.t_us - t_peak).abs() < tol_t, "t {} vs {}", p.t_us, t_peak);
         assert!((p.value - y_peak).abs() < tol_y, "y {} vs {}", p.value, y_peak);
+    }
+
+    #[test]
+    fn a_plateau_the_samples_still_climb_onto_is_the_peak() {
+        // A rise, then dy = 0 exactly (a clipped force: free flight) while
+        // the values creep up by 1e-7 over two samples, a flat stretch, and
+        // a fall: the first peak is the plateau's, at the sample where the
+        // creep ends (it was lost: no rise was left to mark a maximum).
+        let mut m = FirstMax::new(1e-12);
+        let mut found = None;
+        // (y = 1 − 0.01 (3 − t)² up to t = 3.)
+        let ys = [
+            0.91,
+            0.96,
+            0.99,
+            1.0,
+            1.0 + 1e-7,
+            1.0 + 1.5e-7,
+            1.0 + 1.5e-7,
+            1.0 + 1.5e-7,
+            0.99,
+            0.98,
+        ];
+        let dys = [0.06, 0.04, 0.02, 0.0, 0.0, 0.0, 0.0, 0.0, -0.01, -0.01];
+        for (k, (&y, &dy)) in ys.iter().zip(&dys).enumerate() {
+            if let Some(p) = m.push(Sample { t: k as f64, y, dy }) {
+                found = Some(p);
+                break;
+            }
+        }
+        let p = found.expect("the plateau's peak");
+        assert_eq!((p.t_us, p.value), (5.0, 1.0 + 1.5e-7));
     }
 
     #[test]
