@@ -394,35 +394,49 @@ fn a_grain_flying_free_after_its_last_contact_keeps_its_plateau_maximum_at_any_t
 
 #[test]
 fn a_default_whose_error_estimate_exceeds_its_promise_is_tightened_and_says_so() {
-    // `cargo xtask diff --seed 1 --case 954`: RK45 at its default found
-    // T_N 0.0058 at 25.3 µs where rtol 1e-11 and 1e-12 (and Verlet) find
-    // 0.1218 at 3.46 µs; its own estimate (a rerun at 1e-11) said ±0.12,
-    // but the run handed back the plain number.
-    let text = "omega = 0.22276870242593336\n[chain]\nkind = \"inverse\"\ngrains = 6\n\
-                taper = 0.011839982911494185\nradius_mm = 1.3785643275786206\n\
-                [left]\nkind = \"wall\"\nmaterial = \"st\"\n\
-                [materials.st]\ndensity_mg_per_mm3 = 7.8\nd_coef_mm2_per_kn = 0.006825\n\
-                [dissipation]\nmodel = \"kuwabara-kono\"\ngamma = 120.87773227446169\n\
-                [impulse]\nvelocities_mm_per_us = [0.0, 0.006497205747030176, -0.005734528734617286, 0.0, \
-                -0.01075246303456378, 0.00909250986883605]\n";
+    // `cargo xtask diff --seed 1` (its first 1500 cases): a force-driven
+    // inverse chain with free ends and a viscous dashpot, whose plain
+    // default T_N is 2.7e-5 off rtol 1e-12 — beyond the 2e-5 it promises —
+    // and whose estimate says so.
+    let text = "[chain]\nkind = \"inverse\"\ngrains = 10\ntaper = 0.019161962343074206\n\
+                radius_mm = 5.462197642218191\n[left]\nkind = \"free\"\n[right]\nkind = \"free\"\n\
+                [dissipation]\nmodel = \"viscous\"\ngamma = 56.803499200447895\n\
+                [[force]]\ngrain = 1\nkind = \"half-sine\"\namplitude_kn = 5.143826178687946\n\
+                duration_us = 24.135270263861507\n\
+                [impulse]\nvelocities_mm_per_us = [-0.013159472908783667, -0.02181234737415819, 0.0, \
+                0.00011978187901581783, 0.00042859182465246337, 0.0, 0.015082603749048056, 0.02289542936321415, \
+                0.0, 0.0]\n";
     let spec = hertzchain_study::scene::Scene::parse(text).unwrap().chain;
     let cfg = RunConfig {
         method: Method::Rk45(Rk45Settings::default()),
+        until: Until::FirstPeaks,
         ..RunConfig::default()
     };
     let plain = run(&spec, &cfg).unwrap();
-    let reference = with(&spec, rk45(1e-12));
+    let reference = run(
+        &spec,
+        &RunConfig {
+            method: rk45(1e-12),
+            ..cfg.clone()
+        },
+    )
+    .unwrap();
     let t_ref = reference.t_n.value.unwrap();
+    let promise = hertzchain_study::rk45_promise(1e-9);
     // (Still what the plain default finds: the case stays a case.)
-    assert!(rel(plain.t_n.value.unwrap(), t_ref) > 0.5, "{:?}", plain.t_n);
+    assert!(
+        rel(plain.t_n.value.unwrap(), t_ref) > promise,
+        "{:?} vs {t_ref}",
+        plain.t_n
+    );
     assert_eq!(plain.rtol_used, None);
     let estimated = run_with_error_estimate(&spec, &cfg).unwrap();
     let used = estimated.rtol_used.expect("tightened");
     assert!(used < 1e-9, "{used}");
     let t = estimated.t_n;
-    assert!(rel(t.value.unwrap(), t_ref) < 2e-5, "{t:?} vs {t_ref}");
+    assert!(rel(t.value.unwrap(), t_ref) < promise, "{t:?} vs {t_ref}");
     // The estimate now meets the promise and brackets the distance.
-    assert!(t.err.unwrap() <= hertzchain_study::rk45_promise(1e-9) * t_ref, "{t:?}");
+    assert!(t.err.unwrap() <= promise * t_ref, "{t:?}");
     assert!(
         (t.value.unwrap() - t_ref).abs() <= 3.0 * t.err.unwrap() + 1e-8 * t_ref,
         "{t:?}"
@@ -431,6 +445,42 @@ fn a_default_whose_error_estimate_exceeds_its_promise_is_tightened_and_says_so()
     // A run whose estimate meets its promise keeps its own tolerance.
     let paper = ChainSpec::doney_sen_tapered(20, 0.1, 0.05);
     assert_eq!(run_with_error_estimate(&paper, &cfg).unwrap().rtol_used, None);
+}
+
+#[test]
+fn a_grain_leaving_its_last_contact_under_a_clipped_dashpot_keeps_its_first_peak() {
+    // `cargo xtask diff --seed 1 --case 954` (and 2507): where a contact's
+    // force is clipped to 0 inside an adaptive step, the grain flies free
+    // (its acceleration exactly 0) while the dense output still climbs onto
+    // the plateau by ~1e-7; the peak finder dropped its candidate and found
+    // no later rise. RK45 at its default then gave T_N 0.0058 at 25.3 µs
+    // (a later peak) where rtol 1e-11, 1e-12 and Verlet find 0.1218 at
+    // 3.46 µs, and on case 2507 no T_N at all.
+    let text = "omega = 0.22276870242593336\n[chain]\nkind = \"inverse\"\ngrains = 6\n\
+                taper = 0.011839982911494185\nradius_mm = 1.3785643275786206\n\
+                [left]\nkind = \"wall\"\nmaterial = \"st\"\n\
+                [materials.st]\ndensity_mg_per_mm3 = 7.8\nd_coef_mm2_per_kn = 0.006825\n\
+                [dissipation]\nmodel = \"kuwabara-kono\"\ngamma = 120.87773227446169\n\
+                [impulse]\nvelocities_mm_per_us = [0.0, 0.006497205747030176, -0.005734528734617286, 0.0, \
+                -0.01075246303456378, 0.00909250986883605]\n";
+    let spec = hertzchain_study::scene::Scene::parse(text).unwrap().chain;
+    let t_ref = with(&spec, rk45(1e-12)).t_n.value.unwrap();
+    let plain = with(&spec, Method::Rk45(Rk45Settings::default())).t_n;
+    assert!(rel(plain.value.unwrap(), t_ref) < 2e-5, "{plain:?} vs {t_ref}");
+    assert!((plain.time_us.unwrap() - 3.46).abs() < 0.05, "{plain:?}");
+    let three = "omega = 0.17735820583734027\n[chain]\nkind = \"inverse\"\ngrains = 3\n\
+                 taper = 0.12144728280907502\nradius_mm = 4.469856612992696\n\
+                 [disorder]\nradius_rel = 0.14541685917215177\ndistribution = \"lognormal\"\n\
+                 seed = 4829837943772974865\n[left]\nkind = \"free\"\n\
+                 [dissipation]\nmodel = \"viscous\"\ngamma = 93.2081226589841\n\
+                 [impulse]\nvelocities_mm_per_us = [0.0, 0.0, 0.00597910122869964]\n";
+    let spec = hertzchain_study::scene::Scene::parse(three).unwrap().chain;
+    let t_ref = with(&spec, rk45(1e-12)).t_n.value.unwrap();
+    let plain = with(&spec, Method::Rk45(Rk45Settings::default())).t_n;
+    assert!(
+        rel(plain.value.expect("a first peak"), t_ref) < 2e-5,
+        "{plain:?} vs {t_ref}"
+    );
 }
 
 #[test]
