@@ -1,4 +1,5 @@
 //! `hertzchain`: simulate impulses in chains of elastic spheres.
+mod animate;
 mod axes;
 mod bench;
 mod calibrate;
@@ -70,6 +71,10 @@ enum Command {
     /// Fit a scene to a measured trace (any real scene keys, a trigger
     /// offset, gauge factors) by bounded least squares, with 95 % intervals.
     Calibrate(Box<calibrate::CalibrateArgs>),
+    /// Animate a series: the grains to scale between their walls, moving
+    /// with their (magnified) displacements and coloured by kinetic energy,
+    /// velocity or a sensor's force; a GIF, or an MP4 through ffmpeg.
+    Animate(Box<animate::AnimateArgs>),
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -124,10 +129,15 @@ fn main() -> ExitCode {
         Command::Fit(a) => fit_command(a),
         Command::Optimize(a) => optimize::optimize_command(a),
         Command::Calibrate(a) => calibrate::calibrate_command(a),
+        Command::Animate(a) => animate::animate_command(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) if e.downcast_ref::<Interrupted>().is_some() || e.downcast_ref::<calibrate::Interrupted>().is_some() => {
+        Err(e)
+            if e.downcast_ref::<Interrupted>().is_some()
+                || e.downcast_ref::<calibrate::Interrupted>().is_some()
+                || e.downcast_ref::<animate::Interrupted>().is_some() =>
+        {
             eprintln!("{e}");
             ExitCode::from(130)
         }

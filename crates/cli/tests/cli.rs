@@ -1900,3 +1900,209 @@ fn an_interrupted_calibration_writes_its_best_so_far() {
     assert!(json["parameters"]["impulse.velocity_mm_per_us"]["value"].is_number());
     assert!(dir.join("best.toml").exists() && dir.join("fit.png").exists());
 }
+
+/// The frames of a GIF, as RGBA buffers, and its size.
+fn gif_frames(path: &Path) -> (u16, u16, Vec<Vec<u8>>) {
+    let mut options = gif::DecodeOptions::new();
+    options.set_color_output(gif::ColorOutput::RGBA);
+    let mut d = options.read_info(std::fs::File::open(path).unwrap()).unwrap();
+    let (w, h) = (d.width(), d.height());
+    let mut frames = Vec::new();
+    while let Some(f) = d.read_next_frame().unwrap() {
+        assert_eq!((f.width, f.height), (w, h), "every frame is whole");
+        frames.push(f.buffer.to_vec());
+    }
+    (w, h, frames)
+}
+
+#[test]
+fn animate_draws_the_paper_chain_from_its_series_and_refuses_what_it_cannot_draw() {
+    let csv = tmp("anim.csv");
+    let csv_s = csv.to_str().unwrap();
+    let out = hertzchain(&[
+        "run",
+        "--grains",
+        "20",
+        "--taper",
+        "0.1",
+        "--until",
+        "t-end",
+        "--t-end",
+        "60",
+        "--series",
+        csv_s,
+        "--grains-out",
+        "all",
+        "--sensors",
+        "all",
+        "--sample-us",
+        "0.5",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // The sidecar: the grains as built, touching, centres 2 r apart.
+    let side: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(tmp("anim.json")).unwrap()).unwrap();
+    assert_eq!(side["format"], "hertzchain-series-1");
+    assert_eq!(side["series"], "anim.csv");
+    let r: Vec<f64> = serde_json::from_value(side["radius_mm"].clone()).unwrap();
+    let x: Vec<f64> = serde_json::from_value(side["rest_centre_mm"].clone()).unwrap();
+    assert_eq!(r.len(), 20);
+    assert_eq!(r[0], 5.0);
+    assert!((r[19] - 5.0 * 0.9f64.powi(19)).abs() < 1e-12);
+    assert_eq!(x[0], 5.0);
+    for i in 1..20 {
+        assert!((x[i] - x[i - 1] - r[i - 1] - r[i]).abs() < 1e-12);
+    }
+    let length = side["length_mm"].as_f64().unwrap();
+    assert!((length - 2.0 * r.iter().sum::<f64>()).abs() < 1e-12);
+    assert_eq!(side["scene"]["shape"]["kind"], "tapered", "{}", side["scene"]);
+    assert_eq!(side["scene"]["shape"]["grains"], 20);
+
+    let gif = tmp("anim.gif");
+    let gif_s = gif.to_str().unwrap();
+    let a = hertzchain(&[
+        "animate", "--input", csv_s, "--out", gif_s, "--frames", "24", "--size", "480x160", "--quiet",
+    ]);
+    assert!(a.status.success(), "{}", String::from_utf8_lossy(&a.stderr));
+    let (w, h, frames) = gif_frames(&gif);
+    assert_eq!((w, h), (480, 160));
+    assert_eq!(frames.len(), 24);
+    let mut distinct = frames.clone();
+    distinct.sort();
+    distinct.dedup();
+    assert!(distinct.len() >= 20, "{} distinct frames of 24", distinct.len());
+    // At t = 0 only the struck grain moves: one grain's colour is the top
+    // of the scale (viridis yellow), and by the last frame the pulse has
+    // spread over many grains.
+    let yellowish = |f: &[u8]| {
+        f.chunks_exact(4)
+            .filter(|p| p[0] > 200 && p[1] > 200 && p[2] < 80)
+            .count()
+    };
+    assert!(
+        yellowish(&frames[0]) > 100,
+        "the struck grain is drawn at the top of the colour scale"
+    );
+    let stderr = String::from_utf8_lossy(&a.stderr);
+    assert!(
+        stderr.contains("24 frames") && stderr.contains("displacements ×"),
+        "{stderr}"
+    );
+
+    // Every quantity and a stated magnification draw; so does --scene for
+    // a series without its sidecar.
+    let a = hertzchain(&[
+        "animate",
+        "--input",
+        csv_s,
+        "--out",
+        gif_s,
+        "--frames",
+        "5",
+        "--size",
+        "480x160",
+        "--quiet",
+        "--quantity",
+        "sensor",
+        "--magnify",
+        "10",
+    ]);
+    assert!(a.status.success(), "{}", String::from_utf8_lossy(&a.stderr));
+    assert!(String::from_utf8_lossy(&a.stderr).contains("displacements ×10.0"));
+    let bare = tmp("anim-bare.csv");
+    std::fs::copy(&csv, &bare).unwrap();
+    let bare_s = bare.to_str().unwrap();
+    check_error(
+        &["animate", "--input", bare_s, "--out", gif_s],
+        &["anim-bare.json", "--scene FILE.toml"],
+    );
+    let s = scene("anim.toml", "[chain]\nkind = \"tapered\"\ngrains = 20\ntaper = 0.1\n");
+    let a = hertzchain(&[
+        "animate", "--input", bare_s, "--scene", &s, "--out", gif_s, "--frames", "5", "--size", "480x160", "--quiet",
+    ]);
+    assert!(a.status.success(), "{}", String::from_utf8_lossy(&a.stderr));
+
+    // Refusals, before anything is drawn.
+    let part = tmp("anim-part.csv");
+    let part_s = part.to_str().unwrap();
+    let out = hertzchain(&["run", "--grains", "20", "--series", part_s]);
+    assert!(out.status.success());
+    check_error(
+        &["animate", "--input", part_s, "--out", gif_s],
+        &["2 of the chain's 20 grains", "missing: 2, 3", "--grains-out all"],
+    );
+    let out = hertzchain(&["run", "--grains", "20", "--series", part_s, "--grains-out", "all"]);
+    assert!(out.status.success());
+    check_error(
+        &["animate", "--input", part_s, "--out", gif_s, "--quantity", "sensor"],
+        &["sensor columns", "--grains-out all --sensors all"],
+    );
+    check_error(
+        &["animate", "--input", csv_s, "--out", "x.png"],
+        &["--out x.png", "FILE.gif", "FILE.mp4"],
+    );
+    check_error(
+        &[
+            "animate",
+            "--input",
+            csv_s,
+            "--out",
+            gif_s,
+            "--frames",
+            "5000",
+            "--size",
+            "3840x2160",
+        ],
+        &["--frames 5000", "fewer frames or a smaller size"],
+    );
+    check_error(
+        &["animate", "--input", csv_s, "--out", gif_s, "--size", "10x10"],
+        &["width 320–3840"],
+    );
+    check_error(
+        &["animate", "--input", csv_s, "--out", gif_s, "--fps", "60"],
+        &["--fps 60", "1–50"],
+    );
+    check_error(
+        &["animate", "--input", csv_s, "--out", gif_s, "--magnify", "-1"],
+        &["--magnify -1"],
+    );
+    check_error(&["run", "--series", "x.json"], &["FILE.csv"]);
+    // An MP4 needs ffmpeg; without it on PATH the refusal says so.
+    let mp4 = tmp("anim.mp4");
+    let out = Command::new(env!("CARGO_BIN_EXE_hertzchain"))
+        .args(["animate", "--input", csv_s, "--out", mp4.to_str().unwrap()])
+        .env("PATH", "")
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("needs ffmpeg on PATH"));
+    assert!(!mp4.exists(), "no partial file is left");
+}
+
+#[test]
+fn a_series_sidecar_places_grains_across_their_gaps() {
+    let csv = tmp("gaps-series.csv");
+    let s = scene(
+        "gaps-series.toml",
+        "[chain]\nkind = \"explicit\"\nradii_mm = [5.0, 4.0, 3.0]\ngaps_mm = [0.1, 0.2, 0.0, 0.3]\n[run]\nt_end_us = 5.0\n",
+    );
+    let out = hertzchain(&[
+        "run",
+        "--scene",
+        &s,
+        "--series",
+        csv.to_str().unwrap(),
+        "--grains-out",
+        "all",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let side: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(tmp("gaps-series.json")).unwrap()).unwrap();
+    let x: Vec<f64> = serde_json::from_value(side["rest_centre_mm"].clone()).unwrap();
+    let want = [5.1, 14.3, 21.3];
+    for (a, b) in x.iter().zip(want) {
+        assert!((a - b).abs() < 1e-12, "{x:?}");
+    }
+    assert!((side["length_mm"].as_f64().unwrap() - 24.6).abs() < 1e-12);
+    assert_eq!(side["left"]["kind"], "wall", "{}", side["left"]);
+}

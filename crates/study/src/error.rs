@@ -29,6 +29,14 @@ pub enum Error {
         /// What is wrong, with line and column where known.
         message: String,
     },
+    /// An input file (not a scene) could not be read or understood.
+    #[error("{path}: {message}")]
+    Input {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
     /// An output file could not be written.
     #[error("cannot write {path}: {message}")]
     Output {

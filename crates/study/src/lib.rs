@@ -70,7 +70,7 @@ pub mod sweep;
 pub use error::Error;
 pub use observe::{
     ContactSample, EnergyProbe, Ledger, MaxProbe, Maxima, NEAR_NOISE_FACTOR, NOISE_AMPLITUDE, NOISE_FRACTION, PeakFlag,
-    RatioProbe, SeriesRecorder, SeriesTable, Transmission, TransmissionProbe,
+    RatioProbe, SeriesRecorder, SeriesSidecar, SeriesTable, Transmission, TransmissionProbe,
 };
 pub use run::{
     EnergyReport, ErrorBasis, NoWatch, Ratio, RunConfig, RunOutcome, SeriesSpec, Stop, Until, default_sample_us,

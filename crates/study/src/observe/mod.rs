@@ -21,7 +21,7 @@ pub use maxima::{MaxProbe, Maxima};
 pub use range::{RangeGuard, describe_drive};
 pub use ratio::RatioProbe;
 pub use restitution::RestitutionProbe;
-pub use series::{SeriesRecorder, SeriesTable};
+pub use series::{SeriesRecorder, SeriesSidecar, SeriesTable};
 pub use transmission::{Transmission, TransmissionProbe};
 pub use wave::{Wave, WaveProbe};
 

@@ -3,11 +3,12 @@
 
 use super::energy::EnergyProbe;
 use crate::{Error, Result, SeriesSpec};
-use hertzchain_core::Chain;
+use hertzchain_core::{Chain, ChainSpec, End, Material};
 use hertzchain_integrate::{Flow, Observer, StepView};
+use serde::{Deserialize, Serialize};
 use std::fs::File;
 use std::io::BufWriter;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Records a time series of chosen grains and contacts, to a CSV file or
 /// in memory ([`SeriesTable`]): `t_us`, then
@@ -85,6 +86,16 @@ impl SeriesRecorder {
     /// memory without one.
     pub fn create(spec: &SeriesSpec, chain: &Chain, energy: bool) -> Result<Self> {
         let n = chain.len();
+        if let Some(path) = &spec.path
+            && path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"))
+        {
+            return Err(Error::InvalidSetting {
+                name: "series".into(),
+                value: path.display().to_string(),
+                allowed: "the series is a CSV file, and FILE.json beside it holds its geometry: name it FILE.csv"
+                    .into(),
+            });
+        }
         if spec.every == 0 {
             return Err(Error::InvalidSetting {
                 name: "every".into(),
@@ -276,6 +287,149 @@ impl Observer for SeriesRecorder {
     }
     fn sample_times(&self) -> &[f64] {
         &self.times
+    }
+}
+
+/// What a picture of a series needs besides its columns, written beside
+/// every series file as `FILE.json` (`FILE.csv` → `FILE.json`): the grains'
+/// radii, masses and materials as built (disorder applied), the gaps, the
+/// ends, the centres at rest, what the series records, and the scene
+/// itself. `hertzchain animate` draws the chain from it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SeriesSidecar {
+    /// [`SeriesSidecar::FORMAT`].
+    pub format: String,
+    /// The hertzchain version that wrote it.
+    pub version: String,
+    /// The series file's name (beside this file).
+    pub series: String,
+    /// The integrator's name.
+    pub integrator: String,
+    /// Grains N.
+    pub grains: usize,
+    /// Radius of each grain, mm.
+    pub radius_mm: Vec<f64>,
+    /// Mass of each grain, mg.
+    pub mass_mg: Vec<f64>,
+    /// Material of each grain.
+    pub materials: Vec<Material>,
+    /// Initial gap at each contact 0…N, mm (0 the left end, N the right).
+    pub gap_mm: Vec<f64>,
+    /// Each grain's centre at rest, mm from the left end's face (the left
+    /// wall, or grain 1's left side at a free end); a grain's centre at time
+    /// t is this plus its column `u_mm_g`.
+    pub rest_centre_mm: Vec<f64>,
+    /// The chain's length from the left end's face to the right end's, mm.
+    pub length_mm: f64,
+    /// The left end.
+    pub left: End,
+    /// The right end.
+    pub right: End,
+    /// Grains recorded (`u_mm_g…` columns), numbered from 1.
+    pub grains_out: Vec<usize>,
+    /// Contacts recorded, 0…N.
+    pub contacts_out: Vec<usize>,
+    /// Sensor grains recorded, numbered from 1.
+    pub sensors: Vec<usize>,
+    /// The scene, as run.
+    pub scene: ChainSpec,
+}
+
+impl SeriesSidecar {
+    /// The format tag of this layout.
+    pub const FORMAT: &'static str = "hertzchain-series-1";
+
+    /// The sidecar of a series of `spec` for `chain` (built from `scene`),
+    /// run with the integrator called `integrator`.
+    pub fn new(scene: &ChainSpec, chain: &Chain, spec: &SeriesSpec, integrator: &str) -> Self {
+        let r = chain.radius_mm();
+        let gap = chain.gap_mm();
+        let mut centres: Vec<f64> = Vec::with_capacity(r.len());
+        for i in 0..r.len() {
+            centres.push(match i {
+                0 => gap[0] + r[0],
+                _ => centres[i - 1] + r[i - 1] + gap[i] + r[i],
+            });
+        }
+        let length_mm = centres.last().copied().unwrap_or(0.0)
+            + r.last().copied().unwrap_or(0.0)
+            + gap.get(r.len()).copied().unwrap_or(0.0);
+        SeriesSidecar {
+            format: Self::FORMAT.into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            series: spec
+                .path
+                .as_ref()
+                .and_then(|p| p.file_name())
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            integrator: integrator.into(),
+            grains: r.len(),
+            radius_mm: r.to_vec(),
+            mass_mg: chain.mass_mg().to_vec(),
+            materials: chain.material().to_vec(),
+            gap_mm: gap.to_vec(),
+            rest_centre_mm: centres,
+            length_mm,
+            left: chain.left(),
+            right: chain.right(),
+            grains_out: spec.grains.clone(),
+            contacts_out: spec.contacts.clone(),
+            sensors: spec.sensors.clone(),
+            scene: scene.clone(),
+        }
+    }
+
+    /// Where the sidecar of the series file `series` lives: `FILE.json`
+    /// beside `FILE.csv`.
+    pub fn path_of(series: &Path) -> PathBuf {
+        series.with_extension("json")
+    }
+
+    /// Writes the sidecar to `path`.
+    pub fn write(&self, path: &Path) -> Result<()> {
+        let text = serde_json::to_string_pretty(self).map_err(|e| Error::Output {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        std::fs::write(path, text + "\n").map_err(|e| Error::Output {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })
+    }
+
+    /// Reads the sidecar at `path`, checking its format and that its
+    /// per-grain arrays agree with its grain count.
+    pub fn load(path: &Path) -> Result<Self> {
+        let bad = |message: String| Error::Input {
+            path: path.to_path_buf(),
+            message,
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
+        let s: SeriesSidecar =
+            serde_json::from_str(&text).map_err(|e| bad(format!("not a hertzchain series sidecar: {e}")))?;
+        if s.format != Self::FORMAT {
+            return Err(bad(format!(
+                "format `{}`, expected `{}` (written by another version of hertzchain)",
+                s.format,
+                Self::FORMAT
+            )));
+        }
+        let n = s.grains;
+        if n == 0
+            || s.radius_mm.len() != n
+            || s.mass_mg.len() != n
+            || s.rest_centre_mm.len() != n
+            || s.gap_mm.len() != n + 1
+            || s.radius_mm.iter().any(|r| !(r.is_finite() && *r > 0.0))
+            || s.rest_centre_mm.iter().any(|x| !x.is_finite())
+        {
+            return Err(bad(format!(
+                "its per-grain arrays do not match grains = {n} (radius_mm, mass_mg, rest_centre_mm: N positive \
+                 finite values; gap_mm: N + 1)"
+            )));
+        }
+        Ok(s)
     }
 }
 

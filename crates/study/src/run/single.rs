@@ -242,7 +242,15 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
         other => other.clone(),
     };
     let series = match &series_spec {
-        Some(s) => Some(SeriesRecorder::create(s, chain, cfg.energy)?),
+        Some(s) => {
+            let recorder = SeriesRecorder::create(s, chain, cfg.energy)?;
+            // (A file series carries its geometry beside it: FILE.json.)
+            if let Some(path) = &s.path {
+                crate::SeriesSidecar::new(spec, chain, s, cfg.method.name())
+                    .write(&crate::SeriesSidecar::path_of(path))?;
+            }
+            Some(recorder)
+        }
         None => None,
     };
     let transmission = crate::observe::TransmissionProbe::new(&model, cfg.t_end_us);
