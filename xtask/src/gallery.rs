@@ -67,6 +67,35 @@ const FIGURES: [Figure; 5] = [
     },
 ];
 
+/// The README's front picture: the paper's N = 20, q = 0.1 chain (ω =
+/// 0.05) struck at 10 m/s, animated over twice its first-peak time.
+fn paper_chain_animation(b: &Bin, readme: &mut String) -> Result<()> {
+    const SCENE: &str = "omega = 0.05\n[chain]\nkind = \"tapered\"\ngrains = 20\ntaper = 0.1\n[run]\nuntil = \"t-end\"\nt_end_us = 70.0\n";
+    const RUN: [&str; 4] = ["--grains-out", "all", "--sample-us", "0.25"];
+    const ANIMATE: [&str; 6] = ["--frames", "140", "--fps", "20", "--size", "960x300"];
+    let scene = b.p("paper_chain.toml");
+    std::fs::write(&scene, SCENE)?;
+    let csv = b.p("paper_chain.csv");
+    let mut args = vec!["run", "--scene", scene.as_str(), "--series", csv.as_str()];
+    args.extend(RUN);
+    b.run(&args)?;
+    let gif = b.p("paper_chain.gif");
+    let mut args = vec!["animate", "--quiet", "--input", csv.as_str(), "--out", gif.as_str()];
+    args.extend(ANIMATE);
+    b.run(&args)?;
+    writeln!(
+        readme,
+        "\n## paper_chain\n\n![the paper's chain, animated](paper_chain.gif)\n\nThe paper's N = 20, q = 0.1 \
+         chain (ω = 0.05) struck at 10 m/s: every grain coloured by log10 of its kinetic energy over 70 µs, twice \
+         the time of its first peaks, the displacements drawn so the largest is a tenth of the smallest radius. \
+         `hertzchain run --scene paper_chain.toml --series paper_chain.csv {}`, then `hertzchain animate --input \
+         paper_chain.csv --out paper_chain.gif {}`.",
+        RUN.join(" "),
+        ANIMATE.join(" ")
+    )?;
+    Ok(())
+}
+
 pub fn gallery(root: &Path) -> Result<()> {
     let out = root.join("data/gallery");
     let b = Bin::release(root, out.clone())?;
@@ -75,6 +104,7 @@ pub fn gallery(root: &Path) -> Result<()> {
          scene file beside it:\n`hertzchain run --scene NAME.toml --series NAME.csv FLAGS`, then\n\
          `hertzchain plot series --input NAME.csv --columns COLUMNS --out NAME.png`.\n",
     );
+    paper_chain_animation(&b, &mut readme)?;
     for f in &FIGURES {
         let scene = b.p(&format!("{}.toml", f.name));
         std::fs::write(&scene, f.scene)?;

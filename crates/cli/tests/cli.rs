@@ -1901,16 +1901,28 @@ fn an_interrupted_calibration_writes_its_best_so_far() {
     assert!(dir.join("best.toml").exists() && dir.join("fit.png").exists());
 }
 
-/// The frames of a GIF, as RGBA buffers, and its size.
+/// The pictures of a GIF as shown (each frame's opaque pixels over the
+/// picture before), as RGBA buffers, and its size.
 fn gif_frames(path: &Path) -> (u16, u16, Vec<Vec<u8>>) {
     let mut options = gif::DecodeOptions::new();
     options.set_color_output(gif::ColorOutput::RGBA);
     let mut d = options.read_info(std::fs::File::open(path).unwrap()).unwrap();
     let (w, h) = (d.width(), d.height());
+    let mut shown = vec![0u8; 4 * w as usize * h as usize];
     let mut frames = Vec::new();
     while let Some(f) = d.read_next_frame().unwrap() {
-        assert_eq!((f.width, f.height), (w, h), "every frame is whole");
-        frames.push(f.buffer.to_vec());
+        assert_eq!(
+            (f.width, f.height, f.left, f.top),
+            (w, h, 0, 0),
+            "every frame covers the picture"
+        );
+        for (s, p) in shown.chunks_exact_mut(4).zip(f.buffer.chunks_exact(4)) {
+            if p[3] != 0 {
+                s.copy_from_slice(p);
+            }
+        }
+        assert!(shown.chunks_exact(4).all(|p| p[3] == 255), "no pixel is left unpainted");
+        frames.push(shown.clone());
     }
     (w, h, frames)
 }
