@@ -367,6 +367,42 @@ def test_calibrate_equals_the_cli(cli, tmp_path):
                      vary={**vary, "materials.wall.youngs_modulus_gpa": (100, 300)}, time_shift_us=(-10, 10))
 
 
+def test_optimize_equals_the_cli(cli, tmp_path):
+    base = tmp_path / "base.toml"
+    base.write_text('omega = 0.05\n[chain]\nkind = "tapered"\ngrains = 8\ntaper = 0.1\n')
+    opts = dict(evaluations=120, particles=20, restarts=1, seed=3)
+    o = hc.optimize(base, vary="radii", radius_mm=(1, 6), mass_mg=4000, out=tmp_path / "py", **opts)
+    cli("optimize", "--quiet", "--scene", base, "--vary", "radii", "--radius-mm", "1:6", "--mass-mg", "4000",
+        "--evaluations", "120", "--particles", "20", "--restarts", "1", "--seed", "3", "--out", tmp_path / "cli")
+    for f in ("history.csv", "best.toml"):
+        assert (tmp_path / "py" / f).read_bytes() == (tmp_path / "cli" / f).read_bytes(), f
+    assert o.best_scene == (tmp_path / "cli" / "best.toml").read_text()
+    assert len(o.history) == o.evaluations == 120 and o.reused == 0
+    assert o.best["objective"] == min(o.history["objective"])
+    assert o.best["objective"] <= o.taper["design"]["objective"]
+    assert len(o.best["radii_mm"]) == 8 and sum(r ** 3 for r in o.best["radii_mm"]) > 0
+    assert o.best["values"]["f_n"] == o.best["objective"]
+    # Scene keys instead of radii; the history without pandas; a resumed
+    # search takes every evaluation from its checkpoint.
+    k = hc.optimize(base, vary={"chain.taper": (0, 0.3)}, evaluations=40, particles=10, restarts=1, pandas=False,
+                    out=tmp_path / "keys")
+    # (One parameter: a swarm meets designs it has seen, and the checkpoint
+    # runs each once.)
+    assert k.parameter_names == ["chain.taper"] and len(k.history) == k.evaluations <= 40
+    assert isinstance(k.history["objective"], np.ndarray)
+    again = hc.optimize(base, vary={"chain.taper": (0, 0.3)}, evaluations=40, particles=10, restarts=1,
+                        out=tmp_path / "keys", resume=True)
+    assert again.reused >= k.evaluations == again.evaluations and again.best == k.best
+    with pytest.raises(ValueError, match="resume"):
+        hc.optimize(base, vary={"chain.taper": (0, 0.3)}, evaluations=40, particles=10, out=tmp_path / "keys")
+    with pytest.raises(ValueError, match="vary"):
+        hc.optimize(base, vary="taper")
+    with pytest.raises(ValueError, match="one of them"):
+        hc.optimize(base, mass_mg=4000, length_mm=60)
+    with pytest.raises(ValueError, match="objective"):
+        hc.optimize(base, objective="speed", evaluations=20)
+
+
 def test_dir_shows_the_api_only():
     names = dir(hc)
     assert names == sorted(hc.__all__)

@@ -136,7 +136,11 @@ fn main() -> ExitCode {
         Err(e)
             if e.downcast_ref::<Interrupted>().is_some()
                 || e.downcast_ref::<calibrate::Interrupted>().is_some()
-                || e.downcast_ref::<animate::Interrupted>().is_some() =>
+                || e.downcast_ref::<animate::Interrupted>().is_some()
+                || matches!(
+                    e.downcast_ref::<hertzchain_design::Error>(),
+                    Some(hertzchain_design::Error::Interrupted { .. })
+                ) =>
         {
             eprintln!("{e}");
             ExitCode::from(130)

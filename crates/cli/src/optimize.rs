@@ -156,6 +156,10 @@ pub(crate) fn optimize_command(a: &OptimizeArgs) -> Result<()> {
     {
         eprintln!("best uniform taper: q = {q:.5}, objective {}", e.objective);
     }
+    // Ctrl-C stops the search before its next generation, the checkpoint
+    // saved (exit status 130; --resume goes on).
+    let interrupt = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let _ = signal_hook::flag::register(signal_hook::consts::SIGINT, std::sync::Arc::clone(&interrupt));
     let quiet = a.quiet;
     let progress = move |n: usize, best: f64| {
         if !quiet {
@@ -174,6 +178,7 @@ pub(crate) fn optimize_command(a: &OptimizeArgs) -> Result<()> {
         },
         taper.as_ref().and_then(|(q, _)| design.taper_parameters(*q)),
         &progress,
+        &|| interrupt.load(std::sync::atomic::Ordering::Relaxed),
     )?;
     if !a.quiet {
         eprintln!();

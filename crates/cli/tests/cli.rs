@@ -1319,6 +1319,45 @@ fn optimize_beats_the_taper_reproduces_its_best_and_resumes_after_sigkill() {
             "{f}"
         );
     }
+
+    // Ctrl-C (SIGINT) stops before the next generation with the checkpoint
+    // saved and exit status 130; --resume then gives the same bytes.
+    let stopped = tmp("opt-sigint");
+    let _ = std::fs::remove_dir_all(&stopped);
+    let k = stopped.to_string_lossy().into_owned();
+    let at = args.iter().position(|x| *x == "--out").unwrap() + 1;
+    args[at] = &k;
+    let child = Command::new(env!("CARGO_BIN_EXE_hertzchain"))
+        .args(&args)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while !stopped.join("evaluations.bin").exists() && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let sent = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let done = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&done.stderr);
+    assert_eq!(done.status.code(), Some(130), "{stderr}");
+    assert!(
+        stderr.contains("interrupted after") && stderr.contains("resume"),
+        "{stderr}"
+    );
+    assert!(!stopped.join("history.csv").exists());
+    let out = optimize(&stopped, &[&long[..], &["--resume"]].concat());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for f in ["best.toml", "history.csv"] {
+        assert_eq!(
+            std::fs::read(full.join(f)).unwrap(),
+            std::fs::read(stopped.join(f)).unwrap(),
+            "{f}"
+        );
+    }
 }
 
 #[test]

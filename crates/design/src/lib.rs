@@ -82,6 +82,15 @@ pub enum Error {
     /// The base scene or a design's scene is refused.
     #[error(transparent)]
     Study(#[from] hertzchain_study::Error),
+    /// The search was asked to stop; its checkpoint holds every
+    /// evaluation made.
+    #[error("interrupted after {done} evaluations: the checkpoint in {out} keeps them all; resume to go on")]
+    Interrupted {
+        /// Evaluations made (and saved).
+        done: usize,
+        /// The search's folder.
+        out: PathBuf,
+    },
     /// A file could not be read or written.
     #[error("{path}: {message}")]
     Io {
@@ -152,7 +161,7 @@ mod tests {
         };
         let design = Design::new(config).unwrap();
         let dir = std::env::temp_dir().join(format!("hertzchain-design-{}", std::process::id()));
-        let found = search(&design, &dir, Start::Over, None, &|_, _| {}).unwrap();
+        let found = search(&design, &dir, Start::Over, None, &|_, _| {}, &|| false).unwrap();
         let (q, taper) = best_taper(&design, 0.15).unwrap();
         assert!((found.best.x[0] - 0.15).abs() < 1e-6, "swarm: q = {}", found.best.x[0]);
         assert!((q - 0.15).abs() < 1e-4, "1-D search: q = {q}");

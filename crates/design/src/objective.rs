@@ -39,7 +39,9 @@ impl Observable {
         matches!(self, Observable::FNMax | Observable::TNMax | Observable::WallForce)
     }
 
-    pub(crate) const ALL: [Observable; 5] = [
+    /// Every observable, in the order of [`crate::Evaluation::values`] and
+    /// `history.csv`.
+    pub const ALL: [Observable; 5] = [
         Observable::TN,
         Observable::FN,
         Observable::TNMax,

@@ -7,12 +7,17 @@ use std::path::Path;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
+/// The message of a generation refused because the search was asked to
+/// stop.
+pub(super) const STOPPED: &str = "the search was asked to stop";
+
 pub(super) struct Problem<'a> {
     pub(crate) design: &'a Design,
     pub(crate) cache: &'a Mutex<Cache>,
     pub(crate) restart: usize,
     pub(crate) out: &'a Path,
     pub(crate) progress: &'a (dyn Fn(usize, f64) + Sync),
+    pub(crate) stop: &'a (dyn Fn() -> bool + Sync),
 }
 
 impl CostFunction for Problem<'_> {
@@ -37,6 +42,9 @@ impl Problem<'_> {
     /// parallel, then records them in order.
     pub(super) fn bulk(&self, xs: &[Vec<f64>]) -> std::result::Result<Vec<f64>, argmin::core::Error> {
         use rayon::prelude::*;
+        if (self.stop)() {
+            return Err(argmin::core::Error::msg(STOPPED));
+        }
         let known: Vec<Option<f64>> = {
             let c = self.cache.lock().expect("no evaluation panics");
             xs.iter()

@@ -38,13 +38,16 @@ pub struct Found {
 /// Runs (or resumes) the search, keeping its checkpoint in `out`;
 /// `progress(evaluations, best)` is called after every generation.
 /// `seed_x`: a design put into the first swarm (e.g. the best uniform
-/// taper), so the search starts from it.
+/// taper), so the search starts from it. `stop()` is asked before every
+/// generation: once it answers true the search saves its checkpoint and
+/// returns [`Error::Interrupted`] (resume to go on; nothing is lost).
 pub fn search(
     design: &Design,
     out: &Path,
     start: Start,
     seed_x: Option<Vec<f64>>,
     progress: &(dyn Fn(usize, f64) + Sync),
+    stop: &(dyn Fn() -> bool + Sync),
 ) -> Result<Found> {
     std::fs::create_dir_all(out).map_err(|e| Error::Io {
         path: out.to_path_buf(),
@@ -84,15 +87,20 @@ pub fn search(
             restart: r,
             out,
             progress,
+            stop,
         };
         let seed = cfg.seed.wrapping_add(r as u64);
         let solver = ParticleSwarm::new((lo.clone(), hi.clone()), cfg.particles)
             .with_rng_generator(Xoroshiro128Plus::seed_from_u64(seed));
         let population = match (&seed_x, r) {
-            (Some(x0), 0) => Some(seeded_population(&problem, x0, &lo, &hi, cfg.particles, seed)?),
+            (Some(x0), 0) => match seeded_population(&problem, x0, &lo, &hi, cfg.particles, seed) {
+                Ok(p) => Some(p),
+                Err(_) if stop() => return Err(interrupted(out, design, &cache)?),
+                Err(e) => return Err(e),
+            },
             _ => None,
         };
-        Executor::new(problem, solver)
+        let ran = Executor::new(problem, solver)
             .configure(|s| {
                 let s = s.max_iters(iters);
                 match population {
@@ -100,8 +108,12 @@ pub fn search(
                     None => s,
                 }
             })
-            .run()
-            .map_err(|e| invalid("search", e, "a search whose evaluations can be recorded"))?;
+            .run();
+        match ran {
+            Ok(_) => {}
+            Err(_) if stop() => return Err(interrupted(out, design, &cache)?),
+            Err(e) => return Err(invalid("search", e, "a search whose evaluations can be recorded")),
+        }
     }
     let c = cache.into_inner().expect("no evaluation panics");
     save(out, &design.config, &c.history)?;
@@ -115,6 +127,16 @@ pub fn search(
         best,
         history: c.history,
         reused: c.reused,
+    })
+}
+
+/// Saves the checkpoint of an interrupted search and says how far it got.
+fn interrupted(out: &Path, design: &Design, cache: &Mutex<Cache>) -> Result<Error> {
+    let c = cache.lock().expect("no evaluation panics");
+    save(out, &design.config, &c.history)?;
+    Ok(Error::Interrupted {
+        done: c.history.len(),
+        out: out.to_path_buf(),
     })
 }
 

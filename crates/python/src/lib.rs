@@ -288,6 +288,140 @@ fn calibrate(
     Ok((json, cal.t_us, traces))
 }
 
+/// A design search into `out` (its checkpoint, `best.toml` and
+/// `history.csv`); returns the summary as JSON: the best design, the best
+/// uniform taper, the counts, the best scene's text.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (scene, vary, radius_mm, materials, objective, robust, mass_mg, length_mm, evaluations, particles, restarts, seed, run, t_end_us, out, resume, force))]
+fn optimize(
+    py: Python<'_>,
+    scene: &str,
+    vary: Option<Vec<(String, f64, f64)>>,
+    radius_mm: (f64, f64),
+    materials: Vec<String>,
+    objective: &str,
+    robust: Vec<(String, Vec<f64>)>,
+    mass_mg: Option<f64>,
+    length_mm: Option<f64>,
+    evaluations: usize,
+    particles: usize,
+    restarts: usize,
+    seed: u64,
+    run: &str,
+    t_end_us: f64,
+    out: PathBuf,
+    resume: bool,
+    force: bool,
+) -> PyResult<String> {
+    use hertzchain_design::{Constraint, Design, DesignConfig, Evaluation, KeyRange, Objective, Observable, Start};
+    let flags: RunDef = serde_json::from_str(run).map_err(|e| value_error(format!("run settings: {e}")))?;
+    let method = flags
+        .to_config(None, false)
+        .map_err(|e| match e {
+            Error::InvalidSetting { allowed, .. } => PyValueError::new_err(in_keywords(&allowed)),
+            e => value_error(e),
+        })?
+        .method;
+    if matches!(method, Method::VerletPlain { .. }) {
+        return Err(value_error(
+            "integrator = \"verlet-plain\" is for single runs and comparisons; searches use verlet or rk45",
+        ));
+    }
+    let variables = match vary {
+        None => hertzchain_design::Variables::Radii {
+            lo: radius_mm.0,
+            hi: radius_mm.1,
+        },
+        Some(keys) => {
+            hertzchain_design::Variables::Keys(keys.into_iter().map(|(key, lo, hi)| KeyRange { key, lo, hi }).collect())
+        }
+    };
+    let constraint = match (mass_mg, length_mm) {
+        (Some(_), Some(_)) => {
+            return Err(value_error(
+                "mass_mg and length_mm both given: a search holds one of them fixed",
+            ));
+        }
+        (Some(m), None) => Constraint::MassMg(m),
+        (None, Some(l)) => Constraint::LengthMm(l),
+        (None, None) => Constraint::None,
+    };
+    let config = DesignConfig {
+        base: scene.to_string(),
+        variables,
+        materials,
+        objective: Objective::parse(objective).map_err(value_error)?,
+        robust,
+        constraint,
+        evaluations,
+        particles,
+        restarts,
+        seed,
+        method,
+        t_end_us,
+    };
+    let design = Design::new(config).map_err(value_error)?;
+    let start = if force {
+        Start::Over
+    } else if resume {
+        Start::Resume
+    } else {
+        Start::New
+    };
+    let searched = interruptible(py, |flag| {
+        let taper = hertzchain_design::best_taper(&design, 0.4);
+        let seed_x = taper.as_ref().and_then(|(q, _)| design.taper_parameters(*q));
+        hertzchain_design::search(&design, &out, start, seed_x, &|_, _| {}, &|| {
+            flag.load(Ordering::Relaxed)
+        })
+        .map(|found| (taper, found))
+    });
+    // (On Ctrl-C the search saved its checkpoint, and the signal's
+    // KeyboardInterrupt is raised.)
+    let (taper, found) = searched?.map_err(value_error)?;
+    let best = &found.best;
+    if best.objective >= hertzchain_design::PENALTY {
+        return Err(value_error(format!(
+            "no design gave the objective (every one failed: {}); check the bounds and the constraint",
+            best.status
+        )));
+    }
+    let best_scene = hertzchain_design::scene_text(&design, best).map_err(value_error)?;
+    let write = |name: &str, text: &str| {
+        std::fs::write(out.join(name), text).map_err(|e| value_error(format!("{}: {e}", out.join(name).display())))
+    };
+    write("best.toml", &best_scene)?;
+    hertzchain_design::write_history(&design, &found.history, &out.join("history.csv")).map_err(value_error)?;
+    let summary = |e: &Evaluation| {
+        let values = e.values.first().copied().unwrap_or([None; 5]);
+        let mut v = serde_json::Map::new();
+        for (o, x) in Observable::ALL.iter().zip(values) {
+            v.insert(o.name().into(), x.into());
+        }
+        serde_json::json!({
+            "objective": e.objective,
+            "radii_mm": e.radii_mm,
+            "materials": e.materials,
+            "mass_mg": e.mass_mg,
+            "length_mm": e.length_mm,
+            "parameters": e.x,
+            "values": v,
+            "status": e.status.to_string(),
+        })
+    };
+    let json = serde_json::json!({
+        "objective": design.config().objective.text(),
+        "parameter_names": design.parameter_names(),
+        "best": summary(best),
+        "taper": taper.as_ref().map(|(q, e)| serde_json::json!({"q": q, "design": summary(e)})),
+        "evaluations": found.history.len(),
+        "reused": found.reused,
+        "best_scene": best_scene,
+    });
+    serde_json::to_string(&json).map_err(value_error)
+}
+
 /// A sweep into `out`; returns the summary as JSON.
 #[pyfunction]
 #[allow(clippy::too_many_arguments)]
@@ -472,6 +606,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(optimize, m)?)?;
     m.add_function(wrap_pyfunction!(hardsphere, m)?)?;
     m.add_function(wrap_pyfunction!(fit, m)?)?;
     m.add_function(wrap_pyfunction!(published_eq17, m)?)?;

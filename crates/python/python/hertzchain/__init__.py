@@ -50,6 +50,8 @@ __all__ = [
     "Calibration",
     "sweep",
     "load_sweep",
+    "optimize",
+    "Optimization",
     "hardsphere",
     "fit",
     "published_eq17",
@@ -609,6 +611,12 @@ def load_sweep(folder: Union[str, "os.PathLike[str]"], *, pandas: Optional[bool]
         raise ValueError(f"{folder}: no results.csv (not a finished sweep folder)")
     meta_path = folder / "metadata.json"
     metadata = json.loads(meta_path.read_text()) if meta_path.exists() else {}
+    return _read_table(results, metadata, pandas)
+
+
+def _read_table(path: pathlib.Path, metadata: dict, pandas: Optional[bool]):
+    """A CSV file as a DataFrame (``attrs["metadata"]``) or, without pandas,
+    a ``Columns`` dict of numpy arrays (``.metadata``)."""
     if pandas is None:
         try:
             import pandas as _pd  # noqa: F401
@@ -619,15 +627,115 @@ def load_sweep(folder: Union[str, "os.PathLike[str]"], *, pandas: Optional[bool]
     if pandas:
         import pandas as pd
 
-        df = pd.read_csv(results)
+        df = pd.read_csv(path)
         df.attrs["metadata"] = metadata
         return df
-    with results.open(newline="") as f:
+    with path.open(newline="") as f:
         rows = list(csv.reader(f))
     header, body = rows[0], rows[1:]
     cols = Columns({name: _column([r[i] for r in body]) for i, name in enumerate(header)})
     cols.metadata = metadata
     return cols
+
+
+class Optimization(dict):
+    """A design search's result (keys readable as attributes): ``best`` (its
+    ``objective``, ``radii_mm``, ``materials``, ``mass_mg``, ``length_mm``,
+    ``parameters`` and ``values`` — t_n, f_n, t_n_max, f_n_max,
+    wall_force_kn under the first condition), ``taper`` (the best uniform
+    taper: ``q`` and its ``design``), ``objective`` (its text),
+    ``parameter_names``, ``evaluations``, ``reused`` (taken from the
+    checkpoint), ``best_scene`` (the scene text of the best design, as
+    ``best.toml``), and ``history``: every evaluation in order (the CLI's
+    ``history.csv``) as a DataFrame, or a ``Columns`` dict without pandas."""
+
+    history: Any
+
+    def __getattr__(self, name: str) -> Any:
+        try:
+            return self[name]
+        except KeyError:
+            raise AttributeError(f"Optimization has no {name!r}; its keys are {sorted(self)}") from None
+
+    def __repr__(self) -> str:
+        return (
+            f"Optimization({self['objective']} = {self['best']['objective']!r}, "
+            f"{self['evaluations']} evaluations)"
+        )
+
+
+def optimize(
+    scene: SceneLike,
+    *,
+    vary: Union[str, Mapping[str, Tuple[float, float]]] = "radii",
+    radius_mm: Tuple[float, float] = (1.0, 6.0),
+    materials: Optional[Sequence[str]] = None,
+    objective: str = "f_n",
+    robust: Optional[Mapping[str, Sequence[float]]] = None,
+    mass_mg: Optional[float] = None,
+    length_mm: Optional[float] = None,
+    evaluations: int = 4000,
+    particles: int = 40,
+    restarts: int = 2,
+    seed: int = 1,
+    integrator: Optional[str] = None,
+    dt_us: Optional[float] = None,
+    rtol: Optional[float] = None,
+    t_end_us: float = 300.0,
+    out: Union[None, str, "os.PathLike[str]"] = None,
+    resume: bool = False,
+    force: bool = False,
+    pandas: Optional[bool] = None,
+) -> Optimization:
+    """Searches the chain that lets the least through, as ``hertzchain
+    optimize`` does (docs/design.md), with its options as keywords.
+
+    ``vary`` is ``"radii"`` (every grain's radius within ``radius_mm``, with
+    ``materials`` a material per grain chosen from those names) or a mapping
+    of scene keys to bounds (``{"chain.taper": (0, 0.3)}``). ``objective``:
+    f_n, t_n, f_n_max, t_n_max, wall_force or a weighted sum
+    (``"0.7*f_n_max+0.3*t_n_max"``); ``robust`` maps keys to the conditions
+    the worst of which counts; ``mass_mg`` or ``length_mm`` holds the
+    chain's mass or length fixed. With ``out`` the search keeps its
+    checkpoint, ``best.toml`` and ``history.csv`` there (``resume=True``
+    goes on after an interruption, ``force=True`` starts over); without, in
+    a temporary folder. The same options and seed give the CLI's
+    evaluations, value for value. Ctrl-C raises ``KeyboardInterrupt``.
+    """
+    text = scene_text(scene)
+    if isinstance(vary, str):
+        if vary.strip() != "radii":
+            raise ValueError(f'vary = {vary!r}: give "radii" or a mapping of scene keys to (min, max)')
+        keys = None
+    else:
+        keys = [(str(k), float(lo), float(hi)) for k, (lo, hi) in vary.items()]
+    cond = [(str(k), [float(v) for v in vs]) for k, vs in (robust or {}).items()]
+    run = _run_settings(integrator=integrator, dt_us=dt_us, rtol=rtol)
+
+    def search(folder: str) -> Optimization:
+        try:
+            js = _native.optimize(
+                text, keys, (float(radius_mm[0]), float(radius_mm[1])), [str(m) for m in (materials or [])],
+                str(objective), cond, None if mass_mg is None else float(mass_mg),
+                None if length_mm is None else float(length_mm), int(evaluations), int(particles), int(restarts),
+                int(seed), run, float(t_end_us), folder, bool(resume), bool(force),
+            )
+        except KeyboardInterrupt:
+            where = (
+                f"the checkpoint in {folder} keeps every evaluation; call optimize(..., out={folder!r}, "
+                "resume=True) to go on"
+                if out is not None
+                else "pass out= to keep a checkpoint that resume=True can go on from"
+            )
+            raise KeyboardInterrupt(f"search interrupted: {where}") from None
+        result = Optimization(json.loads(js))
+        result.history = _read_table(pathlib.Path(folder) / "history.csv", {}, pandas)
+        return result
+
+    if out is not None:
+        return search(os.fspath(out))
+    with tempfile.TemporaryDirectory() as tmp:
+        return search(tmp)
 
 
 def hardsphere(grains: Any = 20, taper: Any = 0.1, loss: Any = 0.0, inverse: bool = False):

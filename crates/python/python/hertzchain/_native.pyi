@@ -53,6 +53,28 @@ def calibrate(
     """A scene fitted to the trace in a CSV file: calibration.json's text, the data's times, and per signal
     (data column, data, start, best)."""
 
+def optimize(
+    scene: str,
+    vary: Optional[Sequence[Tuple[str, float, float]]],
+    radius_mm: Tuple[float, float],
+    materials: Sequence[str],
+    objective: str,
+    robust: Sequence[Tuple[str, Sequence[float]]],
+    mass_mg: Optional[float],
+    length_mm: Optional[float],
+    evaluations: int,
+    particles: int,
+    restarts: int,
+    seed: int,
+    run: str,
+    t_end_us: float,
+    out: str,
+    resume: bool,
+    force: bool,
+) -> str:
+    """A design search into `out` (checkpoint, best.toml, history.csv); the summary as JSON (`vary` None: the
+    radii)."""
+
 def sweep(
     scene: str,
     axes: str,
