@@ -4,6 +4,7 @@ Run by `cargo xtask pytest` (part of `cargo xtask test`)."""
 
 import csv
 import math
+import os
 import pathlib
 import signal
 import subprocess
@@ -401,6 +402,71 @@ def test_optimize_equals_the_cli(cli, tmp_path):
         hc.optimize(base, mass_mg=4000, length_mm=60)
     with pytest.raises(ValueError, match="objective"):
         hc.optimize(base, objective="speed", evaluations=20)
+
+
+@pytest.mark.skipif("HERTZCHAIN_WHEEL" not in os.environ, reason="run by `cargo xtask pytest`, from the wheel")
+def test_the_wheel_runs_without_rust(cli):
+    import shutil
+    import sys
+
+    # Installed from dist/'s wheel into this environment, with neither
+    # cargo nor rustc reachable.
+    assert shutil.which("cargo") is None and shutil.which("rustc") is None
+    where = pathlib.Path(hc.__file__).resolve()
+    assert pathlib.Path(sys.prefix).resolve() in where.parents, where
+    assert "abi3" in pathlib.Path(os.environ["HERTZCHAIN_WHEEL"]).name
+    # hc.run equals the CLI bit for bit.
+    r = hc.run(grains=20, taper=0.1, omega=0.05)
+    theirs = cli.json("run", "--grains", "20", "--taper", "0.1", "--omega", "0.05")
+    assert dict(r) == theirs and r.t_n == theirs["t_n"] and r.f_n == theirs["f_n"]
+
+
+EXAMPLES = pathlib.Path(__file__).resolve().parents[2] / "examples" / "python"
+
+
+def _example(name, tmp_path):
+    """Runs examples/python/NAME.py into tmp_path; its `key = value` lines
+    and the PNGs it wrote (each checked to be a picture of some size)."""
+    pytest.importorskip("matplotlib")
+    prefix = tmp_path / name
+    p = subprocess.run([sys.executable, str(EXAMPLES / f"{name}.py"), str(prefix)], capture_output=True, text=True,
+                       cwd=tmp_path, timeout=600)
+    assert p.returncode == 0, p.stderr
+    values = {}
+    for line in p.stdout.splitlines():
+        if " = " in line and not line.startswith(("q =", "fit")):
+            k, v = line.split(" = ", 1)
+            values[k.strip()] = v.strip()
+    pngs = sorted(tmp_path.glob(f"{name}*.png"))
+    assert pngs, p.stdout
+    for png in pngs:
+        data = png.read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20_000, png
+    return values, p.stdout
+
+
+def test_the_examples_run_and_say_what_the_library_says(tmp_path):
+    # Fig. 7's sweep: its corner chain is the paper's, value for value.
+    v, _ = _example("fig7_sweep", tmp_path)
+    assert int(v["chains"]) == 18 * 11 * 3
+    assert float(v["t_n_n20_q0.1_w0.05"]) == pytest.approx(hc.run(grains=20, taper=0.1, omega=0.05).t_n, rel=1e-8)
+    assert 0 < float(v["t_n_min"]) < float(v["t_n_max"]) < 1
+    # The space-time map's stripe gives the speed the wave observable
+    # measures from the velocity peaks (2 %).
+    v, _ = _example("spacetime", tmp_path)
+    w = hc.run_scene({"omega": 0.0, "chain": {"kind": "monodisperse", "grains": 60, "radius_mm": 5.0},
+                      "right": {"kind": "free"}}, wave=(20, 50))["wave"]
+    assert float(v["pulse_speed_mm_per_us"]) == pytest.approx(w["speed_mm_per_us"], rel=0.02)
+    # The calibration recovers the synthetic truth inside its intervals.
+    v, _ = _example("calibration", tmp_path)
+    for key, truth in (("material.youngs_modulus_gpa", 200.0), ("dissipation.gamma", 6.0), ("time_shift_us", 3.7)):
+        lo, hi = (float(x) for x in v[key].split("[")[1].rstrip("]").split(","))
+        assert lo < truth < hi, (key, v[key])
+    assert v["converged"] == "True"
+    # The quickstart: Fig. 3's three tapers and the fitted law near the
+    # paper's A = 0.35544.
+    _, out = _example("quickstart", tmp_path)
+    assert "T_N = 0.040218" in out and "A = 0.355" in out
 
 
 def test_dir_shows_the_api_only():

@@ -56,6 +56,7 @@ mod fuzz;
 mod gallery;
 mod harness;
 mod peers;
+mod python;
 mod reproduce;
 mod speed;
 mod studies;
@@ -154,8 +155,13 @@ enum Task {
         #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
         nextest: Vec<String>,
     },
-    /// The Python package's tests alone.
+    /// The Python package's tests alone: its wheel (`cargo xtask wheel`)
+    /// installed into a fresh virtual environment without cargo or rustc
+    /// on PATH, tested against the CLI.
     Pytest,
+    /// The Python package as an abi3 wheel in dist/ (maturin, installed
+    /// into target/python-venv when missing): installs without Rust.
+    Wheel,
     /// hertzchain against a hand-written numba Verlet (data/bench/peers.md).
     Peers {
         /// Timed repetitions (the median is kept).
@@ -220,7 +226,8 @@ fn main() -> Result<()> {
             Ok(())
         }
         Task::Test { nextest } => test(&nextest),
-        Task::Pytest => pytest(),
+        Task::Pytest => python::pytest(),
+        Task::Wheel => python::wheel(&root()).map(|w| eprintln!("wrote {}", w.display())),
         Task::Peers { repeat } => peers::peers(&root(), repeat as usize),
         Task::Ci => {
             let status = Command::new("bash").arg(root().join(".ci/run")).status()?;
@@ -281,68 +288,13 @@ fn test(extra: &[String]) -> Result<()> {
     {
         bail!("documentation examples failed");
     }
-    pytest()
+    python::pytest()
 }
 
 /// The Python package's tests in a virtual environment of their own
 /// (`target/python-venv`): installs the test requirements and the package
 /// from `crates/python` (maturin builds it, release), builds the CLI the
 /// tests compare with (the test profile's), runs `pytest tests/python`.
-fn pytest() -> Result<()> {
-    let root = root();
-    let python = venv_python(&root)?;
-    pip_install(&python, &["maturin>=1.9,<2", "numpy", "pandas", "pytest"])?;
-    pip_install(&python, &["--force-reinstall", "--no-deps", "./crates/python"])?;
-    // (The CLI the tests compare with in the test profile the Rust tests
-    // built: a release build of it cost 4.5 of CI's 24 minutes.)
-    let cli = reproduce::Bin::test_profile(&root)?;
-    let status = Command::new(&python)
-        .current_dir(&root)
-        .args(["-m", "pytest", "-q", "tests/python"])
-        .env("HERTZCHAIN_BIN", &cli)
-        .status()
-        .context("pytest could not start")?;
-    if !status.success() {
-        bail!("pytest tests/python failed");
-    }
-    Ok(())
-}
-
-/// The interpreter of the project's virtual environment
-/// (`target/python-venv`), created with `$PYTHON` (default `python3`) when
-/// missing.
-pub(crate) fn venv_python(root: &Path) -> Result<PathBuf> {
-    let venv = root.join("target/python-venv");
-    let python = venv.join("bin/python");
-    if !python.exists() {
-        let py = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
-        let status = Command::new(&py)
-            .args(["-m", "venv"])
-            .arg(&venv)
-            .status()
-            .with_context(|| format!("{py} could not start (the Python tests and peers need Python ≥ 3.9)"))?;
-        if !status.success() {
-            bail!("creating the virtual environment {} failed", venv.display());
-        }
-    }
-    Ok(python)
-}
-
-/// `pip install -q ARGS` into the environment of `python`, run from the
-/// workspace root.
-pub(crate) fn pip_install(python: &Path, args: &[&str]) -> Result<()> {
-    let status = Command::new(python)
-        .current_dir(root())
-        .args(["-m", "pip", "install", "-q", "--disable-pip-version-check"])
-        .args(args)
-        .status()
-        .context("pip could not start")?;
-    if !status.success() {
-        bail!("pip install {} failed", args.join(" "));
-    }
-    Ok(())
-}
-
 fn ratios(spec: &ChainSpec, dt: Option<f64>) -> Result<RunOutcome> {
     let out = run(
         spec,

@@ -110,8 +110,8 @@ fn median(v: &mut [f64]) -> f64 {
 }
 
 pub fn peers(root: &Path, repeat: usize) -> Result<()> {
-    let python = crate::venv_python(root)?;
-    crate::pip_install(&python, &["numba", "numpy"])?;
+    let python = crate::python::venv_python(root)?;
+    crate::python::pip_install(&python, &["numba", "numpy"])?;
     let bin = crate::reproduce::Bin::release(root, root.join("target/peers"))?.path;
     let work = root.join("target/peers");
     let peer_script = root.join("bench/peers/vv_numba.py");
