@@ -402,6 +402,8 @@ def test_optimize_equals_the_cli(cli, tmp_path):
         hc.optimize(base, mass_mg=4000, length_mm=60)
     with pytest.raises(ValueError, match="objective"):
         hc.optimize(base, objective="speed", evaluations=20)
+    with pytest.raises(ValueError, match="optimizer"):
+        hc.optimize(base, optimizer="annealing", evaluations=20)
 
 
 @pytest.mark.skipif("HERTZCHAIN_WHEEL" not in os.environ, reason="run by `cargo xtask pytest`, from the wheel")

@@ -17,6 +17,19 @@ fn paper_mass_mg() -> f64 {
         .sum()
 }
 
+/// The objective in the first line of a search's best.toml.
+fn best_of(dir: &Path) -> Option<f64> {
+    let text = std::fs::read_to_string(dir.join("best.toml")).ok()?;
+    text.lines()
+        .next()?
+        .split(" = ")
+        .nth(1)?
+        .split(' ')
+        .next()?
+        .parse()
+        .ok()
+}
+
 pub fn design(root: &Path) -> Result<()> {
     let out = root.join("data/design");
     let b = Bin::release(root, out.clone())?;
@@ -49,8 +62,14 @@ pub fn design(root: &Path) -> Result<()> {
          16 000 evaluations, light grains at the end pressed later by heavy ones) while the force that follows is not \
          small; the maxima over the event have no such loophole.\n"
     );
-    for (name, base, materials) in studies {
-        let scene = b.p(&format!("{name}.toml"));
+    // Each base searched by both optimizers at the same budget and seed.
+    let mut found = Vec::new();
+    for ((base_name, base, materials), optimizer) in
+        studies.iter().flat_map(|s| ["swarm", "cmaes"].map(move |o| (*s, o)))
+    {
+        let name = format!("{base_name}_{optimizer}");
+        let name = name.as_str();
+        let scene = b.p(&format!("{base_name}.toml"));
         std::fs::write(&scene, base)?;
         let dir = b.p(name);
         let mut args = vec![
@@ -71,6 +90,8 @@ pub fn design(root: &Path) -> Result<()> {
             "300",
             "--evaluations",
             "6000",
+            "--optimizer",
+            optimizer,
             "--particles",
             "40",
             "--restarts",
@@ -99,31 +120,71 @@ pub fn design(root: &Path) -> Result<()> {
                 .replace("(best_chain.png)", &format!("({name}/best_chain.png)"))
         )?;
         writeln!(readme, "\n![convergence]({name}/convergence.png)")?;
+        found.push((base_name, optimizer, best_of(&out.join(name))));
     }
-    // The material search covers the all-SiC designs too: say how its
-    // optimum compares within the same budget.
-    let best = |name: &str| -> Option<f64> {
-        let text = std::fs::read_to_string(out.join(name).join("best.toml")).ok()?;
-        text.lines()
-            .next()?
-            .split(" = ")
-            .nth(1)?
-            .split(' ')
-            .next()?
-            .parse()
-            .ok()
+    // The optimizers side by side, and whether the material search (which
+    // covers every all-SiC design) beats the all-SiC one.
+    writeln!(
+        readme,
+        "\n## The searches side by side\n\nThe same 6000 evaluations and seed each (`--restarts 3`):\n\n\
+         | base | variables | particle swarm | CMA-ES |\n|---|---|---|---|"
+    )?;
+    for (base, vars) in [("sic", "19 radii"), ("sic_steel", "19 radii + 19 materials")] {
+        let cell = |o: &str| {
+            found
+                .iter()
+                .find(|(b, opt, _)| *b == base && *opt == o)
+                .and_then(|f| f.2)
+                .map_or("—".to_string(), |v| format!("{v:.6}"))
+        };
+        writeln!(readme, "| {base} | {vars} | {} | {} |", cell("swarm"), cell("cmaes"))?;
+    }
+    let value = |base: &str, o: &str| {
+        found
+            .iter()
+            .find(|(b, opt, _)| *b == base && *opt == o)
+            .and_then(|f| f.2)
     };
-    if let (Some(a), Some(b)) = (best("sic"), best("sic_steel")) {
+    let mut verdicts = Vec::new();
+    for base in ["sic", "sic_steel"] {
+        if let (Some(s), Some(c)) = (value(base, "swarm"), value(base, "cmaes")) {
+            verdicts.push(format!(
+                "on {base} {} ({:.1} % {})",
+                if c < s {
+                    "CMA-ES found the better design"
+                } else {
+                    "the swarm found the better design"
+                },
+                100.0 * (c - s).abs() / s.max(c),
+                if c < s { "below the swarm's" } else { "below CMA-ES's" }
+            ));
+        }
+    }
+    if !verdicts.is_empty() {
         writeln!(
             readme,
-            "\nThe SiC-or-steel search includes every all-SiC design, yet within the same 6000 evaluations its optimum \
-             ({b:.6}) is {} the all-SiC search's ({a:.6}): {}",
-            if b < a { "below" } else { "above" },
+            "\nAt equal evaluations and seed, {}. (`--optimizer auto` is the swarm.)",
+            verdicts.join("; ")
+        )?;
+    }
+    let best_of_base = |base: &str| {
+        found
+            .iter()
+            .filter(|(b, _, _)| *b == base)
+            .filter_map(|f| f.2.map(|v| (v, f.1)))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+    };
+    if let (Some((a, oa)), Some((b, ob))) = (best_of_base("sic"), best_of_base("sic_steel")) {
+        writeln!(
+            readme,
+            "\nThe best all-SiC design ({a:.6}, {oa}) against the best SiC-or-steel one ({b:.6}, {ob}): the \
+             38-dimensional search {}",
             if b < a {
-                "the second material helps."
+                "now beats the 19-dimensional one, so within this budget the second material helps."
             } else {
-                "with twice the dimensions (38) the swarm has not converged in this budget, so the study does not show \
-                 whether steel helps; a larger budget, or a search started from the all-SiC optimum, would."
+                "still does not beat the 19-dimensional one. It includes every all-SiC design, so within this budget the \
+                 study does not show whether steel helps; a larger budget, or a search started from the all-SiC \
+                 optimum, would."
             }
         )?;
     }

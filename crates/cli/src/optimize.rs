@@ -53,10 +53,17 @@ pub(crate) struct OptimizeArgs {
     /// Evaluations in all.
     #[arg(long, value_name = "E", default_value_t = 4000)]
     evaluations: usize,
-    /// Particles per swarm.
+    /// The search: swarm (particle swarm), cmaes (CMA-ES, for continuous
+    /// variables), or auto (the swarm, which found the better designs in
+    /// data/design/ at the same budget).
+    #[arg(long, value_name = "auto|cmaes|swarm", default_value = "auto")]
+    optimizer: String,
+    /// Particles per swarm (--optimizer swarm; CMA-ES takes 4 + ⌊3 ln n⌋
+    /// samples per generation for n variables).
     #[arg(long, value_name = "P", default_value_t = 40)]
     particles: usize,
-    /// Independent swarms (seeds S, S + 1, …).
+    /// Independent searches (seeds S, S + 1, …), each with an equal share
+    /// of the evaluations.
     #[arg(long, value_name = "R", default_value_t = 2)]
     restarts: usize,
     /// Seed of the search.
@@ -128,18 +135,26 @@ pub(crate) fn optimize_command(a: &OptimizeArgs) -> Result<()> {
     if matches!(method, hertzchain_integrate::Method::VerletPlain { .. }) {
         bail!("--integrator verlet-plain is for single runs and comparisons; use verlet or rk45");
     }
+    let materials: Vec<String> = a
+        .materials
+        .as_deref()
+        .map(|m| m.split(',').map(|s| s.trim().to_string()).collect())
+        .unwrap_or_default();
+    let optimizer = hertzchain_design::Optimizer::parse(&a.optimizer).with_context(|| {
+        format!(
+            "--optimizer {}: use auto (the particle swarm), swarm or cmaes",
+            a.optimizer
+        )
+    })?;
     let config = DesignConfig {
         base,
         variables,
-        materials: a
-            .materials
-            .as_deref()
-            .map(|m| m.split(',').map(|s| s.trim().to_string()).collect())
-            .unwrap_or_default(),
+        materials,
         objective: Objective::parse(&a.objective)?,
         robust,
         constraint,
         evaluations: a.evaluations,
+        optimizer,
         particles: a.particles,
         restarts: a.restarts,
         seed: a.seed,
@@ -288,7 +303,7 @@ fn report(
     writeln!(md, "# Design search\n")?;
     writeln!(
         md,
-        "`hertzchain optimize --scene {} --vary {} --objective {}{}{} --evaluations {} --particles {} --restarts {} --seed {}`\n",
+        "`hertzchain optimize --scene {} --vary {} --objective {}{}{} --evaluations {} --optimizer {} --particles {} --restarts {} --seed {}`\n",
         a.scene.display(),
         a.vary.join(","),
         cfg.objective.text(),
@@ -299,6 +314,7 @@ fn report(
         },
         a.robust.iter().map(|r| format!(" --robust {r}")).collect::<String>(),
         cfg.evaluations,
+        cfg.optimizer.name(),
         cfg.particles,
         cfg.restarts,
         cfg.seed
@@ -306,14 +322,21 @@ fn report(
     writeln!(
         md,
         "{} evaluations ({} taken from the checkpoint), {} conditions each, {:.1} s on this machine; \
-         {} failed or infeasible. Particle swarm (argmin), {} swarms of {}; {}.\n",
+         {} failed or infeasible. {}; {}.\n",
         found.history.len(),
         found.reused,
         design.conditions().len(),
         wall,
         found.history.iter().filter(|e| !e.status.is_ok()).count(),
-        cfg.restarts,
-        cfg.particles,
+        match cfg.optimizer {
+            hertzchain_design::Optimizer::Swarm =>
+                format!("Particle swarm (argmin), {} swarms of {}", cfg.restarts, cfg.particles),
+            hertzchain_design::Optimizer::Cmaes => format!(
+                "CMA-ES, {} restarts of {} samples per generation",
+                cfg.restarts,
+                hertzchain_design::cmaes_population(design.parameter_names().len())
+            ),
+        },
         match cfg.method {
             hertzchain_integrate::Method::Rk45(s) => format!("RK45 at rtol {:e}", s.rtol),
             _ => "Verlet".to_string(),

@@ -1388,6 +1388,10 @@ fn bad_searches_get_clear_errors() {
     );
     check(&["--vary", "chain.tapr=0:0.3"], &["tapr"]);
     check(
+        &["--vary", "radii", "--optimizer", "annealing"],
+        &["--optimizer annealing", "auto", "swarm", "cmaes"],
+    );
+    check(
         &["--vary", "radii", "--materials", "gold"],
         &["gold", "[materials.NAME]"],
     );

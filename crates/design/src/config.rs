@@ -44,6 +44,40 @@ pub enum Constraint {
     LengthMm(f64),
 }
 
+/// The search strategy.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Optimizer {
+    /// CMA-ES ([`crate::cmaes`]), for continuous variables (radii, scene
+    /// keys); its population is 4 + ⌊3 ln n⌋ for n variables.
+    Cmaes,
+    /// argmin's particle swarm (`particles` per swarm): the default (on
+    /// the design study's searches it found better designs than CMA-ES at
+    /// the same budget: data/design/README.md).
+    Swarm,
+}
+
+impl Optimizer {
+    /// The names `parse` takes.
+    pub const NAMES: [&'static str; 3] = ["auto", "cmaes", "swarm"];
+
+    /// The strategy called `name` (`auto`: the swarm).
+    pub fn parse(name: &str) -> Option<Optimizer> {
+        match name {
+            "auto" | "swarm" => Some(Optimizer::Swarm),
+            "cmaes" => Some(Optimizer::Cmaes),
+            _ => None,
+        }
+    }
+
+    /// Its name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Optimizer::Cmaes => "cmaes",
+            Optimizer::Swarm => "swarm",
+        }
+    }
+}
+
 /// A design search.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DesignConfig {
@@ -65,9 +99,11 @@ pub struct DesignConfig {
     pub constraint: Constraint,
     /// Evaluations in all (each one design under every condition).
     pub evaluations: usize,
-    /// Particles per swarm.
+    /// The search strategy.
+    pub optimizer: Optimizer,
+    /// Particles per swarm ([`Optimizer::Swarm`]).
     pub particles: usize,
-    /// Independent swarms (seeds `seed`, `seed + 1`, …), each with an
+    /// Independent searches (seeds `seed`, `seed + 1`, …), each with an
     /// equal share of the evaluations.
     pub restarts: usize,
     /// The seed.

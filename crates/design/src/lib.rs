@@ -46,6 +46,7 @@
 
 mod baseline;
 mod cache;
+mod cmaes;
 mod config;
 mod design;
 mod edit;
@@ -57,7 +58,8 @@ mod store;
 
 pub use baseline::best_taper;
 pub use cache::CHECKPOINT;
-pub use config::{Constraint, DesignConfig, Evaluation, KeyRange, PENALTY, Status, Variables};
+pub use cmaes::population as cmaes_population;
+pub use config::{Constraint, DesignConfig, Evaluation, KeyRange, Optimizer, PENALTY, Status, Variables};
 pub use design::Design;
 pub use objective::{Objective, Observable};
 pub use output::{hard_sphere_t_n, scene_of_radii, scene_text, write_history};
@@ -135,39 +137,51 @@ mod tests {
     }
 
     #[test]
-    fn the_swarm_finds_the_best_taper_that_the_one_dimensional_search_finds() {
+    fn both_searches_find_the_best_taper_that_the_one_dimensional_search_finds() {
         // A problem with a known optimum: T_N of an N = 10 chain over its
         // taper q in [0, 0.15] (T_N falls smoothly with q there, so
         // q = 0.15; nearer 0.3 it has fine structure), searched by
         // the swarm through the scene key and by best_taper's grid and
         // golden section on the radii.
-        let config = DesignConfig {
-            base: "omega = 0.02\n[chain]\nkind = \"tapered\"\ngrains = 10\ntaper = 0.1\n".into(),
-            variables: Variables::Keys(vec![KeyRange {
-                key: "chain.taper".into(),
-                lo: 0.0,
-                hi: 0.15,
-            }]),
-            materials: Vec::new(),
-            objective: Objective::parse("t_n").unwrap(),
-            robust: Vec::new(),
-            constraint: Constraint::None,
-            evaluations: 120,
-            particles: 8,
-            restarts: 1,
-            seed: 7,
-            method: Method::Rk45(hertzchain_integrate::Rk45Settings::default()),
-            t_end_us: 1000.0,
-        };
-        let design = Design::new(config).unwrap();
-        let dir = std::env::temp_dir().join(format!("hertzchain-design-{}", std::process::id()));
-        let found = search(&design, &dir, Start::Over, None, &|_, _| {}, &|| false).unwrap();
-        let (q, taper) = best_taper(&design, 0.15).unwrap();
-        assert!((found.best.x[0] - 0.15).abs() < 1e-6, "swarm: q = {}", found.best.x[0]);
-        assert!((q - 0.15).abs() < 1e-4, "1-D search: q = {q}");
-        let rel = (found.best.objective - taper.objective).abs() / taper.objective;
-        assert!(rel < 1e-3, "swarm {} vs 1-D {}", found.best.objective, taper.objective);
-        let _ = std::fs::remove_dir_all(dir);
+        for optimizer in [Optimizer::Swarm, Optimizer::Cmaes] {
+            let config = DesignConfig {
+                base: "omega = 0.02\n[chain]\nkind = \"tapered\"\ngrains = 10\ntaper = 0.1\n".into(),
+                variables: Variables::Keys(vec![KeyRange {
+                    key: "chain.taper".into(),
+                    lo: 0.0,
+                    hi: 0.15,
+                }]),
+                materials: Vec::new(),
+                objective: Objective::parse("t_n").unwrap(),
+                robust: Vec::new(),
+                constraint: Constraint::None,
+                evaluations: 120,
+                optimizer,
+                particles: 8,
+                restarts: 1,
+                seed: 7,
+                method: Method::Rk45(hertzchain_integrate::Rk45Settings::default()),
+                t_end_us: 1000.0,
+            };
+            let design = Design::new(config).unwrap();
+            let dir = std::env::temp_dir().join(format!("hertzchain-design-{}-{optimizer:?}", std::process::id()));
+            let found = search(&design, &dir, Start::Over, None, &|_, _| {}, &|| false).unwrap();
+            let (q, taper) = best_taper(&design, 0.15).unwrap();
+            assert!(
+                (found.best.x[0] - 0.15).abs() < 1e-6,
+                "{optimizer:?}: q = {}",
+                found.best.x[0]
+            );
+            assert!((q - 0.15).abs() < 1e-4, "1-D search: q = {q}");
+            let rel = (found.best.objective - taper.objective).abs() / taper.objective;
+            assert!(
+                rel < 1e-3,
+                "{optimizer:?} {} vs 1-D {}",
+                found.best.objective,
+                taper.objective
+            );
+            let _ = std::fs::remove_dir_all(dir);
+        }
     }
 
     #[test]

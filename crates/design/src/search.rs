@@ -1,8 +1,8 @@
-//! `search`: argmin's particle swarm with restarts and a seeded population,
-//! resumable from the checkpoint.
+//! `search`: CMA-ES ([`crate::cmaes`]) or argmin's particle swarm, with
+//! restarts and a seeded start, resumable from the checkpoint.
 
 use crate::{
-    Error, Result, cache::CHECKPOINT, cache::Cache, cache::key, config::Evaluation, design::Design, invalid,
+    Error, Optimizer, Result, cache::CHECKPOINT, cache::Cache, cache::key, config::Evaluation, design::Design, invalid,
     problem::Problem, store::load, store::save,
 };
 use argmin::core::Executor;
@@ -90,6 +90,18 @@ pub fn search(
             stop,
         };
         let seed = cfg.seed.wrapping_add(r as u64);
+        if cfg.optimizer == Optimizer::Cmaes {
+            // (Each restart from its own seed; the first from the seed
+            // design, the others from a uniform point of the box.)
+            let generations = per / crate::cmaes::population(lo.len());
+            let x0 = if r == 0 { seed_x.as_deref() } else { None };
+            let ran = crate::cmaes::minimise(&lo, &hi, x0, generations, seed, &mut |xs| problem.bulk(xs));
+            match ran {
+                Ok(()) => continue,
+                Err(_) if stop() => return Err(interrupted(out, design, &cache)?),
+                Err(e) => return Err(invalid("search", e, "a search whose evaluations can be recorded")),
+            }
+        }
         let solver = ParticleSwarm::new((lo.clone(), hi.clone()), cfg.particles)
             .with_rng_generator(Xoroshiro128Plus::seed_from_u64(seed));
         let population = match (&seed_x, r) {

@@ -293,7 +293,7 @@ fn calibrate(
 /// uniform taper, the counts, the best scene's text.
 #[pyfunction]
 #[allow(clippy::too_many_arguments)]
-#[pyo3(signature = (scene, vary, radius_mm, materials, objective, robust, mass_mg, length_mm, evaluations, particles, restarts, seed, run, t_end_us, out, resume, force))]
+#[pyo3(signature = (scene, vary, radius_mm, materials, objective, robust, mass_mg, length_mm, evaluations, optimizer, particles, restarts, seed, run, t_end_us, out, resume, force))]
 fn optimize(
     py: Python<'_>,
     scene: &str,
@@ -305,6 +305,7 @@ fn optimize(
     mass_mg: Option<f64>,
     length_mm: Option<f64>,
     evaluations: usize,
+    optimizer: &str,
     particles: usize,
     restarts: usize,
     seed: u64,
@@ -347,6 +348,11 @@ fn optimize(
         (None, Some(l)) => Constraint::LengthMm(l),
         (None, None) => Constraint::None,
     };
+    let optimizer = hertzchain_design::Optimizer::parse(optimizer).ok_or_else(|| {
+        value_error(format!(
+            "optimizer = {optimizer:?} is not allowed: \"auto\" (the particle swarm), \"swarm\" or \"cmaes\""
+        ))
+    })?;
     let config = DesignConfig {
         base: scene.to_string(),
         variables,
@@ -355,6 +361,7 @@ fn optimize(
         robust,
         constraint,
         evaluations,
+        optimizer,
         particles,
         restarts,
         seed,

@@ -675,6 +675,7 @@ def optimize(
     mass_mg: Optional[float] = None,
     length_mm: Optional[float] = None,
     evaluations: int = 4000,
+    optimizer: str = "auto",
     particles: int = 40,
     restarts: int = 2,
     seed: int = 1,
@@ -696,7 +697,8 @@ def optimize(
     f_n, t_n, f_n_max, t_n_max, wall_force or a weighted sum
     (``"0.7*f_n_max+0.3*t_n_max"``); ``robust`` maps keys to the conditions
     the worst of which counts; ``mass_mg`` or ``length_mm`` holds the
-    chain's mass or length fixed. With ``out`` the search keeps its
+    chain's mass or length fixed. ``optimizer``: "auto" (the particle
+    swarm, ``particles`` per swarm), "swarm" or "cmaes" (CMA-ES). With ``out`` the search keeps its
     checkpoint, ``best.toml`` and ``history.csv`` there (``resume=True``
     goes on after an interruption, ``force=True`` starts over); without, in
     a temporary folder. The same options and seed give the CLI's
@@ -717,7 +719,8 @@ def optimize(
             js = _native.optimize(
                 text, keys, (float(radius_mm[0]), float(radius_mm[1])), [str(m) for m in (materials or [])],
                 str(objective), cond, None if mass_mg is None else float(mass_mg),
-                None if length_mm is None else float(length_mm), int(evaluations), int(particles), int(restarts),
+                None if length_mm is None else float(length_mm), int(evaluations), str(optimizer), int(particles),
+                int(restarts),
                 int(seed), run, float(t_end_us), folder, bool(resume), bool(force),
             )
         except KeyboardInterrupt:

@@ -63,6 +63,7 @@ def optimize(
     mass_mg: Optional[float],
     length_mm: Optional[float],
     evaluations: int,
+    optimizer: str,
     particles: int,
     restarts: int,
     seed: int,
