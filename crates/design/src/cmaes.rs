@@ -13,6 +13,9 @@
 use rand_xoshiro::Xoroshiro128Plus;
 use rand_xoshiro::rand_core::{RngCore, SeedableRng};
 
+/// The costs of a generation of points, or why they could not be had.
+pub(crate) type Costs<'a, E> = dyn FnMut(&[Vec<f64>]) -> Result<Vec<f64>, E> + 'a;
+
 /// The strategy's population λ for `n` variables: 4 + ⌊3 ln n⌋.
 pub fn population(n: usize) -> usize {
     4 + (3.0 * (n.max(1) as f64).ln()).floor() as usize
@@ -28,7 +31,7 @@ pub(crate) fn minimise<E>(
     x0: Option<&[f64]>,
     generations: usize,
     seed: u64,
-    cost: &mut dyn FnMut(&[Vec<f64>]) -> Result<Vec<f64>, E>,
+    cost: &mut Costs<'_, E>,
 ) -> Result<(), E> {
     let n = lo.len();
     let mut rng = Xoroshiro128Plus::seed_from_u64(seed);
