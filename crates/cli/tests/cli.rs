@@ -1146,6 +1146,20 @@ fn an_ensemble_sweep_survives_sigkill() {
     }
 }
 
+/// Sends Ctrl-C (SIGINT) to `child` and returns its stderr, once it has
+/// exited with status 130.
+fn interrupt(child: std::process::Child) -> String {
+    let sent = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let done = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&done.stderr).into_owned();
+    assert_eq!(done.status.code(), Some(130), "{stderr}");
+    stderr
+}
+
 fn optimize(out: &Path, extra: &[&str]) -> Output {
     let base = scene(
         "optimize-base.toml",
@@ -1336,14 +1350,7 @@ fn optimize_beats_the_taper_reproduces_its_best_and_resumes_after_sigkill() {
     while !stopped.join("evaluations.bin").exists() && t0.elapsed().as_secs() < 60 {
         std::thread::sleep(std::time::Duration::from_millis(5));
     }
-    let sent = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(sent.success());
-    let done = child.wait_with_output().unwrap();
-    let stderr = String::from_utf8_lossy(&done.stderr);
-    assert_eq!(done.status.code(), Some(130), "{stderr}");
+    let stderr = interrupt(child);
     assert!(
         stderr.contains("interrupted after") && stderr.contains("resume"),
         "{stderr}"
@@ -1927,14 +1934,7 @@ fn an_interrupted_calibration_writes_its_best_so_far() {
         .spawn()
         .unwrap();
     std::thread::sleep(std::time::Duration::from_millis(1500));
-    let status = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let out = child.wait_with_output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    let stderr = interrupt(child);
     assert!(stderr.contains("interrupted"), "{stderr}");
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("calibration.json")).unwrap()).unwrap();

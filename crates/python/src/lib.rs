@@ -288,6 +288,18 @@ fn calibrate(
     Ok((json, cal.t_us, traces))
 }
 
+/// The integrator that run settings name, refused in this package's
+/// keywords.
+fn method_of(flags: &RunDef) -> PyResult<Method> {
+    Ok(flags
+        .to_config(None, false)
+        .map_err(|e| match e {
+            Error::InvalidSetting { allowed, .. } => PyValueError::new_err(in_keywords(&allowed)),
+            e => value_error(e),
+        })?
+        .method)
+}
+
 /// A design search into `out` (its checkpoint, `best.toml` and
 /// `history.csv`); returns the summary as JSON: the best design, the best
 /// uniform taper, the counts, the best scene's text.
@@ -317,13 +329,7 @@ fn optimize(
 ) -> PyResult<String> {
     use hertzchain_design::{Constraint, Design, DesignConfig, Evaluation, KeyRange, Objective, Observable, Start};
     let flags: RunDef = serde_json::from_str(run).map_err(|e| value_error(format!("run settings: {e}")))?;
-    let method = flags
-        .to_config(None, false)
-        .map_err(|e| match e {
-            Error::InvalidSetting { allowed, .. } => PyValueError::new_err(in_keywords(&allowed)),
-            e => value_error(e),
-        })?
-        .method;
+    let method = method_of(&flags)?;
     if matches!(method, Method::VerletPlain { .. }) {
         return Err(value_error(
             "integrator = \"verlet-plain\" is for single runs and comparisons; searches use verlet or rk45",
@@ -458,13 +464,7 @@ fn sweep(
             "integrator = \"verlet-plain\" is for single runs and comparisons; sweeps use verlet or rk45",
         ));
     }
-    let method = flags
-        .to_config(None, false)
-        .map_err(|e| match e {
-            Error::InvalidSetting { allowed, .. } => PyValueError::new_err(in_keywords(&allowed)),
-            e => value_error(e),
-        })?
-        .method;
+    let method = method_of(&flags)?;
     let mut config = SweepConfig {
         scene,
         axes,

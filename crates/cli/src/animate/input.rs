@@ -47,14 +47,7 @@ pub(super) struct Frames {
 impl Frames {
     pub(super) fn read(input: &Path, n: usize, quantity: Quantity) -> Result<Frames> {
         let (prefix, _, _) = quantity.column();
-        let mut rd = csv::Reader::from_path(input).with_context(|| format!("read {}", input.display()))?;
-        let header: Vec<String> = rd.headers()?.iter().map(String::from).collect();
-        if header.first().map(String::as_str) != Some("t_us") {
-            bail!(
-                "{}: not a hertzchain series (the first column must be t_us)",
-                input.display()
-            );
-        }
+        let (mut rd, header) = crate::plot::open_series(input)?;
         let find = |col: &str| header.iter().position(|h| h == col);
         let mut u_cols = Vec::with_capacity(n);
         let mut v_cols = Vec::with_capacity(n);

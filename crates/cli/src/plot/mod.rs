@@ -46,6 +46,7 @@ pub use line::line;
 pub use overlay::overlay;
 pub use phase::phase;
 pub use series::series;
+pub(crate) use spacetime::open_series;
 pub use spacetime::spacetime;
 pub use work_precision::work_precision;
 

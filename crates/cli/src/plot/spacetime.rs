@@ -22,13 +22,9 @@ pub fn quantity(name: &str) -> Result<(&'static str, &'static str, &'static str,
     })
 }
 
-/// Draws `input`'s grains against time, coloured by `name` (`v`, `ke` or
-/// `sensor`); `log` overrides the quantity's default scale (log10 of the
-/// magnitude, six decades below the largest).
-pub fn spacetime(input: &Path, name: &str, log: Option<bool>, out: &Path) -> Result<()> {
-    register_fonts();
-    let (prefix, what, label, log_default) = quantity(name)?;
-    let log = log.unwrap_or(log_default);
+/// A series CSV opened for reading, and its header (refused unless its
+/// first column is `t_us`).
+pub(crate) fn open_series(input: &Path) -> Result<(csv::Reader<std::fs::File>, Vec<String>)> {
     let mut rd = csv::Reader::from_path(input).with_context(|| format!("read {}", input.display()))?;
     let header: Vec<String> = rd.headers()?.iter().map(String::from).collect();
     if header.first().map(String::as_str) != Some("t_us") {
@@ -37,6 +33,17 @@ pub fn spacetime(input: &Path, name: &str, log: Option<bool>, out: &Path) -> Res
             input.display()
         );
     }
+    Ok((rd, header))
+}
+
+/// Draws `input`'s grains against time, coloured by `name` (`v`, `ke` or
+/// `sensor`); `log` overrides the quantity's default scale (log10 of the
+/// magnitude, six decades below the largest).
+pub fn spacetime(input: &Path, name: &str, log: Option<bool>, out: &Path) -> Result<()> {
+    register_fonts();
+    let (prefix, what, label, log_default) = quantity(name)?;
+    let log = log.unwrap_or(log_default);
+    let (mut rd, header) = open_series(input)?;
     let mut grains: Vec<(usize, usize)> = header
         .iter()
         .enumerate()
