@@ -2132,6 +2132,23 @@ fn animate_draws_the_paper_chain_from_its_series_and_refuses_what_it_cannot_draw
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("needs ffmpeg on PATH"));
     assert!(!mp4.exists(), "no partial file is left");
+
+    // Ctrl-C stops a long animation with status 130 and leaves no file.
+    let long = tmp("anim-long.gif");
+    let child = Command::new(env!("CARGO_BIN_EXE_hertzchain"))
+        .args(["animate", "--input", csv_s, "--out", long.to_str().unwrap(), "--quiet"])
+        .args(["--frames", "121", "--size", "3840x1000"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while !long.exists() && t0.elapsed().as_secs() < 30 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    let stderr = interrupt(child);
+    assert!(stderr.contains("interrupted after"), "{stderr}");
+    assert!(!long.exists(), "the partial animation is removed");
 }
 
 #[test]
