@@ -64,16 +64,7 @@ pub(crate) fn pytest() -> Result<()> {
     if venv.exists() {
         std::fs::remove_dir_all(&venv).with_context(|| format!("remove {}", venv.display()))?;
     }
-    let py = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
-    let status = Command::new(&py)
-        .args(["-m", "venv"])
-        .arg(&venv)
-        .status()
-        .with_context(|| format!("{py} could not start (the Python tests need Python ≥ 3.9)"))?;
-    if !status.success() {
-        bail!("creating the virtual environment {} failed", venv.display());
-    }
-    let python = venv.join("bin/python");
+    let python = make_venv(&venv)?;
     let wheel_arg = wheel.to_string_lossy().into_owned();
     pip_install(&python, &[&wheel_arg, "numpy", "pandas", "pytest", "matplotlib"])?;
     // PATH without any directory that holds cargo or rustc: the package
@@ -109,15 +100,7 @@ pub(crate) fn venv_python(root: &Path) -> Result<PathBuf> {
     let venv = root.join("target/python-venv");
     let python = venv.join("bin/python");
     if !python.exists() {
-        let py = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
-        let status = Command::new(&py)
-            .args(["-m", "venv"])
-            .arg(&venv)
-            .status()
-            .with_context(|| format!("{py} could not start (the Python tests and peers need Python ≥ 3.9)"))?;
-        if !status.success() {
-            bail!("creating the virtual environment {} failed", venv.display());
-        }
+        make_venv(&venv)?;
     }
     Ok(python)
 }
@@ -135,4 +118,19 @@ pub(crate) fn pip_install(python: &Path, args: &[&str]) -> Result<()> {
         bail!("pip install {} failed", args.join(" "));
     }
     Ok(())
+}
+
+/// Creates the virtual environment `venv` with `$PYTHON` (default
+/// `python3`) and returns its interpreter.
+fn make_venv(venv: &Path) -> Result<PathBuf> {
+    let py = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
+    let status = Command::new(&py)
+        .args(["-m", "venv"])
+        .arg(venv)
+        .status()
+        .with_context(|| format!("{py} could not start (the Python tests and peers need Python ≥ 3.9)"))?;
+    if !status.success() {
+        bail!("creating the virtual environment {} failed", venv.display());
+    }
+    Ok(venv.join("bin/python"))
 }

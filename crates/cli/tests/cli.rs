@@ -1160,6 +1160,26 @@ fn interrupt(child: std::process::Child) -> String {
     stderr
 }
 
+/// Waits (up to a minute) until `path` exists.
+fn wait_for(path: &Path) {
+    let t0 = std::time::Instant::now();
+    while !path.exists() && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+}
+
+/// Two search folders hold the same best.toml and history.csv, byte for
+/// byte.
+fn same_search(a: &Path, b: &Path) {
+    for f in ["best.toml", "history.csv"] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+}
+
 fn optimize(out: &Path, extra: &[&str]) -> Output {
     let base = scene(
         "optimize-base.toml",
@@ -1314,10 +1334,7 @@ fn optimize_beats_the_taper_reproduces_its_best_and_resumes_after_sigkill() {
         .args(&args)
         .spawn()
         .unwrap();
-    let t0 = std::time::Instant::now();
-    while !killed.join("evaluations.bin").exists() && t0.elapsed().as_secs() < 60 {
-        std::thread::sleep(std::time::Duration::from_millis(5));
-    }
+    wait_for(&killed.join("evaluations.bin"));
     child.kill().unwrap(); // SIGKILL
     child.wait().unwrap();
     assert!(
@@ -1326,13 +1343,7 @@ fn optimize_beats_the_taper_reproduces_its_best_and_resumes_after_sigkill() {
     );
     let out = optimize(&killed, &[&long[..], &["--resume"]].concat());
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    for f in ["best.toml", "history.csv"] {
-        assert_eq!(
-            std::fs::read(full.join(f)).unwrap(),
-            std::fs::read(killed.join(f)).unwrap(),
-            "{f}"
-        );
-    }
+    same_search(&full, &killed);
 
     // Ctrl-C (SIGINT) stops before the next generation with the checkpoint
     // saved and exit status 130; --resume then gives the same bytes.
@@ -1346,10 +1357,7 @@ fn optimize_beats_the_taper_reproduces_its_best_and_resumes_after_sigkill() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let t0 = std::time::Instant::now();
-    while !stopped.join("evaluations.bin").exists() && t0.elapsed().as_secs() < 60 {
-        std::thread::sleep(std::time::Duration::from_millis(5));
-    }
+    wait_for(&stopped.join("evaluations.bin"));
     let stderr = interrupt(child);
     assert!(
         stderr.contains("interrupted after") && stderr.contains("resume"),
@@ -1358,13 +1366,7 @@ fn optimize_beats_the_taper_reproduces_its_best_and_resumes_after_sigkill() {
     assert!(!stopped.join("history.csv").exists());
     let out = optimize(&stopped, &[&long[..], &["--resume"]].concat());
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    for f in ["best.toml", "history.csv"] {
-        assert_eq!(
-            std::fs::read(full.join(f)).unwrap(),
-            std::fs::read(stopped.join(f)).unwrap(),
-            "{f}"
-        );
-    }
+    same_search(&full, &stopped);
 }
 
 #[test]
@@ -2141,10 +2143,7 @@ fn animate_draws_the_paper_chain_from_its_series_and_refuses_what_it_cannot_draw
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let t0 = std::time::Instant::now();
-    while !long.exists() && t0.elapsed().as_secs() < 30 {
-        std::thread::sleep(std::time::Duration::from_millis(5));
-    }
+    wait_for(&long);
     std::thread::sleep(std::time::Duration::from_millis(200));
     let stderr = interrupt(child);
     assert!(stderr.contains("interrupted after"), "{stderr}");
