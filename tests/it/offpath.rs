@@ -585,3 +585,54 @@ fn a_sliding_contact_next_to_a_viscous_close_does_not_stall() {
     let e = run_with_error_estimate(&spec, &cfg).unwrap();
     assert!(e.t_n.err.is_some(), "{:?}", e.t_n);
 }
+
+#[test]
+fn a_contact_that_opens_at_the_start_closes_on_its_located_touch() {
+    // `cargo xtask diff --seed 777 --case 6404`: four grains touching at
+    // rest spacing, contact 3 opening at t = 0 (grains 3 and 4 part). It
+    // had no event, so its side was unknown and its viscous dashpot
+    // (γ = 6.17) came on at δ = 0⁺ inside a step when it closed again at
+    // 6.7172 µs. Contact 2, held in the sliding mode, met the dashpot's
+    // jump (γ dδ/dt = 0.064 kN) before the touch was located; the search
+    // found contact 2's switch at the jump, the shortened step ended at
+    // δ₃ = 0 exactly, the branch settled back, over and over: at rtol
+    // 1e-11 the step fell to 2e-16 µs. A contact that starts touching and
+    // opening now starts on the open side, as after an event.
+    let spec = ChainSpec {
+        shape: hertzchain_core::Shape::Inverse {
+            grains: 4,
+            taper: 0.06053862403124767,
+            radius_mm: 1.4342347147467862,
+        },
+        left: hertzchain_core::End::Wall {
+            material: hertzchain_core::Material {
+                density_mg_per_mm3: 7.8,
+                d_coef_mm2_per_kn: 0.006825,
+            },
+        },
+        omega: 0.21755277710563295,
+        initial: Initial::Velocities {
+            velocities_mm_per_us: vec![0.0, -0.004746582785684735, -0.008168219875507567, 0.012073901703129747],
+        },
+        dissipation: Some(hertzchain_core::Dissipation {
+            model: Some(hertzchain_core::DashpotModel::Viscous),
+            gamma: 6.167417463924952,
+            drag: 0.4881524073814958,
+        }),
+        ..ChainSpec::doney_sen_tapered(4, 0.0, 0.0)
+    };
+    let reference = with(&spec, rk45(1e-12));
+    let (tr, fr) = (reference.t_n.value.unwrap(), reference.f_n.value.unwrap());
+    for method in [Method::Rk45(Rk45Settings::default()), rk45(1e-11), verlet()] {
+        let o = with(&spec, method);
+        let (t, f) = (o.t_n.value.unwrap(), o.f_n.value.unwrap());
+        assert!(rel(t, tr) < 2e-6, "{method:?}: T_N {t} vs {tr}");
+        assert!(rel(f, fr) < 2e-6, "{method:?}: F_N {f} vs {fr}");
+    }
+    let cfg = RunConfig {
+        method: Method::Rk45(Rk45Settings::default()),
+        ..RunConfig::default()
+    };
+    let e = run_with_error_estimate(&spec, &cfg).unwrap();
+    assert!(e.t_n.err.is_some(), "{:?}", e.t_n);
+}

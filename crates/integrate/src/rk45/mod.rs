@@ -393,6 +393,7 @@ impl<'c> Rk45<'c> {
         if crate::within_bound(observer.step_budget()).is_none() {
             self.scales.check_finishable(t_end_us)?;
         }
+        self.start_sides();
         self.rhs(false, 0);
         self.fill_view();
         let times = observer.sample_times();
@@ -421,6 +422,29 @@ impl<'c> Rk45<'c> {
             }
         }
         Ok(self.stats(StopReason::TimeReached))
+    }
+
+    /// A contact that starts touching (|δ| within d_tiny) and separating or
+    /// closing starts on that side, as if an event had just put it there:
+    /// one opening at t = 0 counts as closed again only once its overlap
+    /// passes d_tiny, where the search locates its close. (Left at 0, a
+    /// viscous dashpot would switch on at δ = 0⁺ inside a step, before the
+    /// close is located, and a neighbour held in the sliding mode would
+    /// meet the jump without its cause, over and over.)
+    fn start_sides(&mut self) {
+        for c in 0..=self.n {
+            if self.side[c] != 0.0 || !self.active[c] || self.overlap_of(&self.y, c).abs() > self.d_tiny {
+                continue;
+            }
+            let r = self.rate_of(&self.y, c);
+            self.side[c] = if r > 0.0 {
+                1.0
+            } else if r < 0.0 {
+                -1.0
+            } else {
+                0.0
+            };
+        }
     }
 
     fn stats(&self, reason: StopReason) -> RunStats {
