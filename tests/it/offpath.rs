@@ -636,3 +636,29 @@ fn a_contact_that_opens_at_the_start_closes_on_its_located_touch() {
     let e = run_with_error_estimate(&spec, &cfg).unwrap();
     assert!(e.t_n.err.is_some(), "{:?}", e.t_n);
 }
+
+#[test]
+fn verlet_joins_a_held_neighbour_where_the_loading_force_cannot_stop_a_contact() {
+    // `cargo xtask diff --seed 777 --case 6240` (linear springs, ω = 0.29,
+    // grain 1 struck towards its wall). Contact 8 is held in the sliding
+    // mode; contact 9 comes to rest beside it, and with contact 8's held
+    // force even its loading force compresses it further. Verlet's blend
+    // still extrapolated a rate crossing and unloaded it in part, which
+    // pushed its rate up again: it chattered between the branches for
+    // 0.022 µs (77 steps) before it entered the joint hold, and the force's
+    // first peak came that late (3.7474 µs against RK45's 3.7255). It now
+    // loads there and enters the box LCP at its upper bound, which holds
+    // the pair together at once.
+    let text = "omega = 0.2882660970521397\n[chain]\nkind = \"tapered\"\ngrains = 10\n\
+                taper = 0.09271753615130061\nradius_mm = 1.3604188859004003\n\
+                [contact]\nexponent = 1.0\n[impulse]\nvelocity_mm_per_us = -0.012545565529528447\n";
+    let spec = hertzchain_study::scene::Scene::parse(text).unwrap().chain;
+    let reference = with(&spec, rk45(1e-12)).f_n;
+    let v = with(&spec, verlet()).f_n;
+    let (t, tr) = (v.time_us.unwrap(), reference.time_us.unwrap());
+    assert!((t - tr).abs() < 1e-3, "Verlet's F_out at {t} µs, RK45's at {tr} µs");
+    assert!(
+        rel(v.value.unwrap(), reference.value.unwrap()) < 1e-5,
+        "{v:?} vs {reference:?}"
+    );
+}

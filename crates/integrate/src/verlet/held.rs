@@ -123,14 +123,29 @@ impl<'c> Verlet<'c> {
                     // mode instead of entering it once its rate reaches 0.
                     f[c] = fl;
                 }
+            } else if f_rest > fl && rate(c) >= 0.0 && f[c] < fl && rate(c) <= near_rest(c, f[c]) {
+                // At rest or still closing, and the neighbours' forces now
+                // (a held neighbour's among them) compress it even under
+                // the loading force: it loads, whatever the extrapolated
+                // rate says. It enters the box LCP at its upper bound, so
+                // that a joint hold with the neighbour is found where the
+                // neighbour's held force changes. (A blended partial unload
+                // here pushed the rate up again, step after step, and the
+                // contact chattered below the sliding mode it enters
+                // together with its neighbour.)
+                f[c] = fl;
+                self.bound[c] = Bound::Upper;
             }
         }
+        let bound = &mut self.bound;
         // Ordinary switches (the common case) hold nothing: done.
         if !self.candidates.iter().any(|&c| self.held[c]) {
+            for &c in &self.candidates {
+                bound[c] = Bound::None;
+            }
             self.n_held = 0;
             return;
         }
-        let bound = &mut self.bound;
         let mut solved = false;
         for _round in 0..4 * self.candidates.len() + 8 {
             solve_held(f, n, &self.held, im, held_target, &mut self.thomas);
