@@ -425,7 +425,30 @@ fn a_drive_that_presses_grains_through_each_other_ends_in_an_error_naming_it() {
     // overlaps of 12 mm, forces of 2e4 kN and E_final 4.2e5 J; a 1e6 kN
     // step force likewise.
     let base = "[chain]\nkind = \"monodisperse\"\ngrains = 5\n[run]\nt_end_us = 100.0\n";
-    let ramp = "[left.motion]\nkind = \"ramp\"\namplitude_mm = 60.0\nduration_us = 50.0\n";
+    // The 60 mm ramp is refused before the run: the chain between the
+    // walls takes 30 mm within the law's range (six contacts of limit
+    // 5 mm), so some contact must pass its limit by t = 50 µs.
+    let s = Scene::parse(&format!(
+        "{base}[left.motion]\nkind = \"ramp\"\namplitude_mm = 60.0\nduration_us = 50.0\n"
+    ))
+    .unwrap();
+    for method in [Method::Rk45(Rk45Settings::default()), Method::Verlet { dt_us: None }] {
+        let cfg = RunConfig {
+            method,
+            ..s.run.to_config(None, false).unwrap()
+        };
+        match run(&s.chain, &cfg) {
+            Err(e @ hertzchain_study::Error::DriveCertainlyOutOfRange { .. }) => {
+                let text = e.to_string();
+                assert!(text.contains("left.motion (ramp)") && text.contains("60 mm"), "{text}");
+                assert!(text.contains("t = 50 µs") && text.contains("(30 mm"), "{text}");
+            }
+            other => panic!("{method:?}: {other:?}"),
+        }
+    }
+    // A faster ramp within that total presses the first contact past its
+    // limit before the others take their share: stopped where it crosses.
+    let ramp = "[left.motion]\nkind = \"ramp\"\namplitude_mm = 25.0\nduration_us = 5.0\n";
     let force = "[[force]]\ngrain = 1\nkind = \"step\"\namplitude_kn = 1e6\n";
     for (drive, key) in [
         (ramp, "left.motion (ramp)"),

@@ -64,6 +64,24 @@ pub enum Error {
         /// The limit, mm.
         limit_mm: f64,
     },
+    /// A wall drive certain, before the run, to press the chain beyond the
+    /// contact law's range ([`crate::observe::certain_breach`]).
+    #[error(
+        "the drive {drive} moves the walls {squeeze_mm} mm towards each other by t = {t_us} µs, more than the chain \
+         between them can take within the contact law's range ({capacity_mm} mm: each contact's limit, its smaller \
+         radius, and the gaps): some contact would pass its limit and the grains through each other; give the \
+         drive a smaller amplitude, or lower the run's end"
+    )]
+    DriveCertainlyOutOfRange {
+        /// The drive's parts by their scene keys.
+        drive: String,
+        /// When the walls are closest, µs.
+        t_us: f64,
+        /// Their approach then, mm.
+        squeeze_mm: f64,
+        /// What the chain can take, mm.
+        capacity_mm: f64,
+    },
     /// A ratio was requested but nothing carries energy into the chain.
     #[error(
         "T_N and F_N are ratios to the input, but grain 1 is at rest (v0 = 0): \

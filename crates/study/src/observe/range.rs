@@ -88,6 +88,62 @@ impl Observer for RangeGuard {
     }
 }
 
+/// Where a wall drive is certain to leave the contact law's range.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CertainBreach {
+    /// When the walls are closest, µs.
+    pub t_us: f64,
+    /// How far they have moved towards each other then, mm.
+    pub squeeze_mm: f64,
+    /// What the chain can take within the range: the contacts' limits and
+    /// gaps together, mm.
+    pub capacity_mm: f64,
+}
+
+/// Whether the walls' motions before `t_until_us` press a chain held between
+/// two walls beyond what it can take within the contact law's range, so
+/// that some contact must pass its limit whatever the dynamics. The
+/// overlaps sum to the walls' approach less the gaps (δ_c = u_c − u_{c+1} −
+/// gap_c telescopes), so an approach beyond Σ limit_c + Σ gap_c leaves at
+/// least one contact past its limit. The approach is sampled (the motions'
+/// kinks, a sine's extrema, a fine grid and `t_until_us`), never
+/// overstated; a precompression, which only adds overlap, is left out of
+/// the sum. A free end, or a run that may stop earlier, is never certain.
+pub fn certain_breach(chain: &Chain, t_until_us: f64) -> Option<CertainBreach> {
+    let drive = chain.drive()?;
+    if !(chain.left().is_wall() && chain.right().is_wall()) || (drive.left.is_none() && drive.right.is_none()) {
+        return None;
+    }
+    if !(t_until_us.is_finite() && t_until_us > 0.0) {
+        return None;
+    }
+    let u = |m: &Option<Motion>, t: f64| m.as_ref().map_or(0.0, |m| m.at(t, true).u_mm);
+    let approach = |t: f64| u(&drive.left, t) - u(&drive.right, t);
+    let mut times: Vec<f64> = (0..=4096).map(|k| t_until_us * k as f64 / 4096.0).collect();
+    for m in [&drive.left, &drive.right].into_iter().flatten() {
+        times.extend(m.breakpoints());
+        if let Some(p) = m.period_us() {
+            // (Its crests and troughs, (2k + 1) P/4.)
+            let extrema = (2.0 * t_until_us / p).ceil().min(1e5) as usize;
+            times.extend((0..extrema).map(|k| (2 * k + 1) as f64 * 0.25 * p));
+        }
+    }
+    let (t_us, squeeze_mm) = times
+        .into_iter()
+        .filter(|&t| (0.0..=t_until_us).contains(&t))
+        .map(|t| (t, approach(t)))
+        .fold((0.0, 0.0), |best, x| if x.1 > best.1 { x } else { best });
+    let guard = RangeGuard::new(chain);
+    let limits: f64 = guard.limit_mm.iter().filter(|l| l.is_finite()).sum();
+    let gaps: f64 = chain.gap_mm().iter().sum();
+    let capacity_mm = limits + gaps;
+    (squeeze_mm > capacity_mm).then_some(CertainBreach {
+        t_us,
+        squeeze_mm,
+        capacity_mm,
+    })
+}
+
 /// The drive's parts by their scene keys, e.g. `left.motion (ramp),
 /// [[force]] no. 1 (step on grain 3)`.
 pub fn describe_drive(drive: &Drive) -> String {
@@ -134,6 +190,50 @@ mod tests {
         assert_eq!(g.limit_mm[1], r[1]);
         assert_eq!(g.limit_mm[2], r[2]);
         assert_eq!(g.limit_mm[3], r[2]);
+    }
+
+    fn walled(motion: Motion, right: Option<Motion>, free_right: bool) -> hertzchain_core::Chain {
+        let mut spec = ChainSpec::doney_sen_tapered(5, 0.0, 0.0);
+        spec.drive = Some(Drive {
+            left: Some(motion),
+            right,
+            forces: Vec::new(),
+        });
+        if free_right {
+            spec.right = hertzchain_core::End::Free;
+        }
+        spec.build().unwrap()
+    }
+
+    #[test]
+    fn a_wall_approach_beyond_the_chains_range_is_certain_and_one_within_it_is_not() {
+        // Five 5 mm grains between walls: six contacts of limit 5 mm, 30 mm
+        // in all.
+        let ramp = |a: f64| Motion::Ramp {
+            amplitude_mm: a,
+            duration_us: 50.0,
+        };
+        let b = certain_breach(&walled(ramp(60.0), None, false), 100.0).unwrap();
+        assert_eq!((b.t_us, b.squeeze_mm, b.capacity_mm), (50.0, 60.0, 30.0));
+        // Reached only after the run's end: not certain.
+        assert!(certain_breach(&walled(ramp(60.0), None, false), 20.0).is_none());
+        // Within the range, or with a free end the chain can leave by.
+        assert!(certain_breach(&walled(ramp(29.0), None, false), 100.0).is_none());
+        assert!(certain_breach(&walled(ramp(60.0), None, true), 100.0).is_none());
+        // Outward motion never presses; both walls together do.
+        assert!(certain_breach(&walled(ramp(-60.0), None, false), 100.0).is_none());
+        let both = certain_breach(&walled(ramp(20.0), Some(ramp(-20.0)), false), 100.0).unwrap();
+        assert_eq!(both.squeeze_mm, 40.0);
+        // A sine's first crest (a quarter period, 12.5 µs at 20 kHz) counts.
+        let sine = Motion::Sine {
+            amplitude_mm: 31.0,
+            frequency_khz: 20.0,
+            duration_us: None,
+        };
+        let b = certain_breach(&walled(sine.clone(), None, false), 13.0).unwrap();
+        assert_eq!(b.t_us, 12.5);
+        assert!((b.squeeze_mm - 31.0).abs() < 1e-12);
+        assert!(certain_breach(&walled(sine, None, false), 5.0).is_none());
     }
 
     #[test]

@@ -212,6 +212,20 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
     // has no ratios (T_in = 0).
     // So may a driven one; with an impulse, a drive's work counts into T_in.
     let at_rest = (model.preloaded() || model.driven()) && chain.initial_kinetic_energy_j() == 0.0;
+    // A wall drive that must leave the contact law's range before the run
+    // can stop is refused before it starts (the guard below stops the
+    // others where they leave it).
+    if cfg.max_steps.is_none()
+        && !stops_when_known(&model, cfg)
+        && let (Some(b), Some(drive)) = (crate::observe::certain_breach(chain, cfg.t_end_us), chain.drive())
+    {
+        return Err(crate::Error::DriveCertainlyOutOfRange {
+            drive: crate::observe::describe_drive(drive),
+            t_us: b.t_us,
+            squeeze_mm: b.squeeze_mm,
+            capacity_mm: b.capacity_mm,
+        });
+    }
     let ratios = if cfg.ratios && !at_rest && !cfg.restitution {
         Some(RatioProbe::with_noise_amplitude(&model, noise_amplitude(cfg.method))?)
     } else {
