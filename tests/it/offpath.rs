@@ -662,3 +662,31 @@ fn verlet_joins_a_held_neighbour_where_the_loading_force_cannot_stop_a_contact()
         "{v:?} vs {reference:?}"
     );
 }
+
+#[test]
+fn an_error_estimate_counts_the_tighter_runs_own_scatter() {
+    // `cargo xtask diff --seed 2027 --case 3243`: a loaded inverse chain
+    // struck at several grains. Its T_N moves with the step sequence at
+    // ~3e-7: the rerun at rtol 1e-11 (100× tighter) came within 9e-16 of
+    // the default, while both are 5e-13 from rtol 1e-12 and a rerun at
+    // 1.001e-11 is 3.9e-13 away. The estimate said ±9e-16; with the
+    // tighter run's scatter it brackets the distance.
+    let text = "[chain]\nkind = \"inverse\"\ngrains = 20\ntaper = 0.08796312265619818\n\
+                radius_mm = 2.070170590878079\n[load]\nforce_kn = 0.00690143758084829\n\
+                [impulse]\nvelocities_mm_per_us = [0.0, 0.0009896925911792726, 0.012081778855481694, \
+                0.00293530360109958, 0.0, 0.0, -0.01170180320676411, -0.013914255393057542, \
+                0.0018094834375476654, 0.0, 0.0, 0.0, 0.0, 0.0, 0.011569045664789761, 0.0, 0.0, 0.0, \
+                -0.006724181161976459, 0.0]\n";
+    let spec = hertzchain_study::scene::Scene::parse(text).unwrap().chain;
+    let truth = with(&spec, rk45(1e-13)).t_n.value.unwrap();
+    let cfg = RunConfig {
+        method: Method::Rk45(Rk45Settings::default()),
+        ..RunConfig::default()
+    };
+    let t = run_with_error_estimate(&spec, &cfg).unwrap().t_n;
+    let (x, err) = (t.value.unwrap(), t.err.unwrap());
+    assert!((x - truth).abs() > 1e-13, "the default is off: {x} vs {truth}");
+    assert!((x - truth).abs() <= 3.0 * err, "{x} ± {err} vs {truth}");
+    // Still far inside the default's promise: no tightening.
+    assert!(err < 1e-5 * x, "{t:?}");
+}

@@ -67,9 +67,38 @@ pub fn run_with_error_estimate_observed<X: Observer>(
         },
         watch,
     )?;
+    // The tighter run's own scatter: the same tolerance 0.1 % apart (another
+    // step sequence, the same accuracy). Where a scene moves with the step
+    // sequence itself, a run and its tighter rerun can agree by chance far
+    // closer than either is to the truth (`cargo xtask diff --seed 2027
+    // --case 3243`, a loaded chain: the rerun at 1e-11 within 9e-16 of the
+    // default, both 5e-13 from rtol 1e-12, the rerun at 1.001e-11 3.9e-13
+    // away); the scatter is added to the estimate.
+    let scatter = match (basis, other) {
+        (ErrorBasis::TighterTolerance, Method::Rk45(fine)) => {
+            let mut alt = fine;
+            alt.rtol *= 1.001;
+            alt.atol *= 1.001;
+            Some(run_observed(
+                spec,
+                &RunConfig {
+                    method: Method::Rk45(alt),
+                    energy: false,
+                    series: None,
+                    ..cfg.clone()
+                },
+                watch,
+            )?)
+        }
+        _ => None,
+    };
+    let spread = |b: Option<f64>, pick: fn(&RunOutcome) -> Option<f64>| match (b, scatter.as_ref().and_then(pick)) {
+        (Some(b), Some(c)) => (b - c).abs(),
+        _ => 0.0,
+    };
     let est = estimator(spec, cfg.method, basis, factor, first_order);
-    out.t_n.err = est(out.t_n.value, second.t_n.value);
-    out.f_n.err = est(out.f_n.value, second.f_n.value);
+    out.t_n.err = est(out.t_n.value, second.t_n.value).map(|e| e + spread(second.t_n.value, |o| o.t_n.value));
+    out.f_n.err = est(out.f_n.value, second.f_n.value).map(|e| e + spread(second.f_n.value, |o| o.f_n.value));
     out.error_basis = Some(basis);
     if let (Method::Rk45(base), Method::Rk45(fine), ErrorBasis::TighterTolerance) = (cfg.method, other, basis)
         && beyond_promise(&out, base.rtol)
