@@ -98,7 +98,7 @@ pub(crate) enum KernelArg {
 }
 
 impl KernelArg {
-    fn lanes(self) -> Result<Option<LaneKernel>> {
+    pub(crate) fn lanes(self) -> Result<Option<LaneKernel>> {
         let k = match self {
             KernelArg::Auto => return Ok(Some(LaneKernel::detect())),
             KernelArg::Scalar => return Ok(None),

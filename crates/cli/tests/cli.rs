@@ -1098,6 +1098,52 @@ fn ensemble_sweeps_summarise_their_realisations_and_shard() {
 }
 
 #[test]
+fn a_verlet_ensemble_runs_in_lanes_with_the_same_numbers_and_says_so() {
+    let base = scene(
+        "ens-lanes",
+        "omega = 0.05\n[chain]\nkind = \"monodisperse\"\ngrains = 16\n\
+         [disorder]\nradius_rel = 0.05\ndistribution = \"uniform\"\nseed = 3\nensemble = 20\n",
+    );
+    let json = |kernel: &str| {
+        let o = hertzchain(&[
+            "run",
+            "--scene",
+            &base,
+            "--integrator",
+            "verlet",
+            "--kernel",
+            kernel,
+            "--format",
+            "json",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let (lanes, alone) = (json("auto"), json("scalar"));
+    let paths = |v: &serde_json::Value| -> Vec<String> {
+        v["realisations"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r["path"].as_str().unwrap().to_string())
+            .collect()
+    };
+    assert!(paths(&lanes).iter().any(|p| p == "lanes"), "{:?}", paths(&lanes));
+    assert!(paths(&alone).iter().all(|p| p == "scalar"));
+    let strip = |mut v: serde_json::Value| {
+        for r in v["realisations"].as_array_mut().unwrap() {
+            r.as_object_mut().unwrap().remove("path");
+        }
+        v
+    };
+    assert_eq!(strip(lanes), strip(alone));
+    let table = hertzchain(&["run", "--scene", &base, "--integrator", "verlet"]);
+    let text = String::from_utf8_lossy(&table.stdout);
+    assert!(text.contains("in SIMD lanes ("), "{text}");
+    check_error(&["run", "--kernel", "scalar"], &["--kernel", "ensemble", "one chain"]);
+}
+
+#[test]
 fn an_ensemble_sweep_survives_sigkill() {
     // 11 tapers × 150 realisations: killed mid-way, resumed, the bytes of
     // results.csv and ensemble.csv are those of an uninterrupted run.

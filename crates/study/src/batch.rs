@@ -11,7 +11,22 @@ use hertzchain_contact::Model;
 use hertzchain_core::ChainSpec;
 use hertzchain_integrate::{LANES, LaneKernel, TimeScales, VerletLanes};
 
+use serde::{Deserialize, Serialize};
+
 use crate::{ContactSample, Error, RatioProbe, Result, RunOutcome};
+
+/// The path one chain took through a batch.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ChainPath {
+    /// Stepped in a SIMD lane ([`VerletLanes`]).
+    Lanes,
+    /// Run on its own ([`crate::run`]): a chain the lanes do not step (a
+    /// load, a dashpot, a drive, another contact law), one that met a
+    /// contact that may slide, or any chain of a run that is not batched.
+    #[default]
+    Scalar,
+}
 
 /// One chain in flight in a lane.
 struct InFlight {
@@ -24,18 +39,24 @@ struct InFlight {
 
 /// Runs every chain of `specs` to its first peaks (or `t_end_us`) with
 /// velocity Verlet at step `dt_us` (None: each chain's default step), in
-/// batches of [`LANES`] on `kernel`. `done(i, result)` is called for chain
-/// `i` as soon as it finishes, in completion order.
+/// batches of [`LANES`] on `kernel`. `done(i, result, path)` is called for
+/// chain `i` as soon as it finishes, in completion order, with the path it
+/// took ([`ChainPath::Scalar`] where a chain cannot run in a lane or met a
+/// contact that may slide).
 pub fn run_verlet_batch(
     specs: &[ChainSpec],
     dt_us: Option<f64>,
     t_end_us: f64,
     kernel: LaneKernel,
-    mut done: impl FnMut(usize, Result<RunOutcome>),
+    mut done: impl FnMut(usize, Result<RunOutcome>, ChainPath),
 ) {
     if !(t_end_us.is_finite() && t_end_us >= 0.0) {
         for i in 0..specs.len() {
-            done(i, Err(hertzchain_integrate::Error::InvalidEndTime { t_end_us }.into()));
+            done(
+                i,
+                Err(hertzchain_integrate::Error::InvalidEndTime { t_end_us }.into()),
+                ChainPath::Scalar,
+            );
         }
         return;
     }
@@ -46,7 +67,7 @@ pub fn run_verlet_batch(
             |(i, s)| match s.build().map_err(Error::from).and_then(|c| Ok(Model::new(c)?)) {
                 Ok(m) => Some(m),
                 Err(e) => {
-                    done(i, Err(e));
+                    done(i, Err(e), ChainPath::Scalar);
                     None
                 }
             },
@@ -64,7 +85,7 @@ pub fn run_verlet_batch(
     let mut refill = |lane: usize,
                       lanes: &mut VerletLanes,
                       flight: &mut [Option<InFlight>; LANES],
-                      done: &mut dyn FnMut(usize, Result<RunOutcome>)| {
+                      done: &mut dyn FnMut(usize, Result<RunOutcome>, ChainPath)| {
         while next < built.len() {
             let job = next;
             next += 1;
@@ -73,7 +94,7 @@ pub fn run_verlet_batch(
             };
             if !model.table().law().is_hertz() || model.preloaded() || model.viscous() || model.driven() {
                 // The lanes step unloaded, undamped Hertz chains only.
-                done(job, rerun_scalar(&specs[job], dt_us, t_end_us));
+                done(job, rerun_scalar(&specs[job], dt_us, t_end_us), ChainPath::Scalar);
                 continue;
             }
             let chain = model.chain();
@@ -97,12 +118,20 @@ pub fn run_verlet_batch(
                 Ok(mut f) => {
                     // The scalar run shows the probe t = 0 first.
                     if observe(lanes, lane, &mut f.probe) {
-                        done(job, Ok(outcome(lanes, lane, &f, crate::Stop::FirstPeaks, dt_us)));
+                        done(
+                            job,
+                            Ok(outcome(lanes, lane, &f, crate::Stop::FirstPeaks, dt_us)),
+                            ChainPath::Lanes,
+                        );
                         lanes.clear(lane);
                         continue;
                     }
                     if f.last_step == 0 {
-                        done(job, Ok(outcome(lanes, lane, &f, crate::Stop::TEnd, dt_us)));
+                        done(
+                            job,
+                            Ok(outcome(lanes, lane, &f, crate::Stop::TEnd, dt_us)),
+                            ChainPath::Lanes,
+                        );
                         lanes.clear(lane);
                         continue;
                     }
@@ -111,7 +140,7 @@ pub fn run_verlet_batch(
                 }
                 Err(e) => {
                     lanes.clear(lane);
-                    done(job, Err(e));
+                    done(job, Err(e), ChainPath::Lanes);
                 }
             }
         }
@@ -134,7 +163,7 @@ pub fn run_verlet_batch(
                 let job = f.job;
                 flight[lane] = None;
                 lanes.clear(lane);
-                done(job, rerun_scalar(&specs[job], dt_us, t_end_us));
+                done(job, rerun_scalar(&specs[job], dt_us, t_end_us), ChainPath::Scalar);
                 refill(lane, &mut lanes, &mut flight, &mut done);
                 continue;
             }
@@ -152,7 +181,11 @@ pub fn run_verlet_batch(
             };
             if let Some(r) = finished {
                 let f = flight[lane].take().expect("in flight");
-                done(f.job, r.map(|reason| outcome(&lanes, lane, &f, reason, dt_us)));
+                done(
+                    f.job,
+                    r.map(|reason| outcome(&lanes, lane, &f, reason, dt_us)),
+                    ChainPath::Lanes,
+                );
                 refill(lane, &mut lanes, &mut flight, &mut done);
             }
         }
@@ -316,7 +349,7 @@ mod tests {
             }
             let mut got: Vec<Option<RunOutcome>> = vec![None; specs.len()];
             let mut order = Vec::new();
-            run_verlet_batch(&specs, None, 1000.0, kernel, |i, r| {
+            run_verlet_batch(&specs, None, 1000.0, kernel, |i, r, _| {
                 order.push(i);
                 got[i] = Some(r.unwrap());
             });
@@ -335,7 +368,7 @@ mod tests {
         let specs = specs();
         let all = {
             let mut v: Vec<Option<RunOutcome>> = vec![None; specs.len()];
-            run_verlet_batch(&specs, None, 1000.0, LaneKernel::detect(), |i, r| {
+            run_verlet_batch(&specs, None, 1000.0, LaneKernel::detect(), |i, r, _| {
                 v[i] = Some(r.unwrap())
             });
             v
@@ -344,7 +377,7 @@ mod tests {
             // Reverse order within chunks too.
             for (c, chunk) in specs.chunks(size).enumerate() {
                 let rev: Vec<ChainSpec> = chunk.iter().rev().cloned().collect();
-                run_verlet_batch(&rev, None, 1000.0, LaneKernel::detect(), |i, r| {
+                run_verlet_batch(&rev, None, 1000.0, LaneKernel::detect(), |i, r, _| {
                     let global = c * size + (chunk.len() - 1 - i);
                     assert_eq!(Some(r.unwrap()), all[global], "chain {global} in batches of {size}");
                 });
@@ -359,7 +392,7 @@ mod tests {
         }
         let specs = specs();
         let mut worst = 0.0f64;
-        run_verlet_batch(&specs, None, 1000.0, LaneKernel::Avx512Fast, |i, r| {
+        run_verlet_batch(&specs, None, 1000.0, LaneKernel::Avx512Fast, |i, r, _| {
             let (g, e) = (r.unwrap(), scalar(&specs[i], None, 1000.0).unwrap());
             assert_eq!(g.steps, e.steps, "chain {i}: the same first peaks");
             for (a, b) in [
@@ -387,7 +420,7 @@ mod tests {
         // A short end time leaves some peaks unknown; a fixed step is used for all.
         for (dt, t_end) in [(Some(2e-3), 1000.0), (None, 12.0)] {
             let mut got: Vec<Option<Result<RunOutcome>>> = (0..specs.len()).map(|_| None).collect();
-            run_verlet_batch(&specs, dt, t_end, LaneKernel::detect(), |i, r| got[i] = Some(r));
+            run_verlet_batch(&specs, dt, t_end, LaneKernel::detect(), |i, r, _| got[i] = Some(r));
             for (i, s) in specs.iter().enumerate() {
                 let e = scalar(s, dt, t_end);
                 let g = got[i].take().expect("reported");

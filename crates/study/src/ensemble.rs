@@ -6,7 +6,34 @@ use hertzchain_core::ChainSpec;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::{Error, Result, RunConfig, RunOutcome, run};
+use crate::batch::ChainPath;
+use crate::{Error, Result, RunConfig, RunOutcome, Until, run};
+use hertzchain_contact::Model;
+use hertzchain_integrate::{LaneKernel, Method};
+
+/// The Verlet step of an ensemble that the lane batches can run exactly as
+/// [`run`] would (`Some(dt)`, `dt` None for each chain's default): Verlet,
+/// T_N and F_N alone, to the first peaks, no step budget, and a chain the
+/// lanes step. Disorder changes radii or masses only, so the spec's own
+/// chain decides for every realisation.
+fn batched_method(spec: &ChainSpec, cfg: &RunConfig) -> Option<Option<f64>> {
+    let Method::Verlet { dt_us } = cfg.method else {
+        return None;
+    };
+    let plain = RunConfig {
+        method: cfg.method,
+        t_end_us: cfg.t_end_us,
+        until: cfg.until,
+        ..RunConfig::default()
+    };
+    if *cfg != plain || !matches!(cfg.until, Until::Auto | Until::FirstPeaks) {
+        return None;
+    }
+    let model = Model::new(spec.build().ok()?).ok()?;
+    let at_rest = model.chain().initial_kinetic_energy_j() == 0.0;
+    let steppable = model.table().law().is_hertz() && !model.preloaded() && !model.viscous() && !model.driven();
+    (steppable && !at_rest).then_some(dt_us)
+}
 
 /// Mean, spread and quantiles of one ratio over an ensemble.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -75,6 +102,9 @@ pub struct Realisation {
     /// The error, if it failed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
+    /// How it ran: in a SIMD lane beside other realisations, or on its own.
+    #[serde(default)]
+    pub path: ChainPath,
 }
 
 /// An ensemble's result.
@@ -92,10 +122,28 @@ pub struct Ensemble {
     pub realisations: Vec<Realisation>,
 }
 
+/// Realisations per lane-batched task: enough to keep the lanes full, few
+/// enough to balance the threads.
+const BATCH_REALISATIONS: usize = 4 * hertzchain_integrate::LANES;
+
 /// Runs `size` realisations of `spec`'s disorder (seeds S, S + 1, …, with
 /// S the spec's seed) in parallel; results are in seed order whatever the
 /// thread count.
+///
+/// A Verlet ensemble that measures T_N and F_N alone, to the first peaks,
+/// of a chain the SIMD lanes step (unloaded, undamped, undriven Hertz
+/// contacts) runs its realisations in lane batches ([`crate::batch`]) on
+/// the widest kernel the CPU has: the same results bit for bit (a
+/// realisation that meets a contact that may slide is rerun on its own),
+/// each realisation saying which path it took. Everything else runs one
+/// realisation per task.
 pub fn run_ensemble(spec: &ChainSpec, cfg: &RunConfig, size: u32) -> Result<Ensemble> {
+    run_ensemble_on(spec, cfg, size, Some(LaneKernel::detect()))
+}
+
+/// [`run_ensemble`] with the lane kernel chosen (`None`: every realisation
+/// on its own, as a reference for the batched path).
+pub fn run_ensemble_on(spec: &ChainSpec, cfg: &RunConfig, size: u32, lanes: Option<LaneKernel>) -> Result<Ensemble> {
     let Some(d) = spec.disorder else {
         return Err(Error::InvalidSetting {
             name: "ensemble".into(),
@@ -103,26 +151,47 @@ pub fn run_ensemble(spec: &ChainSpec, cfg: &RunConfig, size: u32) -> Result<Ense
             allowed: "an ensemble needs a [disorder] to draw its realisations from".into(),
         });
     };
-    let realisations: Vec<Realisation> = (0..size as u64)
-        .into_par_iter()
-        .map(|i| {
-            let mut s = spec.clone();
-            let seed = d.seed.wrapping_add(i);
-            s.disorder = Some(hertzchain_core::Disorder { seed, ..d });
-            match run(&s, cfg) {
-                Ok(o) => Realisation {
-                    seed,
-                    outcome: Some(o),
-                    error: None,
-                },
-                Err(e) => Realisation {
-                    seed,
-                    outcome: None,
-                    error: Some(e.to_string()),
-                },
-            }
-        })
-        .collect();
+    let realisation = |i: u64| {
+        let mut s = spec.clone();
+        s.disorder = Some(hertzchain_core::Disorder {
+            seed: d.seed.wrapping_add(i),
+            ..d
+        });
+        s
+    };
+    let filed = |seed: u64, r: Result<RunOutcome>, path: ChainPath| match r {
+        Ok(o) => Realisation {
+            seed,
+            outcome: Some(o),
+            error: None,
+            path,
+        },
+        Err(e) => Realisation {
+            seed,
+            outcome: None,
+            error: Some(e.to_string()),
+            path,
+        },
+    };
+    let realisations: Vec<Realisation> = match (lanes, batched_method(spec, cfg)) {
+        (Some(kernel), Some(dt_us)) => {
+            let all: Vec<u64> = (0..size as u64).collect();
+            all.par_chunks(BATCH_REALISATIONS)
+                .flat_map_iter(|chunk| {
+                    let specs: Vec<ChainSpec> = chunk.iter().map(|&i| realisation(i)).collect();
+                    let mut out: Vec<Option<Realisation>> = vec![None; chunk.len()];
+                    crate::batch::run_verlet_batch(&specs, dt_us, cfg.t_end_us, kernel, |k, r, path| {
+                        out[k] = Some(filed(d.seed.wrapping_add(chunk[k]), r, path));
+                    });
+                    out.into_iter().map(|r| r.expect("every chain of a batch is reported"))
+                })
+                .collect()
+        }
+        _ => (0..size as u64)
+            .into_par_iter()
+            .map(|i| filed(d.seed.wrapping_add(i), run(&realisation(i), cfg), ChainPath::Scalar))
+            .collect(),
+    };
     let pick = |f: fn(&RunOutcome) -> Option<f64>| -> Vec<f64> {
         realisations
             .iter()
@@ -136,4 +205,58 @@ pub fn run_ensemble(spec: &ChainSpec, cfg: &RunConfig, size: u32) -> Result<Ense
         f_n: Stats::of(&pick(|o| o.f_n.value)),
         realisations,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hertzchain_core::{Disorder, Distribution, Shape};
+
+    fn disordered(omega: f64) -> ChainSpec {
+        ChainSpec {
+            shape: Shape::Monodisperse {
+                grains: 24,
+                radius_mm: 2.0,
+            },
+            omega,
+            disorder: Some(Disorder {
+                relative: 0.05,
+                on_mass: false,
+                distribution: Distribution::Uniform,
+                seed: 7,
+            }),
+            ..ChainSpec::doney_sen_tapered(24, 0.0, 0.0)
+        }
+    }
+
+    #[test]
+    fn a_verlet_ensemble_in_lanes_equals_one_run_realisation_by_realisation() {
+        let cfg = RunConfig {
+            method: Method::Verlet { dt_us: None },
+            ..RunConfig::default()
+        };
+        for omega in [0.0, 0.1] {
+            let spec = disordered(omega);
+            let lanes = run_ensemble_on(&spec, &cfg, 40, Some(LaneKernel::detect())).unwrap();
+            let alone = run_ensemble_on(&spec, &cfg, 40, None).unwrap();
+            assert_eq!(lanes.realisations.len(), 40);
+            for (a, b) in lanes.realisations.iter().zip(&alone.realisations) {
+                assert_eq!((a.seed, &a.outcome, &a.error), (b.seed, &b.outcome, &b.error));
+                assert_eq!(b.path, ChainPath::Scalar);
+            }
+            assert_eq!((lanes.t_n, lanes.f_n), (alone.t_n, alone.f_n));
+            let in_lanes = lanes.realisations.iter().filter(|r| r.path == ChainPath::Lanes).count();
+            assert!(in_lanes > 0, "ω = {omega}: no realisation ran in a lane");
+        }
+        // RK45, or a run that measures more, runs one realisation per task.
+        let spec = disordered(0.0);
+        let rk45 = run_ensemble(&spec, &RunConfig::default(), 3).unwrap();
+        assert!(rk45.realisations.iter().all(|r| r.path == ChainPath::Scalar));
+        let energy = RunConfig {
+            energy: true,
+            ..cfg.clone()
+        };
+        let e = run_ensemble(&spec, &energy, 3).unwrap();
+        assert!(e.realisations.iter().all(|r| r.path == ChainPath::Scalar));
+    }
 }

@@ -156,6 +156,11 @@ pub(crate) struct RunArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     format: Format,
+    /// Verlet ensembles: step 8 realisations at once in SIMD lanes on this
+    /// kernel [default: auto, the widest this CPU runs], or one at a time
+    /// (scalar). Results are bit-identical on all but avx512-fast.
+    #[arg(long, value_enum, value_name = "KERNEL")]
+    kernel: Option<crate::sweep::KernelArg>,
 }
 
 pub(crate) fn chain_from_flags(a: &RunArgs) -> Result<ChainSpec> {
@@ -280,7 +285,8 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
         if cfg.series.is_some() || a.estimate_error {
             bail!("an ensemble ([disorder] ensemble = M) reports ratios: drop --series and --estimate-error");
         }
-        let e = hertzchain_study::ensemble::run_ensemble(&spec, &cfg, m)?;
+        let lanes = a.kernel.unwrap_or(crate::sweep::KernelArg::Auto).lanes()?;
+        let e = hertzchain_study::ensemble::run_ensemble_on(&spec, &cfg, m, lanes)?;
         match a.format {
             Format::Json => println!("{}", serde_json::to_string_pretty(&e)?),
             Format::Table => {
@@ -306,9 +312,27 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
                         None => println!("{name:<14} not found in any realisation"),
                     }
                 }
+                let in_lanes = e
+                    .realisations
+                    .iter()
+                    .filter(|r| r.path == hertzchain_study::batch::ChainPath::Lanes)
+                    .count();
+                if in_lanes > 0 {
+                    println!(
+                        "paths          {in_lanes} in SIMD lanes ({}), {} on their own",
+                        lanes.map_or("scalar", |k| k.name()),
+                        e.realisations.len() - in_lanes
+                    );
+                }
             }
         }
         return Ok(());
+    }
+    if a.kernel.is_some() {
+        bail!(
+            "--kernel chooses how an ensemble's realisations are stepped ([disorder] ensemble = M in the scene): \
+             this run is one chain"
+        );
     }
     // A long run says so before it starts and shows its progress.
     let long = match hertzchain_study::estimate_cost(&spec, &cfg) {

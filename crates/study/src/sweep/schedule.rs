@@ -92,7 +92,7 @@ fn compute_batch(
             Err(e) => send(point_result(config, i, Err(e))),
         }
     }
-    crate::batch::run_verlet_batch(&specs, dt_us, config.t_end_us, kernel, |k, r| {
+    crate::batch::run_verlet_batch(&specs, dt_us, config.t_end_us, kernel, |k, r, _path| {
         send(point_result(config, at[k], r));
     });
 }
