@@ -27,6 +27,15 @@ fn verlet() -> Method {
     Method::Verlet { dt_us: None }
 }
 
+/// The default RK45 run with its error estimate, as `hertzchain run` makes it.
+fn estimated(spec: &ChainSpec) -> RunOutcome {
+    let cfg = RunConfig {
+        method: Method::Rk45(Rk45Settings::default()),
+        ..RunConfig::default()
+    };
+    run_with_error_estimate(spec, &cfg).unwrap()
+}
+
 #[test]
 fn impulse_towards_the_wall_is_right_at_every_tolerance() {
     // Grain 1 moves into the left wall first. Contacts that start open with
@@ -326,11 +335,7 @@ fn rk45_error_estimate_covers_a_sliding_entry_that_flips_below_the_rerun() {
         },
         ..ChainSpec::doney_sen_tapered(33, 0.0, 0.0)
     };
-    let cfg = RunConfig {
-        method: rk45(1e-9),
-        ..RunConfig::default()
-    };
-    let est = run_with_error_estimate(&spec, &cfg).unwrap();
+    let est = estimated(&spec);
     let tight = with(&spec, rk45(1e-13));
     let actual = (est.t_n.value.unwrap() - tight.t_n.value.unwrap()).abs();
     assert!(est.slide_events.unwrap() > 0);
@@ -578,11 +583,7 @@ fn a_sliding_contact_next_to_a_viscous_close_does_not_stall() {
         assert!(rel(f, fv) < 1e-5, "{method:?}: F_N {f} vs Verlet {fv}");
     }
     // The estimate's tighter rerun runs through too.
-    let cfg = RunConfig {
-        method: Method::Rk45(Rk45Settings::default()),
-        ..RunConfig::default()
-    };
-    let e = run_with_error_estimate(&spec, &cfg).unwrap();
+    let e = estimated(&spec);
     assert!(e.t_n.err.is_some(), "{:?}", e.t_n);
 }
 
@@ -629,11 +630,7 @@ fn a_contact_that_opens_at_the_start_closes_on_its_located_touch() {
         assert!(rel(t, tr) < 2e-6, "{method:?}: T_N {t} vs {tr}");
         assert!(rel(f, fr) < 2e-6, "{method:?}: F_N {f} vs {fr}");
     }
-    let cfg = RunConfig {
-        method: Method::Rk45(Rk45Settings::default()),
-        ..RunConfig::default()
-    };
-    let e = run_with_error_estimate(&spec, &cfg).unwrap();
+    let e = estimated(&spec);
     assert!(e.t_n.err.is_some(), "{:?}", e.t_n);
 }
 
@@ -679,11 +676,7 @@ fn an_error_estimate_counts_the_tighter_runs_own_scatter() {
                 -0.006724181161976459, 0.0]\n";
     let spec = hertzchain_study::scene::Scene::parse(text).unwrap().chain;
     let truth = with(&spec, rk45(1e-13)).t_n.value.unwrap();
-    let cfg = RunConfig {
-        method: Method::Rk45(Rk45Settings::default()),
-        ..RunConfig::default()
-    };
-    let t = run_with_error_estimate(&spec, &cfg).unwrap().t_n;
+    let t = estimated(&spec).t_n;
     let (x, err) = (t.value.unwrap(), t.err.unwrap());
     assert!((x - truth).abs() > 1e-13, "the default is off: {x} vs {truth}");
     assert!((x - truth).abs() <= 3.0 * err, "{x} ± {err} vs {truth}");
