@@ -683,3 +683,116 @@ fn an_error_estimate_counts_the_tighter_runs_own_scatter() {
     // Still far inside the default's promise: no tightening.
     assert!(err < 1e-5 * x, "{t:?}");
 }
+
+#[test]
+fn a_contact_that_starts_across_a_gap_closes_on_its_located_touch() {
+    // `cargo xtask diff --seed 4242 --case 5194`: 30 grains (a pattern
+    // chain), gaps, F = k δ², a viscous dashpot (γ = 44), ω = 0.24.
+    // Contact 13 starts open across a 0.98 µm gap and so had no event;
+    // when it first closed at 34.0017 µs its dashpot came on at δ = 0⁺
+    // inside a step, before the touch was located, and contact 12, held in
+    // the sliding mode, met the jump: a Zeno stall at rtol 1e-11 and 1e-12
+    // (step 2e-15 µs). A contact that starts open now starts on the open
+    // side.
+    let gaps = [
+        0.0013373802612493965,
+        0.0,
+        0.0,
+        0.0006586883192125306,
+        0.0,
+        0.001676335420019171,
+        0.0012084264850374588,
+        0.0,
+        0.0,
+        0.0002782891418501252,
+        0.0012903257066038019,
+        0.0016086625298195538,
+        0.0,
+        0.0009764486987915233,
+        0.0,
+        0.0,
+        0.0010833108079344245,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0012356589228770785,
+        0.0,
+        0.0017996552537581931,
+        0.0008108040750589107,
+        0.0,
+        0.0,
+        0.0012769066636823556,
+        0.0008637976594165666,
+    ];
+    let mut v = vec![0.0; 30];
+    for (i, x) in [
+        (0, -0.0007907195342182751),
+        (2, 0.0014480949672720338),
+        (4, -0.0026562937825015598),
+        (6, 0.0015768765375628931),
+        (9, 0.0051822779981339105),
+        (12, -0.001872803139710084),
+        (13, -0.0008507937686590859),
+        (14, -0.0008715901978677077),
+        (17, -0.00029140455720587464),
+        (18, 0.0014209812810528476),
+        (20, 0.00013825002552488985),
+        (22, -0.004565844201288328),
+        (23, 0.0035804590793386713),
+        (25, -0.0038575909326673775),
+        (28, -0.0016615229476002438),
+    ] {
+        v[i] = x;
+    }
+    let spec = ChainSpec {
+        shape: hertzchain_core::Shape::Pattern {
+            unit_mm: vec![5.449990329679018, 1.8483431973079025],
+            repeat: 15,
+            taper: 0.07592696018821676,
+            tail_mm: Vec::new(),
+        },
+        left: hertzchain_core::End::Wall {
+            material: hertzchain_core::Material {
+                density_mg_per_mm3: 7.8,
+                d_coef_mm2_per_kn: 0.006825,
+            },
+        },
+        omega: 0.241988306076513,
+        initial: Initial::Velocities {
+            velocities_mm_per_us: v,
+        },
+        gaps_mm: Some(gaps.to_vec()),
+        contact: hertzchain_core::ContactSpec {
+            exponent: 2.0,
+            stiffness_kn_per_mm_n: None,
+        },
+        dissipation: Some(hertzchain_core::Dissipation {
+            model: Some(hertzchain_core::DashpotModel::Viscous),
+            gamma: 44.04037654172763,
+            drag: 0.0,
+        }),
+        ..ChainSpec::doney_sen_tapered(30, 0.0, 0.0)
+    };
+    // Past the stall, to 40 µs: the tight tolerances run and agree. (The
+    // default runs too; its energy at 40 µs is 1 % apart, where grains
+    // rattle across gaps and the trajectories part.)
+    let energy = |method: Method| {
+        let cfg = RunConfig {
+            method,
+            t_end_us: 40.0,
+            until: Until::TEnd,
+            energy: true,
+            ..RunConfig::default()
+        };
+        let o = run(&spec, &cfg).unwrap_or_else(|e| panic!("{method:?}: {e}"));
+        assert_eq!(o.stop_reason, hertzchain_study::Stop::TEnd, "{method:?}");
+        o.energy.unwrap().energy_final_j
+    };
+    let tight = energy(rk45(1e-12));
+    let e = energy(rk45(1e-11));
+    assert!(rel(e, tight) < 1e-7, "E(40 µs) {e} at 1e-11 vs {tight}");
+    energy(Method::Rk45(Rk45Settings::default()));
+}

@@ -473,11 +473,17 @@ fn case(spec: &ChainSpec) -> Verdict {
     }
     // The error estimate brackets the default run's distance from the
     // tight one (to a factor 3, above rounding).
+    // (An unconfirmed value is the largest before the run stopped, on a
+    // drift: it moves with where each run stops, which no estimate of the
+    // integration error covers.)
     for (name, x, err, truth) in [
         ("T_N", def.t_n.value, def.t_n.err, reference.t_n.value),
         ("F_N", def.f_n.value, def.f_n.err, reference.f_n.value),
     ] {
         if let (Some(x), Some(err), Some(truth)) = (x, err, truth) {
+            if unconfirmed {
+                continue;
+            }
             let actual = (x - truth).abs();
             if actual > 3.0 * err + 1e-8 * truth.abs() {
                 let d = format!("error estimate of {name}: ±{err:.2e}, actual {actual:.2e} (rk45 default vs 1e-12)");

@@ -424,16 +424,26 @@ impl<'c> Rk45<'c> {
         Ok(self.stats(StopReason::TimeReached))
     }
 
-    /// A contact that starts touching (|δ| within d_tiny) and separating or
-    /// closing starts on that side, as if an event had just put it there:
-    /// one opening at t = 0 counts as closed again only once its overlap
-    /// passes d_tiny, where the search locates its close. (Left at 0, a
-    /// viscous dashpot would switch on at δ = 0⁺ inside a step, before the
-    /// close is located, and a neighbour held in the sliding mode would
-    /// meet the jump without its cause, over and over.)
+    /// A contact that starts open across a gap, or touching (|δ| within
+    /// d_tiny) and separating, starts on the open side, and one touching
+    /// and closing on the closed side, as if an event had just put it
+    /// there: an open one counts as closed only once its overlap passes
+    /// d_tiny, where the search locates its close. (Left at 0, a viscous
+    /// dashpot would switch on at δ = 0⁺ inside a step, before the close is
+    /// located, and a neighbour held in the sliding mode would meet the
+    /// jump without its cause, over and over: `cargo xtask diff` seed 777
+    /// case 6404, touching at t = 0, and seed 4242 case 5194, a gap.)
     fn start_sides(&mut self) {
         for c in 0..=self.n {
-            if self.side[c] != 0.0 || !self.active[c] || self.overlap_of(&self.y, c).abs() > self.d_tiny {
+            if self.side[c] != 0.0 || !self.active[c] {
+                continue;
+            }
+            let d = self.overlap_of(&self.y, c);
+            if d < -self.d_tiny {
+                self.side[c] = -1.0;
+                continue;
+            }
+            if d.abs() > self.d_tiny {
                 continue;
             }
             let r = self.rate_of(&self.y, c);
