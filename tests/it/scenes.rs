@@ -166,3 +166,14 @@ fn the_guides_scene_reference_is_the_parsers() {
     }
     assert!(checked >= 3, "{checked} blocks");
 }
+
+#[test]
+fn a_disorder_without_a_distribution_is_uniform() {
+    let base = "[chain]\nkind = \"monodisperse\"\ngrains = 6\n[disorder]\nradius_rel = 0.05\nseed = 2\n";
+    let bare = Scene::parse(base).unwrap().chain;
+    let named = Scene::parse(&format!("{base}distribution = \"uniform\"\n"))
+        .unwrap()
+        .chain;
+    assert_eq!(bare.disorder.unwrap().distribution, Distribution::Uniform);
+    assert_eq!(bare, named);
+}

@@ -62,10 +62,11 @@ pub enum Shape {
 
 /// How the draws of a [`Disorder`] are distributed: each has mean 1 and
 /// standard deviation `relative` (the disorder's strength).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Distribution {
-    /// Uniform on [1 − √3 s, 1 + √3 s] (needs s < 1/√3).
+    /// Uniform on [1 − √3 s, 1 + √3 s] (needs s < 1/√3); the default.
+    #[default]
     Uniform,
     /// Normal N(1, s²), redrawn until positive.
     Normal,

@@ -44,6 +44,7 @@ struct LoadDef {
 struct DisorderDef {
     radius_rel: Option<f64>,
     mass_rel: Option<f64>,
+    #[serde(default)]
     distribution: hertzchain_core::Distribution,
     #[serde(default)]
     seed: u64,

@@ -31,7 +31,7 @@
 //!
 //! [disorder]                      # seeded: each radius (or mass) × a draw of mean 1
 //! radius_rel = 0.05               # its standard deviation (or mass_rel)
-//! distribution = "uniform"        # uniform | normal | lognormal
+//! distribution = "uniform"        # uniform (the default) | normal | lognormal
 //! seed = 1
 //! ensemble = 100                  # realisations, seeds S, S + 1, … (optional)
 //!
