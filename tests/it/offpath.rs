@@ -796,3 +796,37 @@ fn a_contact_that_starts_across_a_gap_closes_on_its_located_touch() {
     assert!(rel(e, tight) < 1e-7, "E(40 µs) {e} at 1e-11 vs {tight}");
     energy(Method::Rk45(Rk45Settings::default()));
 }
+
+#[test]
+fn verlet_gives_a_viscous_close_its_missed_impulse_before_the_velocities_are_read() {
+    // `cargo xtask diff --seed 2027 --case 1785`: grain 15 closes on grain
+    // 16 (γ = 55.6) at 0.5706 µs, early in a step. The kick after the close
+    // carries the dashpot's impulse since the close (up to 1.5 kicks); given
+    // over both half kicks, the velocities at the step's end lagged by half
+    // of the missed part and caught up a step later. Grain 16's energy then
+    // rose for one step while both its accelerations were negative, and the
+    // peak finder took that as T_N's first peak: 9.2e-4 at 0.57 µs against
+    // 3.9e-4 at 17.71 µs.
+    let text = "omega = 0.15965892532238954\n[chain]\nkind = \"pattern\"\n\
+                unit = [{ radius_mm = 4.641369636025573 }, { radius_mm = 1.7050294234563694 }]\n\
+                repeat = 8\ntaper = 0.04331485656458357\n\
+                [materials.st]\ndensity_mg_per_mm3 = 7.8\nd_coef_mm2_per_kn = 0.006825\n\
+                [left]\nkind = \"wall\"\nmaterial = \"st\"\n[right]\nkind = \"wall\"\nmaterial = \"st\"\n\
+                [dissipation]\nmodel = \"viscous\"\ngamma = 55.55362780361433\n\
+                [impulse]\nvelocities_mm_per_us = [0.0, 0.0, 0.0016451474957704815, 0.006515809049052933, \
+                0.010156116440768113, 0.0, 0.00480968637182096, 0.004607201915278938, 0.0, 0.0, 0.0, 0.0, 0.0, \
+                -0.003524660237316013, 0.004830800369990031, 0.008479624400131443]\n";
+    let spec = hertzchain_study::scene::Scene::parse(text).unwrap().chain;
+    let reference = with(&spec, rk45(1e-12)).t_n;
+    for dt in [None, Some(8e-4)] {
+        let v = with(&spec, Method::Verlet { dt_us: dt }).t_n;
+        assert!(
+            (v.time_us.unwrap() - reference.time_us.unwrap()).abs() < 1e-3,
+            "dt {dt:?}: {v:?} vs {reference:?}"
+        );
+        assert!(
+            rel(v.value.unwrap(), reference.value.unwrap()) < 1e-6,
+            "dt {dt:?}: {v:?} vs {reference:?}"
+        );
+    }
+}

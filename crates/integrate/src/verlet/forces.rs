@@ -63,6 +63,10 @@ impl<'c> Verlet<'c> {
     /// the force reaches 0 inside a step.
     pub(super) fn add_dashpots(&mut self, dp: hertzchain_contact::Dashpot, m: usize) {
         let m = m.min(self.f.len());
+        if self.any_close_extra {
+            self.close_extra.iter_mut().for_each(|x| *x = 0.0);
+            self.any_close_extra = false;
+        }
         for c in 0..m {
             let d = self.table.overlap_mm(c, &self.u);
             // (Only contacts that exist: a free end's slot has k = 0.)
@@ -87,13 +91,51 @@ impl<'c> Verlet<'c> {
                     let share = 0.5 + d / (d - before.min(0.0));
                     if dp.kuwabara_kono { share.min(1.0) } else { share }
                 };
-                let total = dp.unclipped(self.f[c], d, closed * self.rate_pred[c]);
+                let elastic = self.f[c];
+                let total = dp.unclipped(elastic, d, closed * self.rate_pred[c]);
                 let prev = self.total_prev[c];
                 self.f[c] = positive_mean(0.5 * (total + prev), 1.5 * total - 0.5 * prev);
-                self.total_prev[c] = total;
+                if closed > 1.0 {
+                    // The share beyond one kick is the past's, [t*, t_{n+1/2}]:
+                    // `split_close_extra` gives it to the half kick that ends at
+                    // t_{n+1}, so the velocities there (what observers and the
+                    // peak finders read) carry it, not the next half step's.
+                    let one = dp.unclipped(elastic, d, self.rate_pred[c]);
+                    let f_one = positive_mean(0.5 * (one + prev), 1.5 * one - 0.5 * prev);
+                    self.close_extra[c] = self.f[c] - f_one;
+                    self.total_prev[c] = one;
+                    self.any_close_extra = true;
+                } else {
+                    self.total_prev[c] = total;
+                }
             } else {
                 self.total_prev[c] = 0.0;
             }
+        }
+    }
+
+    /// Moves the impulse that a close before t_{n+1/2} adds to this step's
+    /// kick ([`Self::add_dashpots`]) into its first half, [t_{n+1/2},
+    /// t_{n+1}]: the grains' velocities at t_{n+1} get it whole, and the
+    /// acceleration kept for the next half kick is the one without it (the
+    /// force at t_{n+1}, the dashpot acting since the close). The kick's
+    /// total is unchanged: dt/2 (a + e) + dt/2 (a − e) = dt a. Without it the
+    /// velocities at t_{n+1} lagged by half the missed impulse and caught up
+    /// one step later, a dip that the peak finders read as a first peak
+    /// (`cargo xtask diff --seed 2027 --case 1785`: T_N 9.2e-4 at 0.57 µs
+    /// against 3.9e-4 at 17.7 µs).
+    pub(super) fn split_close_extra(&mut self, m: usize) {
+        let h = 0.5 * self.dt_us;
+        let n = self.u.len() - 2;
+        for i in 1..=m.min(n) {
+            let e = (self.close_extra[i - 1] - self.close_extra[i]) * self.inv_mass[i];
+            if e != 0.0 {
+                self.v[i] += h * e;
+                self.a[i] -= e;
+            }
+        }
+        for c in 0..self.close_extra.len() {
+            self.f[c] -= self.close_extra[c];
         }
     }
 

@@ -66,6 +66,12 @@ pub struct Verlet<'c> {
     /// step (0 while open), and its overlap then.
     total_prev: Vec<f64>,
     delta_prev: Vec<f64>,
+    /// With a dashpot: the part of each contact's force this step that
+    /// makes up for the dashpot's impulse between a close and the last half
+    /// step (0 but where a viscous contact closed before t_{n+1/2}), and
+    /// whether any contact has one.
+    close_extra: Vec<f64>,
+    any_close_extra: bool,
     dt_us: f64,
     step: u64,
     e0_j: f64,
@@ -177,6 +183,12 @@ impl<'c> Verlet<'c> {
             } else {
                 Vec::new()
             },
+            close_extra: if table.dashpot().is_some() {
+                vec![0.0; n + 1]
+            } else {
+                Vec::new()
+            },
+            any_close_extra: false,
             dt_us,
             step: 0,
             e0_j: model.initial_guarded_energy_j(),
@@ -377,6 +389,9 @@ impl<'c> Verlet<'c> {
                         v[i] += h * a[i];
                     }
                 }
+            }
+            if self.any_close_extra {
+                self.split_close_extra(m);
             }
             if let Some([l, r]) = walls {
                 // The walls' velocities at t_{n+1} (observers, the guard).
