@@ -17,6 +17,13 @@ first-peak stop does.
 
 prints one JSON object per chain (N, q, omega, t_n, f_n, t_stop_us, steps)
 and the wall time of the whole set (after a warm-up compiles the kernel).
+
+    python vv_numba.py --dt 1e-3 --chains-file chains.jsonl
+
+runs explicit chains instead (a disorder ensemble's realisations): one JSON
+object per line, {"m": [mg, ...], "k": [kN/mm^1.5, ... N + 1 contacts, the
+walls' first and last], "omega": w}, struck at grain 1 as above; the output
+rows carry the line's "index" instead of N, q.
 """
 
 import argparse
@@ -134,9 +141,20 @@ def main():
     p.add_argument("--t-end", type=float, default=1000.0)
     p.add_argument("--repeat", type=int, default=1, help="time the whole set this many times; report each")
     p.add_argument("--quiet", action="store_true", help="print only the timings")
+    p.add_argument("--chains-file", help="explicit chains, one JSON object a line (see above)")
     a = p.parse_args()
-    chains = [(n, q, w) for n in parse_list(a.chains, int) for q in parse_list(a.taper) for w in parse_list(a.omega)]
-    built = [(n, q, w, *chain(n, q)) for (n, q, w) in chains]
+    if a.chains_file:
+        with open(a.chains_file) as fh:
+            rows = [json.loads(line) for line in fh if line.strip()]
+        chains = rows
+        built = [(i, None, r.get("omega", 0.0), np.array(r["m"], dtype=float), np.array(r["k"], dtype=float))
+                 for i, r in enumerate(rows)]
+        for i, _, _, m, k in built:
+            if k.shape[0] != m.shape[0] + 1:
+                sys.exit(f"chain {i}: {m.shape[0]} masses need {m.shape[0] + 1} stiffnesses, got {k.shape[0]}")
+    else:
+        chains = [(n, q, w) for n in parse_list(a.chains, int) for q in parse_list(a.taper) for w in parse_list(a.omega)]
+        built = [(n, q, w, *chain(n, q)) for (n, q, w) in chains]
     run(*chain(3, 0.0), 0.0, a.dt, 1.0)  # compile (or load the cache) before timing
     times = []
     for _ in range(a.repeat):
@@ -145,8 +163,8 @@ def main():
         times.append(time.perf_counter() - t0)
     if not a.quiet:
         for n, q, w, t_n, f_n, t_stop, steps in out:
-            print(json.dumps({"grains": n, "taper": q, "omega": w, "t_n": t_n, "f_n": f_n,
-                              "t_stop_us": t_stop, "steps": steps}))
+            key = {"index": n} if a.chains_file else {"grains": n, "taper": q}
+            print(json.dumps({**key, "omega": w, "t_n": t_n, "f_n": f_n, "t_stop_us": t_stop, "steps": steps}))
     print(json.dumps({"wall_s": times, "chains": len(chains), "dt_us": a.dt}), file=sys.stderr if not a.quiet else sys.stdout)
 
 

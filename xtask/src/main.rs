@@ -40,9 +40,11 @@
 //!   `target/python-venv` with numpy, pandas, pytest and maturin, `pip
 //!   install ./crates/python`, the release CLI it is compared with, then
 //!   `pytest tests/python`.
-//! - `peers [--repeat R]`: hertzchain against a hand-written numba
-//!   velocity Verlet (`bench/peers/vv_numba.py`) on the same chains at
-//!   equal work, in one run (`data/bench/peers.md`; not run by CI).
+//! - `peers [--repeat R] [--base REV]`: hertzchain against a hand-written
+//!   numba velocity Verlet (`bench/peers/vv_numba.py`) on the same chains
+//!   at equal work, and a disorder ensemble and a design search against
+//!   commit REV built beside (default 2ef0598), in one run
+//!   (`data/bench/peers.md`; not run by CI).
 //! - `ci`: runs `.ci/run`.
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -167,6 +169,10 @@ enum Task {
         /// Timed repetitions (the median is kept).
         #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
         repeat: u64,
+        /// The previous commit the ensemble and design-search rows compare
+        /// against (built beside, from `git archive`).
+        #[arg(long, default_value = "2ef0598")]
+        base: String,
     },
     /// Runs .ci/run.
     Ci,
@@ -228,7 +234,7 @@ fn main() -> Result<()> {
         Task::Test { nextest } => test(&nextest),
         Task::Pytest => python::pytest(),
         Task::Wheel => python::wheel(&root()).map(|w| eprintln!("wrote {}", w.display())),
-        Task::Peers { repeat } => peers::peers(&root(), repeat as usize),
+        Task::Peers { repeat, base } => peers::peers(&root(), repeat as usize, &base),
         Task::Ci => {
             let status = Command::new("bash").arg(root().join(".ci/run")).status()?;
             if !status.success() {
@@ -558,6 +564,7 @@ mod cli_tests {
             &["accuracy", "--check"],
             &["bench", "--quick"],
             &["peers", "--repeat", "3"],
+            &["peers", "--base", "HEAD~1"],
             &["test", "--no-fail-fast", "pins"],
             &["stress"],
             &["ci"],

@@ -92,8 +92,8 @@ pub fn run_verlet_batch(
             let Some(model) = &built[job] else {
                 continue;
             };
-            if !model.table().law().is_hertz() || model.preloaded() || model.viscous() || model.driven() {
-                // The lanes step unloaded, undamped Hertz chains only.
+            if model.preloaded() || model.viscous() || model.driven() {
+                // The lanes step unloaded, undamped, undriven chains only.
                 done(job, rerun_scalar(&specs[job], dt_us, t_end_us), ChainPath::Scalar);
                 continue;
             }
@@ -358,6 +358,47 @@ mod tests {
             }
             // Lanes finish out of order and are refilled as they finish.
             assert!(order.windows(2).any(|w| w[0] > w[1]), "{order:?}");
+        }
+    }
+
+    #[test]
+    fn other_contact_laws_run_in_the_lanes_bit_for_bit() {
+        // F = k δ^n for n = 1, 2, 2.5 beside Hertz chains in one batch, with
+        // and without loss, the Hertz prefactors or one stiffness for
+        // every contact: each lane gives the scalar integrator's outcome.
+        let mut specs = Vec::new();
+        for (i, n) in [1.0, 2.0, 1.5, 2.5].into_iter().enumerate() {
+            for (j, (grains, w)) in [(4usize, 0.0), (9, 0.05), (15, 0.0), (6, 0.1)].into_iter().enumerate() {
+                let mut s = ChainSpec::doney_sen_tapered(grains, 0.05, w);
+                s.contact.exponent = n;
+                if (i + j) % 3 == 1 {
+                    s.contact.stiffness_kn_per_mm_n = Some(400.0);
+                }
+                specs.push(s);
+            }
+        }
+        let expected: Vec<RunOutcome> = specs.iter().map(|s| scalar(s, None, 1000.0).unwrap()).collect();
+        for kernel in [LaneKernel::Portable, LaneKernel::Avx2, LaneKernel::Avx512] {
+            if !kernel.available() {
+                continue;
+            }
+            let mut in_lanes = 0;
+            run_verlet_batch(&specs, None, 1000.0, kernel, |i, r, path| {
+                assert_eq!(
+                    r.as_ref().ok(),
+                    Some(&expected[i]),
+                    "chain {i} (n = {}) on {}",
+                    specs[i].contact.exponent,
+                    kernel.name()
+                );
+                in_lanes += usize::from(path == ChainPath::Lanes && !specs[i].contact.is_hertz());
+            });
+            // (A lossy chain that may slide runs on its own; the rest stay in the lanes.)
+            assert!(
+                in_lanes >= 9,
+                "{in_lanes} chains of other laws in the lanes on {}",
+                kernel.name()
+            );
         }
     }
 

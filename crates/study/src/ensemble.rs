@@ -31,7 +31,7 @@ fn batched_method(spec: &ChainSpec, cfg: &RunConfig) -> Option<Option<f64>> {
     }
     let model = Model::new(spec.build().ok()?).ok()?;
     let at_rest = model.chain().initial_kinetic_energy_j() == 0.0;
-    let steppable = model.table().law().is_hertz() && !model.preloaded() && !model.viscous() && !model.driven();
+    let steppable = !model.preloaded() && !model.viscous() && !model.driven();
     (steppable && !at_rest).then_some(dt_us)
 }
 
@@ -131,7 +131,7 @@ const BATCH_REALISATIONS: usize = 4 * hertzchain_integrate::LANES;
 /// thread count.
 ///
 /// A Verlet ensemble that measures T_N and F_N alone, to the first peaks,
-/// of a chain the SIMD lanes step (unloaded, undamped, undriven Hertz
+/// of a chain the SIMD lanes step (unloaded, undamped, undriven; any
 /// contacts) runs its realisations in lane batches ([`crate::batch`]) on
 /// the widest kernel the CPU has: the same results bit for bit (a
 /// realisation that meets a contact that may slide is rerun on its own),
@@ -235,8 +235,10 @@ mod tests {
             method: Method::Verlet { dt_us: None },
             ..RunConfig::default()
         };
-        for omega in [0.0, 0.1] {
-            let spec = disordered(omega);
+        // (Hertz contacts, and F = k δ² with and without loss.)
+        for (omega, exponent) in [(0.0, 1.5), (0.1, 1.5), (0.0, 2.0), (0.1, 2.0)] {
+            let mut spec = disordered(omega);
+            spec.contact.exponent = exponent;
             let lanes = run_ensemble_on(&spec, &cfg, 40, Some(LaneKernel::detect())).unwrap();
             let alone = run_ensemble_on(&spec, &cfg, 40, None).unwrap();
             assert_eq!(lanes.realisations.len(), 40);
@@ -246,7 +248,10 @@ mod tests {
             }
             assert_eq!((lanes.t_n, lanes.f_n), (alone.t_n, alone.f_n));
             let in_lanes = lanes.realisations.iter().filter(|r| r.path == ChainPath::Lanes).count();
-            assert!(in_lanes > 0, "ω = {omega}: no realisation ran in a lane");
+            assert!(
+                in_lanes > 0,
+                "ω = {omega}, n = {exponent}: no realisation ran in a lane"
+            );
         }
         // RK45, or a run that measures more, runs one realisation per task.
         let spec = disordered(0.0);

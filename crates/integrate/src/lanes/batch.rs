@@ -8,10 +8,10 @@
 use super::{
     LANES, Lane, kernels::ElasticForces, kernels::near_any, kernels::step_avx2, kernels::step_avx2_elastic,
     kernels::step_avx512, kernels::step_avx512_elastic, kernels::step_avx512_fast, kernels::step_body,
-    kernels::step_with, select::LaneKernel,
+    kernels::step_laws, kernels::step_with, select::LaneKernel,
 };
 use crate::{Error, Result, TimeScales};
-use hertzchain_contact::Model;
+use hertzchain_contact::{ContactLaw, Model};
 
 /// Up to [`LANES`] chains stepped together with one velocity Verlet step
 /// each (each lane with its own dt).
@@ -42,6 +42,8 @@ pub struct VerletLanes {
     e0: Lane,
     scales: [Option<TimeScales>; LANES],
     lossy: [bool; LANES],
+    /// Each lane's contact law (Hertz where empty).
+    pub(super) laws: [ContactLaw; LANES],
     /// Lanes that met a contact the scalar Verlet may hold (sliding mode).
     sliding: [bool; LANES],
     /// Per contact, 2 dt (im_c + im_{c+1}) ω / (1 − ω): a rate |dδ/dt| above
@@ -86,6 +88,7 @@ impl VerletLanes {
             e0: [0.0; LANES],
             scales: [None; LANES],
             lossy: [false; LANES],
+            laws: [ContactLaw::HERTZ; LANES],
             sliding: [false; LANES],
             hold_gain: z(),
         }
@@ -111,11 +114,6 @@ impl VerletLanes {
                 grains: n,
                 max_grains: self.n,
                 lane,
-            });
-        }
-        if !table.law().is_hertz() {
-            return Err(Error::LanesNeedHertz {
-                exponent: table.law().exponent(),
             });
         }
         if model.preloaded() || model.viscous() || model.driven() {
@@ -161,6 +159,7 @@ impl VerletLanes {
         self.e0[lane] = chain.initial_kinetic_energy_j();
         self.scales[lane] = Some(scales);
         self.lossy[lane] = table.lossy();
+        self.laws[lane] = table.law();
         self.front[lane] = (1..=n)
             .rev()
             .find(|&i| self.v[i][lane] != 0.0 || self.u[i][lane] != 0.0 || self.a[i][lane] != 0.0)
@@ -199,6 +198,7 @@ impl VerletLanes {
         self.e0[lane] = 0.0;
         self.scales[lane] = None;
         self.lossy[lane] = false;
+        self.laws[lane] = ContactLaw::HERTZ;
         self.sliding[lane] = false;
     }
 
@@ -250,7 +250,7 @@ impl VerletLanes {
             if keep >= 1.0 {
                 continue;
             }
-            let fl = hertzchain_contact::hertz_force(self.k[c][l], self.overlap(l, c));
+            let fl = self.laws[l].force(self.k[c][l], self.overlap(l, c));
             let left = if c > 0 { im0[l] * self.f[c - 1][l] } else { 0.0 };
             let right = if c < self.n { im1[l] * self.f[c + 1][l] } else { 0.0 };
             let f_rest = (left + right) / (im0[l] + im1[l]);
@@ -333,7 +333,14 @@ impl VerletLanes {
         // Whether the sliding check must run its full pass: the fused
         // AVX-512 kernels evaluate its cheap first test in registers.
         let mut near = !elastic;
+        // A lane of another contact law: every lane through the law pass
+        // (a Hertz lane's force is the same bits there).
+        let general = (0..LANES).any(|l| self.grains[l] > 0 && !self.laws[l].is_hertz());
         match (self.kernel, elastic) {
+            _ if general => {
+                step_laws(self, m);
+                near = !elastic && near_any(self, m);
+            }
             #[cfg(target_arch = "x86_64")]
             // SAFETY: `kernel` is only Avx512 when the CPU has AVX-512F (checked in `new`).
             (LaneKernel::Avx512, false) => near = unsafe { step_avx512(self, m) },
@@ -393,7 +400,7 @@ impl VerletLanes {
         }
         // As the scalar integrator: KE + (1 − ω)V never grows under the loss law.
         let pe: f64 = (0..=n)
-            .map(|c| self.keep[c][lane] * hertzchain_contact::hertz_potential(self.k[c][lane], self.overlap(lane, c)))
+            .map(|c| self.keep[c][lane] * self.laws[lane].potential(self.k[c][lane], self.overlap(lane, c)))
             .sum();
         if !pe.is_finite() || ke + pe > (1.0 + ENERGY_SLACK) * self.e0[lane] {
             return Err(self.unstable(

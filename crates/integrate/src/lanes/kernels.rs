@@ -5,7 +5,7 @@
 //! fast variant.
 
 use super::{LANES, Lane, batch::VerletLanes};
-use hertzchain_contact::blended_force;
+use hertzchain_contact::{blended_force, blended_force_law};
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
@@ -146,6 +146,45 @@ impl ForcePass for ElasticForces {
 
 #[inline(always)]
 pub(super) fn step_with<P: ForcePass>(s: &mut VerletLanes, m: usize) {
+    kick_drift(s, m);
+    {
+        const L: usize = LANES;
+        let len = (m + 1) * L;
+        let (uf, vf) = (s.u.as_flattened(), s.v.as_flattened());
+        let (u0, u1, v0, v1) = (&uf[..len], &uf[L..len + L], &vf[..len], &vf[L..len + L]);
+        let k = &s.k.as_flattened()[..len];
+        let keep = &s.keep.as_flattened()[..len];
+        let gap = &s.gap.as_flattened()[..len];
+        let f = &mut s.f.as_flattened_mut()[..len];
+        let rp = &mut s.rate_prev.as_flattened_mut()[..len];
+        P::forces(u0, u1, v0, v1, k, keep, gap, f, rp);
+    }
+    kick(s, m);
+}
+
+/// A step of lanes of which some have a contact law other than Hertz's:
+/// each lane's law through [`blended_force_law`] on the loss branch the
+/// scalar integrator takes (the blended switch where lossy; at ω = 0 the
+/// plain force above [`hertzchain_contact::OPEN_BELOW_MM`], which the blend
+/// gives bit for bit with keep = 1). `F = k δ^n` needs `powf`, which does
+/// not vectorise: the batch saves the driver's work per chain, not the
+/// force pass's.
+pub(super) fn step_laws(s: &mut VerletLanes, m: usize) {
+    kick_drift(s, m);
+    for c in 0..=m.min(s.n) {
+        for l in 0..LANES {
+            let d = s.u[c][l] - s.u[c + 1][l] - s.gap[c][l];
+            let r = s.v[c][l] - s.v[c + 1][l];
+            s.f[c][l] = blended_force_law(s.laws[l], s.k[c][l], s.keep[c][l], d, r, s.rate_prev[c][l]);
+            s.rate_prev[c][l] = r;
+        }
+    }
+    kick(s, m);
+}
+
+/// The first half kick and the drift of grains 1…m of every lane.
+#[inline(always)]
+fn kick_drift(s: &mut VerletLanes, m: usize) {
     const L: usize = LANES;
     let grains = L..(m + 1) * L;
     {
@@ -159,17 +198,14 @@ pub(super) fn step_with<P: ForcePass>(s: &mut VerletLanes, m: usize) {
             u[j] += dt[j] * v[j];
         }
     }
-    {
-        let len = (m + 1) * L;
-        let (uf, vf) = (s.u.as_flattened(), s.v.as_flattened());
-        let (u0, u1, v0, v1) = (&uf[..len], &uf[L..len + L], &vf[..len], &vf[L..len + L]);
-        let k = &s.k.as_flattened()[..len];
-        let keep = &s.keep.as_flattened()[..len];
-        let gap = &s.gap.as_flattened()[..len];
-        let f = &mut s.f.as_flattened_mut()[..len];
-        let rp = &mut s.rate_prev.as_flattened_mut()[..len];
-        P::forces(u0, u1, v0, v1, k, keep, gap, f, rp);
-    }
+}
+
+/// The accelerations from the contact forces and the second half kick of
+/// grains 1…m of every lane.
+#[inline(always)]
+fn kick(s: &mut VerletLanes, m: usize) {
+    const L: usize = LANES;
+    let grains = L..(m + 1) * L;
     {
         let ff = s.f.as_flattened();
         let (fl, fr) = (&ff[..m * L], &ff[L..(m + 1) * L]);

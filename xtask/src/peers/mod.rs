@@ -16,6 +16,8 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 
+mod many;
+
 struct Set {
     name: &'static str,
     /// Settings chosen to meet the peer's error on this set (the table
@@ -109,11 +111,12 @@ fn median(v: &mut [f64]) -> f64 {
     }
 }
 
-pub fn peers(root: &Path, repeat: usize) -> Result<()> {
+pub fn peers(root: &Path, repeat: usize, base: &str) -> Result<()> {
     let python = crate::python::venv_python(root)?;
     crate::python::pip_install(&python, &["numba", "numpy"])?;
     let bin = crate::reproduce::Bin::release(root, root.join("target/peers"))?.path;
     let work = root.join("target/peers");
+    let base = many::build_base(root, &work, base)?;
     let peer_script = root.join("bench/peers/vv_numba.py");
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
@@ -271,6 +274,8 @@ pub fn peers(root: &Path, repeat: usize) -> Result<()> {
              steps) and is shown against the same floor for scale."
         )?;
     }
+    writeln!(md)?;
+    md.push_str(&many::many(root, &work, &bin, &python, &base, repeat)?);
     let path = root.join("data/bench/peers.md");
     std::fs::write(&path, &md)?;
     print!("{md}");
