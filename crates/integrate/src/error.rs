@@ -98,10 +98,10 @@ pub enum Error {
         /// The lane asked for.
         lane: usize,
     },
-    /// The SIMD lanes step chains that start unloaded, without body force
-    /// or viscous dissipation, only.
+    /// The SIMD lanes step chains without body force, viscous dissipation
+    /// or a drive only.
     #[error(
-        "the SIMD lanes step chains that start unloaded, without a body force, dashpots, drag or a drive; \
+        "the SIMD lanes step chains without a body force, dashpots, drag or a drive; \
          this chain runs on the scalar integrator (`kernel` scalar)"
     )]
     LanesNeedPlainChain,

@@ -92,8 +92,8 @@ pub fn run_verlet_batch(
             let Some(model) = &built[job] else {
                 continue;
             };
-            if model.preloaded() || model.viscous() || model.driven() {
-                // The lanes step unloaded, undamped, undriven chains only.
+            if model.chain().body_acceleration() != 0.0 || model.viscous() || model.driven() {
+                // The lanes step undamped, undriven chains without a body force only.
                 done(job, rerun_scalar(&specs[job], dt_us, t_end_us), ChainPath::Scalar);
                 continue;
             }
@@ -397,6 +397,53 @@ mod tests {
             assert!(
                 in_lanes >= 9,
                 "{in_lanes} chains of other laws in the lanes on {}",
+                kernel.name()
+            );
+        }
+    }
+
+    #[test]
+    fn precompressed_chains_run_in_the_lanes_bit_for_bit() {
+        // Loaded by a static force or by the right wall's displacement,
+        // with and without loss, beside unloaded chains in one batch.
+        use hertzchain_core::Load;
+        let mut specs = Vec::new();
+        for (i, (grains, w)) in [(5usize, 0.0), (11, 0.0), (8, 0.05), (16, 0.0), (3, 0.1), (13, 0.0)]
+            .into_iter()
+            .enumerate()
+        {
+            let mut s = ChainSpec::doney_sen_tapered(grains, 0.04, w);
+            s.load = match i % 3 {
+                0 => Some(Load::Force {
+                    force_kn: 0.05 * (i + 1) as f64,
+                }),
+                1 => Some(Load::RightWallDisplacement { displacement_mm: 2e-3 }),
+                _ => None,
+            };
+            if i == 3 {
+                s.contact.exponent = 2.0;
+            }
+            specs.push(s);
+        }
+        let expected: Vec<RunOutcome> = specs.iter().map(|s| scalar(s, None, 1000.0).unwrap()).collect();
+        for kernel in [LaneKernel::Portable, LaneKernel::Avx2, LaneKernel::Avx512] {
+            if !kernel.available() {
+                continue;
+            }
+            let mut loaded_in_lanes = 0;
+            run_verlet_batch(&specs, None, 1000.0, kernel, |i, r, path| {
+                assert_eq!(
+                    r.as_ref().ok(),
+                    Some(&expected[i]),
+                    "chain {i} ({:?}) on {}",
+                    specs[i].load,
+                    kernel.name()
+                );
+                loaded_in_lanes += usize::from(path == ChainPath::Lanes && specs[i].load.is_some());
+            });
+            assert!(
+                loaded_in_lanes >= 3,
+                "{loaded_in_lanes} loaded chains in the lanes on {}",
                 kernel.name()
             );
         }

@@ -31,7 +31,7 @@ fn batched_method(spec: &ChainSpec, cfg: &RunConfig) -> Option<Option<f64>> {
     }
     let model = Model::new(spec.build().ok()?).ok()?;
     let at_rest = model.chain().initial_kinetic_energy_j() == 0.0;
-    let steppable = !model.preloaded() && !model.viscous() && !model.driven();
+    let steppable = model.chain().body_acceleration() == 0.0 && !model.viscous() && !model.driven();
     (steppable && !at_rest).then_some(dt_us)
 }
 
@@ -131,8 +131,8 @@ const BATCH_REALISATIONS: usize = 4 * hertzchain_integrate::LANES;
 /// thread count.
 ///
 /// A Verlet ensemble that measures T_N and F_N alone, to the first peaks,
-/// of a chain the SIMD lanes step (unloaded, undamped, undriven; any
-/// contacts) runs its realisations in lane batches ([`crate::batch`]) on
+/// of a chain the SIMD lanes step (undamped, undriven, no body force; any
+/// contact law, loaded or not) runs its realisations in lane batches ([`crate::batch`]) on
 /// the widest kernel the CPU has: the same results bit for bit (a
 /// realisation that meets a contact that may slide is rerun on its own),
 /// each realisation saying which path it took. Everything else runs one
@@ -235,10 +235,17 @@ mod tests {
             method: Method::Verlet { dt_us: None },
             ..RunConfig::default()
         };
-        // (Hertz contacts, and F = k δ² with and without loss.)
-        for (omega, exponent) in [(0.0, 1.5), (0.1, 1.5), (0.0, 2.0), (0.1, 2.0)] {
+        // (Hertz contacts, F = k δ² with and without loss, a precompression.)
+        for (omega, exponent, load) in [
+            (0.0, 1.5, None),
+            (0.1, 1.5, None),
+            (0.0, 2.0, None),
+            (0.1, 2.0, None),
+            (0.0, 1.5, Some(hertzchain_core::Load::Force { force_kn: 0.02 })),
+        ] {
             let mut spec = disordered(omega);
             spec.contact.exponent = exponent;
+            spec.load = load;
             let lanes = run_ensemble_on(&spec, &cfg, 40, Some(LaneKernel::detect())).unwrap();
             let alone = run_ensemble_on(&spec, &cfg, 40, None).unwrap();
             assert_eq!(lanes.realisations.len(), 40);

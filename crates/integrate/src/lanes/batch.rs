@@ -116,7 +116,11 @@ impl VerletLanes {
                 lane,
             });
         }
-        if model.preloaded() || model.viscous() || model.driven() {
+        // (A precompression is in the lanes: its t = 0 state is the scalar
+        // integrator's static equilibrium, copied below, and the lane steps
+        // the whole chain as the scalar run does. A body force would need
+        // its term in the kick.)
+        if chain.body_acceleration() != 0.0 || model.viscous() || model.driven() {
             return Err(Error::LanesNeedPlainChain);
         }
         // The scalar integrator validates the step and computes the t = 0
@@ -156,14 +160,23 @@ impl VerletLanes {
             h[lane] = 0.5 * dt_us;
         }
         self.grains[lane] = n;
-        self.e0[lane] = chain.initial_kinetic_energy_j();
+        // (The stored energy of a precompression too, as the scalar guard.)
+        self.e0[lane] = model.initial_guarded_energy_j();
         self.scales[lane] = Some(scales);
         self.lossy[lane] = table.lossy();
         self.laws[lane] = table.law();
-        self.front[lane] = (1..=n)
-            .rev()
-            .find(|&i| self.v[i][lane] != 0.0 || self.u[i][lane] != 0.0 || self.a[i][lane] != 0.0)
-            .unwrap_or(0);
+        // (Displacements count from a precompression's equilibrium, so its
+        // grains ahead of the pulse are loaded though u = 0: the scalar run
+        // steps such a chain full width from the start, and so does the
+        // lane, rather than rely on the window's test seeing every force.)
+        self.front[lane] = if model.preloaded() {
+            n
+        } else {
+            (1..=n)
+                .rev()
+                .find(|&i| self.v[i][lane] != 0.0 || self.u[i][lane] != 0.0 || self.a[i][lane] != 0.0)
+                .unwrap_or(0)
+        };
         Ok(())
     }
 
