@@ -92,8 +92,8 @@ pub fn run_verlet_batch(
             let Some(model) = &built[job] else {
                 continue;
             };
-            if model.chain().body_acceleration() != 0.0 || model.viscous() || model.driven() {
-                // The lanes step undamped, undriven chains without a body force only.
+            if model.viscous() || model.driven() {
+                // The lanes step undamped, undriven chains only.
                 done(job, rerun_scalar(&specs[job], dt_us, t_end_us), ChainPath::Scalar);
                 continue;
             }
@@ -446,6 +446,51 @@ mod tests {
                 "{loaded_in_lanes} loaded chains in the lanes on {}",
                 kernel.name()
             );
+        }
+    }
+
+    #[test]
+    fn columns_under_a_body_force_run_in_the_lanes_bit_for_bit() {
+        // Columns with a free top under gravity (n = 1.5 and 2.5, with and
+        // without loss) beside a chain without one, in one batch: each lane
+        // gives the scalar integrator's outcome, and a lane's ghost grains
+        // feel no body force.
+        use hertzchain_core::{BodyForce, End};
+        let mut specs = Vec::new();
+        for (i, (grains, w, n)) in [
+            (12usize, 0.0, 1.5),
+            (7, 0.05, 1.5),
+            (20, 0.0, 2.5),
+            (5, 0.0, 1.5),
+            (9, 0.1, 2.5),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let mut s = ChainSpec::doney_sen_tapered(grains, 0.0, w);
+            s.contact.exponent = n;
+            if i != 3 {
+                s.left = End::Free;
+                s.body_force = Some(BodyForce {
+                    acceleration_mm_per_us2: 1e-6 * (i + 1) as f64,
+                });
+                s.initial = hertzchain_core::Initial::Struck {
+                    velocity_mm_per_us: 1e-4,
+                };
+            }
+            specs.push(s);
+        }
+        let expected: Vec<RunOutcome> = specs.iter().map(|s| scalar(s, None, 1000.0).unwrap()).collect();
+        for kernel in [LaneKernel::Portable, LaneKernel::Avx2, LaneKernel::Avx512] {
+            if !kernel.available() {
+                continue;
+            }
+            let mut in_lanes = 0;
+            run_verlet_batch(&specs, None, 1000.0, kernel, |i, r, path| {
+                assert_eq!(r.as_ref().ok(), Some(&expected[i]), "chain {i} on {}", kernel.name());
+                in_lanes += usize::from(path == ChainPath::Lanes && specs[i].body_force.is_some());
+            });
+            assert!(in_lanes >= 2, "{in_lanes} columns in the lanes on {}", kernel.name());
         }
     }
 

@@ -31,7 +31,7 @@ fn batched_method(spec: &ChainSpec, cfg: &RunConfig) -> Option<Option<f64>> {
     }
     let model = Model::new(spec.build().ok()?).ok()?;
     let at_rest = model.chain().initial_kinetic_energy_j() == 0.0;
-    let steppable = model.chain().body_acceleration() == 0.0 && !model.viscous() && !model.driven();
+    let steppable = !model.viscous() && !model.driven();
     (steppable && !at_rest).then_some(dt_us)
 }
 
@@ -131,8 +131,8 @@ const BATCH_REALISATIONS: usize = 4 * hertzchain_integrate::LANES;
 /// thread count.
 ///
 /// A Verlet ensemble that measures T_N and F_N alone, to the first peaks,
-/// of a chain the SIMD lanes step (undamped, undriven, no body force; any
-/// contact law, loaded or not) runs its realisations in lane batches ([`crate::batch`]) on
+/// of a chain the SIMD lanes step (undamped and undriven; any contact law,
+/// loaded or not, under a body force or not) runs its realisations in lane batches ([`crate::batch`]) on
 /// the widest kernel the CPU has: the same results bit for bit (a
 /// realisation that meets a contact that may slide is rerun on its own),
 /// each realisation saying which path it took. Everything else runs one

@@ -278,6 +278,8 @@ pub(super) fn many(root: &Path, work: &Path, bin: &Path, python: &Path, base: &B
     }
     let walls: Vec<f64> = times.iter_mut().map(|t| median(t)).collect();
     let base_per = walls[0] / size as f64;
+    let peer_wall = median(&mut peer_times);
+    let peer_per = peer_wall / PEER_REALISATIONS as f64;
     let mut md = String::new();
     writeln!(
         md,
@@ -288,23 +290,24 @@ pub(super) fn many(root: &Path, work: &Path, bin: &Path, python: &Path, base: &B
          {PEER_REALISATIONS} realisations (their masses and contact prefactors written out by the library, so \
          the same chains) at dt = 1e-3 µs on one thread, timed by its own clock. Errors are relative, per \
          realisation, against today's `--rtol 1e-12 --atol 1e-12` on the same ensemble. The speed-up is \
-         per realisation over {rev}'s default.\n\n\
+         per realisation over {rev}'s default and over the peer.\n\n\
          ```toml\n{ENSEMBLE}```\n\n\
-         | code | realisations | wall (median) | per realisation | T_N err max / median | F_N err max / median | speed-up over {rev} |\n\
-         |---|---|---|---|---|---|---|",
+         | code | realisations | wall (median) | per realisation | T_N err max / median | F_N err max / median | speed-up over {rev} | over the peer |\n\
+         |---|---|---|---|---|---|---|---|",
         rev = base.rev
     )?;
     let row = |md: &mut String, name: &str, n: usize, wall: f64, e: [f64; 4]| -> Result<()> {
         let per = wall / n as f64;
         writeln!(
             md,
-            "| {name} | {n} | {wall:.3} s | {:.2} ms | {:.1e} / {:.1e} | {:.1e} / {:.1e} | {:.2}× |",
+            "| {name} | {n} | {wall:.3} s | {:.2} ms | {:.1e} / {:.1e} | {:.1e} / {:.1e} | {:.2}× | {:.1}× |",
             per * 1e3,
             e[0],
             e[1],
             e[2],
             e[3],
-            base_per / per
+            base_per / per,
+            peer_per / per
         )?;
         Ok(())
     };
@@ -312,7 +315,7 @@ pub(super) fn many(root: &Path, work: &Path, bin: &Path, python: &Path, base: &B
         &mut md,
         "numba velocity Verlet, dt = 1e-3 µs, 1 thread (`bench/peers/vv_numba.py --chains-file`)",
         PEER_REALISATIONS,
-        median(&mut peer_times),
+        peer_wall,
         peer_errors,
     )?;
     for (c, k) in contenders.iter().enumerate() {

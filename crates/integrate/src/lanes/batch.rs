@@ -8,7 +8,7 @@
 use super::{
     LANES, Lane, kernels::ElasticForces, kernels::near_any, kernels::step_avx2, kernels::step_avx2_elastic,
     kernels::step_avx512, kernels::step_avx512_elastic, kernels::step_avx512_fast, kernels::step_body,
-    kernels::step_laws, kernels::step_with, select::LaneKernel,
+    kernels::step_body_force, kernels::step_laws, kernels::step_with, select::LaneKernel,
 };
 use crate::{Error, Result, TimeScales};
 use hertzchain_contact::{ContactLaw, Model};
@@ -37,7 +37,9 @@ pub struct VerletLanes {
     pub(super) dt_rows: Vec<Lane>,
     pub(super) half_rows: Vec<Lane>,
     step: [u64; LANES],
-    grains: [usize; LANES],
+    pub(super) grains: [usize; LANES],
+    /// Each lane's body acceleration (gravity along the chain), mm/µs².
+    pub(super) g: Lane,
     front: [usize; LANES],
     e0: Lane,
     scales: [Option<TimeScales>; LANES],
@@ -84,6 +86,7 @@ impl VerletLanes {
             half_rows: z(),
             step: [0; LANES],
             grains: [0; LANES],
+            g: [0.0; LANES],
             front: [0; LANES],
             e0: [0.0; LANES],
             scales: [None; LANES],
@@ -116,11 +119,10 @@ impl VerletLanes {
                 lane,
             });
         }
-        // (A precompression is in the lanes: its t = 0 state is the scalar
-        // integrator's static equilibrium, copied below, and the lane steps
-        // the whole chain as the scalar run does. A body force would need
-        // its term in the kick.)
-        if chain.body_acceleration() != 0.0 || model.viscous() || model.driven() {
+        // (A precompression or a body force is in the lanes: the t = 0 state
+        // is the scalar integrator's static equilibrium, copied below, and
+        // the lane steps the whole chain as the scalar run does.)
+        if model.viscous() || model.driven() {
             return Err(Error::LanesNeedPlainChain);
         }
         // The scalar integrator validates the step and computes the t = 0
@@ -160,6 +162,7 @@ impl VerletLanes {
             h[lane] = 0.5 * dt_us;
         }
         self.grains[lane] = n;
+        self.g[lane] = chain.body_acceleration();
         // (The stored energy of a precompression too, as the scalar guard.)
         self.e0[lane] = model.initial_guarded_energy_j();
         self.scales[lane] = Some(scales);
@@ -207,6 +210,7 @@ impl VerletLanes {
         self.half[lane] = 0.0;
         self.step[lane] = 0;
         self.grains[lane] = 0;
+        self.g[lane] = 0.0;
         self.front[lane] = 0;
         self.e0[lane] = 0.0;
         self.scales[lane] = None;
@@ -349,7 +353,12 @@ impl VerletLanes {
         // A lane of another contact law: every lane through the law pass
         // (a Hertz lane's force is the same bits there).
         let general = (0..LANES).any(|l| self.grains[l] > 0 && !self.laws[l].is_hertz());
+        let body_force = (0..LANES).any(|l| self.grains[l] > 0 && self.g[l] != 0.0);
         match (self.kernel, elastic) {
+            _ if body_force => {
+                step_body_force(self, m);
+                near = !elastic && near_any(self, m);
+            }
             _ if general => {
                 step_laws(self, m);
                 near = !elastic && near_any(self, m);
@@ -415,6 +424,16 @@ impl VerletLanes {
         let pe: f64 = (0..=n)
             .map(|c| self.keep[c][lane] * self.laws[lane].potential(self.k[c][lane], self.overlap(lane, c)))
             .sum();
+        // The body force's potential, −g Σ m_i u_i (0 at the start).
+        let g = self.g[lane];
+        let pe = pe
+            - if g != 0.0 {
+                g * (0..n)
+                    .map(|i| self.mass[i + 1][lane] * self.u[i + 1][lane])
+                    .sum::<f64>()
+            } else {
+                0.0
+            };
         if !pe.is_finite() || ke + pe > (1.0 + ENERGY_SLACK) * self.e0[lane] {
             return Err(self.unstable(
                 lane,

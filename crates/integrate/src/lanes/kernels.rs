@@ -171,6 +171,13 @@ pub(super) fn step_with<P: ForcePass>(s: &mut VerletLanes, m: usize) {
 /// force pass's.
 pub(super) fn step_laws(s: &mut VerletLanes, m: usize) {
     kick_drift(s, m);
+    law_pass(s, m);
+    kick(s, m);
+}
+
+/// Contacts 0…m of every lane through [`blended_force_law`] with the lane's
+/// law (the scalar integrator's bits for Hertz lanes too).
+fn law_pass(s: &mut VerletLanes, m: usize) {
     for c in 0..=m.min(s.n) {
         for l in 0..LANES {
             let d = s.u[c][l] - s.u[c + 1][l] - s.gap[c][l];
@@ -179,7 +186,32 @@ pub(super) fn step_laws(s: &mut VerletLanes, m: usize) {
             s.rate_prev[c][l] = r;
         }
     }
-    kick(s, m);
+}
+
+/// A step of lanes of which some carry a body force (a column under
+/// gravity): the force pass of [`step_laws`], then the kick of the scalar
+/// integrator's loop with a body force, `(F_{i−1} − F_i)/m_i + g − 0 · v_p + 0`
+/// for the chain's own grains of such a lane (the same operations in the
+/// same order, the absent drag's and drive's zeros included), the plain kick
+/// elsewhere.
+pub(super) fn step_body_force(s: &mut VerletLanes, m: usize) {
+    kick_drift(s, m);
+    law_pass(s, m);
+    let zero = 0.0;
+    for i in 1..=m.min(s.n) {
+        for l in 0..LANES {
+            let h = s.half[l];
+            let g = s.g[l];
+            let fi = (s.f[i - 1][l] - s.f[i][l]) * s.inv_mass[i][l];
+            s.a[i][l] = if g != 0.0 && i <= s.grains[l] {
+                let vp = s.v[i][l] + h * s.a[i][l];
+                fi + g - zero * vp + zero
+            } else {
+                fi
+            };
+            s.v[i][l] += h * s.a[i][l];
+        }
+    }
 }
 
 /// The first half kick and the drift of grains 1…m of every lane.
