@@ -6,9 +6,10 @@
 //! intrinsics.
 
 use super::{
-    LANES, Lane, kernels::ElasticForces, kernels::near_any, kernels::step_avx2, kernels::step_avx2_elastic,
-    kernels::step_avx512, kernels::step_avx512_elastic, kernels::step_avx512_fast, kernels::step_body,
-    kernels::step_body_force, kernels::step_laws, kernels::step_with, select::LaneKernel,
+    LANES, Lane, kernels::ElasticForces, kernels::ExactForces, kernels::near_any, kernels::step_avx2,
+    kernels::step_avx2_body_force, kernels::step_avx2_elastic, kernels::step_avx512, kernels::step_avx512_elastic,
+    kernels::step_avx512_fast, kernels::step_body, kernels::step_body_force, kernels::step_body_force_laws,
+    kernels::step_laws, kernels::step_with, select::LaneKernel,
 };
 use crate::{Error, Result, TimeScales};
 use hertzchain_contact::{ContactLaw, Model};
@@ -39,11 +40,14 @@ pub struct VerletLanes {
     step: [u64; LANES],
     pub(super) grains: [usize; LANES],
     /// Each lane's body acceleration (gravity along the chain), mm/µs².
-    pub(super) g: Lane,
+    g: Lane,
+    /// The body acceleration of each lane's own grains, by row (0 for
+    /// ghost grains, the walls and lanes without one).
+    pub(super) g_rows: Vec<Lane>,
     front: [usize; LANES],
     e0: Lane,
     scales: [Option<TimeScales>; LANES],
-    lossy: [bool; LANES],
+    pub(super) lossy: [bool; LANES],
     /// Each lane's contact law (Hertz where empty).
     pub(super) laws: [ContactLaw; LANES],
     /// Lanes that met a contact the scalar Verlet may hold (sliding mode).
@@ -87,6 +91,7 @@ impl VerletLanes {
             step: [0; LANES],
             grains: [0; LANES],
             g: [0.0; LANES],
+            g_rows: z(),
             front: [0; LANES],
             e0: [0.0; LANES],
             scales: [None; LANES],
@@ -163,6 +168,9 @@ impl VerletLanes {
         }
         self.grains[lane] = n;
         self.g[lane] = chain.body_acceleration();
+        for i in 1..=n {
+            self.g_rows[i][lane] = self.g[lane];
+        }
         // (The stored energy of a precompression too, as the scalar guard.)
         self.e0[lane] = model.initial_guarded_energy_j();
         self.scales[lane] = Some(scales);
@@ -198,6 +206,7 @@ impl VerletLanes {
             &mut self.dt_rows,
             &mut self.half_rows,
             &mut self.hold_gain,
+            &mut self.g_rows,
         ] {
             for x in arr.iter_mut() {
                 x[lane] = 0.0;
@@ -356,7 +365,17 @@ impl VerletLanes {
         let body_force = (0..LANES).any(|l| self.grains[l] > 0 && self.g[l] != 0.0);
         match (self.kernel, elastic) {
             _ if body_force => {
-                step_body_force(self, m);
+                match (self.kernel, general, elastic) {
+                    (_, true, _) => step_body_force_laws(self, m),
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: every kernel but the portable one is chosen only
+                    // on a CPU with AVX2 (AVX-512F implies it).
+                    (LaneKernel::Avx2 | LaneKernel::Avx512 | LaneKernel::Avx512Fast, false, e) => unsafe {
+                        step_avx2_body_force(self, m, e)
+                    },
+                    (_, false, true) => step_body_force::<ElasticForces>(self, m),
+                    (_, false, false) => step_body_force::<ExactForces>(self, m),
+                }
                 near = !elastic && near_any(self, m);
             }
             _ if general => {

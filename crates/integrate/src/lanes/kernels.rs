@@ -82,7 +82,7 @@ pub(super) trait ForcePass {
 }
 
 /// [`blended_force`] contact by contact: the scalar integrator's operations.
-struct ExactForces;
+pub(super) struct ExactForces;
 
 impl ForcePass for ExactForces {
     #[inline(always)]
@@ -147,6 +147,13 @@ impl ForcePass for ElasticForces {
 #[inline(always)]
 pub(super) fn step_with<P: ForcePass>(s: &mut VerletLanes, m: usize) {
     kick_drift(s, m);
+    force_pass::<P>(s, m);
+    kick(s, m);
+}
+
+/// Contacts 0…m of every lane through the pass `P` over flat rows.
+#[inline(always)]
+fn force_pass<P: ForcePass>(s: &mut VerletLanes, m: usize) {
     {
         const L: usize = LANES;
         let len = (m + 1) * L;
@@ -159,7 +166,6 @@ pub(super) fn step_with<P: ForcePass>(s: &mut VerletLanes, m: usize) {
         let rp = &mut s.rate_prev.as_flattened_mut()[..len];
         P::forces(u0, u1, v0, v1, k, keep, gap, f, rp);
     }
-    kick(s, m);
 }
 
 /// A step of lanes of which some have a contact law other than Hertz's:
@@ -177,40 +183,81 @@ pub(super) fn step_laws(s: &mut VerletLanes, m: usize) {
 
 /// Contacts 0…m of every lane through [`blended_force_law`] with the lane's
 /// law (the scalar integrator's bits for Hertz lanes too).
+/// A lossless lane takes the scalar integrator's ω = 0 pass instead (the
+/// force alone, no blend and no rate kept: the same bits, less work).
 fn law_pass(s: &mut VerletLanes, m: usize) {
+    let (laws, lossy) = (s.laws, s.lossy);
     for c in 0..=m.min(s.n) {
+        let (u0, u1, gap, k) = (&s.u[c], &s.u[c + 1], &s.gap[c], &s.k[c]);
+        let (v0, v1, keep) = (&s.v[c], &s.v[c + 1], &s.keep[c]);
+        let (f, rp) = (&mut s.f[c], &mut s.rate_prev[c]);
         for l in 0..LANES {
-            let d = s.u[c][l] - s.u[c + 1][l] - s.gap[c][l];
-            let r = s.v[c][l] - s.v[c + 1][l];
-            s.f[c][l] = blended_force_law(s.laws[l], s.k[c][l], s.keep[c][l], d, r, s.rate_prev[c][l]);
-            s.rate_prev[c][l] = r;
+            let d = u0[l] - u1[l] - gap[l];
+            if lossy[l] {
+                let r = v0[l] - v1[l];
+                f[l] = blended_force_law(laws[l], k[l], keep[l], d, r, rp[l]);
+                rp[l] = r;
+            } else {
+                f[l] = if d > hertzchain_contact::OPEN_BELOW_MM {
+                    laws[l].force(k[l], d)
+                } else {
+                    0.0
+                };
+            }
         }
     }
 }
 
-/// A step of lanes of which some carry a body force (a column under
-/// gravity): the force pass of [`step_laws`], then the kick of the scalar
-/// integrator's loop with a body force, `(F_{i−1} − F_i)/m_i + g − 0 · v_p + 0`
-/// for the chain's own grains of such a lane (the same operations in the
-/// same order, the absent drag's and drive's zeros included), the plain kick
-/// elsewhere.
-pub(super) fn step_body_force(s: &mut VerletLanes, m: usize) {
+/// A step of Hertz lanes of which some carry a body force (a column under
+/// gravity): the force pass `P`, then [`kick_body_force`].
+#[inline(always)]
+pub(super) fn step_body_force<P: ForcePass>(s: &mut VerletLanes, m: usize) {
+    kick_drift(s, m);
+    force_pass::<P>(s, m);
+    kick_body_force(s, m);
+}
+
+/// [`step_body_force`] with lanes of other contact laws ([`law_pass`]).
+pub(super) fn step_body_force_laws(s: &mut VerletLanes, m: usize) {
     kick_drift(s, m);
     law_pass(s, m);
+    kick_body_force(s, m);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+pub(super) fn step_avx2_body_force(s: &mut VerletLanes, m: usize, elastic: bool) {
+    if elastic {
+        step_body_force::<ElasticForces>(s, m)
+    } else {
+        step_body_force::<ExactForces>(s, m)
+    }
+}
+
+/// The kick of the scalar integrator's loop with a body force,
+/// `(F_{i−1} − F_i)/m_i + g − 0 · v_p + 0` (the same operations in the same
+/// order, the absent drag's and drive's zeros included) for the chain's own
+/// grains of a lane with a body force (`g_rows` ≠ 0), the plain kick
+/// `(F_{i−1} − F_i)/m_i` elsewhere: one select per element, so the loop
+/// vectorises.
+#[inline(always)]
+fn kick_body_force(s: &mut VerletLanes, m: usize) {
+    const L: usize = LANES;
+    let grains = L..(m + 1) * L;
+    let ff = s.f.as_flattened();
+    let (fl, fr) = (&ff[..m * L], &ff[L..(m + 1) * L]);
+    let im = &s.inv_mass.as_flattened()[grains.clone()];
+    let h = &s.half_rows.as_flattened()[grains.clone()];
+    let g = &s.g_rows.as_flattened()[grains.clone()];
+    let v = &mut s.v.as_flattened_mut()[grains.clone()];
+    let a = &mut s.a.as_flattened_mut()[grains];
     let zero = 0.0;
-    for i in 1..=m.min(s.n) {
-        for l in 0..LANES {
-            let h = s.half[l];
-            let g = s.g[l];
-            let fi = (s.f[i - 1][l] - s.f[i][l]) * s.inv_mass[i][l];
-            s.a[i][l] = if g != 0.0 && i <= s.grains[l] {
-                let vp = s.v[i][l] + h * s.a[i][l];
-                fi + g - zero * vp + zero
-            } else {
-                fi
-            };
-            s.v[i][l] += h * s.a[i][l];
-        }
+    for j in 0..v.len() {
+        let plain = (fl[j] - fr[j]) * im[j];
+        let vp = v[j] + h[j] * a[j];
+        let loaded = plain + g[j] - zero * vp + zero;
+        a[j] = if g[j] != 0.0 { loaded } else { plain };
+        v[j] += h[j] * a[j];
     }
 }
 
