@@ -98,6 +98,15 @@ pub enum Error {
         /// The lane asked for.
         lane: usize,
     },
+    /// The SIMD lanes step the Hertz law only.
+    #[error(
+        "the SIMD lanes step the Hertz law (n = 1.5) only; a chain with exponent n = {exponent} runs on the \
+         scalar integrator (`kernel` scalar)"
+    )]
+    LanesNeedHertz {
+        /// The chain's exponent.
+        exponent: f64,
+    },
     /// The SIMD lanes step chains without body force, viscous dissipation
     /// or a drive only.
     #[error(

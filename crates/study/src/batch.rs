@@ -92,8 +92,8 @@ pub fn run_verlet_batch(
             let Some(model) = &built[job] else {
                 continue;
             };
-            if model.viscous() || model.driven() {
-                // The lanes step undamped, undriven chains only.
+            if !model.table().law().is_hertz() || model.viscous() || model.driven() {
+                // The lanes step undamped, undriven Hertz chains only.
                 done(job, rerun_scalar(&specs[job], dt_us, t_end_us), ChainPath::Scalar);
                 continue;
             }
@@ -362,10 +362,12 @@ mod tests {
     }
 
     #[test]
-    fn other_contact_laws_run_in_the_lanes_bit_for_bit() {
+    fn other_contact_laws_run_on_the_scalar_integrator_beside_hertz_lanes() {
         // F = k δ^n for n = 1, 2, 2.5 beside Hertz chains in one batch, with
-        // and without loss, the Hertz prefactors or one stiffness for
-        // every contact: each lane gives the scalar integrator's outcome.
+        // and without loss, the Hertz prefactors or one stiffness for every
+        // contact: the others run on their own (the lanes would need `powf`,
+        // measured slower there), the Hertz chains in the lanes, and every
+        // outcome is the scalar integrator's.
         let mut specs = Vec::new();
         for (i, n) in [1.0, 2.0, 1.5, 2.5].into_iter().enumerate() {
             for (j, (grains, w)) in [(4usize, 0.0), (9, 0.05), (15, 0.0), (6, 0.1)].into_iter().enumerate() {
@@ -378,34 +380,28 @@ mod tests {
             }
         }
         let expected: Vec<RunOutcome> = specs.iter().map(|s| scalar(s, None, 1000.0).unwrap()).collect();
-        for kernel in [LaneKernel::Portable, LaneKernel::Avx2, LaneKernel::Avx512] {
-            if !kernel.available() {
-                continue;
-            }
-            let mut in_lanes = 0;
-            run_verlet_batch(&specs, None, 1000.0, kernel, |i, r, path| {
-                assert_eq!(
-                    r.as_ref().ok(),
-                    Some(&expected[i]),
-                    "chain {i} (n = {}) on {}",
-                    specs[i].contact.exponent,
-                    kernel.name()
-                );
-                in_lanes += usize::from(path == ChainPath::Lanes && !specs[i].contact.is_hertz());
-            });
-            // (A lossy chain that may slide runs on its own; the rest stay in the lanes.)
-            assert!(
-                in_lanes >= 9,
-                "{in_lanes} chains of other laws in the lanes on {}",
-                kernel.name()
+        let mut hertz_in_lanes = 0;
+        run_verlet_batch(&specs, None, 1000.0, LaneKernel::detect(), |i, r, path| {
+            assert_eq!(
+                r.as_ref().ok(),
+                Some(&expected[i]),
+                "chain {i} (n = {})",
+                specs[i].contact.exponent
             );
-        }
+            if specs[i].contact.exponent == 1.5 {
+                hertz_in_lanes += usize::from(path == ChainPath::Lanes);
+            } else {
+                assert_eq!(path, ChainPath::Scalar, "chain {i} (n = {})", specs[i].contact.exponent);
+            }
+        });
+        assert!(hertz_in_lanes >= 2, "{hertz_in_lanes} Hertz chains in the lanes");
     }
 
     #[test]
     fn precompressed_chains_run_in_the_lanes_bit_for_bit() {
         // Loaded by a static force or by the right wall's displacement,
-        // with and without loss, beside unloaded chains in one batch.
+        // with and without loss, beside unloaded chains in one batch (a
+        // lossy loaded chain may meet the sliding mode and run on its own).
         use hertzchain_core::Load;
         let mut specs = Vec::new();
         for (i, (grains, w)) in [(5usize, 0.0), (11, 0.0), (8, 0.05), (16, 0.0), (3, 0.1), (13, 0.0)]
@@ -420,9 +416,6 @@ mod tests {
                 1 => Some(Load::RightWallDisplacement { displacement_mm: 2e-3 }),
                 _ => None,
             };
-            if i == 3 {
-                s.contact.exponent = 2.0;
-            }
             specs.push(s);
         }
         let expected: Vec<RunOutcome> = specs.iter().map(|s| scalar(s, None, 1000.0).unwrap()).collect();
@@ -451,18 +444,18 @@ mod tests {
 
     #[test]
     fn columns_under_a_body_force_run_in_the_lanes_bit_for_bit() {
-        // Columns with a free top under gravity (n = 1.5 and 2.5, with and
-        // without loss) beside a chain without one, in one batch: each lane
-        // gives the scalar integrator's outcome, and a lane's ghost grains
-        // feel no body force.
+        // Columns with a free top under gravity (with and without loss)
+        // beside a chain without one, in one batch: each lane gives the
+        // scalar integrator's outcome, and a lane's ghost grains feel no
+        // body force.
         use hertzchain_core::{BodyForce, End};
         let mut specs = Vec::new();
         for (i, (grains, w, n)) in [
             (12usize, 0.0, 1.5),
             (7, 0.05, 1.5),
-            (20, 0.0, 2.5),
+            (20, 0.0, 1.5),
             (5, 0.0, 1.5),
-            (9, 0.1, 2.5),
+            (9, 0.1, 1.5),
         ]
         .into_iter()
         .enumerate()
@@ -490,6 +483,7 @@ mod tests {
                 assert_eq!(r.as_ref().ok(), Some(&expected[i]), "chain {i} on {}", kernel.name());
                 in_lanes += usize::from(path == ChainPath::Lanes && specs[i].body_force.is_some());
             });
+            // (A lossy column meets the sliding mode and runs on its own.)
             assert!(in_lanes >= 2, "{in_lanes} columns in the lanes on {}", kernel.name());
         }
     }

@@ -31,7 +31,7 @@ fn batched_method(spec: &ChainSpec, cfg: &RunConfig) -> Option<Option<f64>> {
     }
     let model = Model::new(spec.build().ok()?).ok()?;
     let at_rest = model.chain().initial_kinetic_energy_j() == 0.0;
-    let steppable = !model.viscous() && !model.driven();
+    let steppable = model.table().law().is_hertz() && !model.viscous() && !model.driven();
     (steppable && !at_rest).then_some(dt_us)
 }
 
@@ -131,7 +131,7 @@ const BATCH_REALISATIONS: usize = 4 * hertzchain_integrate::LANES;
 /// thread count.
 ///
 /// A Verlet ensemble that measures T_N and F_N alone, to the first peaks,
-/// of a chain the SIMD lanes step (undamped and undriven; any contact law,
+/// of a chain the SIMD lanes step (Hertz contacts, undamped and undriven,
 /// loaded or not, under a body force or not) runs its realisations in lane batches ([`crate::batch`]) on
 /// the widest kernel the CPU has: the same results bit for bit (a
 /// realisation that meets a contact that may slide is rerun on its own),
@@ -235,16 +235,13 @@ mod tests {
             method: Method::Verlet { dt_us: None },
             ..RunConfig::default()
         };
-        // (Hertz contacts, F = k δ² with and without loss, a precompression.)
-        for (omega, exponent, load) in [
-            (0.0, 1.5, None),
-            (0.1, 1.5, None),
-            (0.0, 2.0, None),
-            (0.1, 2.0, None),
-            (0.0, 1.5, Some(hertzchain_core::Load::Force { force_kn: 0.02 })),
+        // (With and without loss, a precompression.)
+        for (omega, load) in [
+            (0.0, None),
+            (0.1, None),
+            (0.0, Some(hertzchain_core::Load::Force { force_kn: 0.02 })),
         ] {
             let mut spec = disordered(omega);
-            spec.contact.exponent = exponent;
             spec.load = load;
             let lanes = run_ensemble_on(&spec, &cfg, 40, Some(LaneKernel::detect())).unwrap();
             let alone = run_ensemble_on(&spec, &cfg, 40, None).unwrap();
@@ -255,12 +252,14 @@ mod tests {
             }
             assert_eq!((lanes.t_n, lanes.f_n), (alone.t_n, alone.f_n));
             let in_lanes = lanes.realisations.iter().filter(|r| r.path == ChainPath::Lanes).count();
-            assert!(
-                in_lanes > 0,
-                "ω = {omega}, n = {exponent}: no realisation ran in a lane"
-            );
+            assert!(in_lanes > 0, "ω = {omega}, {load:?}: no realisation ran in a lane");
         }
-        // RK45, or a run that measures more, runs one realisation per task.
+        // RK45, a run that measures more, or a law other than Hertz's runs
+        // one realisation per task.
+        let mut cone = disordered(0.0);
+        cone.contact.exponent = 2.0;
+        let c = run_ensemble(&cone, &cfg, 3).unwrap();
+        assert!(c.realisations.iter().all(|r| r.path == ChainPath::Scalar));
         let spec = disordered(0.0);
         let rk45 = run_ensemble(&spec, &RunConfig::default(), 3).unwrap();
         assert!(rk45.realisations.iter().all(|r| r.path == ChainPath::Scalar));

@@ -8,11 +8,10 @@
 use super::{
     LANES, Lane, kernels::ElasticForces, kernels::ExactForces, kernels::near_any, kernels::step_avx2,
     kernels::step_avx2_body_force, kernels::step_avx2_elastic, kernels::step_avx512, kernels::step_avx512_elastic,
-    kernels::step_avx512_fast, kernels::step_body, kernels::step_body_force, kernels::step_body_force_laws,
-    kernels::step_laws, kernels::step_with, select::LaneKernel,
+    kernels::step_avx512_fast, kernels::step_body, kernels::step_body_force, kernels::step_with, select::LaneKernel,
 };
 use crate::{Error, Result, TimeScales};
-use hertzchain_contact::{ContactLaw, Model};
+use hertzchain_contact::Model;
 
 /// Up to [`LANES`] chains stepped together with one velocity Verlet step
 /// each (each lane with its own dt).
@@ -48,8 +47,6 @@ pub struct VerletLanes {
     e0: Lane,
     scales: [Option<TimeScales>; LANES],
     pub(super) lossy: [bool; LANES],
-    /// Each lane's contact law (Hertz where empty).
-    pub(super) laws: [ContactLaw; LANES],
     /// Lanes that met a contact the scalar Verlet may hold (sliding mode).
     sliding: [bool; LANES],
     /// Per contact, 2 dt (im_c + im_{c+1}) ω / (1 − ω): a rate |dδ/dt| above
@@ -96,7 +93,6 @@ impl VerletLanes {
             e0: [0.0; LANES],
             scales: [None; LANES],
             lossy: [false; LANES],
-            laws: [ContactLaw::HERTZ; LANES],
             sliding: [false; LANES],
             hold_gain: z(),
         }
@@ -127,6 +123,14 @@ impl VerletLanes {
         // (A precompression or a body force is in the lanes: the t = 0 state
         // is the scalar integrator's static equilibrium, copied below, and
         // the lane steps the whole chain as the scalar run does.)
+        // F = k δ^n for n ≠ 3/2 needs `powf`, which does not vectorise: a
+        // lane pass through it ran slower than the scalar integrator
+        // (200 realisations of N = 100 at n = 2: 6.45 s against 5.30 s).
+        if !table.law().is_hertz() {
+            return Err(Error::LanesNeedHertz {
+                exponent: table.law().exponent(),
+            });
+        }
         if model.viscous() || model.driven() {
             return Err(Error::LanesNeedPlainChain);
         }
@@ -175,7 +179,6 @@ impl VerletLanes {
         self.e0[lane] = model.initial_guarded_energy_j();
         self.scales[lane] = Some(scales);
         self.lossy[lane] = table.lossy();
-        self.laws[lane] = table.law();
         // (Displacements count from a precompression's equilibrium, so its
         // grains ahead of the pulse are loaded though u = 0: the scalar run
         // steps such a chain full width from the start, and so does the
@@ -224,7 +227,6 @@ impl VerletLanes {
         self.e0[lane] = 0.0;
         self.scales[lane] = None;
         self.lossy[lane] = false;
-        self.laws[lane] = ContactLaw::HERTZ;
         self.sliding[lane] = false;
     }
 
@@ -276,7 +278,7 @@ impl VerletLanes {
             if keep >= 1.0 {
                 continue;
             }
-            let fl = self.laws[l].force(self.k[c][l], self.overlap(l, c));
+            let fl = hertzchain_contact::hertz_force(self.k[c][l], self.overlap(l, c));
             let left = if c > 0 { im0[l] * self.f[c - 1][l] } else { 0.0 };
             let right = if c < self.n { im1[l] * self.f[c + 1][l] } else { 0.0 };
             let f_rest = (left + right) / (im0[l] + im1[l]);
@@ -359,27 +361,19 @@ impl VerletLanes {
         // Whether the sliding check must run its full pass: the fused
         // AVX-512 kernels evaluate its cheap first test in registers.
         let mut near = !elastic;
-        // A lane of another contact law: every lane through the law pass
-        // (a Hertz lane's force is the same bits there).
-        let general = (0..LANES).any(|l| self.grains[l] > 0 && !self.laws[l].is_hertz());
         let body_force = (0..LANES).any(|l| self.grains[l] > 0 && self.g[l] != 0.0);
         match (self.kernel, elastic) {
             _ if body_force => {
-                match (self.kernel, general, elastic) {
-                    (_, true, _) => step_body_force_laws(self, m),
+                match (self.kernel, elastic) {
                     #[cfg(target_arch = "x86_64")]
                     // SAFETY: every kernel but the portable one is chosen only
                     // on a CPU with AVX2 (AVX-512F implies it).
-                    (LaneKernel::Avx2 | LaneKernel::Avx512 | LaneKernel::Avx512Fast, false, e) => unsafe {
+                    (LaneKernel::Avx2 | LaneKernel::Avx512 | LaneKernel::Avx512Fast, e) => unsafe {
                         step_avx2_body_force(self, m, e)
                     },
-                    (_, false, true) => step_body_force::<ElasticForces>(self, m),
-                    (_, false, false) => step_body_force::<ExactForces>(self, m),
+                    (_, true) => step_body_force::<ElasticForces>(self, m),
+                    (_, false) => step_body_force::<ExactForces>(self, m),
                 }
-                near = !elastic && near_any(self, m);
-            }
-            _ if general => {
-                step_laws(self, m);
                 near = !elastic && near_any(self, m);
             }
             #[cfg(target_arch = "x86_64")]
@@ -441,7 +435,7 @@ impl VerletLanes {
         }
         // As the scalar integrator: KE + (1 − ω)V never grows under the loss law.
         let pe: f64 = (0..=n)
-            .map(|c| self.keep[c][lane] * self.laws[lane].potential(self.k[c][lane], self.overlap(lane, c)))
+            .map(|c| self.keep[c][lane] * hertzchain_contact::hertz_potential(self.k[c][lane], self.overlap(lane, c)))
             .sum();
         // The body force's potential, −g Σ m_i u_i (0 at the start).
         let g = self.g[lane];

@@ -5,7 +5,7 @@
 //! fast variant.
 
 use super::{LANES, Lane, batch::VerletLanes};
-use hertzchain_contact::{blended_force, blended_force_law};
+use hertzchain_contact::blended_force;
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
@@ -168,59 +168,12 @@ fn force_pass<P: ForcePass>(s: &mut VerletLanes, m: usize) {
     }
 }
 
-/// A step of lanes of which some have a contact law other than Hertz's:
-/// each lane's law through [`blended_force_law`] on the loss branch the
-/// scalar integrator takes (the blended switch where lossy; at ω = 0 the
-/// plain force above [`hertzchain_contact::OPEN_BELOW_MM`], which the blend
-/// gives bit for bit with keep = 1). `F = k δ^n` needs `powf`, which does
-/// not vectorise: the batch saves the driver's work per chain, not the
-/// force pass's.
-pub(super) fn step_laws(s: &mut VerletLanes, m: usize) {
-    kick_drift(s, m);
-    law_pass(s, m);
-    kick(s, m);
-}
-
-/// Contacts 0…m of every lane through [`blended_force_law`] with the lane's
-/// law (the scalar integrator's bits for Hertz lanes too).
-/// A lossless lane takes the scalar integrator's ω = 0 pass instead (the
-/// force alone, no blend and no rate kept: the same bits, less work).
-fn law_pass(s: &mut VerletLanes, m: usize) {
-    let (laws, lossy) = (s.laws, s.lossy);
-    for c in 0..=m.min(s.n) {
-        let (u0, u1, gap, k) = (&s.u[c], &s.u[c + 1], &s.gap[c], &s.k[c]);
-        let (v0, v1, keep) = (&s.v[c], &s.v[c + 1], &s.keep[c]);
-        let (f, rp) = (&mut s.f[c], &mut s.rate_prev[c]);
-        for l in 0..LANES {
-            let d = u0[l] - u1[l] - gap[l];
-            if lossy[l] {
-                let r = v0[l] - v1[l];
-                f[l] = blended_force_law(laws[l], k[l], keep[l], d, r, rp[l]);
-                rp[l] = r;
-            } else {
-                f[l] = if d > hertzchain_contact::OPEN_BELOW_MM {
-                    laws[l].force(k[l], d)
-                } else {
-                    0.0
-                };
-            }
-        }
-    }
-}
-
 /// A step of Hertz lanes of which some carry a body force (a column under
 /// gravity): the force pass `P`, then [`kick_body_force`].
 #[inline(always)]
 pub(super) fn step_body_force<P: ForcePass>(s: &mut VerletLanes, m: usize) {
     kick_drift(s, m);
     force_pass::<P>(s, m);
-    kick_body_force(s, m);
-}
-
-/// [`step_body_force`] with lanes of other contact laws ([`law_pass`]).
-pub(super) fn step_body_force_laws(s: &mut VerletLanes, m: usize) {
-    kick_drift(s, m);
-    law_pass(s, m);
     kick_body_force(s, m);
 }
 
