@@ -7,8 +7,20 @@ use crate::{
     objective::Observable,
 };
 use crate::{config::DesignConfig, config::Evaluation, config::PENALTY, config::Status};
+use hertzchain_core::ChainSpec;
 use hertzchain_study::scene::SceneDoc;
-use hertzchain_study::{RunConfig, Until, run};
+use hertzchain_study::{RunConfig, RunOutcome, Until, run};
+
+/// A design's record and the chains of its conditions, before they run
+/// ([`Design::prepare`]).
+#[derive(Debug)]
+pub(crate) struct Prepared {
+    pub(crate) e: Evaluation,
+    pub(crate) specs: Vec<ChainSpec>,
+    /// The status after the chains' runs: a condition that could not be
+    /// built ends the evaluation there.
+    pub(crate) then: Option<Status>,
+}
 
 /// A prepared search: the base scene's tree and what the variables touch.
 #[derive(Debug)]
@@ -313,6 +325,33 @@ impl Design {
 
     /// Runs design `x` under every condition.
     pub fn evaluate(&self, x: &[f64], restart: usize) -> Evaluation {
+        self.run_prepared(self.prepare(x, restart))
+    }
+
+    /// Runs `p`'s chains one at a time and scores them.
+    pub(crate) fn run_prepared(&self, p: Prepared) -> Evaluation {
+        let cfg = self.run_config();
+        let outcomes = p.specs.iter().map(|s| run(s, &cfg)).collect();
+        self.score(p, outcomes)
+    }
+
+    /// What every condition's run measures: the first peaks, or the maxima
+    /// over a run to t_end.
+    pub(crate) fn run_config(&self) -> RunConfig {
+        let maxima = self.config.objective.over_the_run();
+        RunConfig {
+            method: self.config.method,
+            t_end_us: self.config.t_end_us,
+            until: if maxima { Until::TEnd } else { Until::FirstPeaks },
+            maxima,
+            ..RunConfig::default()
+        }
+    }
+
+    /// Design `x`'s record and the chains of its conditions, in order, up to
+    /// the first that cannot be built (whose status [`Self::score`] gives
+    /// once the conditions before it ran).
+    pub(crate) fn prepare(&self, x: &[f64], restart: usize) -> Prepared {
         let mut e = Evaluation {
             x: x.to_vec(),
             restart,
@@ -327,50 +366,74 @@ impl Design {
         let (tree, radii, mats) = match self.scene_tree(x) {
             Ok(t) => t,
             Err(why) => {
-                e.status = Status::Infeasible(why);
-                return e;
+                return Prepared {
+                    e,
+                    specs: Vec::new(),
+                    then: Some(Status::Infeasible(why)),
+                };
             }
         };
         e.radii_mm = radii;
         e.materials = mats;
-        self.run_conditions(tree, e)
+        self.prepare_tree(tree, e)
     }
 
     /// Runs the scene `tree` under every condition into `e`.
-    pub(super) fn run_conditions(&self, tree: SceneDoc, mut e: Evaluation) -> Evaluation {
-        let maxima = self.config.objective.over_the_run();
-        let cfg = RunConfig {
-            method: self.config.method,
-            t_end_us: self.config.t_end_us,
-            until: if maxima { Until::TEnd } else { Until::FirstPeaks },
-            maxima,
-            ..RunConfig::default()
-        };
-        let mut worst = f64::NEG_INFINITY;
+    pub(super) fn run_conditions(&self, tree: SceneDoc, e: Evaluation) -> Evaluation {
+        self.run_prepared(self.prepare_tree(tree, e))
+    }
+
+    /// [`Self::prepare`] from the scene `tree` of a design recorded in `e`.
+    fn prepare_tree(&self, tree: SceneDoc, mut e: Evaluation) -> Prepared {
+        let mut specs = Vec::with_capacity(self.conditions.len());
         for cond in &self.conditions {
             let mut t = tree.clone();
             for (k, v) in cond {
                 if let Err(why) = t.set_str(k, toml::Value::Float(*v)) {
-                    e.status = Status::Refused(message(why));
-                    return e;
+                    return Prepared {
+                        e,
+                        specs,
+                        then: Some(Status::Refused(message(why))),
+                    };
                 }
             }
-            let out = t
-                .into_scene()
-                .and_then(|s| {
-                    let chain = s.chain.build().map_err(hertzchain_study::Error::from)?;
+            let built = t.into_scene().and_then(|s| {
+                let chain = s.chain.build().map_err(hertzchain_study::Error::from)?;
+                Ok((s.chain, chain))
+            });
+            match built {
+                Ok((spec, chain)) => {
                     if e.mass_mg.is_nan() {
                         e.mass_mg = chain.mass_mg().iter().sum();
                         e.length_mm = chain.length_mm();
                     }
-                    run(&s.chain, &cfg)
-                })
-                .map(|o| {
-                    // A value that is not a confirmed peak (the largest
-                    // before t_end) does not count.
-                    let confirmed = |v: Option<f64>, f: Option<hertzchain_study::PeakFlag>| {
-                        v.filter(|_| f != Some(hertzchain_study::PeakFlag::Unconfirmed))
+                    specs.push(spec);
+                }
+                Err(err) => {
+                    return Prepared {
+                        e,
+                        specs,
+                        then: Some(Status::Failed(err.to_string())),
                     };
+                }
+            }
+        }
+        Prepared { e, specs, then: None }
+    }
+
+    /// The evaluation from the runs of `p`'s chains, condition by condition
+    /// (the first failure or missing peak ends it).
+    pub(crate) fn score(&self, p: Prepared, outcomes: Vec<hertzchain_study::Result<RunOutcome>>) -> Evaluation {
+        let Prepared { mut e, then, .. } = p;
+        let mut worst = f64::NEG_INFINITY;
+        for out in outcomes {
+            // A value that is not a confirmed peak (the largest before
+            // t_end) does not count.
+            let confirmed = |v: Option<f64>, f: Option<hertzchain_study::PeakFlag>| {
+                v.filter(|_| f != Some(hertzchain_study::PeakFlag::Unconfirmed))
+            };
+            let vals = match out {
+                Ok(o) => {
                     let m = o.maxima;
                     [
                         confirmed(o.t_n.value, o.t_n.flag),
@@ -379,9 +442,7 @@ impl Design {
                         m.and_then(|m| m.f_n_max),
                         m.map(|m| m.f_wall_max_kn),
                     ]
-                });
-            let vals = match out {
-                Ok(v) => v,
+                }
                 Err(err) => {
                     e.status = Status::Failed(err.to_string());
                     return e;
@@ -403,6 +464,10 @@ impl Design {
                 }
             }
             worst = worst.max(sum);
+        }
+        if let Some(status) = then {
+            e.status = status;
+            return e;
         }
         e.objective = worst;
         e

@@ -50,6 +50,7 @@ mod cmaes;
 mod config;
 mod design;
 mod edit;
+mod lanes;
 mod objective;
 mod output;
 mod problem;
@@ -181,6 +182,56 @@ mod tests {
                 taper.objective
             );
             let _ = std::fs::remove_dir_all(dir);
+        }
+    }
+
+    #[test]
+    fn a_verlet_generation_in_the_lanes_equals_one_design_at_a_time() {
+        // Maxima over a run to t_end (lossless, two impact speeds) and first
+        // peaks (two losses, some of which the lanes hand back where a
+        // contact may slide), two robust conditions per design: every
+        // evaluation is the one-at-a-time one, bit for bit.
+        for (objective, omega, robust) in [
+            ("f_n_max", 0.0, ("impulse.velocity_mm_per_us", vec![0.01, 0.02])),
+            ("0.5*f_n+0.5*t_n", 0.05, ("omega", vec![0.0, 0.08])),
+        ] {
+            let config = DesignConfig {
+                base: format!("omega = {omega}\n[chain]\nkind = \"tapered\"\ngrains = 12\ntaper = 0.1\n"),
+                variables: Variables::Keys(vec![
+                    KeyRange {
+                        key: "chain.taper".into(),
+                        lo: 0.0,
+                        hi: 0.2,
+                    },
+                    KeyRange {
+                        key: "chain.grains".into(),
+                        lo: 4.0,
+                        hi: 16.0,
+                    },
+                ]),
+                materials: Vec::new(),
+                objective: Objective::parse(objective).unwrap(),
+                robust: vec![(robust.0.into(), robust.1)],
+                constraint: Constraint::None,
+                evaluations: 10,
+                optimizer: Optimizer::Swarm,
+                particles: 4,
+                restarts: 1,
+                seed: 1,
+                method: Method::Verlet { dt_us: None },
+                t_end_us: 60.0,
+            };
+            let design = Design::new(config).unwrap();
+            let xs: Vec<Vec<f64>> = (0..20)
+                .map(|i| vec![0.01 * i as f64, 4.0 + (i * 7 % 13) as f64])
+                .collect();
+            let lanes = design.evaluate_all_on(&xs, 0, Some(hertzchain_integrate::LaneKernel::detect()));
+            let alone = design.evaluate_all_on(&xs, 0, None);
+            assert_eq!(lanes, alone, "{objective}");
+            assert!(
+                lanes.iter().filter(|e| e.status == Status::Ok).count() >= 15,
+                "{objective}: {lanes:?}"
+            );
         }
     }
 

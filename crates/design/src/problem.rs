@@ -41,7 +41,6 @@ impl Problem<'_> {
     /// Evaluates a generation: the designs the checkpoint lacks in
     /// parallel, then records them in order.
     pub(super) fn bulk(&self, xs: &[Vec<f64>]) -> std::result::Result<Vec<f64>, argmin::core::Error> {
-        use rayon::prelude::*;
         if (self.stop)() {
             return Err(argmin::core::Error::msg(STOPPED));
         }
@@ -51,10 +50,18 @@ impl Problem<'_> {
                 .map(|x| c.index.get(&key(x)).map(|&i| c.history[i].objective))
                 .collect()
         };
-        let fresh: Vec<Option<Evaluation>> = xs
-            .par_iter()
+        // (The designs the checkpoint lacks, all at once: through the SIMD
+        // lanes with Verlet, the same bits as one at a time.)
+        let todo: Vec<Vec<f64>> = xs
+            .iter()
             .zip(&known)
-            .map(|(x, k)| k.is_none().then(|| self.design.evaluate(x, self.restart)))
+            .filter(|(_, k)| k.is_none())
+            .map(|(x, _)| x.clone())
+            .collect();
+        let mut evaluated = self.design.evaluate_all(&todo, self.restart).into_iter();
+        let fresh: Vec<Option<Evaluation>> = known
+            .iter()
+            .map(|k| if k.is_none() { evaluated.next() } else { None })
             .collect();
         let mut c = self.cache.lock().expect("no evaluation panics");
         let mut costs = Vec::with_capacity(xs.len());

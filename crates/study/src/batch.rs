@@ -1,6 +1,7 @@
-//! T_N and F_N of many chains with the lane-batched Verlet
-//! ([`VerletLanes`]): up to [`LANES`] chains step together, each lane has its
-//! own [`RatioProbe`], and a lane whose peaks are known is refilled with the
+//! T_N and F_N (and the maxima over the run) of many chains with the
+//! lane-batched Verlet ([`VerletLanes`]): up to [`LANES`] chains step
+//! together, each lane has its own [`RatioProbe`] (and [`MaxProbe`]), and a
+//! lane whose peaks are known (or that reached t_end) is refilled with the
 //! next chain at once. A chain whose lane meets a contact that may slide
 //! ([`VerletLanes::sliding`]) is rerun on the scalar integrator, which
 //! solves the sliding mode. Results are bit-identical to [`run`](crate::run) with
@@ -13,7 +14,7 @@ use hertzchain_integrate::{LANES, LaneKernel, TimeScales, VerletLanes};
 
 use serde::{Deserialize, Serialize};
 
-use crate::{ContactSample, Error, RatioProbe, Result, RunOutcome};
+use crate::{ContactSample, Error, MaxProbe, RatioProbe, Result, RunOutcome};
 
 /// The path one chain took through a batch.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -22,8 +23,9 @@ pub enum ChainPath {
     /// Stepped in a SIMD lane ([`VerletLanes`]).
     Lanes,
     /// Run on its own ([`crate::run`]): a chain the lanes do not step (a
-    /// load, a dashpot, a drive, another contact law), one that met a
-    /// contact that may slide, or any chain of a run that is not batched.
+    /// dashpot, a drive, another contact law, a lossy chain run to t_end),
+    /// one that met a contact that may slide, or any chain of a run that is
+    /// not batched.
     #[default]
     Scalar,
 }
@@ -32,9 +34,20 @@ pub enum ChainPath {
 struct InFlight {
     job: usize,
     probe: RatioProbe,
+    maxima: Option<MaxProbe>,
     last_step: u64,
     chain_len: usize,
     t_in_j: f64,
+}
+
+/// What a batch measures besides T_N and F_N, and when its chains stop.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Measure {
+    /// The maxima over the run ([`crate::MaxProbe`], `RunConfig::maxima`).
+    pub maxima: bool,
+    /// Every chain runs to t_end (`Until::TEnd`) instead of stopping at
+    /// its first peaks.
+    pub to_t_end: bool,
 }
 
 /// Runs every chain of `specs` to its first peaks (or `t_end_us`) with
@@ -48,6 +61,20 @@ pub fn run_verlet_batch(
     dt_us: Option<f64>,
     t_end_us: f64,
     kernel: LaneKernel,
+    done: impl FnMut(usize, Result<RunOutcome>, ChainPath),
+) {
+    run_verlet_batch_measuring(specs, dt_us, t_end_us, kernel, Measure::default(), done);
+}
+
+/// [`run_verlet_batch`] measuring `measure`: each outcome is that of
+/// [`run`](crate::run) with `RunConfig { maxima, until: TEnd if to_t_end
+/// else FirstPeaks, .. }`, bit for bit.
+pub fn run_verlet_batch_measuring(
+    specs: &[ChainSpec],
+    dt_us: Option<f64>,
+    t_end_us: f64,
+    kernel: LaneKernel,
+    measure: Measure,
     mut done: impl FnMut(usize, Result<RunOutcome>, ChainPath),
 ) {
     if !(t_end_us.is_finite() && t_end_us >= 0.0) {
@@ -92,9 +119,18 @@ pub fn run_verlet_batch(
             let Some(model) = &built[job] else {
                 continue;
             };
-            if !model.table().law().is_hertz() || model.viscous() || model.driven() {
+            // A lossy chain run past its first peaks nearly always meets the
+            // sliding mode, which would throw its lane's work away (a design
+            // search at ω = 0.05 to 300 µs: 42 s through the lanes, 28 s
+            // one at a time): it runs on its own from the start.
+            let slides = measure.to_t_end && model.table().lossy();
+            if slides || !model.table().law().is_hertz() || model.viscous() || model.driven() {
                 // The lanes step undamped, undriven Hertz chains only.
-                done(job, rerun_scalar(&specs[job], dt_us, t_end_us), ChainPath::Scalar);
+                done(
+                    job,
+                    rerun_scalar(&specs[job], dt_us, t_end_us, measure),
+                    ChainPath::Scalar,
+                );
                 continue;
             }
             let chain = model.chain();
@@ -109,6 +145,7 @@ pub fn run_verlet_batch(
                 Ok(InFlight {
                     job,
                     probe,
+                    maxima: (measure.maxima && chain.len() >= 2).then(|| MaxProbe::new(chain)),
                     last_step,
                     chain_len: chain.len(),
                     t_in_j: chain.initial_kinetic_energy_j(),
@@ -117,7 +154,7 @@ pub fn run_verlet_batch(
             match start() {
                 Ok(mut f) => {
                     // The scalar run shows the probe t = 0 first.
-                    if observe(lanes, lane, &mut f.probe) {
+                    if observe(lanes, lane, &mut f) && !measure.to_t_end {
                         done(
                             job,
                             Ok(outcome(lanes, lane, &f, crate::Stop::FirstPeaks, dt_us)),
@@ -163,7 +200,11 @@ pub fn run_verlet_batch(
                 let job = f.job;
                 flight[lane] = None;
                 lanes.clear(lane);
-                done(job, rerun_scalar(&specs[job], dt_us, t_end_us), ChainPath::Scalar);
+                done(
+                    job,
+                    rerun_scalar(&specs[job], dt_us, t_end_us, measure),
+                    ChainPath::Scalar,
+                );
                 refill(lane, &mut lanes, &mut flight, &mut done);
                 continue;
             }
@@ -172,7 +213,7 @@ pub fn run_verlet_batch(
                 && let Err(e) = lanes.check(lane)
             {
                 Some(Err(e.into()))
-            } else if observe(&lanes, lane, &mut f.probe) {
+            } else if observe(&lanes, lane, f) && !measure.to_t_end {
                 Some(lanes.check(lane).map(|_| crate::Stop::FirstPeaks).map_err(Error::from))
             } else if step >= f.last_step {
                 Some(lanes.check(lane).map(|_| crate::Stop::TEnd).map_err(Error::from))
@@ -193,20 +234,32 @@ pub fn run_verlet_batch(
 }
 
 /// The scalar run a lane stands in for.
-fn rerun_scalar(spec: &ChainSpec, dt_us: Option<f64>, t_end_us: f64) -> Result<RunOutcome> {
+fn rerun_scalar(spec: &ChainSpec, dt_us: Option<f64>, t_end_us: f64, measure: Measure) -> Result<RunOutcome> {
     crate::run(
         spec,
         &crate::RunConfig {
+            maxima: measure.maxima,
             method: hertzchain_integrate::Method::Verlet { dt_us },
             t_end_us,
-            until: crate::Until::FirstPeaks,
+            until: if measure.to_t_end {
+                crate::Until::TEnd
+            } else {
+                crate::Until::FirstPeaks
+            },
             ..crate::RunConfig::default()
         },
     )
 }
 
-/// Feeds `lane`'s state to its probe; whether the peaks are known.
-fn observe(lanes: &VerletLanes, lane: usize, probe: &mut RatioProbe) -> bool {
+/// Shows the probes of `f` the state of `lane`; returns whether the first
+/// peaks are known.
+fn observe(lanes: &VerletLanes, lane: usize, f: &mut InFlight) -> bool {
+    if let Some(m) = &mut f.maxima {
+        let c = m.contacts();
+        let forces = c.map(|c| lanes.contact_force(lane, c));
+        m.push(lanes.t_us(lane), forces, lanes.velocity(lane, m.last_grain()));
+    }
+    let probe = &mut f.probe;
     let (c_in, c_out) = probe.contacts();
     let last = probe.last_grain();
     // (A contact whose peaks are known is not read any more.)
@@ -279,7 +332,7 @@ fn outcome(lanes: &VerletLanes, lane: usize, f: &InFlight, reason: crate::Stop, 
         grains: f.chain_len,
         energy: None,
         transmission: None,
-        maxima: None,
+        maxima: f.maxima.as_ref().map(|m| m.result(r.total_input_energy_j())),
         wave: None,
         restitution: None,
         series: None,
@@ -485,6 +538,50 @@ mod tests {
             });
             // (A lossy column meets the sliding mode and runs on its own.)
             assert!(in_lanes >= 2, "{in_lanes} columns in the lanes on {}", kernel.name());
+        }
+    }
+
+    #[test]
+    fn maxima_and_runs_to_t_end_match_the_scalar_integrator_bit_for_bit() {
+        // The maxima over a run to t_end (a design search's objectives) and
+        // over a run to the first peaks, lossless and lossy, loaded or not.
+        let mut specs = specs();
+        specs.truncate(12);
+        specs[2].load = Some(hertzchain_core::Load::Force { force_kn: 0.1 });
+        for measure in [
+            Measure {
+                maxima: true,
+                to_t_end: true,
+            },
+            Measure {
+                maxima: true,
+                to_t_end: false,
+            },
+            Measure {
+                maxima: false,
+                to_t_end: true,
+            },
+        ] {
+            let cfg = RunConfig {
+                method: Method::Verlet { dt_us: None },
+                t_end_us: 80.0,
+                until: if measure.to_t_end {
+                    Until::TEnd
+                } else {
+                    Until::FirstPeaks
+                },
+                maxima: measure.maxima,
+                ..RunConfig::default()
+            };
+            let mut in_lanes = 0;
+            run_verlet_batch_measuring(&specs, None, 80.0, LaneKernel::detect(), measure, |i, r, path| {
+                let (got, want) = (r.unwrap(), run(&specs[i], &cfg).unwrap());
+                assert_eq!(got, want, "chain {i}, {measure:?}");
+                assert_eq!(got.maxima.is_some(), measure.maxima && specs[i].grains() >= 2);
+                in_lanes += usize::from(path == ChainPath::Lanes);
+            });
+            // (Lossy chains run to t_end run on their own.)
+            assert!(in_lanes >= 5, "{in_lanes} chains in the lanes, {measure:?}");
         }
     }
 

@@ -6,17 +6,18 @@ use hertzchain_core::ChainSpec;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::batch::ChainPath;
+use crate::batch::{ChainPath, Measure};
 use crate::{Error, Result, RunConfig, RunOutcome, Until, run};
 use hertzchain_contact::Model;
 use hertzchain_integrate::{LaneKernel, Method};
 
 /// The Verlet step of an ensemble that the lane batches can run exactly as
-/// [`run`] would (`Some(dt)`, `dt` None for each chain's default): Verlet,
-/// T_N and F_N alone, to the first peaks, no step budget, and a chain the
-/// lanes step. Disorder changes radii or masses only, so the spec's own
-/// chain decides for every realisation.
-fn batched_method(spec: &ChainSpec, cfg: &RunConfig) -> Option<Option<f64>> {
+/// [`run`] would (`Some((dt, measure))`, `dt` None for each chain's
+/// default): Verlet, T_N and F_N and perhaps the maxima, to the first peaks
+/// or to t_end, no step budget, and a chain the lanes step. Disorder changes
+/// radii or masses only, so the spec's own chain decides for every
+/// realisation.
+fn batched_method(spec: &ChainSpec, cfg: &RunConfig) -> Option<(Option<f64>, Measure)> {
     let Method::Verlet { dt_us } = cfg.method else {
         return None;
     };
@@ -24,15 +25,22 @@ fn batched_method(spec: &ChainSpec, cfg: &RunConfig) -> Option<Option<f64>> {
         method: cfg.method,
         t_end_us: cfg.t_end_us,
         until: cfg.until,
+        maxima: cfg.maxima,
         ..RunConfig::default()
     };
-    if *cfg != plain || !matches!(cfg.until, Until::Auto | Until::FirstPeaks) {
+    if *cfg != plain {
         return None;
     }
     let model = Model::new(spec.build().ok()?).ok()?;
     let at_rest = model.chain().initial_kinetic_energy_j() == 0.0;
     let steppable = model.table().law().is_hertz() && !model.viscous() && !model.driven();
-    (steppable && !at_rest).then_some(dt_us)
+    // (A struck, undriven chain without a series stops at its first peaks
+    // under `Until::Auto`, as `run` decides.)
+    let measure = Measure {
+        maxima: cfg.maxima,
+        to_t_end: cfg.until == Until::TEnd,
+    };
+    (steppable && !at_rest).then_some((dt_us, measure))
 }
 
 /// Mean, spread and quantiles of one ratio over an ensemble.
@@ -174,15 +182,22 @@ pub fn run_ensemble_on(spec: &ChainSpec, cfg: &RunConfig, size: u32, lanes: Opti
         },
     };
     let realisations: Vec<Realisation> = match (lanes, batched_method(spec, cfg)) {
-        (Some(kernel), Some(dt_us)) => {
+        (Some(kernel), Some((dt_us, measure))) => {
             let all: Vec<u64> = (0..size as u64).collect();
             all.par_chunks(BATCH_REALISATIONS)
                 .flat_map_iter(|chunk| {
                     let specs: Vec<ChainSpec> = chunk.iter().map(|&i| realisation(i)).collect();
                     let mut out: Vec<Option<Realisation>> = vec![None; chunk.len()];
-                    crate::batch::run_verlet_batch(&specs, dt_us, cfg.t_end_us, kernel, |k, r, path| {
-                        out[k] = Some(filed(d.seed.wrapping_add(chunk[k]), r, path));
-                    });
+                    crate::batch::run_verlet_batch_measuring(
+                        &specs,
+                        dt_us,
+                        cfg.t_end_us,
+                        kernel,
+                        measure,
+                        |k, r, path| {
+                            out[k] = Some(filed(d.seed.wrapping_add(chunk[k]), r, path));
+                        },
+                    );
                     out.into_iter().map(|r| r.expect("every chain of a batch is reported"))
                 })
                 .collect()
@@ -254,6 +269,21 @@ mod tests {
             let in_lanes = lanes.realisations.iter().filter(|r| r.path == ChainPath::Lanes).count();
             assert!(in_lanes > 0, "ω = {omega}, {load:?}: no realisation ran in a lane");
         }
+        // The maxima over a run to t_end run in the lanes too.
+        let maxima = RunConfig {
+            maxima: true,
+            until: Until::TEnd,
+            t_end_us: 60.0,
+            ..cfg.clone()
+        };
+        let spec = disordered(0.0);
+        let lanes = run_ensemble_on(&spec, &maxima, 16, Some(LaneKernel::detect())).unwrap();
+        let alone = run_ensemble_on(&spec, &maxima, 16, None).unwrap();
+        for (a, b) in lanes.realisations.iter().zip(&alone.realisations) {
+            assert_eq!((&a.outcome, &a.error), (&b.outcome, &b.error));
+            assert!(a.outcome.as_ref().is_some_and(|o| o.maxima.is_some()));
+        }
+        assert!(lanes.realisations.iter().any(|r| r.path == ChainPath::Lanes));
         // RK45, a run that measures more, or a law other than Hertz's runs
         // one realisation per task.
         let mut cone = disordered(0.0);

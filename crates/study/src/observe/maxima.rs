@@ -70,15 +70,24 @@ impl MaxProbe {
     }
 }
 
-impl Observer for MaxProbe {
-    fn observe(&mut self, s: &StepView<'_>) -> Flow {
-        let n = self.n;
-        let f = [s.contact_force_kn(1), s.contact_force_kn(n - 1), s.contact_force_kn(n)];
+impl MaxProbe {
+    /// The contacts whose forces [`Self::push`] takes: 1, N − 1 and N.
+    pub fn contacts(&self) -> [usize; 3] {
+        [1, self.n - 1, self.n]
+    }
+
+    /// Grain N − 1 (from 0), whose velocity [`Self::push`] takes.
+    pub fn last_grain(&self) -> usize {
+        self.n - 1
+    }
+
+    /// One state: at `t_us`, the forces of [`Self::contacts`] (kN) and the
+    /// last grain's velocity (mm/µs).
+    pub fn push(&mut self, t_us: f64, f: [f64; 3], v: f64) {
         if !self.seen {
             self.f0 = f;
             self.seen = true;
         }
-        let v = s.velocity_mm_per_us(n - 1);
         let vals = [
             f[0] - self.f0[0],
             f[1] - self.f0[1],
@@ -87,9 +96,21 @@ impl Observer for MaxProbe {
         ];
         for (m, x) in self.max.iter_mut().zip(vals) {
             if x > m.0 {
-                *m = (x, s.t_us);
+                *m = (x, t_us);
             }
         }
+    }
+}
+
+impl Observer for MaxProbe {
+    fn observe(&mut self, s: &StepView<'_>) -> Flow {
+        let c = self.contacts();
+        let f = [
+            s.contact_force_kn(c[0]),
+            s.contact_force_kn(c[1]),
+            s.contact_force_kn(c[2]),
+        ];
+        self.push(s.t_us, f, s.velocity_mm_per_us(self.last_grain()));
         Flow::Continue
     }
 }

@@ -1,0 +1,69 @@
+//! A generation of designs at once: with velocity Verlet, every design's
+//! conditions go through the SIMD lane batches of `hertzchain-study`
+//! ([`run_verlet_batch_measuring`]), which give [`run`](hertzchain_study::run)'s
+//! outcomes bit for bit, so the objectives (and the search's path) are those
+//! of one design at a time.
+
+use crate::config::Evaluation;
+use crate::design::{Design, Prepared};
+use hertzchain_integrate::{LaneKernel, Method};
+use hertzchain_study::batch::{Measure, run_verlet_batch_measuring};
+use hertzchain_study::{Result, RunOutcome, Until};
+use rayon::prelude::*;
+
+/// Chains per lane-batched task (as an ensemble's).
+const BATCH_CHAINS: usize = 4 * hertzchain_integrate::LANES;
+
+impl Design {
+    /// Evaluates the designs `xs` (each as [`Design::evaluate`] would), in
+    /// parallel: through the lane batches on the widest kernel the CPU has
+    /// when the runs are velocity Verlet's, else one design per task.
+    pub fn evaluate_all(&self, xs: &[Vec<f64>], restart: usize) -> Vec<Evaluation> {
+        self.evaluate_all_on(xs, restart, Some(LaneKernel::detect()))
+    }
+
+    /// [`Self::evaluate_all`] with the lane kernel chosen (`None`: one design
+    /// per task, the reference for the batched path).
+    pub fn evaluate_all_on(&self, xs: &[Vec<f64>], restart: usize, lanes: Option<LaneKernel>) -> Vec<Evaluation> {
+        let cfg = self.run_config();
+        let (Some(kernel), Method::Verlet { dt_us }) = (lanes, cfg.method) else {
+            return xs.par_iter().map(|x| self.evaluate(x, restart)).collect();
+        };
+        let measure = Measure {
+            maxima: cfg.maxima,
+            to_t_end: cfg.until == Until::TEnd,
+        };
+        let prepared: Vec<Prepared> = xs.par_iter().map(|x| self.prepare(x, restart)).collect();
+        let specs: Vec<_> = prepared.iter().flat_map(|p| p.specs.iter().cloned()).collect();
+        if measure.to_t_end && specs.iter().any(|s| s.omega > 0.0) {
+            // The batch would run these lossy chains on their own anyway
+            // (they nearly always meet the sliding mode past their first
+            // peaks): one design per task balances the threads better.
+            return prepared.into_par_iter().map(|p| self.run_prepared(p)).collect();
+        }
+        // (Chunks small enough to keep every thread busy, large enough to
+        // fill the lanes.)
+        let per = specs
+            .len()
+            .div_ceil(2 * rayon::current_num_threads())
+            .clamp(hertzchain_integrate::LANES, BATCH_CHAINS);
+        let mut outcomes = specs
+            .par_chunks(per)
+            .flat_map_iter(|chunk| {
+                let mut out: Vec<Option<Result<RunOutcome>>> = (0..chunk.len()).map(|_| None).collect();
+                run_verlet_batch_measuring(chunk, dt_us, cfg.t_end_us, kernel, measure, |k, r, _path| {
+                    out[k] = Some(r);
+                });
+                out.into_iter().map(|r| r.expect("every chain of a batch is reported"))
+            })
+            .collect::<Vec<_>>()
+            .into_iter();
+        prepared
+            .into_iter()
+            .map(|p| {
+                let mine: Vec<_> = outcomes.by_ref().take(p.specs.len()).collect();
+                self.score(p, mine)
+            })
+            .collect()
+    }
+}
