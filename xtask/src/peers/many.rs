@@ -267,7 +267,11 @@ pub(super) fn many(root: &Path, work: &Path, bin: &Path, python: &Path, base: &B
             .context("the peer printed no timing")?;
         let timing: serde_json::Value = serde_json::from_str(last)?;
         peer_times.push(timing["wall_s"][0].as_f64().context("peer wall_s")?);
-        for (c, k) in contenders.iter().enumerate() {
+        // (Each repetition starts at another contender: a run just after
+        // another long one was measured up to 10 % slower on this machine,
+        // the same binary either way.)
+        for c in (0..contenders.len()).map(|i| (i + rep) % contenders.len()) {
+            let k = &contenders[c];
             let args: Vec<&str> = k.args.iter().map(String::as_str).collect();
             let (out, wall) = timed(&k.bin, &args, k.threads, root)?;
             times[c].push(wall);
@@ -286,7 +290,7 @@ pub(super) fn many(root: &Path, work: &Path, bin: &Path, python: &Path, base: &B
         "## Many chains: a disorder ensemble\n\n\
          The scene ({size} realisations of N = 100 SiC grains of 5 mm between walls, 5 % uniform radius \
          disorder, first peaks), run as `hertzchain run --scene ensemble.toml --format json` (the whole \
-         process), by today's build and by commit {rev} built beside it; the numba peer runs the first \
+         process), by today's build and by commit {rev} built beside it, each repetition starting at another contender; the numba peer runs the first \
          {PEER_REALISATIONS} realisations (their masses and contact prefactors written out by the library, so \
          the same chains) at dt = 1e-3 µs on one thread, timed by its own clock. Errors are relative, per \
          realisation, against today's `--rtol 1e-12 --atol 1e-12` on the same ensemble. The speed-up is \
@@ -338,7 +342,9 @@ fn design(root: &Path, bin: &Path, base: &Base, repeat: usize) -> Result<String>
     let mut best = vec![String::new(); 2];
     for rep in 0..repeat {
         eprintln!("peers: the design search, repetition {}", rep + 1);
-        for (c, (_, b)) in contenders.iter().enumerate() {
+        // (Alternating which build goes first, as for the ensemble.)
+        for c in [rep % 2, (rep + 1) % 2] {
+            let b = contenders[c].1;
             let out = dir.join(format!("design{c}"));
             let mut args: Vec<&str> = DESIGN.to_vec();
             let out_s = out.to_str().context("a UTF-8 path")?;
