@@ -259,14 +259,7 @@ pub(super) fn many(root: &Path, work: &Path, bin: &Path, python: &Path, base: &B
             }
         }
         peer_errors = rel_errors(&got, &reference);
-        let stderr = String::from_utf8_lossy(&o.stderr);
-        let last = stderr
-            .lines()
-            .rev()
-            .find(|l| l.starts_with('{'))
-            .context("the peer printed no timing")?;
-        let timing: serde_json::Value = serde_json::from_str(last)?;
-        peer_times.push(timing["wall_s"][0].as_f64().context("peer wall_s")?);
+        peer_times.push(super::peer_wall_s(&o.stderr)?);
         // (Each repetition starts at another contender: a run just after
         // another long one was measured up to 10 % slower on this machine,
         // the same binary either way.)

@@ -101,6 +101,19 @@ fn max_errors(got: &Results, reference: &Results) -> Result<(f64, f64)> {
     Ok((et, ef))
 }
 
+/// The wall time of the peer's first timed pass, s, from the JSON line
+/// it prints last on stderr.
+fn peer_wall_s(stderr: &[u8]) -> Result<f64> {
+    let stderr = String::from_utf8_lossy(stderr);
+    let last = stderr
+        .lines()
+        .rev()
+        .find(|l| l.starts_with('{'))
+        .context("the peer printed no timing")?;
+    let timing: serde_json::Value = serde_json::from_str(last)?;
+    timing["wall_s"][0].as_f64().context("peer wall_s")
+}
+
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
@@ -196,14 +209,7 @@ pub fn peers(root: &Path, repeat: usize, base: &str) -> Result<()> {
                 let g = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
                 peer_results.insert(key(g("grains"), g("taper"), g("omega")), (g("t_n"), g("f_n")));
             }
-            let stderr = String::from_utf8_lossy(&o.stderr);
-            let last = stderr
-                .lines()
-                .rev()
-                .find(|l| l.starts_with('{'))
-                .context("the peer printed no timing")?;
-            let timing: serde_json::Value = serde_json::from_str(last)?;
-            peer_times.push(timing["wall_s"][0].as_f64().context("peer wall_s")?);
+            peer_times.push(peer_wall_s(&o.stderr)?);
             for (c, (_, extra)) in contenders.iter().enumerate() {
                 let out = work.join(format!("c{c}"));
                 times[c].push(sweep(&out, extra)?);
