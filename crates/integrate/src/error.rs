@@ -107,10 +107,10 @@ pub enum Error {
         /// The chain's exponent.
         exponent: f64,
     },
-    /// The SIMD lanes step chains without body force, viscous dissipation
-    /// or a drive only.
+    /// The SIMD lanes step chains without dashpots or a drive only (and
+    /// drag only where lossless).
     #[error(
-        "the SIMD lanes step chains without a body force, dashpots, drag or a drive; \
+        "the SIMD lanes step chains without dashpots, a drive, or drag with a restitutive loss; \
          this chain runs on the scalar integrator (`kernel` scalar)"
     )]
     LanesNeedPlainChain,

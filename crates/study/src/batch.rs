@@ -23,7 +23,8 @@ pub enum ChainPath {
     /// Stepped in a SIMD lane ([`VerletLanes`]).
     Lanes,
     /// Run on its own ([`crate::run`]): a chain the lanes do not step (a
-    /// dashpot, a drive, another contact law, a lossy chain run to t_end),
+    /// dashpot, a drive, another contact law, a lossy chain run to t_end or
+    /// under a drag),
     /// one that met a contact that may slide, or any chain of a run that is
     /// not batched.
     #[default]
@@ -124,7 +125,7 @@ pub fn run_verlet_batch_measuring(
             // search at ω = 0.05 to 300 µs: 42 s through the lanes, 28 s
             // one at a time): it runs on its own from the start.
             let slides = measure.to_t_end && model.table().lossy();
-            if slides || !model.table().law().is_hertz() || model.viscous() || model.driven() {
+            if slides || !lanes_step(model) {
                 // The lanes step undamped, undriven Hertz chains only.
                 done(
                     job,
@@ -231,6 +232,18 @@ pub fn run_verlet_batch_measuring(
             }
         }
     }
+}
+
+/// Whether the lanes step `model`'s chain as the scalar Verlet does: Hertz
+/// contacts, no dashpot or drive, and a drag only without a restitutive
+/// loss (the lanes' sliding test does not carry the drag's share of a held
+/// force). A precompression and a body force are in.
+pub(crate) fn lanes_step(model: &Model) -> bool {
+    let drag = model.chain().dissipation().is_some_and(|d| d.drag > 0.0);
+    model.table().law().is_hertz()
+        && model.table().dashpot().is_none()
+        && !(drag && model.table().lossy())
+        && !model.driven()
 }
 
 /// The scalar run a lane stands in for.
@@ -582,6 +595,65 @@ mod tests {
             });
             // (Lossy chains run to t_end run on their own.)
             assert!(in_lanes >= 5, "{in_lanes} chains in the lanes, {measure:?}");
+        }
+    }
+
+    #[test]
+    fn a_drag_runs_in_the_lanes_where_lossless_bit_for_bit() {
+        // A drag on every grain (with gravity on one column), lossless and
+        // lossy, and a dashpot, beside plain chains: every outcome is the
+        // scalar integrator's; the lossless drag runs in the lanes, the
+        // lossy one and the dashpot on their own.
+        use hertzchain_core::{BodyForce, DashpotModel, Dissipation, End};
+        let mut specs = Vec::new();
+        for (i, (grains, w)) in [(10usize, 0.0), (6, 0.0), (14, 0.05), (8, 0.0), (12, 0.0), (5, 0.0)]
+            .into_iter()
+            .enumerate()
+        {
+            let mut s = ChainSpec::doney_sen_tapered(grains, 0.05, w);
+            s.dissipation = match i {
+                0..=2 => Some(Dissipation {
+                    model: None,
+                    gamma: 0.0,
+                    drag: 0.02 * (i + 1) as f64,
+                }),
+                3 => Some(Dissipation {
+                    model: Some(DashpotModel::Viscous),
+                    gamma: 5.0,
+                    drag: 0.0,
+                }),
+                _ => None,
+            };
+            if i == 1 {
+                s.left = End::Free;
+                s.body_force = Some(BodyForce {
+                    acceleration_mm_per_us2: 1e-6,
+                });
+                s.initial = hertzchain_core::Initial::Struck {
+                    velocity_mm_per_us: 1e-4,
+                };
+            }
+            specs.push(s);
+        }
+        let expected: Vec<RunOutcome> = specs.iter().map(|s| scalar(s, None, 1000.0).unwrap()).collect();
+        for kernel in [LaneKernel::Portable, LaneKernel::Avx2, LaneKernel::Avx512] {
+            if !kernel.available() {
+                continue;
+            }
+            let mut paths = vec![ChainPath::Scalar; specs.len()];
+            run_verlet_batch(&specs, None, 1000.0, kernel, |i, r, path| {
+                assert_eq!(r.as_ref().ok(), Some(&expected[i]), "chain {i} on {}", kernel.name());
+                paths[i] = path;
+            });
+            assert_eq!(paths[0], ChainPath::Lanes, "{}", kernel.name());
+            assert_eq!(paths[1], ChainPath::Lanes, "{}", kernel.name());
+            assert_eq!(
+                paths[2],
+                ChainPath::Scalar,
+                "a lossy chain under drag, {}",
+                kernel.name()
+            );
+            assert_eq!(paths[3], ChainPath::Scalar, "a dashpot, {}", kernel.name());
         }
     }
 

@@ -33,7 +33,7 @@ fn batched_method(spec: &ChainSpec, cfg: &RunConfig) -> Option<(Option<f64>, Mea
     }
     let model = Model::new(spec.build().ok()?).ok()?;
     let at_rest = model.chain().initial_kinetic_energy_j() == 0.0;
-    let steppable = model.table().law().is_hertz() && !model.viscous() && !model.driven();
+    let steppable = crate::batch::lanes_step(&model);
     // (A struck, undriven chain without a series stops at its first peaks
     // under `Until::Auto`, as `run` decides.)
     let measure = Measure {
@@ -139,8 +139,8 @@ const BATCH_REALISATIONS: usize = 4 * hertzchain_integrate::LANES;
 /// thread count.
 ///
 /// A Verlet ensemble that measures T_N and F_N alone, to the first peaks,
-/// of a chain the SIMD lanes step (Hertz contacts, undamped and undriven,
-/// loaded or not, under a body force or not) runs its realisations in lane batches ([`crate::batch`]) on
+/// of a chain the SIMD lanes step (Hertz contacts, no dashpot or drive,
+/// loaded or not, under a body force or not, a drag where lossless) runs its realisations in lane batches ([`crate::batch`]) on
 /// the widest kernel the CPU has: the same results bit for bit (a
 /// realisation that meets a contact that may slide is rerun on its own),
 /// each realisation saying which path it took. Everything else runs one

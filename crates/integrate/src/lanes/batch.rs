@@ -43,6 +43,8 @@ pub struct VerletLanes {
     /// The body acceleration of each lane's own grains, by row (0 for
     /// ghost grains, the walls and lanes without one).
     pub(super) g_rows: Vec<Lane>,
+    /// η/m of each lane's own grains under a drag η, by row (0 elsewhere).
+    pub(super) drag_rows: Vec<Lane>,
     front: [usize; LANES],
     e0: Lane,
     scales: [Option<TimeScales>; LANES],
@@ -89,6 +91,7 @@ impl VerletLanes {
             grains: [0; LANES],
             g: [0.0; LANES],
             g_rows: z(),
+            drag_rows: z(),
             front: [0; LANES],
             e0: [0.0; LANES],
             scales: [None; LANES],
@@ -131,7 +134,10 @@ impl VerletLanes {
                 exponent: table.law().exponent(),
             });
         }
-        if model.viscous() || model.driven() {
+        // (A drag alone is in the lanes, on a lossless chain: the lanes'
+        // sliding test does not carry the drag's share of a held force.)
+        let drag = chain.dissipation().map_or(0.0, |d| d.drag);
+        if table.dashpot().is_some() || (drag > 0.0 && table.lossy()) || model.driven() {
             return Err(Error::LanesNeedPlainChain);
         }
         // The scalar integrator validates the step and computes the t = 0
@@ -174,6 +180,8 @@ impl VerletLanes {
         self.g[lane] = chain.body_acceleration();
         for i in 1..=n {
             self.g_rows[i][lane] = self.g[lane];
+            // (The scalar integrator's η · (1/m), the same product.)
+            self.drag_rows[i][lane] = if drag > 0.0 { drag * self.inv_mass[i][lane] } else { 0.0 };
         }
         // (The stored energy of a precompression too, as the scalar guard.)
         self.e0[lane] = model.initial_guarded_energy_j();
@@ -210,6 +218,7 @@ impl VerletLanes {
             &mut self.half_rows,
             &mut self.hold_gain,
             &mut self.g_rows,
+            &mut self.drag_rows,
         ] {
             for x in arr.iter_mut() {
                 x[lane] = 0.0;
@@ -288,6 +297,11 @@ impl VerletLanes {
         }
     }
 
+    /// Whether a lane under drag is occupied.
+    fn any_drag(&self) -> bool {
+        (0..LANES).any(|l| self.grains[l] > 0 && self.drag_rows[1][l] != 0.0)
+    }
+
     /// Whether `lane` holds a chain.
     pub fn occupied(&self, lane: usize) -> bool {
         self.grains[lane] > 0
@@ -361,7 +375,7 @@ impl VerletLanes {
         // Whether the sliding check must run its full pass: the fused
         // AVX-512 kernels evaluate its cheap first test in registers.
         let mut near = !elastic;
-        let body_force = (0..LANES).any(|l| self.grains[l] > 0 && self.g[l] != 0.0);
+        let body_force = (0..LANES).any(|l| self.grains[l] > 0 && self.g[l] != 0.0) || self.any_drag();
         match (self.kernel, elastic) {
             _ if body_force => {
                 match (self.kernel, elastic) {

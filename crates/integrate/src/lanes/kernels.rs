@@ -187,12 +187,12 @@ pub(super) fn step_avx2_body_force(s: &mut VerletLanes, m: usize, elastic: bool)
     }
 }
 
-/// The kick of the scalar integrator's loop with a body force,
-/// `(F_{i−1} − F_i)/m_i + g − 0 · v_p + 0` (the same operations in the same
-/// order, the absent drag's and drive's zeros included) for the chain's own
-/// grains of a lane with a body force (`g_rows` ≠ 0), the plain kick
-/// `(F_{i−1} − F_i)/m_i` elsewhere: one select per element, so the loop
-/// vectorises.
+/// The kick of the scalar integrator's loop with a body force or drag,
+/// `(F_{i−1} − F_i)/m_i + g − (η/m_i) v_p + 0` with v_p = v + (dt/2) a (the
+/// same operations in the same order, the absent term's and drive's zeros
+/// included) for the chain's own grains of a lane with either (`g_rows` or
+/// `drag_rows` ≠ 0), the plain kick `(F_{i−1} − F_i)/m_i` elsewhere: one
+/// select per element, so the loop vectorises.
 #[inline(always)]
 fn kick_body_force(s: &mut VerletLanes, m: usize) {
     const L: usize = LANES;
@@ -202,14 +202,19 @@ fn kick_body_force(s: &mut VerletLanes, m: usize) {
     let im = &s.inv_mass.as_flattened()[grains.clone()];
     let h = &s.half_rows.as_flattened()[grains.clone()];
     let g = &s.g_rows.as_flattened()[grains.clone()];
+    let drag = &s.drag_rows.as_flattened()[grains.clone()];
     let v = &mut s.v.as_flattened_mut()[grains.clone()];
     let a = &mut s.a.as_flattened_mut()[grains];
     let zero = 0.0;
     for j in 0..v.len() {
         let plain = (fl[j] - fr[j]) * im[j];
         let vp = v[j] + h[j] * a[j];
-        let loaded = plain + g[j] - zero * vp + zero;
-        a[j] = if g[j] != 0.0 { loaded } else { plain };
+        let loaded = plain + g[j] - drag[j] * vp + zero;
+        a[j] = if (g[j] != 0.0) | (drag[j] != 0.0) {
+            loaded
+        } else {
+            plain
+        };
         v[j] += h[j] * a[j];
     }
 }
