@@ -1098,6 +1098,31 @@ fn ensemble_sweeps_summarise_their_realisations_and_shard() {
 }
 
 #[test]
+fn an_ensemble_of_chains_at_rest_says_nothing_was_struck() {
+    // A loaded chain without an impulse starts at rest; struck, the same
+    // ensemble gives its ratios.
+    let text = "[chain]\nkind = \"monodisperse\"\ngrains = 8\n[load]\nforce_kn = 0.05\n\
+                [disorder]\nradius_rel = 0.05\ndistribution = \"uniform\"\nseed = 3\nensemble = 3\n\
+                [run]\nt_end_us = 20.0\n";
+    let at_rest = scene("ens-at-rest", text);
+    let o = hertzchain(&["run", "--scene", &at_rest]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("nothing was struck"), "{out}");
+    assert!(!out.contains("not found in any realisation"), "{out}");
+    let struck = scene(
+        "ens-struck",
+        &format!("{text}[impulse]\nvelocity_mm_per_us = 0.01\n").replace("t_end_us = 20.0", "t_end_us = 1000.0"),
+    );
+    let o = hertzchain(&["run", "--scene", &struck]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success() && out.contains("T_N ") && !out.contains("nothing was struck"),
+        "{out}"
+    );
+}
+
+#[test]
 fn a_verlet_ensemble_runs_in_lanes_with_the_same_numbers_and_says_so() {
     let base = scene(
         "ens-lanes",

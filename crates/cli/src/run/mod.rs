@@ -297,6 +297,16 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
                     e.realisations.last().map_or(0, |r| r.seed),
                     e.failed
                 );
+                // (Every realisation at rest, as a loaded chain without an
+                // impulse starts: no ratio to look for.)
+                let at_rest = !e.realisations.is_empty()
+                    && e.realisations
+                        .iter()
+                        .all(|r| r.outcome.as_ref().is_some_and(|o| o.t_in_j == 0.0));
+                if at_rest {
+                    println!("T_N, F_N       none: nothing was struck (T_in = 0: every realisation starts at rest)");
+                    return Ok(());
+                }
                 println!("               mean          sd            se            5 %           50 %          95 %");
                 for (name, st) in [("T_N", e.t_n), ("F_N", e.f_n)] {
                     match st {
