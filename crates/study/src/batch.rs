@@ -406,6 +406,25 @@ mod tests {
         kernels_match(&elastic);
     }
 
+    /// Runs `specs` in lane batches on every kernel the CPU has, asserting
+    /// each outcome is the scalar integrator's; each kernel's paths.
+    fn paths_on_every_kernel(specs: &[ChainSpec]) -> Vec<(LaneKernel, Vec<ChainPath>)> {
+        let expected: Vec<RunOutcome> = specs.iter().map(|s| scalar(s, None, 1000.0).unwrap()).collect();
+        let mut out = Vec::new();
+        for kernel in [LaneKernel::Portable, LaneKernel::Avx2, LaneKernel::Avx512] {
+            if !kernel.available() {
+                continue;
+            }
+            let mut paths = vec![ChainPath::Scalar; specs.len()];
+            run_verlet_batch(specs, None, 1000.0, kernel, |i, r, path| {
+                assert_eq!(r.as_ref().ok(), Some(&expected[i]), "chain {i} on {}", kernel.name());
+                paths[i] = path;
+            });
+            out.push((kernel, paths));
+        }
+        out
+    }
+
     fn kernels_match(specs: &[ChainSpec]) {
         let specs = specs.to_vec();
         let expected: Vec<RunOutcome> = specs.iter().map(|s| scalar(s, None, 1000.0).unwrap()).collect();
@@ -484,22 +503,10 @@ mod tests {
             };
             specs.push(s);
         }
-        let expected: Vec<RunOutcome> = specs.iter().map(|s| scalar(s, None, 1000.0).unwrap()).collect();
-        for kernel in [LaneKernel::Portable, LaneKernel::Avx2, LaneKernel::Avx512] {
-            if !kernel.available() {
-                continue;
-            }
-            let mut loaded_in_lanes = 0;
-            run_verlet_batch(&specs, None, 1000.0, kernel, |i, r, path| {
-                assert_eq!(
-                    r.as_ref().ok(),
-                    Some(&expected[i]),
-                    "chain {i} ({:?}) on {}",
-                    specs[i].load,
-                    kernel.name()
-                );
-                loaded_in_lanes += usize::from(path == ChainPath::Lanes && specs[i].load.is_some());
-            });
+        for (kernel, paths) in paths_on_every_kernel(&specs) {
+            let loaded_in_lanes = (0..specs.len())
+                .filter(|&i| paths[i] == ChainPath::Lanes && specs[i].load.is_some())
+                .count();
             assert!(
                 loaded_in_lanes >= 3,
                 "{loaded_in_lanes} loaded chains in the lanes on {}",
@@ -539,16 +546,10 @@ mod tests {
             }
             specs.push(s);
         }
-        let expected: Vec<RunOutcome> = specs.iter().map(|s| scalar(s, None, 1000.0).unwrap()).collect();
-        for kernel in [LaneKernel::Portable, LaneKernel::Avx2, LaneKernel::Avx512] {
-            if !kernel.available() {
-                continue;
-            }
-            let mut in_lanes = 0;
-            run_verlet_batch(&specs, None, 1000.0, kernel, |i, r, path| {
-                assert_eq!(r.as_ref().ok(), Some(&expected[i]), "chain {i} on {}", kernel.name());
-                in_lanes += usize::from(path == ChainPath::Lanes && specs[i].body_force.is_some());
-            });
+        for (kernel, paths) in paths_on_every_kernel(&specs) {
+            let in_lanes = (0..specs.len())
+                .filter(|&i| paths[i] == ChainPath::Lanes && specs[i].body_force.is_some())
+                .count();
             // (A lossy column meets the sliding mode and runs on its own.)
             assert!(in_lanes >= 2, "{in_lanes} columns in the lanes on {}", kernel.name());
         }
@@ -635,16 +636,7 @@ mod tests {
             }
             specs.push(s);
         }
-        let expected: Vec<RunOutcome> = specs.iter().map(|s| scalar(s, None, 1000.0).unwrap()).collect();
-        for kernel in [LaneKernel::Portable, LaneKernel::Avx2, LaneKernel::Avx512] {
-            if !kernel.available() {
-                continue;
-            }
-            let mut paths = vec![ChainPath::Scalar; specs.len()];
-            run_verlet_batch(&specs, None, 1000.0, kernel, |i, r, path| {
-                assert_eq!(r.as_ref().ok(), Some(&expected[i]), "chain {i} on {}", kernel.name());
-                paths[i] = path;
-            });
+        for (kernel, paths) in paths_on_every_kernel(&specs) {
             assert_eq!(paths[0], ChainPath::Lanes, "{}", kernel.name());
             assert_eq!(paths[1], ChainPath::Lanes, "{}", kernel.name());
             assert_eq!(
