@@ -266,8 +266,18 @@ pub(crate) fn sweep_command(a: &SweepArgs) -> Result<()> {
     })?;
     bar.finish_and_clear();
     if !a.quiet {
+        // (Which path the points took, where any ran in the lanes.)
+        let p = s.paths;
+        let paths = if p.lanes + p.rerun > 0 {
+            format!(
+                " ({} in SIMD lanes, {} on their own, {} rerun on their own after a lane met a contact that may slide)",
+                p.lanes, p.scalar, p.rerun
+            )
+        } else {
+            String::new()
+        };
         eprintln!(
-            "{} points computed, {} reused from the checkpoint, {} failed, {:.2} s; wrote {}",
+            "{} points computed{paths}, {} reused from the checkpoint, {} failed, {:.2} s; wrote {}",
             s.computed,
             s.reused,
             s.failed,

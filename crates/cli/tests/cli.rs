@@ -635,11 +635,19 @@ fn verlet_sweeps_give_the_same_bytes_on_every_kernel_and_thread_count() {
     };
     let (reference, meta) = run(&["--kernel", "scalar"], "kernel-scalar").unwrap();
     assert_eq!(meta["build"]["lane_kernel"], "none");
+    // The metadata says which path the points took.
+    let paths = |m: &serde_json::Value| {
+        let p = &m["paths_this_run"];
+        [&p["lanes"], &p["scalar"], &p["rerun"]].map(|x| x.as_u64().unwrap())
+    };
+    assert_eq!(paths(&meta), [0, 90, 0]);
     for (k, threads) in [("auto", "2"), ("portable", "1"), ("avx2", "2"), ("avx512", "1")] {
         match run(&["--kernel", k, "--threads", threads], &format!("kernel-{k}")) {
             Ok((bytes, meta)) => {
                 assert_eq!(bytes, reference, "--kernel {k} --threads {threads}");
                 assert_ne!(meta["build"]["lane_kernel"], "none");
+                let [lanes, scalar, rerun] = paths(&meta);
+                assert!(lanes > 60 && scalar == 0 && lanes + rerun == 90, "{:?}", paths(&meta));
             }
             Err(e) => assert!(
                 e.contains("this CPU does not support it") && !["auto", "portable"].contains(&k),

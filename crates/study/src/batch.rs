@@ -23,12 +23,36 @@ pub enum ChainPath {
     /// Stepped in a SIMD lane ([`VerletLanes`]).
     Lanes,
     /// Run on its own ([`crate::run`]): a chain the lanes do not step (a
-    /// dashpot, a drive, another contact law, a lossy chain run to t_end or
-    /// under a drag),
-    /// one that met a contact that may slide, or any chain of a run that is
-    /// not batched.
+    /// dashpot, a drive, another contact law, a lossy chain run to t_end,
+    /// loaded or under a drag), or any chain of a run that is not batched.
     #[default]
     Scalar,
+    /// Stepped in a lane until it met a contact that may slide, then rerun
+    /// on its own from the start (the outcome is the scalar run's; the
+    /// lane's steps were spent for nothing).
+    Rerun,
+}
+
+/// How many chains took each [`ChainPath`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct PathCounts {
+    /// [`ChainPath::Lanes`].
+    pub lanes: usize,
+    /// [`ChainPath::Scalar`].
+    pub scalar: usize,
+    /// [`ChainPath::Rerun`].
+    pub rerun: usize,
+}
+
+impl PathCounts {
+    /// Counts one chain that took `path`.
+    pub fn add(&mut self, path: ChainPath) {
+        match path {
+            ChainPath::Lanes => self.lanes += 1,
+            ChainPath::Scalar => self.scalar += 1,
+            ChainPath::Rerun => self.rerun += 1,
+        }
+    }
 }
 
 /// One chain in flight in a lane.
@@ -120,12 +144,7 @@ pub fn run_verlet_batch_measuring(
             let Some(model) = &built[job] else {
                 continue;
             };
-            // A lossy chain run past its first peaks nearly always meets the
-            // sliding mode, which would throw its lane's work away (a design
-            // search at ω = 0.05 to 300 µs: 42 s through the lanes, 28 s
-            // one at a time): it runs on its own from the start.
-            let slides = measure.to_t_end && model.table().lossy();
-            if slides || !lanes_step(model) {
+            if !takes_lane(model, measure) {
                 // The lanes step undamped, undriven Hertz chains only.
                 done(
                     job,
@@ -204,7 +223,7 @@ pub fn run_verlet_batch_measuring(
                 done(
                     job,
                     rerun_scalar(&specs[job], dt_us, t_end_us, measure),
-                    ChainPath::Scalar,
+                    ChainPath::Rerun,
                 );
                 refill(lane, &mut lanes, &mut flight, &mut done);
                 continue;
@@ -237,13 +256,40 @@ pub fn run_verlet_batch_measuring(
 /// Whether the lanes step `model`'s chain as the scalar Verlet does: Hertz
 /// contacts, no dashpot or drive, and a drag only without a restitutive
 /// loss (the lanes' sliding test does not carry the drag's share of a held
-/// force). A precompression and a body force are in.
+/// force). A precompression and a body force are in, without a loss: a
+/// lossy loaded chain starts with every contact loaded at dδ/dt = 0, which
+/// passes the lanes' sliding test at the first step, so its lane's work
+/// would be thrown away (64 realisations of a 30-grain column at ω = 0.05:
+/// 0.54 s through the lanes, 0.43 s one at a time).
 pub(crate) fn lanes_step(model: &Model) -> bool {
     let drag = model.chain().dissipation().is_some_and(|d| d.drag > 0.0);
+    let lossy = model.table().lossy();
     model.table().law().is_hertz()
         && model.table().dashpot().is_none()
-        && !(drag && model.table().lossy())
+        && !(drag && lossy)
+        && !(lossy && model.preloaded())
         && !model.driven()
+}
+
+/// Whether a batch measuring `measure` steps `model`'s chain in a lane
+/// ([`lanes_step`]); the other chains run on their own at once.
+pub(crate) fn takes_lane(model: &Model, measure: Measure) -> bool {
+    // A lossy chain run past its first peaks nearly always meets the
+    // sliding mode, which would throw its lane's work away (a design
+    // search at ω = 0.05 to 300 µs: 42 s through the lanes, 28 s one at a
+    // time): it runs on its own from the start.
+    let slides = measure.to_t_end && model.table().lossy();
+    !slides && lanes_step(model)
+}
+
+/// Whether [`run_verlet_batch_measuring`] would step `spec`'s chain in a
+/// lane (false for a chain that does not build: it fails on its own), so
+/// that a caller can schedule the others one by one.
+pub fn takes_lane_spec(spec: &ChainSpec, measure: Measure) -> bool {
+    spec.build()
+        .ok()
+        .and_then(|c| Model::new(c).ok())
+        .is_some_and(|m| takes_lane(&m, measure))
 }
 
 /// The scalar run a lane stands in for.
@@ -486,7 +532,8 @@ mod tests {
     fn precompressed_chains_run_in_the_lanes_bit_for_bit() {
         // Loaded by a static force or by the right wall's displacement,
         // with and without loss, beside unloaded chains in one batch (a
-        // lossy loaded chain may meet the sliding mode and run on its own).
+        // lossy loaded chain runs on its own from the start: its loaded
+        // contacts at rest pass the lanes' sliding test at once).
         use hertzchain_core::Load;
         let mut specs = Vec::new();
         for (i, (grains, w)) in [(5usize, 0.0), (11, 0.0), (8, 0.05), (16, 0.0), (3, 0.1), (13, 0.0)]
@@ -512,6 +559,14 @@ mod tests {
                 "{loaded_in_lanes} loaded chains in the lanes on {}",
                 kernel.name()
             );
+            for i in (0..specs.len()).filter(|&i| specs[i].load.is_some() && specs[i].omega > 0.0) {
+                assert_eq!(
+                    paths[i],
+                    ChainPath::Scalar,
+                    "lossy loaded chain {i} on {}",
+                    kernel.name()
+                );
+            }
         }
     }
 
@@ -550,8 +605,12 @@ mod tests {
             let in_lanes = (0..specs.len())
                 .filter(|&i| paths[i] == ChainPath::Lanes && specs[i].body_force.is_some())
                 .count();
-            // (A lossy column meets the sliding mode and runs on its own.)
             assert!(in_lanes >= 2, "{in_lanes} columns in the lanes on {}", kernel.name());
+            // A lossy column runs on its own from the start (not a lane's
+            // steps thrown away).
+            for i in (0..specs.len()).filter(|&i| specs[i].body_force.is_some() && specs[i].omega > 0.0) {
+                assert_eq!(paths[i], ChainPath::Scalar, "lossy column {i} on {}", kernel.name());
+            }
         }
     }
 

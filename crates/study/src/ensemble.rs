@@ -33,13 +33,14 @@ fn batched_method(spec: &ChainSpec, cfg: &RunConfig) -> Option<(Option<f64>, Mea
     }
     let model = Model::new(spec.build().ok()?).ok()?;
     let at_rest = model.chain().initial_kinetic_energy_j() == 0.0;
-    let steppable = crate::batch::lanes_step(&model);
     // (A struck, undriven chain without a series stops at its first peaks
     // under `Until::Auto`, as `run` decides.)
     let measure = Measure {
         maxima: cfg.maxima,
         to_t_end: cfg.until == Until::TEnd,
     };
+    // (The realisations of one scene share what decides it.)
+    let steppable = crate::batch::takes_lane(&model, measure);
     (steppable && !at_rest).then_some((dt_us, measure))
 }
 

@@ -322,14 +322,17 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
                         None => println!("{name:<14} not found in any realisation"),
                     }
                 }
-                let in_lanes = e
-                    .realisations
-                    .iter()
-                    .filter(|r| r.path == hertzchain_study::batch::ChainPath::Lanes)
-                    .count();
-                if in_lanes > 0 {
+                use hertzchain_study::batch::ChainPath;
+                let count = |p: ChainPath| e.realisations.iter().filter(|r| r.path == p).count();
+                let (in_lanes, rerun) = (count(ChainPath::Lanes), count(ChainPath::Rerun));
+                if in_lanes + rerun > 0 {
+                    let rerun = if rerun > 0 {
+                        format!(" ({rerun} of them rerun after a lane met a contact that may slide)")
+                    } else {
+                        String::new()
+                    };
                     println!(
-                        "paths          {in_lanes} in SIMD lanes ({}), {} on their own",
+                        "paths          {in_lanes} in SIMD lanes ({}), {} on their own{rerun}",
                         lanes.map_or("scalar", |k| k.name()),
                         e.realisations.len() - in_lanes
                     );

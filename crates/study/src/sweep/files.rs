@@ -122,8 +122,9 @@ pub(super) fn write_metadata(
     started: SystemTime,
     wall_s: f64,
     extra: serde_json::Value,
+    paths: Option<crate::batch::PathCounts>,
 ) -> Result<()> {
-    let meta = serde_json::json!({
+    let mut meta = serde_json::json!({
         "config": ckpt.config,
         "shard": ckpt.shard,
         "points": ckpt.config.len(),
@@ -134,6 +135,11 @@ pub(super) fn write_metadata(
         "wall_s": wall_s,
         "build": extra,
     });
+    // How this call's points ran: in SIMD lanes, on their own, or rerun on
+    // their own after a lane met a contact that may slide.
+    if let Some(p) = paths {
+        meta["paths_this_run"] = serde_json::json!(p);
+    }
     let path = dir.join(METADATA);
     let text = serde_json::to_string_pretty(&meta).map_err(|e| io_err(&path, e))?;
     write_derived(&path, text.as_bytes())

@@ -58,7 +58,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path, extra: serde_json::Value) -> Result<u
     fs::create_dir_all(out).map_err(|e| io_err(out, e))?;
     m.save(out)?;
     write_results(&m, out)?;
-    write_metadata(&m, out, SystemTime::now(), 0.0, extra)?;
+    write_metadata(&m, out, SystemTime::now(), 0.0, extra, None)?;
     Ok(m.results.len())
 }
 

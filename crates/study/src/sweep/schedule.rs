@@ -6,6 +6,7 @@ use super::{
     CHECKPOINT, METADATA, RESULTS, checkpoint::Checkpoint, checkpoint::io_err, files::ENSEMBLE, files::write_metadata,
     files::write_results, grid::SweepConfig, points::PointResult, points::PointStatus, points::Shard,
 };
+use crate::batch::{ChainPath, PathCounts};
 use crate::scene::SceneDoc;
 use crate::{Error, Result, RunConfig, run};
 use hertzchain_core::ChainSpec;
@@ -55,6 +56,9 @@ pub struct SweepSummary {
     pub failed: usize,
     /// Wall time of this call, s.
     pub wall_s: f64,
+    /// The paths this call's points took (a Verlet sweep's lane batches;
+    /// every point of another sweep runs on its own).
+    pub paths: PathCounts,
 }
 
 pub(super) fn compute(config: &SweepConfig, doc: &SceneDoc, index: usize) -> PointResult {
@@ -76,7 +80,7 @@ fn compute_batch(
     doc: &SceneDoc,
     indices: &[usize],
     kernel: LaneKernel,
-    mut send: impl FnMut(PointResult),
+    mut send: impl FnMut(PointResult, ChainPath),
 ) {
     let Method::Verlet { dt_us } = config.method else {
         unreachable!("lane batches run Verlet sweeps only");
@@ -89,11 +93,11 @@ fn compute_batch(
                 specs.push(s.chain);
                 at.push(i);
             }
-            Err(e) => send(point_result(config, i, Err(e))),
+            Err(e) => send(point_result(config, i, Err(e)), ChainPath::Scalar),
         }
     }
-    crate::batch::run_verlet_batch(&specs, dt_us, config.t_end_us, kernel, |k, r, _path| {
-        send(point_result(config, at[k], r));
+    crate::batch::run_verlet_batch(&specs, dt_us, config.t_end_us, kernel, |k, r, path| {
+        send(point_result(config, at[k], r), path);
     });
 }
 
@@ -107,11 +111,13 @@ struct Sink<'a, P> {
     every: Duration,
     out: &'a Path,
     save_error: Option<Error>,
+    paths: PathCounts,
     progress: P,
 }
 
 impl<P: FnMut(usize, usize)> Sink<'_, P> {
-    fn file(&mut self, r: PointResult) {
+    fn file(&mut self, r: PointResult, path: ChainPath) {
+        self.paths.add(path);
         let i = r.index;
         self.ckpt.results[i] = Some(r);
         self.done += 1;
@@ -269,41 +275,62 @@ pub fn run_sweep(
         every: opts.checkpoint_every,
         out: &opts.out,
         save_error: None,
+        paths: PathCounts::default(),
         progress,
     });
-    let file = |r: PointResult| sink.lock().unwrap_or_else(PoisonError::into_inner).file(r);
+    let file = |r: PointResult, path: ChainPath| sink.lock().unwrap_or_else(PoisonError::into_inner).file(r, path);
     let stop = opts.interrupt.clone();
     let stopped = move || stop.as_ref().is_some_and(|f| f.load(Ordering::Relaxed));
     let lanes = opts.lanes.filter(|_| matches!(config.method, Method::Verlet { .. }));
     let doc = &doc;
-    let work = || match lanes {
-        Some(kernel) => pending.par_chunks(BATCH_CHAINS).for_each(|chunk| {
-            if !stopped() {
-                compute_batch(config, doc, chunk, kernel, file);
+    let work = || {
+        // With lanes: the points a lane steps in batches, then the others
+        // one by one (a batch of chains that run on their own would keep
+        // a core on BATCH_CHAINS of them while the other idles).
+        let alone: Vec<usize> = match lanes {
+            Some(kernel) => {
+                let in_lanes: Vec<bool> = pending
+                    .par_iter()
+                    .map(|&i| {
+                        config
+                            .scene(doc, i)
+                            .is_ok_and(|s| crate::batch::takes_lane_spec(&s.chain, Default::default()))
+                    })
+                    .collect();
+                let batched: Vec<usize> = pending.iter().zip(&in_lanes).filter(|p| *p.1).map(|p| *p.0).collect();
+                batched.par_chunks(BATCH_CHAINS).for_each(|chunk| {
+                    if !stopped() {
+                        compute_batch(config, doc, chunk, kernel, file);
+                    }
+                });
+                pending.iter().zip(&in_lanes).filter(|p| !*p.1).map(|p| *p.0).collect()
             }
-        }),
-        None => {
-            // Longest chains first, each worker taking the next point as it
-            // frees: the last points to finish are the short ones, so the
-            // cores stay busy to the end.
-            let order = longest_first(config, doc, &pending);
-            let next = AtomicUsize::new(0);
-            rayon::broadcast(|_| {
-                while !stopped() {
-                    let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) else {
-                        break;
-                    };
-                    file(compute(config, doc, i));
-                }
-            });
-        }
+            None => pending.clone(),
+        };
+        // Longest chains first, each worker taking the next point as it
+        // frees: the last points to finish are the short ones, so the
+        // cores stay busy to the end.
+        let order = longest_first(config, doc, &alone);
+        let next = AtomicUsize::new(0);
+        rayon::broadcast(|_| {
+            while !stopped() {
+                let Some(&i) = order.get(next.fetch_add(1, Ordering::Relaxed)) else {
+                    break;
+                };
+                file(compute(config, doc, i), ChainPath::Scalar);
+            }
+        });
     };
     match pool {
         Some(p) => p.install(work),
         None => work(),
     }
     let Sink {
-        ckpt, done, save_error, ..
+        ckpt,
+        done,
+        save_error,
+        paths,
+        ..
     } = sink.into_inner().unwrap_or_else(PoisonError::into_inner);
     if let Some(e) = save_error {
         return Err(e);
@@ -315,11 +342,12 @@ pub fn run_sweep(
     write_results(&ckpt, &opts.out)?;
     let failed = ckpt.results.iter().flatten().filter(|r| !r.status.is_ok()).count();
     let wall_s = start.elapsed().as_secs_f64();
-    write_metadata(&ckpt, &opts.out, started, wall_s, metadata_extra)?;
+    write_metadata(&ckpt, &opts.out, started, wall_s, metadata_extra, Some(paths))?;
     Ok(SweepSummary {
         computed: pending.len(),
         reused,
         failed,
         wall_s,
+        paths,
     })
 }
