@@ -7,7 +7,7 @@
 use crate::config::Evaluation;
 use crate::design::{Design, Prepared};
 use hertzchain_integrate::{LaneKernel, Method};
-use hertzchain_study::batch::{Measure, run_verlet_batch_measuring};
+use hertzchain_study::batch::{Measure, SlideTally, run_verlet_batch_measuring};
 use hertzchain_study::{Result, RunOutcome, Until};
 use rayon::prelude::*;
 
@@ -47,11 +47,14 @@ impl Design {
             .len()
             .div_ceil(2 * rayon::current_num_threads())
             .clamp(hertzchain_integrate::LANES, BATCH_CHAINS);
+        // (One generation's batches learn together whether its lossy
+        // chains meet the sliding mode.)
+        let slides = SlideTally::default();
         let mut outcomes = specs
             .par_chunks(per)
             .flat_map_iter(|chunk| {
                 let mut out: Vec<Option<Result<RunOutcome>>> = (0..chunk.len()).map(|_| None).collect();
-                run_verlet_batch_measuring(chunk, dt_us, cfg.t_end_us, kernel, measure, |k, r, _path| {
+                run_verlet_batch_measuring(chunk, dt_us, cfg.t_end_us, kernel, measure, &slides, |k, r, _path| {
                     out[k] = Some(r);
                 });
                 out.into_iter().map(|r| r.expect("every chain of a batch is reported"))

@@ -13,6 +13,7 @@ use hertzchain_core::ChainSpec;
 use hertzchain_integrate::{LANES, LaneKernel, TimeScales, VerletLanes};
 
 use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use crate::{ContactSample, Error, MaxProbe, RatioProbe, Result, RunOutcome};
 
@@ -63,6 +64,37 @@ struct InFlight {
     last_step: u64,
     chain_len: usize,
     t_in_j: f64,
+    lossy: bool,
+}
+
+/// The lossy chains that left their lanes so far, and how many of them met
+/// a contact that may slide (and were rerun on their own): shared by the
+/// batches of one run (a sweep, an ensemble, a design search) so that they
+/// learn it once. It only schedules: the results are the same bits.
+#[derive(Debug, Default)]
+pub struct SlideTally {
+    lossy: AtomicUsize,
+    rerun: AtomicUsize,
+}
+
+impl SlideTally {
+    fn left_lane(&self, rerun: bool) {
+        self.lossy.fetch_add(1, Ordering::Relaxed);
+        if rerun {
+            self.rerun.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+
+    /// Whether the run's lossy chains mostly meet the sliding mode, so
+    /// that the next ones are better run on their own from the start: the
+    /// results are the same bits either way, and a rerun costs its lane's
+    /// steps as well (a sweep of N = 20…30, q = 0.15…0.2, ω = 0.05…0.12,
+    /// where 527 of 528 chains slide: 143 s through the lanes against 91 s
+    /// one at a time).
+    pub fn most_rerun(&self) -> bool {
+        let rerun = self.rerun.load(Ordering::Relaxed);
+        rerun >= 4 && 2 * rerun > self.lossy.load(Ordering::Relaxed)
+    }
 }
 
 /// What a batch measures besides T_N and F_N, and when its chains stop.
@@ -88,18 +120,29 @@ pub fn run_verlet_batch(
     kernel: LaneKernel,
     done: impl FnMut(usize, Result<RunOutcome>, ChainPath),
 ) {
-    run_verlet_batch_measuring(specs, dt_us, t_end_us, kernel, Measure::default(), done);
+    run_verlet_batch_measuring(
+        specs,
+        dt_us,
+        t_end_us,
+        kernel,
+        Measure::default(),
+        &SlideTally::default(),
+        done,
+    );
 }
 
 /// [`run_verlet_batch`] measuring `measure`: each outcome is that of
 /// [`run`](crate::run) with `RunConfig { maxima, until: TEnd if to_t_end
-/// else FirstPeaks, .. }`, bit for bit.
+/// else FirstPeaks, .. }`, bit for bit. `slides` is shared by the batches
+/// of one run: once most of its lossy chains have met a contact that may
+/// slide, the next lossy ones run on their own from the start.
 pub fn run_verlet_batch_measuring(
     specs: &[ChainSpec],
     dt_us: Option<f64>,
     t_end_us: f64,
     kernel: LaneKernel,
     measure: Measure,
+    slides: &SlideTally,
     mut done: impl FnMut(usize, Result<RunOutcome>, ChainPath),
 ) {
     if !(t_end_us.is_finite() && t_end_us >= 0.0) {
@@ -144,8 +187,9 @@ pub fn run_verlet_batch_measuring(
             let Some(model) = &built[job] else {
                 continue;
             };
-            if !takes_lane(model, measure) {
-                // The lanes step undamped, undriven Hertz chains only.
+            if !takes_lane(model, measure) || (model.table().lossy() && slides.most_rerun()) {
+                // The lanes step undamped, undriven Hertz chains only (and
+                // lossy ones while most of them do not meet a sliding contact).
                 done(
                     job,
                     rerun_scalar(&specs[job], dt_us, t_end_us, measure),
@@ -169,6 +213,7 @@ pub fn run_verlet_batch_measuring(
                     last_step,
                     chain_len: chain.len(),
                     t_in_j: chain.initial_kinetic_energy_j(),
+                    lossy: model.table().lossy(),
                 })
             };
             match start() {
@@ -218,6 +263,7 @@ pub fn run_verlet_batch_measuring(
                 // A contact may be held in the sliding mode, which only the
                 // scalar Verlet solves: that chain runs there instead.
                 let job = f.job;
+                slides.left_lane(true);
                 flight[lane] = None;
                 lanes.clear(lane);
                 done(
@@ -242,6 +288,9 @@ pub fn run_verlet_batch_measuring(
             };
             if let Some(r) = finished {
                 let f = flight[lane].take().expect("in flight");
+                if f.lossy {
+                    slides.left_lane(false);
+                }
                 done(
                     f.job,
                     r.map(|reason| outcome(&lanes, lane, &f, reason, dt_us)),
@@ -282,14 +331,32 @@ pub(crate) fn takes_lane(model: &Model, measure: Measure) -> bool {
     !slides && lanes_step(model)
 }
 
-/// Whether [`run_verlet_batch_measuring`] would step `spec`'s chain in a
-/// lane (false for a chain that does not build: it fails on its own), so
-/// that a caller can schedule the others one by one.
-pub fn takes_lane_spec(spec: &ChainSpec, measure: Measure) -> bool {
-    spec.build()
-        .ok()
-        .and_then(|c| Model::new(c).ok())
-        .is_some_and(|m| takes_lane(&m, measure))
+/// How [`run_verlet_batch_measuring`] would run `spec`'s chain, so that a
+/// caller can schedule the others one by one.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LaneClass {
+    /// On its own (also a chain that does not build: it fails on its own).
+    Alone,
+    /// In a lane, without a restitutive loss (it cannot meet the sliding
+    /// mode).
+    Elastic,
+    /// In a lane, lossy: on its own once the run's [`SlideTally`] says
+    /// that most lossy chains meet the sliding mode.
+    Lossy,
+}
+
+/// The [`LaneClass`] of `spec`'s chain in a batch measuring `measure`.
+pub fn lane_class(spec: &ChainSpec, measure: Measure) -> LaneClass {
+    match spec.build().ok().and_then(|c| Model::new(c).ok()) {
+        Some(m) if takes_lane(&m, measure) => {
+            if m.table().lossy() {
+                LaneClass::Lossy
+            } else {
+                LaneClass::Elastic
+            }
+        }
+        _ => LaneClass::Alone,
+    }
 }
 
 /// The scalar run a lane stands in for.
@@ -529,6 +596,38 @@ mod tests {
     }
 
     #[test]
+    fn a_batch_whose_lossy_chains_mostly_slide_runs_the_rest_on_their_own() {
+        // Strongly tapered lossy chains nearly all meet the sliding mode:
+        // after the first reruns the batch runs its remaining lossy chains
+        // on their own from the start (the same bits, without a lane's
+        // steps thrown away first); elastic ones stay in the lanes.
+        let mut specs = Vec::new();
+        for n in [8usize, 9, 10] {
+            for q in [0.15, 0.2] {
+                for w in [0.06, 0.08, 0.1, 0.12] {
+                    specs.push(ChainSpec::doney_sen_tapered(n, q, w));
+                }
+            }
+        }
+        specs.push(ChainSpec::doney_sen_tapered(10, 0.2, 0.0));
+        for (kernel, paths) in paths_on_every_kernel(&specs) {
+            let count = |p: ChainPath| paths.iter().filter(|&&x| x == p).count();
+            let (rerun, alone) = (count(ChainPath::Rerun), count(ChainPath::Scalar));
+            assert!(
+                (4..=10).contains(&rerun) && alone >= 12,
+                "{rerun} rerun, {alone} alone on {}",
+                kernel.name()
+            );
+            assert_eq!(
+                paths[specs.len() - 1],
+                ChainPath::Lanes,
+                "the elastic chain on {}",
+                kernel.name()
+            );
+        }
+    }
+
+    #[test]
     fn precompressed_chains_run_in_the_lanes_bit_for_bit() {
         // Loaded by a static force or by the right wall's displacement,
         // with and without loss, beside unloaded chains in one batch (a
@@ -647,12 +746,20 @@ mod tests {
                 ..RunConfig::default()
             };
             let mut in_lanes = 0;
-            run_verlet_batch_measuring(&specs, None, 80.0, LaneKernel::detect(), measure, |i, r, path| {
-                let (got, want) = (r.unwrap(), run(&specs[i], &cfg).unwrap());
-                assert_eq!(got, want, "chain {i}, {measure:?}");
-                assert_eq!(got.maxima.is_some(), measure.maxima && specs[i].grains() >= 2);
-                in_lanes += usize::from(path == ChainPath::Lanes);
-            });
+            run_verlet_batch_measuring(
+                &specs,
+                None,
+                80.0,
+                LaneKernel::detect(),
+                measure,
+                &SlideTally::default(),
+                |i, r, path| {
+                    let (got, want) = (r.unwrap(), run(&specs[i], &cfg).unwrap());
+                    assert_eq!(got, want, "chain {i}, {measure:?}");
+                    assert_eq!(got.maxima.is_some(), measure.maxima && specs[i].grains() >= 2);
+                    in_lanes += usize::from(path == ChainPath::Lanes);
+                },
+            );
             // (Lossy chains run to t_end run on their own.)
             assert!(in_lanes >= 5, "{in_lanes} chains in the lanes, {measure:?}");
         }

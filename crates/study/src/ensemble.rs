@@ -185,6 +185,7 @@ pub fn run_ensemble_on(spec: &ChainSpec, cfg: &RunConfig, size: u32, lanes: Opti
     let realisations: Vec<Realisation> = match (lanes, batched_method(spec, cfg)) {
         (Some(kernel), Some((dt_us, measure))) => {
             let all: Vec<u64> = (0..size as u64).collect();
+            let slides = crate::batch::SlideTally::default();
             all.par_chunks(BATCH_REALISATIONS)
                 .flat_map_iter(|chunk| {
                     let specs: Vec<ChainSpec> = chunk.iter().map(|&i| realisation(i)).collect();
@@ -195,6 +196,7 @@ pub fn run_ensemble_on(spec: &ChainSpec, cfg: &RunConfig, size: u32, lanes: Opti
                         cfg.t_end_us,
                         kernel,
                         measure,
+                        &slides,
                         |k, r, path| {
                             out[k] = Some(filed(d.seed.wrapping_add(chunk[k]), r, path));
                         },

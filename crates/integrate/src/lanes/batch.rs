@@ -50,7 +50,7 @@ pub struct VerletLanes {
     scales: [Option<TimeScales>; LANES],
     pub(super) lossy: [bool; LANES],
     /// Lanes that met a contact the scalar Verlet may hold (sliding mode).
-    sliding: [bool; LANES],
+    pub(super) sliding: [bool; LANES],
     /// Per contact, 2 dt (im_c + im_{c+1}) ω / (1 − ω): a rate |dδ/dt| above
     /// this times the contact's force rules out holding it (0 where
     /// lossless or absent).
@@ -237,64 +237,6 @@ impl VerletLanes {
         self.scales[lane] = None;
         self.lossy[lane] = false;
         self.sliding[lane] = false;
-    }
-
-    /// Whether `lane` has met a contact that the scalar [`Verlet`](crate::Verlet)
-    /// may hold at dδ/dt = 0 (the sliding mode of the loss law, solved there
-    /// by a tridiagonal solve the lanes do not do). From the step at which
-    /// this turns true the lane's trajectory is no longer the scalar one:
-    /// its chain must be rerun on the scalar integrator. The test is a
-    /// superset of the scalar integrator's, so a lane that never reports it
-    /// stays bit-identical to the scalar run.
-    pub fn sliding(&self, lane: usize) -> bool {
-        self.sliding[lane]
-    }
-
-    /// Flags lanes in which a contact within the first `m + 1` meets the
-    /// necessary conditions for the scalar integrator to hold it: loaded
-    /// and lossy, a rate dδ/dt at the half step within one step's reach of
-    /// zero under the branch interval, and neighbours whose forces would
-    /// hold it at rest inside [(1 − ω)F, F] (with a relative slack of 1e-9
-    /// for rounding).
-    fn detect_sliding(&mut self, m: usize) {
-        let rows = m.min(self.n) + 1;
-        for c in 0..rows {
-            let (f, rp, gain) = (&self.f[c], &self.rate_prev[c], &self.hold_gain[c]);
-            // The held force and the force at rest differ by at most ωF,
-            // and F ≤ f / (1 − ω), so |r| ≤ dt (im_c + im_{c+1}) ω f / (1 − ω)
-            // (twice that here, for rounding). One select per lane, no branch.
-            let mut near = false;
-            for l in 0..LANES {
-                near |= (f[l] > 0.0) & (rp[l].abs() <= gain[l] * f[l]);
-            }
-            if near {
-                self.check_hold(c);
-            }
-        }
-    }
-
-    /// The rest of [`Self::detect_sliding`]'s test for contact `c` in every
-    /// lane: whether its neighbours' forces would hold it at rest inside
-    /// [(1 − ω)F, F].
-    fn check_hold(&mut self, c: usize) {
-        let (im0, im1) = (self.inv_mass[c], self.inv_mass[c + 1]);
-        for l in 0..LANES {
-            let (fc, gain) = (self.f[c][l], self.hold_gain[c][l]);
-            if self.sliding[l] || self.grains[l] == 0 || !(fc > 0.0 && self.rate_prev[c][l].abs() <= gain * fc) {
-                continue;
-            }
-            let keep = self.keep[c][l];
-            if keep >= 1.0 {
-                continue;
-            }
-            let fl = hertzchain_contact::hertz_force(self.k[c][l], self.overlap(l, c));
-            let left = if c > 0 { im0[l] * self.f[c - 1][l] } else { 0.0 };
-            let right = if c < self.n { im1[l] * self.f[c + 1][l] } else { 0.0 };
-            let f_rest = (left + right) / (im0[l] + im1[l]);
-            if f_rest >= keep * fl * (1.0 - 1e-9) && f_rest <= fl * (1.0 + 1e-9) {
-                self.sliding[l] = true;
-            }
-        }
     }
 
     /// Whether a lane under drag is occupied.

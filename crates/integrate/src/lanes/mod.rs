@@ -26,6 +26,7 @@
 mod batch;
 mod kernels;
 mod select;
+mod sliding;
 
 /// Chains per batch: 8 × f64 fills one AVX-512 register, two AVX2 ones.
 pub const LANES: usize = 8;
@@ -34,3 +35,4 @@ pub(super) type Lane = [f64; LANES];
 
 pub use batch::VerletLanes;
 pub use select::LaneKernel;
+pub(crate) use sliding::may_hold;

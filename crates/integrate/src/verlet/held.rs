@@ -98,6 +98,28 @@ impl<'c> Verlet<'c> {
         // neighbours' forces: the one that brings its rate to 0 at the next
         // half step, less the body force's and the drag's share.
         let held_target = |c: usize| -(v[c] - v[c + 1]) / dt - extra(c);
+        // The first force this solve changes, in a step that starts with
+        // nothing held, must pass the lanes' sliding test (on the forces
+        // before the change, as a lane sees them): a lane that never flags
+        // stays bit-identical to this run.
+        let mut unflagged = cfg!(debug_assertions) && self.lane_like && self.n_held == 0;
+        let mut lane_check = |c: usize, f: &[f64]| {
+            if std::mem::take(&mut unflagged) {
+                let keep = t.keep()[c];
+                let gain = 2.0 * dt * (im[c] + im[c + 1]) * (1.0 - keep) / keep;
+                let fl = hertzchain_contact::hertz_force(t.k()[c], u[c] - u[c + 1] - t.gap_mm()[c]);
+                let left = if c > 0 { im[c] * f[c - 1] } else { 0.0 };
+                let right = if c < n { im[c + 1] * f[c + 1] } else { 0.0 };
+                let f_rest = (left + right) / (im[c] + im[c + 1]);
+                debug_assert!(
+                    crate::lanes::may_hold(f[c], rate(c), gain, keep, fl, f_rest),
+                    "contact {c}: the held-contact solve changes a force the lanes' sliding test does not flag \
+                     (f = {}, rate = {}, F = {fl}, f_rest = {f_rest}, keep = {keep})",
+                    f[c],
+                    rate(c)
+                );
+            }
+        };
         // Entry: the held force, and the one that holds it at rest, both
         // lie inside the branch interval.
         for &c in &self.candidates {
@@ -111,6 +133,7 @@ impl<'c> Verlet<'c> {
             let f_rest = rest / (im[c] + im[c + 1]);
             if (lo..=fl).contains(&f_rest) {
                 if (lo..=fl).contains(&fh) {
+                    lane_check(c, f);
                     self.held[c] = true;
                     self.hold_entries += 1;
                 } else if fh > fl && rate(c) > 0.0 && f[c] < fl && rate(c).abs() <= near_rest(c, f[c]) {
@@ -121,6 +144,7 @@ impl<'c> Verlet<'c> {
                     // A blended partial unload here would push the rate up
                     // again, and the contact would chatter below the sliding
                     // mode instead of entering it once its rate reaches 0.
+                    lane_check(c, f);
                     f[c] = fl;
                 }
             } else if f_rest > fl && rate(c) >= 0.0 && f[c] < fl && rate(c) <= near_rest(c, f[c]) {
@@ -133,6 +157,7 @@ impl<'c> Verlet<'c> {
                 // here pushed the rate up again, step after step, and the
                 // contact chattered below the sliding mode it enters
                 // together with its neighbour.)
+                lane_check(c, f);
                 f[c] = fl;
                 self.bound[c] = Bound::Upper;
             }

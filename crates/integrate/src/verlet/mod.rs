@@ -96,6 +96,10 @@ pub struct Verlet<'c> {
     switched: Vec<bool>,
     /// Whether held contacts are solved for ([`Self::without_sliding_solve`]).
     sliding_solve: bool,
+    /// Whether the SIMD lanes step this chain (Hertz, undamped, undriven,
+    /// unloaded): the held-contact solve then asserts, in debug builds,
+    /// that the lanes' sliding test flags what it changes.
+    lane_like: bool,
     /// Moving walls and external forces, if any.
     driver: Option<crate::drive::Driver>,
     /// With a drive: each padded body's prescribed acceleration this kick
@@ -203,6 +207,11 @@ impl<'c> Verlet<'c> {
             thomas: (vec![0.0; n + 1], vec![0.0; n + 1]),
             candidates: Vec::with_capacity(n + 1),
             sliding_solve: true,
+            lane_like: table.law().is_hertz()
+                && table.dashpot().is_none()
+                && !model.driven()
+                && !model.preloaded()
+                && chain.dissipation().is_none_or(|d| d.drag == 0.0),
             hold_entries: 0,
             n_held: 0,
             hold_unsolved: 0,

@@ -6,7 +6,7 @@ use super::{
     CHECKPOINT, METADATA, RESULTS, checkpoint::Checkpoint, checkpoint::io_err, files::ENSEMBLE, files::write_metadata,
     files::write_results, grid::SweepConfig, points::PointResult, points::PointStatus, points::Shard,
 };
-use crate::batch::{ChainPath, PathCounts};
+use crate::batch::{ChainPath, LaneClass, PathCounts, SlideTally};
 use crate::scene::SceneDoc;
 use crate::{Error, Result, RunConfig, run};
 use hertzchain_core::ChainSpec;
@@ -80,6 +80,7 @@ fn compute_batch(
     doc: &SceneDoc,
     indices: &[usize],
     kernel: LaneKernel,
+    slides: &SlideTally,
     mut send: impl FnMut(PointResult, ChainPath),
 ) {
     let Method::Verlet { dt_us } = config.method else {
@@ -96,9 +97,19 @@ fn compute_batch(
             Err(e) => send(point_result(config, i, Err(e)), ChainPath::Scalar),
         }
     }
-    crate::batch::run_verlet_batch(&specs, dt_us, config.t_end_us, kernel, |k, r, path| {
+    let measure = crate::batch::Measure::default();
+    crate::batch::run_verlet_batch_measuring(&specs, dt_us, config.t_end_us, kernel, measure, slides, |k, r, path| {
         send(point_result(config, at[k], r), path);
     });
+}
+
+/// `points` cut into batches in order: the first `small` of one lane-width
+/// each, then of [`BATCH_CHAINS`].
+fn graded_chunks<T>(points: &[T], small: usize) -> Vec<&[T]> {
+    let lanes = hertzchain_integrate::LANES;
+    let head = (small * lanes).min(points.len());
+    let (first, rest) = points.split_at(head);
+    first.chunks(lanes).chain(rest.chunks(BATCH_CHAINS)).collect()
 }
 
 /// Where the workers file finished points: the checkpoint, the count, the
@@ -289,21 +300,60 @@ pub fn run_sweep(
         // a core on BATCH_CHAINS of them while the other idles).
         let alone: Vec<usize> = match lanes {
             Some(kernel) => {
-                let in_lanes: Vec<bool> = pending
+                let class: Vec<(LaneClass, usize)> = pending
                     .par_iter()
                     .map(|&i| {
-                        config
-                            .scene(doc, i)
-                            .is_ok_and(|s| crate::batch::takes_lane_spec(&s.chain, Default::default()))
+                        config.scene(doc, i).map_or((LaneClass::Alone, 0), |s| {
+                            (crate::batch::lane_class(&s.chain, Default::default()), s.chain.grains())
+                        })
                     })
                     .collect();
-                let batched: Vec<usize> = pending.iter().zip(&in_lanes).filter(|p| *p.1).map(|p| *p.0).collect();
-                batched.par_chunks(BATCH_CHAINS).for_each(|chunk| {
-                    if !stopped() {
-                        compute_batch(config, doc, chunk, kernel, file);
+                // Longest chains first (grid order among equals), as one by
+                // one: the last batches to finish are the short ones.
+                let mut batched: Vec<(usize, LaneClass, usize)> = pending
+                    .iter()
+                    .zip(&class)
+                    .filter(|p| p.1.0 != LaneClass::Alone)
+                    .map(|(&i, &(c, n))| (i, c, n))
+                    .collect();
+                batched.sort_by_key(|p| std::cmp::Reverse(p.2));
+                // Once most lossy chains have met the sliding mode, the
+                // lossy points of the batches not yet started join the
+                // points run one by one (a batch would run them on its own
+                // core, one after another). The batches are taken in order,
+                // the first ones small, so that the tally learns early.
+                let slides = SlideTally::default();
+                let deferred = Mutex::new(Vec::new());
+                let run_chunk = |chunk: &[(usize, LaneClass, usize)]| {
+                    let defer = slides.most_rerun();
+                    let (later, now): (Vec<&(usize, LaneClass, usize)>, Vec<_>) =
+                        chunk.iter().partition(|p| defer && p.1 == LaneClass::Lossy);
+                    deferred
+                        .lock()
+                        .unwrap_or_else(PoisonError::into_inner)
+                        .extend(later.iter().map(|p| p.0));
+                    let now: Vec<usize> = now.iter().map(|p| p.0).collect();
+                    compute_batch(config, doc, &now, kernel, &slides, file);
+                };
+                let chunks = graded_chunks(&batched, 2 * rayon::current_num_threads());
+                let next = AtomicUsize::new(0);
+                rayon::broadcast(|_| {
+                    while !stopped() {
+                        let Some(chunk) = chunks.get(next.fetch_add(1, Ordering::Relaxed)) else {
+                            break;
+                        };
+                        run_chunk(chunk);
                     }
                 });
-                pending.iter().zip(&in_lanes).filter(|p| !*p.1).map(|p| *p.0).collect()
+                let mut alone = deferred.into_inner().unwrap_or_else(PoisonError::into_inner);
+                alone.extend(
+                    pending
+                        .iter()
+                        .zip(&class)
+                        .filter(|p| p.1.0 == LaneClass::Alone)
+                        .map(|p| *p.0),
+                );
+                alone
             }
             None => pending.clone(),
         };
