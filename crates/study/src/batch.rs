@@ -24,8 +24,9 @@ pub enum ChainPath {
     /// Stepped in a SIMD lane ([`VerletLanes`]).
     Lanes,
     /// Run on its own ([`crate::run`]): a chain the lanes do not step (a
-    /// dashpot, a drive, another contact law, a lossy chain run to t_end,
-    /// loaded or under a drag), or any chain of a run that is not batched.
+    /// drive, another contact law, a lossy chain run to t_end, loaded or
+    /// under a drag or a dashpot), or any chain of a run that is not
+    /// batched.
     #[default]
     Scalar,
     /// Stepped in a lane until it met a contact that may slide, then rerun
@@ -303,8 +304,8 @@ pub fn run_verlet_batch_measuring(
 }
 
 /// Whether the lanes step `model`'s chain as the scalar Verlet does: Hertz
-/// contacts, no dashpot or drive, and a drag only without a restitutive
-/// loss (the lanes' sliding test does not carry the drag's share of a held
+/// contacts, no drive, and a drag or a dashpot only without a restitutive
+/// loss (the lanes' sliding test does not carry their share of a held
 /// force). A precompression and a body force are in, without a loss: a
 /// lossy loaded chain starts with every contact loaded at dδ/dt = 0, which
 /// passes the lanes' sliding test at the first step, so its lane's work
@@ -313,11 +314,8 @@ pub fn run_verlet_batch_measuring(
 pub(crate) fn lanes_step(model: &Model) -> bool {
     let drag = model.chain().dissipation().is_some_and(|d| d.drag > 0.0);
     let lossy = model.table().lossy();
-    model.table().law().is_hertz()
-        && model.table().dashpot().is_none()
-        && !(drag && lossy)
-        && !(lossy && model.preloaded())
-        && !model.driven()
+    let dashpot = model.table().dashpot().is_some();
+    model.table().law().is_hertz() && !((drag || dashpot) && lossy) && !(lossy && model.preloaded()) && !model.driven()
 }
 
 /// Whether a batch measuring `measure` steps `model`'s chain in a lane
@@ -769,8 +767,8 @@ mod tests {
     fn a_drag_runs_in_the_lanes_where_lossless_bit_for_bit() {
         // A drag on every grain (with gravity on one column), lossless and
         // lossy, and a dashpot, beside plain chains: every outcome is the
-        // scalar integrator's; the lossless drag runs in the lanes, the
-        // lossy one and the dashpot on their own.
+        // scalar integrator's; the lossless drag and the dashpot run in the
+        // lanes, the lossy drag on its own.
         use hertzchain_core::{BodyForce, DashpotModel, Dissipation, End};
         let mut specs = Vec::new();
         for (i, (grains, w)) in [(10usize, 0.0), (6, 0.0), (14, 0.05), (8, 0.0), (12, 0.0), (5, 0.0)]
@@ -811,8 +809,106 @@ mod tests {
                 "a lossy chain under drag, {}",
                 kernel.name()
             );
-            assert_eq!(paths[3], ChainPath::Scalar, "a dashpot, {}", kernel.name());
+            assert_eq!(paths[3], ChainPath::Lanes, "a dashpot, {}", kernel.name());
         }
+    }
+
+    /// Chains with viscous and Kuwabara–Kono dashpots of several strengths,
+    /// tapered, with gaps that close during the run (a close since the last
+    /// step moves its share of the impulse between the half kicks), one
+    /// under a drag, one a column under gravity, beside plain, lossy and
+    /// lossy-dashpot chains.
+    fn dashpot_specs() -> Vec<ChainSpec> {
+        use hertzchain_core::{BodyForce, DashpotModel, Dissipation, End};
+        let mut specs = Vec::new();
+        let rows = [
+            (12usize, 0.05, 0.0, Some((DashpotModel::Viscous, 2.0)), 0.0),
+            (7, 0.0, 0.0, Some((DashpotModel::KuwabaraKono, 40.0)), 0.0),
+            (16, 0.08, 0.0, Some((DashpotModel::Viscous, 20.0)), 0.0),
+            (9, 0.03, 0.05, None, 0.0),
+            (5, 0.0, 0.0, Some((DashpotModel::KuwabaraKono, 400.0)), 0.0),
+            (14, 0.04, 0.0, Some((DashpotModel::Viscous, 5.0)), 0.03),
+            (10, 0.06, 0.1, Some((DashpotModel::Viscous, 5.0)), 0.0),
+            (20, 0.02, 0.0, None, 0.0),
+            (11, 0.0, 0.0, Some((DashpotModel::KuwabaraKono, 10.0)), 0.0),
+        ];
+        for (i, (grains, q, w, dashpot, drag)) in rows.into_iter().enumerate() {
+            let mut s = ChainSpec::doney_sen_tapered(grains, q, w);
+            if dashpot.is_some() || drag > 0.0 {
+                s.dissipation = Some(Dissipation {
+                    model: dashpot.map(|d| d.0),
+                    gamma: dashpot.map_or(0.0, |d| d.1),
+                    drag,
+                });
+            }
+            if i % 3 == 0 {
+                s.gaps_mm = Some((0..=grains).map(|c| if c % 2 == 1 { 3e-4 } else { 0.0 }).collect());
+            }
+            if i == 8 {
+                s.left = End::Free;
+                s.body_force = Some(BodyForce {
+                    acceleration_mm_per_us2: 2e-6,
+                });
+                s.initial = hertzchain_core::Initial::Struck {
+                    velocity_mm_per_us: 1e-4,
+                };
+            }
+            specs.push(s);
+        }
+        specs
+    }
+
+    #[test]
+    fn dashpots_run_in_the_lanes_where_lossless_bit_for_bit() {
+        let specs = dashpot_specs();
+        let lossless_dashpot =
+            |s: &ChainSpec| s.omega == 0.0 && s.dissipation.is_some_and(|d| d.model.is_some() && d.gamma > 0.0);
+        for (kernel, paths) in paths_on_every_kernel(&specs) {
+            for (i, s) in specs.iter().enumerate() {
+                if lossless_dashpot(s) {
+                    assert_eq!(paths[i], ChainPath::Lanes, "dashpot chain {i} on {}", kernel.name());
+                } else if s.dissipation.is_some() {
+                    assert_eq!(
+                        paths[i],
+                        ChainPath::Scalar,
+                        "lossy dashpot chain {i} on {}",
+                        kernel.name()
+                    );
+                }
+            }
+        }
+        // Alone in a batch (the dashpot pass only), and run to t_end with
+        // the maxima (a design search's objectives).
+        let only: Vec<ChainSpec> = specs.iter().filter(|s| lossless_dashpot(s)).cloned().collect();
+        assert!(only.len() >= 6);
+        for (kernel, paths) in paths_on_every_kernel(&only) {
+            assert!(paths.iter().all(|&p| p == ChainPath::Lanes), "{}", kernel.name());
+        }
+        let measure = Measure {
+            maxima: true,
+            to_t_end: true,
+        };
+        let cfg = RunConfig {
+            method: Method::Verlet { dt_us: None },
+            t_end_us: 120.0,
+            until: Until::TEnd,
+            maxima: true,
+            ..RunConfig::default()
+        };
+        let mut in_lanes = 0;
+        run_verlet_batch_measuring(
+            &specs,
+            None,
+            120.0,
+            LaneKernel::detect(),
+            measure,
+            &SlideTally::default(),
+            |i, r, path| {
+                assert_eq!(r.unwrap(), run(&specs[i], &cfg).unwrap(), "chain {i} to t_end");
+                in_lanes += usize::from(path == ChainPath::Lanes);
+            },
+        );
+        assert!(in_lanes >= 7, "{in_lanes} chains in the lanes to t_end");
     }
 
     #[test]

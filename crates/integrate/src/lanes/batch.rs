@@ -5,6 +5,7 @@
 //! target-feature kernels is this crate's one `unsafe` call site besides the
 //! intrinsics.
 
+use super::dashpot::{DashpotRows, step_dashpot};
 use super::{
     LANES, Lane, kernels::ElasticForces, kernels::ExactForces, kernels::near_any, kernels::step_avx2,
     kernels::step_avx2_body_force, kernels::step_avx2_elastic, kernels::step_avx512, kernels::step_avx512_elastic,
@@ -55,6 +56,8 @@ pub struct VerletLanes {
     /// this times the contact's force rules out holding it (0 where
     /// lossless or absent).
     pub(super) hold_gain: Vec<Lane>,
+    /// The dashpots of lossless lanes that have one.
+    pub(super) dashpot: DashpotRows,
 }
 
 /// Steps between the per-lane energy checks (as in [`Verlet`](crate::Verlet)).
@@ -98,6 +101,7 @@ impl VerletLanes {
             lossy: [false; LANES],
             sliding: [false; LANES],
             hold_gain: z(),
+            dashpot: DashpotRows::new(n + 2),
         }
     }
 
@@ -134,10 +138,10 @@ impl VerletLanes {
                 exponent: table.law().exponent(),
             });
         }
-        // (A drag alone is in the lanes, on a lossless chain: the lanes'
-        // sliding test does not carry the drag's share of a held force.)
+        // (A drag or a dashpot is in the lanes on a lossless chain: the
+        // lanes' sliding test does not carry their share of a held force.)
         let drag = chain.dissipation().map_or(0.0, |d| d.drag);
-        if table.dashpot().is_some() || (drag > 0.0 && table.lossy()) || model.driven() {
+        if ((table.dashpot().is_some() || drag > 0.0) && table.lossy()) || model.driven() {
             return Err(Error::LanesNeedPlainChain);
         }
         // The scalar integrator validates the step and computes the t = 0
@@ -169,6 +173,9 @@ impl VerletLanes {
         for c in 0..=n {
             self.f[c][lane] = f[c];
             self.rate_prev[c][lane] = rp[c];
+        }
+        if let Some((dp, start)) = scalar.dashpot_start() {
+            self.dashpot.load(lane, dp, start);
         }
         self.dt[lane] = dt_us;
         self.half[lane] = 0.5 * dt_us;
@@ -237,6 +244,7 @@ impl VerletLanes {
         self.scales[lane] = None;
         self.lossy[lane] = false;
         self.sliding[lane] = false;
+        self.dashpot.clear(lane);
     }
 
     /// Whether a lane under drag is occupied.
@@ -319,6 +327,19 @@ impl VerletLanes {
         let mut near = !elastic;
         let body_force = (0..LANES).any(|l| self.grains[l] > 0 && self.g[l] != 0.0) || self.any_drag();
         match (self.kernel, elastic) {
+            _ if self.dashpot.any() => {
+                match (self.kernel, elastic) {
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: every kernel but the portable one is chosen only
+                    // on a CPU with AVX2 (AVX-512F implies it).
+                    (LaneKernel::Avx2 | LaneKernel::Avx512 | LaneKernel::Avx512Fast, e) => unsafe {
+                        super::dashpot::step_dashpot_avx2(self, m, body_force, e)
+                    },
+                    (_, true) => step_dashpot::<ElasticForces>(self, m, body_force),
+                    (_, false) => step_dashpot::<ExactForces>(self, m, body_force),
+                }
+                near = !elastic && near_any(self, m);
+            }
             _ if body_force => {
                 match (self.kernel, elastic) {
                     #[cfg(target_arch = "x86_64")]

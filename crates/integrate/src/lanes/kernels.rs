@@ -153,7 +153,7 @@ pub(super) fn step_with<P: ForcePass>(s: &mut VerletLanes, m: usize) {
 
 /// Contacts 0…m of every lane through the pass `P` over flat rows.
 #[inline(always)]
-fn force_pass<P: ForcePass>(s: &mut VerletLanes, m: usize) {
+pub(super) fn force_pass<P: ForcePass>(s: &mut VerletLanes, m: usize) {
     {
         const L: usize = LANES;
         let len = (m + 1) * L;
@@ -194,7 +194,7 @@ pub(super) fn step_avx2_body_force(s: &mut VerletLanes, m: usize, elastic: bool)
 /// `drag_rows` ≠ 0), the plain kick `(F_{i−1} − F_i)/m_i` elsewhere: one
 /// select per element, so the loop vectorises.
 #[inline(always)]
-fn kick_body_force(s: &mut VerletLanes, m: usize) {
+pub(super) fn kick_body_force(s: &mut VerletLanes, m: usize) {
     const L: usize = LANES;
     let grains = L..(m + 1) * L;
     let ff = s.f.as_flattened();
@@ -221,7 +221,7 @@ fn kick_body_force(s: &mut VerletLanes, m: usize) {
 
 /// The first half kick and the drift of grains 1…m of every lane.
 #[inline(always)]
-fn kick_drift(s: &mut VerletLanes, m: usize) {
+pub(super) fn kick_drift(s: &mut VerletLanes, m: usize) {
     const L: usize = LANES;
     let grains = L..(m + 1) * L;
     {
@@ -240,7 +240,7 @@ fn kick_drift(s: &mut VerletLanes, m: usize) {
 /// The accelerations from the contact forces and the second half kick of
 /// grains 1…m of every lane.
 #[inline(always)]
-fn kick(s: &mut VerletLanes, m: usize) {
+pub(super) fn kick(s: &mut VerletLanes, m: usize) {
     const L: usize = LANES;
     let grains = L..(m + 1) * L;
     {

@@ -24,6 +24,7 @@
 //! Newton steps.
 
 mod batch;
+mod dashpot;
 mod kernels;
 mod select;
 mod sliding;
@@ -34,5 +35,6 @@ pub const LANES: usize = 8;
 pub(super) type Lane = [f64; LANES];
 
 pub use batch::VerletLanes;
+pub(crate) use dashpot::DashpotStart;
 pub use select::LaneKernel;
 pub(crate) use sliding::may_hold;

@@ -9,7 +9,7 @@ use super::Verlet;
 /// The mean of max(0, F) over an interval on which F runs linearly from
 /// `a` to `b`.
 #[inline]
-pub(super) fn positive_mean(a: f64, b: f64) -> f64 {
+pub(crate) fn positive_mean(a: f64, b: f64) -> f64 {
     if a >= 0.0 && b >= 0.0 {
         0.5 * (a + b)
     } else if a <= 0.0 && b <= 0.0 {

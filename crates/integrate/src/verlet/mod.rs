@@ -5,6 +5,9 @@ mod forces;
 mod guard;
 mod held;
 
+#[cfg(test)]
+pub(crate) use forces::positive_mean;
+
 use hertzchain_contact::{ContactTable, Model};
 
 use crate::{Error, Observer, Result, RunStats, StepView, StopReason, TimeScales};
@@ -279,6 +282,16 @@ impl<'c> Verlet<'c> {
     /// starts each chain from exactly the scalar integrator's t = 0.
     pub(crate) fn padded_state(&self) -> [&[f64]; 5] {
         [&self.u, &self.v, &self.a, &self.f, &self.rate_prev]
+    }
+
+    /// The dashpot and its state at t = 0 (rate_hist, rate_pred,
+    /// total_prev, delta_prev) for the lane kernel, if the chain has one.
+    pub(crate) fn dashpot_start(&self) -> Option<(hertzchain_contact::Dashpot, crate::lanes::DashpotStart<'_>)> {
+        let dp = self.dashpot?;
+        Some((
+            dp,
+            [&self.rate_hist, &self.rate_pred, &self.total_prev, &self.delta_prev],
+        ))
     }
 
     /// How many times a contact entered the held (sliding) mode so far; 0
