@@ -138,8 +138,14 @@ pub const PLATEAU: f64 = 1e-8;
 #[derive(Clone, Debug)]
 pub struct FirstMax {
     threshold: f64,
-    /// The last four samples (a ring: the newest at `head − 1`).
-    hist: [Sample; 4],
+    /// The last four samples' times, values and derivatives (rings: the
+    /// newest at `head − 1`). Three arrays, not one of samples: a sample
+    /// built field by field and copied whole into a ring slot was read back
+    /// with one wide load across its narrow stores, which the CPU cannot
+    /// forward (a stall at every step of every finder).
+    hist_t: [f64; 4],
+    hist_y: [f64; 4],
+    hist_dy: [f64; 4],
     head: usize,
     /// Samples seen, up to 4.
     seen: usize,
@@ -235,11 +241,9 @@ impl FirstMax {
     pub fn new(threshold: f64) -> Self {
         FirstMax {
             threshold,
-            hist: [Sample {
-                t: 0.0,
-                y: 0.0,
-                dy: 0.0,
-            }; 4],
+            hist_t: [0.0; 4],
+            hist_y: [0.0; 4],
+            hist_dy: [0.0; 4],
             head: 0,
             seen: 0,
             pending: None,
@@ -273,7 +277,12 @@ impl FirstMax {
     /// The sample `k` pushes back (0: the newest).
     #[inline]
     fn back(&self, k: usize) -> Sample {
-        self.hist[(self.head + 3 - k) % 4]
+        let i = (self.head + 3 - k) % 4;
+        Sample {
+            t: self.hist_t[i],
+            y: self.hist_y[i],
+            dy: self.hist_dy[i],
+        }
     }
 
     /// Takes `peak` as the candidate if it is the largest maximum so far
@@ -285,11 +294,40 @@ impl FirstMax {
     }
 
     /// Feeds one sample; returns the peak when this sample confirms it.
-    #[inline]
+    ///
+    /// Most samples only enter the history: with nothing pending, no
+    /// candidate and no fall of the derivative from > 0 to ≤ 0, the full
+    /// step ([`Self::push_any`]) would do nothing else. That case is taken
+    /// inline (the sample's fields stay in registers); the rest out of line.
+    #[inline(always)]
     pub fn push(&mut self, s: Sample) -> Option<Peak> {
         if self.found.is_some() {
             return None;
         }
+        let turns = self.seen > 0 && self.back(0).dy > 0.0 && s.dy <= 0.0;
+        if self.pending.is_none() && self.candidate.is_none() && !turns {
+            self.record(s);
+            return None;
+        }
+        self.push_any(s)
+    }
+
+    /// Appends `s` to the history of the last four samples.
+    #[inline(always)]
+    fn record(&mut self, s: Sample) {
+        let i = self.head;
+        self.hist_t[i] = s.t;
+        self.hist_y[i] = s.y;
+        self.hist_dy[i] = s.dy;
+        self.head = (self.head + 1) % 4;
+        self.seen = (self.seen + 1).min(4);
+    }
+
+    /// [`Self::push`] in full: resolves a pending kink, offers a maximum
+    /// at a fall of the derivative, records the sample and judges the
+    /// candidate against it.
+    #[inline(never)]
+    fn push_any(&mut self, s: Sample) -> Option<Peak> {
         if let Some(k) = self.pending.take() {
             match k.after {
                 None => self.pending = Some(Kink { after: Some(s), ..k }),
@@ -313,9 +351,7 @@ impl FirstMax {
                 }
             }
         }
-        self.hist[self.head] = s;
-        self.head = (self.head + 1) % 4;
-        self.seen = (self.seen + 1).min(4);
+        self.record(s);
         if let Some(c) = self.candidate {
             if s.y > c.value * (1.0 + PLATEAU) {
                 // Higher, but no longer rising: the maximum is here. (A
