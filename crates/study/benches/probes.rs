@@ -22,12 +22,7 @@ struct Record {
 
 impl Observer for Record {
     fn observe(&mut self, s: &StepView<'_>) -> Flow {
-        let contact = |c: usize| ContactSample {
-            overlap_mm: s.overlap_mm(c),
-            rate: s.overlap_rate(c),
-            force_kn: s.contact_force_kn(c),
-            held: s.contact_sliding(c),
-        };
+        let contact = |c: usize| ContactSample::of(s, c);
         let (c_in, c_out) = self.probe.contacts();
         let last = self.probe.last_grain();
         let state = (

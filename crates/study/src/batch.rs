@@ -506,6 +506,18 @@ mod tests {
         v
     }
 
+    /// Makes `s` a column with a free top under the body acceleration `g`,
+    /// its top grain struck.
+    fn make_column(s: &mut ChainSpec, g: f64) {
+        s.left = hertzchain_core::End::Free;
+        s.body_force = Some(hertzchain_core::BodyForce {
+            acceleration_mm_per_us2: g,
+        });
+        s.initial = hertzchain_core::Initial::Struck {
+            velocity_mm_per_us: 1e-4,
+        };
+    }
+
     #[test]
     fn every_kernel_matches_the_scalar_integrator_bit_for_bit() {
         // Mixed batches run the blended force pass; a batch of elastic
@@ -673,7 +685,6 @@ mod tests {
         // beside a chain without one, in one batch: each lane gives the
         // scalar integrator's outcome, and a lane's ghost grains feel no
         // body force.
-        use hertzchain_core::{BodyForce, End};
         let mut specs = Vec::new();
         for (i, (grains, w, n)) in [
             (12usize, 0.0, 1.5),
@@ -688,13 +699,7 @@ mod tests {
             let mut s = ChainSpec::doney_sen_tapered(grains, 0.0, w);
             s.contact.exponent = n;
             if i != 3 {
-                s.left = End::Free;
-                s.body_force = Some(BodyForce {
-                    acceleration_mm_per_us2: 1e-6 * (i + 1) as f64,
-                });
-                s.initial = hertzchain_core::Initial::Struck {
-                    velocity_mm_per_us: 1e-4,
-                };
+                make_column(&mut s, 1e-6 * (i + 1) as f64);
             }
             specs.push(s);
         }
@@ -769,7 +774,7 @@ mod tests {
         // lossy, and a dashpot, beside plain chains: every outcome is the
         // scalar integrator's; the lossless drag and the dashpot run in the
         // lanes, the lossy drag on its own.
-        use hertzchain_core::{BodyForce, DashpotModel, Dissipation, End};
+        use hertzchain_core::{DashpotModel, Dissipation};
         let mut specs = Vec::new();
         for (i, (grains, w)) in [(10usize, 0.0), (6, 0.0), (14, 0.05), (8, 0.0), (12, 0.0), (5, 0.0)]
             .into_iter()
@@ -790,13 +795,7 @@ mod tests {
                 _ => None,
             };
             if i == 1 {
-                s.left = End::Free;
-                s.body_force = Some(BodyForce {
-                    acceleration_mm_per_us2: 1e-6,
-                });
-                s.initial = hertzchain_core::Initial::Struck {
-                    velocity_mm_per_us: 1e-4,
-                };
+                make_column(&mut s, 1e-6);
             }
             specs.push(s);
         }
@@ -819,7 +818,7 @@ mod tests {
     /// under a drag, one a column under gravity, beside plain, lossy and
     /// lossy-dashpot chains.
     fn dashpot_specs() -> Vec<ChainSpec> {
-        use hertzchain_core::{BodyForce, DashpotModel, Dissipation, End};
+        use hertzchain_core::{DashpotModel, Dissipation};
         let mut specs = Vec::new();
         let rows = [
             (12usize, 0.05, 0.0, Some((DashpotModel::Viscous, 2.0)), 0.0),
@@ -845,13 +844,7 @@ mod tests {
                 s.gaps_mm = Some((0..=grains).map(|c| if c % 2 == 1 { 3e-4 } else { 0.0 }).collect());
             }
             if i == 8 {
-                s.left = End::Free;
-                s.body_force = Some(BodyForce {
-                    acceleration_mm_per_us2: 2e-6,
-                });
-                s.initial = hertzchain_core::Initial::Struck {
-                    velocity_mm_per_us: 1e-4,
-                };
+                make_column(&mut s, 2e-6);
             }
             specs.push(s);
         }

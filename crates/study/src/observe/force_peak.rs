@@ -36,6 +36,19 @@ pub struct ContactSample {
     pub held: bool,
 }
 
+impl ContactSample {
+    /// Contact `c` of the state `s`.
+    #[inline]
+    pub fn of(s: &hertzchain_integrate::StepView<'_>, c: usize) -> Self {
+        ContactSample {
+            overlap_mm: s.overlap_mm(c),
+            rate: s.overlap_rate(c),
+            force_kn: s.contact_force_kn(c),
+            held: s.contact_sliding(c),
+        }
+    }
+}
+
 /// The first peaks of one contact's force: the applied force's (F_in,
 /// F_out) and the overlap's (the compression maximum).
 ///

@@ -324,12 +324,7 @@ impl RatioProbe {
 
 impl Observer for RatioProbe {
     fn observe(&mut self, s: &StepView<'_>) -> Flow {
-        let contact = |c: usize| ContactSample {
-            overlap_mm: s.overlap_mm(c),
-            rate: s.overlap_rate(c),
-            force_kn: s.contact_force_kn(c),
-            held: s.contact_sliding(c),
-        };
+        let contact = |c: usize| ContactSample::of(s, c);
         // (The work is known at step ends: the samples are taken there.)
         let (step_end, peak_before) = if self.driven {
             let end = self.work.push(s, [s.drive_power]);
