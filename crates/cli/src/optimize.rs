@@ -322,12 +322,17 @@ fn report(
     writeln!(
         md,
         "{} evaluations ({} taken from the checkpoint), {} conditions each, {:.1} s on this machine; \
-         {} failed or infeasible. {}; {}.\n",
+         {} failed or infeasible; this run's {} chains: {} in SIMD lanes, {} on their own, {} rerun on their \
+         own after a lane met a contact that may slide. {}; {}.\n",
         found.history.len(),
         found.reused,
         design.conditions().len(),
         wall,
         found.history.iter().filter(|e| !e.status.is_ok()).count(),
+        found.paths.total(),
+        found.paths.lanes,
+        found.paths.scalar,
+        found.paths.rerun,
         match cfg.optimizer {
             hertzchain_design::Optimizer::Swarm =>
                 format!("Particle swarm (argmin), {} swarms of {}", cfg.restarts, cfg.particles),

@@ -24,6 +24,8 @@ pub(super) struct Cache {
     pub(super) index: HashMap<Vec<u64>, usize>,
     pub(super) history: Vec<Evaluation>,
     pub(super) reused: usize,
+    /// The paths this run's chains took (none for reused evaluations).
+    pub(super) paths: hertzchain_study::batch::PathCounts,
     pub(super) dirty: bool,
     pub(super) last_save: Instant,
 }

@@ -7,7 +7,7 @@
 use crate::config::Evaluation;
 use crate::design::{Design, Prepared};
 use hertzchain_integrate::{LaneKernel, Method};
-use hertzchain_study::batch::{Measure, SlideTally, run_verlet_batch_measuring};
+use hertzchain_study::batch::{Measure, PathCounts, SlideTally, run_verlet_batch_measuring};
 use hertzchain_study::{Result, RunOutcome, Until};
 use rayon::prelude::*;
 
@@ -25,9 +25,29 @@ impl Design {
     /// [`Self::evaluate_all`] with the lane kernel chosen (`None`: one design
     /// per task, the reference for the batched path).
     pub fn evaluate_all_on(&self, xs: &[Vec<f64>], restart: usize, lanes: Option<LaneKernel>) -> Vec<Evaluation> {
+        self.evaluate_all_paths(xs, restart, lanes).0
+    }
+
+    /// [`Self::evaluate_all_on`], and how many of the designs' chains (one
+    /// per condition) took each path: in a SIMD lane, on their own, or
+    /// rerun on their own after a lane met a contact that may slide.
+    pub fn evaluate_all_paths(
+        &self,
+        xs: &[Vec<f64>],
+        restart: usize,
+        lanes: Option<LaneKernel>,
+    ) -> (Vec<Evaluation>, PathCounts) {
         let cfg = self.run_config();
+        let alone = |prepared: Vec<Prepared>| {
+            let paths = PathCounts {
+                scalar: prepared.iter().map(|p| p.specs.len()).sum(),
+                ..PathCounts::default()
+            };
+            let evaluations = prepared.into_par_iter().map(|p| self.run_prepared(p)).collect();
+            (evaluations, paths)
+        };
         let (Some(kernel), Method::Verlet { dt_us }) = (lanes, cfg.method) else {
-            return xs.par_iter().map(|x| self.evaluate(x, restart)).collect();
+            return alone(xs.par_iter().map(|x| self.prepare(x, restart)).collect());
         };
         let measure = Measure {
             maxima: cfg.maxima,
@@ -39,7 +59,7 @@ impl Design {
             // The batch would run these lossy chains on their own anyway
             // (they nearly always meet the sliding mode past their first
             // peaks): one design per task balances the threads better.
-            return prepared.into_par_iter().map(|p| self.run_prepared(p)).collect();
+            return alone(prepared);
         }
         // (Chunks small enough to keep every thread busy, large enough to
         // fill the lanes.)
@@ -50,23 +70,31 @@ impl Design {
         // (One generation's batches learn together whether its lossy
         // chains meet the sliding mode.)
         let slides = SlideTally::default();
-        let mut outcomes = specs
+        let chunks: Vec<(Vec<Result<RunOutcome>>, PathCounts)> = specs
             .par_chunks(per)
-            .flat_map_iter(|chunk| {
+            .map(|chunk| {
                 let mut out: Vec<Option<Result<RunOutcome>>> = (0..chunk.len()).map(|_| None).collect();
-                run_verlet_batch_measuring(chunk, dt_us, cfg.t_end_us, kernel, measure, &slides, |k, r, _path| {
+                let mut paths = PathCounts::default();
+                run_verlet_batch_measuring(chunk, dt_us, cfg.t_end_us, kernel, measure, &slides, |k, r, path| {
                     out[k] = Some(r);
+                    paths.add(path);
                 });
-                out.into_iter().map(|r| r.expect("every chain of a batch is reported"))
+                let out = out.into_iter().map(|r| r.expect("every chain of a batch is reported"));
+                (out.collect(), paths)
             })
-            .collect::<Vec<_>>()
-            .into_iter();
-        prepared
+            .collect();
+        let mut paths = PathCounts::default();
+        for (_, p) in &chunks {
+            paths.merge(*p);
+        }
+        let mut outcomes = chunks.into_iter().flat_map(|(o, _)| o);
+        let evaluations = prepared
             .into_iter()
             .map(|p| {
                 let mine: Vec<_> = outcomes.by_ref().take(p.specs.len()).collect();
                 self.score(p, mine)
             })
-            .collect()
+            .collect();
+        (evaluations, paths)
     }
 }

@@ -225,9 +225,15 @@ mod tests {
             let xs: Vec<Vec<f64>> = (0..20)
                 .map(|i| vec![0.01 * i as f64, 4.0 + (i * 7 % 13) as f64])
                 .collect();
-            let lanes = design.evaluate_all_on(&xs, 0, Some(hertzchain_integrate::LaneKernel::detect()));
-            let alone = design.evaluate_all_on(&xs, 0, None);
+            let (lanes, paths) = design.evaluate_all_paths(&xs, 0, Some(hertzchain_integrate::LaneKernel::detect()));
+            let (alone, alone_paths) = design.evaluate_all_paths(&xs, 0, None);
             assert_eq!(lanes, alone, "{objective}");
+            // One chain per design and condition, each counted once; the
+            // batched path runs some in the lanes, the reference none.
+            assert_eq!(alone_paths.scalar, 2 * xs.len(), "{objective}: {alone_paths:?}");
+            assert_eq!(alone_paths.total(), alone_paths.scalar);
+            assert_eq!(paths.total(), 2 * xs.len(), "{objective}: {paths:?}");
+            assert!(paths.lanes >= xs.len(), "{objective}: {paths:?}");
             assert!(
                 lanes.iter().filter(|e| e.status == Status::Ok).count() >= 15,
                 "{objective}: {lanes:?}"

@@ -58,12 +58,16 @@ impl Problem<'_> {
             .filter(|(_, k)| k.is_none())
             .map(|(x, _)| x.clone())
             .collect();
-        let mut evaluated = self.design.evaluate_all(&todo, self.restart).into_iter();
+        let (evaluated, paths) =
+            self.design
+                .evaluate_all_paths(&todo, self.restart, Some(hertzchain_integrate::LaneKernel::detect()));
+        let mut evaluated = evaluated.into_iter();
         let fresh: Vec<Option<Evaluation>> = known
             .iter()
             .map(|k| if k.is_none() { evaluated.next() } else { None })
             .collect();
         let mut c = self.cache.lock().expect("no evaluation panics");
+        c.paths.merge(paths);
         let mut costs = Vec::with_capacity(xs.len());
         for ((x, k), f) in xs.iter().zip(known).zip(fresh) {
             match (k, f) {

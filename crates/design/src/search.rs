@@ -33,6 +33,10 @@ pub struct Found {
     pub history: Vec<Evaluation>,
     /// Evaluations taken from the checkpoint instead of run.
     pub reused: usize,
+    /// How many chains of this run's evaluations (one per condition) ran
+    /// in SIMD lanes, on their own, or rerun on their own after a lane met
+    /// a contact that may slide.
+    pub paths: hertzchain_study::batch::PathCounts,
 }
 
 /// Runs (or resumes) the search, keeping its checkpoint in `out`;
@@ -73,6 +77,7 @@ pub fn search(
         index,
         history,
         reused: 0,
+        paths: Default::default(),
         dirty: false,
         last_save: Instant::now(),
     });
@@ -139,6 +144,7 @@ pub fn search(
         best,
         history: c.history,
         reused: c.reused,
+        paths: c.paths,
     })
 }
 

@@ -25,8 +25,7 @@ pub enum ChainPath {
     Lanes,
     /// Run on its own ([`crate::run`]): a chain the lanes do not step (a
     /// drive, another contact law, a lossy chain run to t_end, loaded or
-    /// under a drag or a dashpot), or any chain of a run that is not
-    /// batched.
+    /// under a drag), or any chain of a run that is not batched.
     #[default]
     Scalar,
     /// Stepped in a lane until it met a contact that may slide, then rerun
@@ -54,6 +53,18 @@ impl PathCounts {
             ChainPath::Scalar => self.scalar += 1,
             ChainPath::Rerun => self.rerun += 1,
         }
+    }
+
+    /// Adds `other`'s counts.
+    pub fn merge(&mut self, other: PathCounts) {
+        self.lanes += other.lanes;
+        self.scalar += other.scalar;
+        self.rerun += other.rerun;
+    }
+
+    /// Chains counted.
+    pub fn total(&self) -> usize {
+        self.lanes + self.scalar + self.rerun
     }
 }
 
@@ -304,18 +315,18 @@ pub fn run_verlet_batch_measuring(
 }
 
 /// Whether the lanes step `model`'s chain as the scalar Verlet does: Hertz
-/// contacts, no drive, and a drag or a dashpot only without a restitutive
-/// loss (the lanes' sliding test does not carry their share of a held
-/// force). A precompression and a body force are in, without a loss: a
+/// contacts, no drive, and a drag only without a restitutive loss (the
+/// lanes' sliding test does not carry its share of a held force; a
+/// dashpot's is in the forces the test reads). A precompression and a body force are in, without a loss: a
 /// lossy loaded chain starts with every contact loaded at dδ/dt = 0, which
 /// passes the lanes' sliding test at the first step, so its lane's work
 /// would be thrown away (64 realisations of a 30-grain column at ω = 0.05:
 /// 0.54 s through the lanes, 0.43 s one at a time).
 pub(crate) fn lanes_step(model: &Model) -> bool {
     let drag = model.chain().dissipation().is_some_and(|d| d.drag > 0.0);
-    let lossy = model.table().lossy();
-    let dashpot = model.table().dashpot().is_some();
-    model.table().law().is_hertz() && !((drag || dashpot) && lossy) && !(lossy && model.preloaded()) && !model.driven()
+    // (A lossy chain may carry neither a drag nor a load.)
+    let lossy_plain = !(model.table().lossy() && (drag || model.preloaded()));
+    model.table().law().is_hertz() && lossy_plain && !model.driven()
 }
 
 /// Whether a batch measuring `measure` steps `model`'s chain in a lane
@@ -830,6 +841,10 @@ mod tests {
             (10, 0.06, 0.1, Some((DashpotModel::Viscous, 5.0)), 0.0),
             (20, 0.02, 0.0, None, 0.0),
             (11, 0.0, 0.0, Some((DashpotModel::KuwabaraKono, 10.0)), 0.0),
+            (8, 0.02, 0.05, Some((DashpotModel::KuwabaraKono, 40.0)), 0.0),
+            (13, 0.0, 0.08, Some((DashpotModel::Viscous, 1.0)), 0.0),
+            (15, 0.1, 0.05, Some((DashpotModel::Viscous, 0.5)), 0.0),
+            (6, 0.05, 0.12, Some((DashpotModel::KuwabaraKono, 100.0)), 0.0),
         ];
         for (i, (grains, q, w, dashpot, drag)) in rows.into_iter().enumerate() {
             let mut s = ChainSpec::doney_sen_tapered(grains, q, w);
@@ -852,23 +867,33 @@ mod tests {
     }
 
     #[test]
-    fn dashpots_run_in_the_lanes_where_lossless_bit_for_bit() {
+    fn dashpots_run_in_the_lanes_bit_for_bit() {
+        // Lossless dashpots stay in their lanes; lossy ones too until a
+        // contact may slide (then they are rerun: the sliding test reads
+        // the forces with their dashpots).
         let specs = dashpot_specs();
-        let lossless_dashpot =
-            |s: &ChainSpec| s.omega == 0.0 && s.dissipation.is_some_and(|d| d.model.is_some() && d.gamma > 0.0);
+        let dashpot = |s: &ChainSpec| s.dissipation.is_some_and(|d| d.model.is_some() && d.gamma > 0.0);
+        let lossless_dashpot = |s: &ChainSpec| s.omega == 0.0 && dashpot(s);
         for (kernel, paths) in paths_on_every_kernel(&specs) {
+            let mut lossy_in_lanes = 0;
             for (i, s) in specs.iter().enumerate() {
                 if lossless_dashpot(s) {
                     assert_eq!(paths[i], ChainPath::Lanes, "dashpot chain {i} on {}", kernel.name());
-                } else if s.dissipation.is_some() {
-                    assert_eq!(
+                } else if dashpot(s) {
+                    assert_ne!(
                         paths[i],
                         ChainPath::Scalar,
                         "lossy dashpot chain {i} on {}",
                         kernel.name()
                     );
+                    lossy_in_lanes += usize::from(paths[i] == ChainPath::Lanes);
                 }
             }
+            assert!(
+                lossy_in_lanes >= 2,
+                "{lossy_in_lanes} lossy dashpot chains through on {}",
+                kernel.name()
+            );
         }
         // Alone in a batch (the dashpot pass only), and run to t_end with
         // the maxima (a design search's objectives).

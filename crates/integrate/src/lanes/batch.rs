@@ -138,10 +138,11 @@ impl VerletLanes {
                 exponent: table.law().exponent(),
             });
         }
-        // (A drag or a dashpot is in the lanes on a lossless chain: the
-        // lanes' sliding test does not carry their share of a held force.)
+        // (A drag is in the lanes on a lossless chain: the lanes' sliding
+        // test does not carry its share of a held force. A dashpot's share
+        // is in the forces the test reads.)
         let drag = chain.dissipation().map_or(0.0, |d| d.drag);
-        if ((table.dashpot().is_some() || drag > 0.0) && table.lossy()) || model.driven() {
+        if (drag > 0.0 && table.lossy()) || model.driven() {
             return Err(Error::LanesNeedPlainChain);
         }
         // The scalar integrator validates the step and computes the t = 0
@@ -335,10 +336,12 @@ impl VerletLanes {
                     (LaneKernel::Avx2 | LaneKernel::Avx512 | LaneKernel::Avx512Fast, e) => unsafe {
                         super::dashpot::step_dashpot_avx2(self, m, body_force, e)
                     },
-                    (_, true) => step_dashpot::<ElasticForces>(self, m, body_force),
-                    (_, false) => step_dashpot::<ExactForces>(self, m, body_force),
+                    (_, true) => step_dashpot::<ElasticForces>(self, m, body_force, false),
+                    (_, false) => step_dashpot::<ExactForces>(self, m, body_force, true),
                 }
-                near = !elastic && near_any(self, m);
+                // (The sliding test ran inside the step, before the close
+                // shares moved the forces.)
+                near = false;
             }
             _ if body_force => {
                 match (self.kernel, elastic) {

@@ -4,9 +4,10 @@
 //! branch of the scalar code, so each lane performs exactly the scalar
 //! operations and keeps its bits.
 //!
-//! Lossless chains only: the lanes' sliding test does not carry a
-//! dashpot's share of a held force, so a lossy chain with a dashpot runs
-//! on the scalar integrator.
+//! With a restitutive loss the lanes' sliding test runs on the forces
+//! with their dashpots, before the close shares move between the half
+//! kicks: the forces the scalar held-contact solve starts from (its
+//! debug check of the test covers dashpot chains).
 
 use super::{LANES, Lane, VerletLanes, kernels};
 use hertzchain_contact::{Dashpot, OPEN_BELOW_MM};
@@ -304,16 +305,20 @@ impl VerletLanes {
     }
 }
 
-/// One step of lanes of which some carry a dashpot (none of them lossy but
-/// through `P`'s blend): the scalar loop's order, kick–drift, predicted
-/// rates, the force pass `P`, the dashpots, the kick (with a body force or
-/// drag where a lane has one), then the close shares.
+/// One step of lanes of which some carry a dashpot: the scalar loop's
+/// order, kick–drift, predicted rates, the force pass `P`, the dashpots,
+/// the sliding test where a lane is lossy (on the forces the scalar
+/// held-contact solve sees), the kick (with a body force or drag where a
+/// lane has one), then the close shares.
 #[inline(always)]
-pub(super) fn step_dashpot<P: kernels::ForcePass>(s: &mut VerletLanes, m: usize, body_force: bool) {
+pub(super) fn step_dashpot<P: kernels::ForcePass>(s: &mut VerletLanes, m: usize, body_force: bool, lossy: bool) {
     kernels::kick_drift(s, m);
     s.predict_rates(m);
     kernels::force_pass::<P>(s, m);
     s.add_dashpots(m);
+    if lossy && kernels::near_any(s, m) {
+        s.detect_sliding(m);
+    }
     if body_force {
         kernels::kick_body_force(s, m);
     } else {
@@ -328,9 +333,9 @@ pub(super) fn step_dashpot<P: kernels::ForcePass>(s: &mut VerletLanes, m: usize,
 #[target_feature(enable = "avx2")]
 pub(super) fn step_dashpot_avx2(s: &mut VerletLanes, m: usize, body_force: bool, elastic: bool) {
     if elastic {
-        step_dashpot::<kernels::ElasticForces>(s, m, body_force)
+        step_dashpot::<kernels::ElasticForces>(s, m, body_force, false)
     } else {
-        step_dashpot::<kernels::ExactForces>(s, m, body_force)
+        step_dashpot::<kernels::ExactForces>(s, m, body_force, true)
     }
 }
 

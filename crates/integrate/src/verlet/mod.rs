@@ -211,7 +211,6 @@ impl<'c> Verlet<'c> {
             candidates: Vec::with_capacity(n + 1),
             sliding_solve: true,
             lane_like: table.law().is_hertz()
-                && table.dashpot().is_none()
                 && !model.driven()
                 && !model.preloaded()
                 && chain.dissipation().is_none_or(|d| d.drag == 0.0),
