@@ -727,6 +727,39 @@ mod tests {
         }
     }
 
+    /// Runs `specs` in lane batches measuring `measure` up to `t_end_us`,
+    /// asserting each outcome is [`run`]'s with the same settings; how many
+    /// chains stayed in the lanes.
+    fn in_lanes_as_run(specs: &[ChainSpec], measure: Measure, t_end_us: f64) -> usize {
+        let cfg = RunConfig {
+            method: Method::Verlet { dt_us: None },
+            t_end_us,
+            until: if measure.to_t_end {
+                Until::TEnd
+            } else {
+                Until::FirstPeaks
+            },
+            maxima: measure.maxima,
+            ..RunConfig::default()
+        };
+        let mut in_lanes = 0;
+        run_verlet_batch_measuring(
+            specs,
+            None,
+            t_end_us,
+            LaneKernel::detect(),
+            measure,
+            &SlideTally::default(),
+            |i, r, path| {
+                let (got, want) = (r.unwrap(), run(&specs[i], &cfg).unwrap());
+                assert_eq!(got, want, "chain {i}, {measure:?}");
+                assert_eq!(got.maxima.is_some(), measure.maxima && specs[i].grains() >= 2);
+                in_lanes += usize::from(path == ChainPath::Lanes);
+            },
+        );
+        in_lanes
+    }
+
     #[test]
     fn maxima_and_runs_to_t_end_match_the_scalar_integrator_bit_for_bit() {
         // The maxima over a run to t_end (a design search's objectives) and
@@ -748,32 +781,7 @@ mod tests {
                 to_t_end: true,
             },
         ] {
-            let cfg = RunConfig {
-                method: Method::Verlet { dt_us: None },
-                t_end_us: 80.0,
-                until: if measure.to_t_end {
-                    Until::TEnd
-                } else {
-                    Until::FirstPeaks
-                },
-                maxima: measure.maxima,
-                ..RunConfig::default()
-            };
-            let mut in_lanes = 0;
-            run_verlet_batch_measuring(
-                &specs,
-                None,
-                80.0,
-                LaneKernel::detect(),
-                measure,
-                &SlideTally::default(),
-                |i, r, path| {
-                    let (got, want) = (r.unwrap(), run(&specs[i], &cfg).unwrap());
-                    assert_eq!(got, want, "chain {i}, {measure:?}");
-                    assert_eq!(got.maxima.is_some(), measure.maxima && specs[i].grains() >= 2);
-                    in_lanes += usize::from(path == ChainPath::Lanes);
-                },
-            );
+            let in_lanes = in_lanes_as_run(&specs, measure, 80.0);
             // (Lossy chains run to t_end run on their own.)
             assert!(in_lanes >= 5, "{in_lanes} chains in the lanes, {measure:?}");
         }
@@ -906,26 +914,7 @@ mod tests {
             maxima: true,
             to_t_end: true,
         };
-        let cfg = RunConfig {
-            method: Method::Verlet { dt_us: None },
-            t_end_us: 120.0,
-            until: Until::TEnd,
-            maxima: true,
-            ..RunConfig::default()
-        };
-        let mut in_lanes = 0;
-        run_verlet_batch_measuring(
-            &specs,
-            None,
-            120.0,
-            LaneKernel::detect(),
-            measure,
-            &SlideTally::default(),
-            |i, r, path| {
-                assert_eq!(r.unwrap(), run(&specs[i], &cfg).unwrap(), "chain {i} to t_end");
-                in_lanes += usize::from(path == ChainPath::Lanes);
-            },
-        );
+        let in_lanes = in_lanes_as_run(&specs, measure, 120.0);
         assert!(in_lanes >= 7, "{in_lanes} chains in the lanes to t_end");
     }
 

@@ -200,16 +200,6 @@ impl VerletLanes {
         let total_prev = &mut d.total_prev.as_flattened_mut()[..len];
         let delta_prev = &mut d.delta_prev.as_flattened_mut()[..len];
         let close_extra = &mut d.close_extra.as_flattened_mut()[..len];
-        let (u0, u1, gap, k, on, gamma, kk, pred) = (
-            &u0[..len],
-            &u1[..len],
-            &gap[..len],
-            &k[..len],
-            &on[..len],
-            &gamma[..len],
-            &kk[..len],
-            &pred[..len],
-        );
         // δ^{1/2} of a Kuwabara–Kono batch, taken once in the check.
         let roots = &mut d.roots.as_flattened_mut()[..len];
         let mut rare = false;
