@@ -51,11 +51,11 @@ impl Design {
         };
         let measure = Measure {
             maxima: cfg.maxima,
-            to_t_end: cfg.until == Until::TEnd,
+            until: cfg.until,
         };
         let prepared: Vec<Prepared> = xs.par_iter().map(|x| self.prepare(x, restart)).collect();
         let specs: Vec<_> = prepared.iter().flat_map(|p| p.specs.iter().cloned()).collect();
-        if measure.to_t_end && specs.iter().any(|s| s.omega > 0.0) {
+        if measure.until == Until::TEnd && specs.iter().any(|s| s.omega > 0.0) {
             // The batch would run these lossy chains on their own anyway
             // (they nearly always meet the sliding mode past their first
             // peaks): one design per task balances the threads better.

@@ -37,6 +37,11 @@ impl Driver {
         })
     }
 
+    /// The forced grains, padded, each once.
+    pub(crate) fn forced(&self) -> &[usize] {
+        &self.unique_p
+    }
+
     /// Whether every moving body sits at the left end (a left wall motion
     /// and nothing else): then the pulse still has a front.
     pub(crate) fn left_only(&self) -> bool {
@@ -75,10 +80,17 @@ impl Driver {
     /// contacts' forces times the walls' velocities and the external
     /// forces times their grains' velocities.
     pub(crate) fn power(&self, f: &[f64], v: &[f64], ext_kn: &[f64]) -> f64 {
+        self.power_by(|c| f[c], |p| v[p], ext_kn)
+    }
+
+    /// [`Self::power`] of a state read through `f(contact)` and
+    /// `v(padded body)` (a lane of a batch): the same operations.
+    #[inline]
+    pub(crate) fn power_by(&self, f: impl Fn(usize) -> f64, v: impl Fn(usize) -> f64, ext_kn: &[f64]) -> f64 {
         let n = self.n;
-        let mut p = f[0] * v[0] - f[n] * v[n + 1];
+        let mut p = f(0) * v(0) - f(n) * v(n + 1);
         for &g in &self.unique_p {
-            p += ext_kn[g] * v[g];
+            p += ext_kn[g] * v(g);
         }
         p
     }

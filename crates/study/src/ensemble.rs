@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::batch::{ChainPath, Measure};
-use crate::{Error, Result, RunConfig, RunOutcome, Until, run};
+use crate::{Error, Result, RunConfig, RunOutcome, run};
 use hertzchain_contact::Model;
 use hertzchain_integrate::{LaneKernel, Method};
 
@@ -32,16 +32,14 @@ fn batched_method(spec: &ChainSpec, cfg: &RunConfig) -> Option<(Option<f64>, Mea
         return None;
     }
     let model = Model::new(spec.build().ok()?).ok()?;
-    let at_rest = model.chain().initial_kinetic_energy_j() == 0.0;
-    // (A struck, undriven chain without a series stops at its first peaks
-    // under `Until::Auto`, as `run` decides.)
+    // (A batch stops each chain where `run` would: at its first peaks, or
+    // at t_end at rest under a load or a drive, or driven by a sine.)
     let measure = Measure {
         maxima: cfg.maxima,
-        to_t_end: cfg.until == Until::TEnd,
+        until: cfg.until,
     };
     // (The realisations of one scene share what decides it.)
-    let steppable = crate::batch::takes_lane(&model, measure);
-    (steppable && !at_rest).then_some((dt_us, measure))
+    crate::batch::takes_lane(&model, measure).then_some((dt_us, measure))
 }
 
 /// Mean, spread and quantiles of one ratio over an ensemble.
@@ -275,7 +273,7 @@ mod tests {
         // The maxima over a run to t_end run in the lanes too.
         let maxima = RunConfig {
             maxima: true,
-            until: Until::TEnd,
+            until: crate::Until::TEnd,
             t_end_us: 60.0,
             ..cfg.clone()
         };

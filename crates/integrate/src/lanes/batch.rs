@@ -5,11 +5,13 @@
 //! target-feature kernels is this crate's one `unsafe` call site besides the
 //! intrinsics.
 
-use super::dashpot::{DashpotRows, step_dashpot};
+use super::dashpot::DashpotRows;
+use super::drive::DriveRows;
 use super::{
     LANES, Lane, kernels::ElasticForces, kernels::ExactForces, kernels::near_any, kernels::step_avx2,
     kernels::step_avx2_body_force, kernels::step_avx2_elastic, kernels::step_avx512, kernels::step_avx512_elastic,
     kernels::step_avx512_fast, kernels::step_body, kernels::step_body_force, kernels::step_with, select::LaneKernel,
+    split::step_split, split::step_split_avx2,
 };
 use crate::{Error, Result, TimeScales};
 use hertzchain_contact::Model;
@@ -30,14 +32,14 @@ pub struct VerletLanes {
     pub(super) keep: Vec<Lane>,
     pub(super) gap: Vec<Lane>,
     pub(super) inv_mass: Vec<Lane>,
-    mass: Vec<Lane>,
+    pub(super) mass: Vec<Lane>,
     pub(super) dt: Lane,
     pub(super) half: Lane,
     /// dt and dt/2 of each lane repeated for every grain, so the kernel's
     /// loops run over flat arrays.
     pub(super) dt_rows: Vec<Lane>,
     pub(super) half_rows: Vec<Lane>,
-    step: [u64; LANES],
+    pub(super) step: [u64; LANES],
     pub(super) grains: [usize; LANES],
     /// Each lane's body acceleration (gravity along the chain), mm/µs².
     g: Lane,
@@ -58,6 +60,9 @@ pub struct VerletLanes {
     pub(super) hold_gain: Vec<Lane>,
     /// The dashpots of lossless lanes that have one.
     pub(super) dashpot: DashpotRows,
+    /// The drives (wall motions, forces on grains) of lossless lanes that
+    /// have one.
+    pub(super) drive: DriveRows,
 }
 
 /// Steps between the per-lane energy checks (as in [`Verlet`](crate::Verlet)).
@@ -102,6 +107,7 @@ impl VerletLanes {
             sliding: [false; LANES],
             hold_gain: z(),
             dashpot: DashpotRows::new(n + 2),
+            drive: DriveRows::new(n + 2),
         }
     }
 
@@ -138,11 +144,11 @@ impl VerletLanes {
                 exponent: table.law().exponent(),
             });
         }
-        // (A drag is in the lanes on a lossless chain: the lanes' sliding
-        // test does not carry its share of a held force. A dashpot's share
-        // is in the forces the test reads.)
+        // (A drag or a drive is in the lanes on a lossless chain: the lanes'
+        // sliding test does not carry its share of a held force. A
+        // dashpot's share is in the forces the test reads.)
         let drag = chain.dissipation().map_or(0.0, |d| d.drag);
-        if (drag > 0.0 && table.lossy()) || model.driven() {
+        if (drag > 0.0 || model.driven()) && table.lossy() {
             return Err(Error::LanesNeedPlainChain);
         }
         // The scalar integrator validates the step and computes the t = 0
@@ -178,6 +184,9 @@ impl VerletLanes {
         if let Some((dp, start)) = scalar.dashpot_start() {
             self.dashpot.load(lane, dp, start);
         }
+        if let Some(start) = scalar.drive_start() {
+            self.drive.load(lane, n, start);
+        }
         self.dt[lane] = dt_us;
         self.half[lane] = 0.5 * dt_us;
         for (d, h) in self.dt_rows.iter_mut().zip(&mut self.half_rows) {
@@ -199,7 +208,9 @@ impl VerletLanes {
         // grains ahead of the pulse are loaded though u = 0: the scalar run
         // steps such a chain full width from the start, and so does the
         // lane, rather than rely on the window's test seeing every force.)
-        self.front[lane] = if model.preloaded() {
+        // (So does a chain driven anywhere but at its left wall, as the
+        // scalar run.)
+        self.front[lane] = if model.preloaded() || self.drive.left_only(lane) == Some(false) {
             n
         } else {
             (1..=n)
@@ -246,6 +257,7 @@ impl VerletLanes {
         self.lossy[lane] = false;
         self.sliding[lane] = false;
         self.dashpot.clear(lane);
+        self.drive.clear(lane);
     }
 
     /// Whether a lane under drag is occupied.
@@ -303,6 +315,12 @@ impl VerletLanes {
         self.f[c][lane]
     }
 
+    /// The power a drive puts into the chain in `lane` at its last step
+    /// end, J/µs (0 without a drive; the scalar run's `StepView::drive_power`).
+    pub fn drive_power(&self, lane: usize) -> f64 {
+        self.drive.power(lane)
+    }
+
     /// dδ/dt of contact `c` in `lane`.
     #[inline]
     pub fn overlap_rate(&self, lane: usize, c: usize) -> f64 {
@@ -328,16 +346,16 @@ impl VerletLanes {
         let mut near = !elastic;
         let body_force = (0..LANES).any(|l| self.grains[l] > 0 && self.g[l] != 0.0) || self.any_drag();
         match (self.kernel, elastic) {
-            _ if self.dashpot.any() => {
+            _ if self.dashpot.any() || self.drive.any() => {
                 match (self.kernel, elastic) {
                     #[cfg(target_arch = "x86_64")]
                     // SAFETY: every kernel but the portable one is chosen only
                     // on a CPU with AVX2 (AVX-512F implies it).
                     (LaneKernel::Avx2 | LaneKernel::Avx512 | LaneKernel::Avx512Fast, e) => unsafe {
-                        super::dashpot::step_dashpot_avx2(self, m, body_force, e)
+                        step_split_avx2(self, m, body_force, e)
                     },
-                    (_, true) => step_dashpot::<ElasticForces>(self, m, body_force, false),
-                    (_, false) => step_dashpot::<ExactForces>(self, m, body_force, true),
+                    (_, true) => step_split::<ElasticForces>(self, m, body_force, false),
+                    (_, false) => step_split::<ExactForces>(self, m, body_force, true),
                 }
                 // (The sliding test ran inside the step, before the close
                 // shares moved the forces.)
@@ -427,14 +445,15 @@ impl VerletLanes {
             } else {
                 0.0
             };
-        if !pe.is_finite() || ke + pe > (1.0 + ENERGY_SLACK) * self.e0[lane] {
+        let allowed = self.e0[lane] + self.drive.work_bound(lane);
+        if !pe.is_finite() || ke + pe > allowed * (1.0 + ENERGY_SLACK) {
             return Err(self.unstable(
                 lane,
                 worst.0,
                 format!(
-                    "the energy KE + (1 − ω)V = {:.6e} J exceeds the initial energy {:.6e} J (fastest grain)",
+                    "the energy KE + (1 − ω)V (− g Σ m u) = {:.6e} J exceeds what the chain was given, {:.6e} J (initial energy + work by a drive; fastest grain)",
                     ke + pe,
-                    self.e0[lane]
+                    allowed
                 ),
             ));
         }

@@ -9,7 +9,7 @@
 //! kicks: the forces the scalar held-contact solve starts from (its
 //! debug check of the test covers dashpot chains).
 
-use super::{LANES, Lane, VerletLanes, kernels};
+use super::{LANES, Lane, VerletLanes};
 use hertzchain_contact::{Dashpot, OPEN_BELOW_MM};
 
 /// The dashpot state of a batch, by contact row (the scalar integrator's
@@ -63,6 +63,11 @@ impl DashpotRows {
             lanes: [false; LANES],
             any_extra: false,
         }
+    }
+
+    /// Whether the last dashpot pass left a close share to split.
+    pub(super) fn any_extra(&self) -> bool {
+        self.any_extra
     }
 
     /// Whether a lane holds a chain with a dashpot.
@@ -143,7 +148,7 @@ impl VerletLanes {
     /// t_{n+1}, r_{n+1/2} + (r_{n+1/2} − r_{n−1/2})/2 (before the force
     /// pass; a lane without a dashpot never reads them).
     #[inline(always)]
-    fn predict_rates(&mut self, m: usize) {
+    pub(super) fn predict_rates(&mut self, m: usize) {
         const L: usize = LANES;
         let len = (m + 1) * L;
         let vf = self.v.as_flattened();
@@ -169,7 +174,7 @@ impl VerletLanes {
     /// three divisions; the others take every branch. Each pass is one loop
     /// over flat rows with every store a select, so that it vectorises.
     #[inline(always)]
-    fn add_dashpots(&mut self, m: usize) {
+    pub(super) fn add_dashpots(&mut self, m: usize) {
         if self.dashpot.kk_lanes() {
             self.add_dashpots_with::<true>(m)
         } else {
@@ -272,7 +277,7 @@ impl VerletLanes {
     /// velocities at t_{n+1} carry it, the acceleration kept for the next
     /// half kick and the forces observed do not.
     #[inline(always)]
-    fn split_close_extra(&mut self, m: usize) {
+    pub(super) fn split_close_extra(&mut self, m: usize) {
         const L: usize = LANES;
         let grains = L..(m + 1) * L;
         let ce = self.dashpot.close_extra.as_flattened();
@@ -292,40 +297,6 @@ impl VerletLanes {
         for j in 0..len {
             f[j] -= ce[j];
         }
-    }
-}
-
-/// One step of lanes of which some carry a dashpot: the scalar loop's
-/// order, kick–drift, predicted rates, the force pass `P`, the dashpots,
-/// the sliding test where a lane is lossy (on the forces the scalar
-/// held-contact solve sees), the kick (with a body force or drag where a
-/// lane has one), then the close shares.
-#[inline(always)]
-pub(super) fn step_dashpot<P: kernels::ForcePass>(s: &mut VerletLanes, m: usize, body_force: bool, lossy: bool) {
-    kernels::kick_drift(s, m);
-    s.predict_rates(m);
-    kernels::force_pass::<P>(s, m);
-    s.add_dashpots(m);
-    if lossy && kernels::near_any(s, m) {
-        s.detect_sliding(m);
-    }
-    if body_force {
-        kernels::kick_body_force(s, m);
-    } else {
-        kernels::kick(s, m);
-    }
-    if s.dashpot.any_extra {
-        s.split_close_extra(m);
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-pub(super) fn step_dashpot_avx2(s: &mut VerletLanes, m: usize, body_force: bool, elastic: bool) {
-    if elastic {
-        step_dashpot::<kernels::ElasticForces>(s, m, body_force, false)
-    } else {
-        step_dashpot::<kernels::ExactForces>(s, m, body_force, true)
     }
 }
 

@@ -195,6 +195,14 @@ pub(super) fn step_avx2_body_force(s: &mut VerletLanes, m: usize, elastic: bool)
 /// select per element, so the loop vectorises.
 #[inline(always)]
 pub(super) fn kick_body_force(s: &mut VerletLanes, m: usize) {
+    kick_loaded::<false>(s, m)
+}
+
+/// [`kick_body_force`], with `DRIVE` also for a driven lane's grains
+/// (`drive.on` ≠ 0), whose last term is their external acceleration
+/// (`drive.ext`) instead of 0: the scalar kick of a driven chain.
+#[inline(always)]
+pub(super) fn kick_loaded<const DRIVE: bool>(s: &mut VerletLanes, m: usize) {
     const L: usize = LANES;
     let grains = L..(m + 1) * L;
     let ff = s.f.as_flattened();
@@ -205,6 +213,23 @@ pub(super) fn kick_body_force(s: &mut VerletLanes, m: usize) {
     let drag = &s.drag_rows.as_flattened()[grains.clone()];
     let v = &mut s.v.as_flattened_mut()[grains.clone()];
     let a = &mut s.a.as_flattened_mut()[grains];
+    if DRIVE {
+        let n = v.len();
+        let ext = &s.drive.ext.as_flattened()[L..L + n];
+        let on = &s.drive.on.as_flattened()[L..L + n];
+        for j in 0..n {
+            let plain = (fl[j] - fr[j]) * im[j];
+            let vp = v[j] + h[j] * a[j];
+            let loaded = plain + g[j] - drag[j] * vp + ext[j];
+            a[j] = if (g[j] != 0.0) | (drag[j] != 0.0) | (on[j] != 0.0) {
+                loaded
+            } else {
+                plain
+            };
+            v[j] += h[j] * a[j];
+        }
+        return;
+    }
     let zero = 0.0;
     for j in 0..v.len() {
         let plain = (fl[j] - fr[j]) * im[j];

@@ -25,9 +25,11 @@
 
 mod batch;
 mod dashpot;
+mod drive;
 mod kernels;
 mod select;
 mod sliding;
+mod split;
 
 /// Chains per batch: 8 × f64 fills one AVX-512 register, two AVX2 ones.
 pub const LANES: usize = 8;

@@ -293,6 +293,14 @@ impl<'c> Verlet<'c> {
         ))
     }
 
+    /// The drive and its state at t = 0 (the padded accelerations of the
+    /// first half kick, the external forces, the power) for the lane
+    /// kernel, if the chain has one.
+    pub(crate) fn drive_start(&self) -> Option<(&crate::drive::Driver, &[f64], &[f64], f64)> {
+        let d = self.driver.as_ref()?;
+        Some((d, &self.drive_acc, &self.ext_kn, self.drive_power))
+    }
+
     /// How many times a contact entered the held (sliding) mode so far; 0
     /// in a run that never met the sliding mode.
     pub fn hold_entries(&self) -> u64 {

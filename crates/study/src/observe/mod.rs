@@ -18,7 +18,7 @@ mod wave;
 pub use energy::{EnergyProbe, Ledger};
 pub use force_peak::ContactSample;
 pub use maxima::{MaxProbe, Maxima};
-pub use range::{RangeGuard, certain_breach, describe_drive};
+pub use range::{Breach, RangeGuard, certain_breach, describe_drive};
 pub use ratio::RatioProbe;
 pub use restitution::RestitutionProbe;
 pub use series::{SeriesRecorder, SeriesSidecar, SeriesTable};

@@ -73,10 +73,16 @@ impl<const K: usize> Quadrature<K> {
             self.inner.push((s.t_us, p));
             return false;
         }
+        self.push_end(s.t_us, p)
+    }
+
+    /// Feeds the state at a step's end, time `t` (a fixed-step run's every
+    /// state: [`Self::push`] of a view that is not a substep); returns true.
+    pub(crate) fn push_end(&mut self, t: f64, p: [f64; K]) -> bool {
         if let Some((t0, p0)) = self.start
-            && s.t_us > self.from_us
+            && t > self.from_us
         {
-            let h = s.t_us - t0;
+            let h = t - t0;
             let uniform = self.inner.len() == 3
                 && h > 0.0
                 && self
@@ -106,7 +112,7 @@ impl<const K: usize> Quadrature<K> {
                     };
                 } else {
                     let mut prev = (t0, p0[k]);
-                    for &(t, v) in self.inner.iter().chain(std::iter::once(&(s.t_us, p))) {
+                    for &(t, v) in self.inner.iter().chain(std::iter::once(&(t, p))) {
                         if t > self.from_us {
                             // (A piece that begins before the start: its line from there.)
                             let (t_a, v_a) = if prev.0 < self.from_us {
@@ -123,7 +129,7 @@ impl<const K: usize> Quadrature<K> {
             }
         }
         self.inner.clear();
-        self.start = Some((s.t_us, p));
+        self.start = Some((t, p));
         true
     }
 }

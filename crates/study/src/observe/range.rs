@@ -59,6 +59,26 @@ impl RangeGuard {
     pub fn breach(&self) -> Option<&Breach> {
         self.breach.as_ref()
     }
+
+    /// Checks the state at a step's end, time `t`, whose contact `c` has
+    /// overlap `overlap(c)`, mm: whether one is out of range (the breach
+    /// is then kept).
+    pub fn check(&mut self, t: f64, overlap: impl Fn(usize) -> f64) -> bool {
+        for (c, &limit_mm) in self.limit_mm.iter().enumerate() {
+            let overlap_mm = overlap(c);
+            // (A NaN overlap is out of range too.)
+            if !(overlap_mm <= limit_mm) {
+                self.breach = Some(Breach {
+                    t_us: t,
+                    contact: c,
+                    overlap_mm,
+                    limit_mm,
+                });
+                return true;
+            }
+        }
+        false
+    }
 }
 
 impl Observer for RangeGuard {
@@ -68,20 +88,11 @@ impl Observer for RangeGuard {
         if s.substep || self.breach.is_some() {
             return Flow::Continue;
         }
-        for (c, &limit_mm) in self.limit_mm.iter().enumerate() {
-            let overlap_mm = s.overlap_mm(c);
-            // (A NaN overlap is out of range too.)
-            if !(overlap_mm <= limit_mm) {
-                self.breach = Some(Breach {
-                    t_us: s.t_us,
-                    contact: c,
-                    overlap_mm,
-                    limit_mm,
-                });
-                return Flow::Halt(Halt::OutOfRange);
-            }
+        if self.check(s.t_us, |c| s.overlap_mm(c)) {
+            Flow::Halt(Halt::OutOfRange)
+        } else {
+            Flow::Continue
         }
-        Flow::Continue
     }
     fn substep_reads(&self) -> Reads {
         Reads::Contacts(Vec::new())

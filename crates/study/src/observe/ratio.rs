@@ -304,6 +304,53 @@ impl RatioProbe {
         self.done()
     }
 
+    /// [`Self::push`] of the state at a fixed step's end, with the power
+    /// `drive_power` a drive puts in then (J/µs; its work counts into
+    /// T_in): what [`Observer::observe`] does with a view that is not a
+    /// substep, for a caller without one (the lanes).
+    #[inline]
+    pub fn push_step(
+        &mut self,
+        t: f64,
+        drive_power: f64,
+        v_last: f64,
+        a_last: f64,
+        c_in: ContactSample,
+        c_out: ContactSample,
+    ) -> bool {
+        if !self.driven {
+            return self.push(t, v_last, a_last, c_in, c_out);
+        }
+        let end = self.work.push_end(t, [drive_power]);
+        let peak_before = self.drive_before(end, t, drive_power);
+        let done = self.push(t, v_last, a_last, c_in, c_out);
+        self.drive_after(end, peak_before);
+        done
+    }
+
+    /// A driven run, before the samples: the work's recent samples at a
+    /// step end; the kinetic-energy peak's time so far.
+    fn drive_before(&mut self, step_end: bool, t: f64, drive_power: f64) -> Option<f64> {
+        if step_end {
+            self.work_recent.push((t, self.work_j(), drive_power));
+        }
+        self.ke.peak().map(|p| p.t_us)
+    }
+
+    /// A driven run, after the samples: the work's samples about the peak
+    /// are kept once the peak moved (taken at the step end after it moved,
+    /// so that they bracket it).
+    fn drive_after(&mut self, step_end: bool, peak_before: Option<f64>) {
+        let peak = self.ke.peak().map(|p| p.t_us);
+        if peak.is_some() && (peak != peak_before || self.work_at_peak.is_none()) {
+            self.snapshot_due = true;
+        }
+        if step_end && self.snapshot_due {
+            self.work_at_peak = Some(self.work_recent);
+            self.snapshot_due = false;
+        }
+    }
+
     /// Whether [`Self::push`] still reads the samples of the contacts in
     /// and out: a finder whose peaks are known ignores them.
     #[inline]
@@ -328,10 +375,7 @@ impl Observer for RatioProbe {
         // (The work is known at step ends: the samples are taken there.)
         let (step_end, peak_before) = if self.driven {
             let end = self.work.push(s, [s.drive_power]);
-            if end {
-                self.work_recent.push((s.t_us, self.work_j(), s.drive_power));
-            }
-            (end, self.ke.peak().map(|p| p.t_us))
+            (end, self.drive_before(end, s.t_us, s.drive_power))
         } else {
             (false, None)
         };
@@ -354,16 +398,7 @@ impl Observer for RatioProbe {
             c_out,
         );
         if self.driven {
-            let peak = self.ke.peak().map(|p| p.t_us);
-            if peak.is_some() && (peak != peak_before || self.work_at_peak.is_none()) {
-                self.snapshot_due = true;
-            }
-            // (Taken at the step end after the peak moved, so that the
-            // samples bracket it.)
-            if step_end && self.snapshot_due {
-                self.work_at_peak = Some(self.work_recent);
-                self.snapshot_due = false;
-            }
+            self.drive_after(step_end, peak_before);
         }
         if done { Flow::Stop } else { Flow::Continue }
     }

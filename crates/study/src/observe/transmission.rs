@@ -81,13 +81,37 @@ impl TransmissionProbe {
     }
 }
 
+impl TransmissionProbe {
+    /// The contacts whose forces the probe follows: (far, driven).
+    pub fn contacts(&self) -> (usize, usize) {
+        (self.c_far, self.c_drive)
+    }
+
+    /// The forces of [`Self::contacts`] before the step's samples are
+    /// squared: those of step 0 are the baseline.
+    fn squares_of(&mut self, step: u64, substep: bool, f: [f64; 2]) -> [f64; 2] {
+        if step == 0 && !substep {
+            self.f0 = f;
+        }
+        [(f[0] - self.f0[0]).powi(2), (f[1] - self.f0[1]).powi(2)]
+    }
+
+    /// Feeds the state at a fixed step's end (step `step`, time `t`): the
+    /// forces of [`Self::contacts`], as [`Observer::observe`] reads them
+    /// from a view that is not a substep.
+    pub fn push_step(&mut self, step: u64, t: f64, f_far: f64, f_drive: f64) {
+        let sq = self.squares_of(step, false, [f_far, f_drive]);
+        self.first_us.get_or_insert(t);
+        if self.squares.push_end(t, sq) {
+            self.last_end_us = t;
+        }
+    }
+}
+
 impl Observer for TransmissionProbe {
     fn observe(&mut self, s: &StepView<'_>) -> Flow {
         let f = [s.contact_force_kn(self.c_far), s.contact_force_kn(self.c_drive)];
-        if s.step == 0 && !s.substep {
-            self.f0 = f;
-        }
-        let sq = [(f[0] - self.f0[0]).powi(2), (f[1] - self.f0[1]).powi(2)];
+        let sq = self.squares_of(s.step, s.substep, f);
         self.first_us.get_or_insert(s.t_us);
         if self.squares.push(s, sq) {
             self.last_end_us = s.t_us;

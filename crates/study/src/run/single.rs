@@ -114,11 +114,16 @@ fn sample_interval(model: &Model, every: u64) -> Result<f64> {
     Ok(every.max(1) as f64 * TimeScales::new(model)?.default_dt_us())
 }
 
+/// Whether `model`'s chain starts at rest under a load or a drive (no
+/// impulse): it then runs to t_end and has no ratios (T_in = 0).
+pub(crate) fn starts_at_rest(model: &Model) -> bool {
+    (model.preloaded() || model.driven()) && model.chain().initial_kinetic_energy_j() == 0.0
+}
+
 /// Whether a run of `model` with `cfg` ends once its ratios are known
 /// rather than at t_end.
-fn stops_when_known(model: &Model, cfg: &RunConfig) -> bool {
-    let chain = model.chain();
-    let at_rest = (model.preloaded() || model.driven()) && chain.initial_kinetic_energy_j() == 0.0;
+pub(crate) fn stops_when_known(model: &Model, cfg: &RunConfig) -> bool {
+    let at_rest = starts_at_rest(model);
     match cfg.until {
         // (A sine-driven chain runs to t_end: its transmission is measured
         // over the last periods.)
@@ -168,6 +173,36 @@ pub fn estimate_cost(spec: &ChainSpec, cfg: &RunConfig) -> Result<hertzchain_int
     Ok(e)
 }
 
+/// The refusal of a run of `model` with `cfg` whose wall drive must leave
+/// the contact law's range before the run can stop (the range guard stops
+/// the others where they leave it).
+pub(crate) fn certainly_out_of_range(model: &Model, cfg: &RunConfig) -> Option<crate::Error> {
+    let chain = model.chain();
+    if cfg.max_steps.is_none()
+        && !stops_when_known(model, cfg)
+        && let (Some(b), Some(drive)) = (crate::observe::certain_breach(chain, cfg.t_end_us), chain.drive())
+    {
+        return Some(crate::Error::DriveCertainlyOutOfRange {
+            drive: crate::observe::describe_drive(drive),
+            t_us: b.t_us,
+            squeeze_mm: b.squeeze_mm,
+            capacity_mm: b.capacity_mm,
+        });
+    }
+    None
+}
+
+/// The error of a run whose range guard saw `b` (a driven chain).
+pub(crate) fn out_of_range(chain: &hertzchain_core::Chain, b: &crate::observe::Breach) -> crate::Error {
+    crate::Error::DriveOutOfRange {
+        drive: chain.drive().map_or_else(String::new, crate::observe::describe_drive),
+        contact: chain.describe_contact(b.contact),
+        t_us: b.t_us,
+        overlap_mm: b.overlap_mm,
+        limit_mm: b.limit_mm,
+    }
+}
+
 /// Watches a run without taking part: never stops or halts it.
 #[derive(Debug)]
 pub struct NoWatch;
@@ -211,20 +246,9 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
     // A loaded chain may start at rest (no impulse): it runs to t_end and
     // has no ratios (T_in = 0).
     // So may a driven one; with an impulse, a drive's work counts into T_in.
-    let at_rest = (model.preloaded() || model.driven()) && chain.initial_kinetic_energy_j() == 0.0;
-    // A wall drive that must leave the contact law's range before the run
-    // can stop is refused before it starts (the guard below stops the
-    // others where they leave it).
-    if cfg.max_steps.is_none()
-        && !stops_when_known(&model, cfg)
-        && let (Some(b), Some(drive)) = (crate::observe::certain_breach(chain, cfg.t_end_us), chain.drive())
-    {
-        return Err(crate::Error::DriveCertainlyOutOfRange {
-            drive: crate::observe::describe_drive(drive),
-            t_us: b.t_us,
-            squeeze_mm: b.squeeze_mm,
-            capacity_mm: b.capacity_mm,
-        });
+    let at_rest = starts_at_rest(&model);
+    if let Some(e) = certainly_out_of_range(&model, cfg) {
+        return Err(e);
     }
     let ratios = if cfg.ratios && !at_rest && !cfg.restitution {
         Some(RatioProbe::with_noise_amplitude(&model, noise_amplitude(cfg.method))?)
@@ -301,14 +325,8 @@ pub fn run_observed<X: Observer>(spec: &ChainSpec, cfg: &RunConfig, watch: &mut 
         (m, _) => m,
     };
     let ms = run_method(&model, method, cfg.t_end_us, &mut probes)?;
-    if let (Some(b), Some(drive)) = (probes.range.as_ref().and_then(|g| g.breach()), chain.drive()) {
-        return Err(crate::Error::DriveOutOfRange {
-            drive: crate::observe::describe_drive(drive),
-            contact: chain.describe_contact(b.contact),
-            t_us: b.t_us,
-            overlap_mm: b.overlap_mm,
-            limit_mm: b.limit_mm,
-        });
+    if let Some(b) = probes.range.as_ref().and_then(|g| g.breach()) {
+        return Err(out_of_range(chain, b));
     }
     let stats = ms.run;
     if let Some(r) = &probes.restitution

@@ -1,21 +1,27 @@
 //! T_N and F_N (and the maxima over the run) of many chains with the
 //! lane-batched Verlet ([`VerletLanes`]): up to [`LANES`] chains step
-//! together, each lane has its own [`RatioProbe`] (and [`MaxProbe`]), and a
-//! lane whose peaks are known (or that reached t_end) is refilled with the
-//! next chain at once. A chain whose lane meets a contact that may slide
-//! ([`VerletLanes::sliding`]) is rerun on the scalar integrator, which
-//! solves the sliding mode. Results are bit-identical to [`run`](crate::run) with
-//! [`Method::Verlet`](hertzchain_integrate::Method::Verlet) and
-//! [`Until::FirstPeaks`](crate::Until::FirstPeaks).
+//! together, each lane has the probes [`run`](crate::run) would feed (its
+//! [`RatioProbe`](crate::RatioProbe), and the [`MaxProbe`](crate::MaxProbe),
+//! a driven chain's transmission and range guard where the run has them;
+//! `flight`), and a lane whose run is over (its peaks known, or t_end) is
+//! refilled with the next chain at once. A chain whose lane meets a contact
+//! that may slide ([`VerletLanes::sliding`]) is rerun on the scalar
+//! integrator, which solves the sliding mode. Results are bit-identical to
+//! [`run`](crate::run) with
+//! [`Method::Verlet`](hertzchain_integrate::Method::Verlet) and the
+//! batch's [`Measure`].
 
 use hertzchain_contact::Model;
 use hertzchain_core::ChainSpec;
-use hertzchain_integrate::{LANES, LaneKernel, TimeScales, VerletLanes};
+use hertzchain_integrate::{LANES, LaneKernel, VerletLanes};
 
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use crate::{ContactSample, Error, MaxProbe, RatioProbe, Result, RunOutcome};
+use crate::{Error, Result, RunConfig, RunOutcome, Until};
+use flight::{InFlight, Seen, observe, out_of_range, outcome};
+
+mod flight;
 
 /// The path one chain took through a batch.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -23,8 +29,8 @@ use crate::{ContactSample, Error, MaxProbe, RatioProbe, Result, RunOutcome};
 pub enum ChainPath {
     /// Stepped in a SIMD lane ([`VerletLanes`]).
     Lanes,
-    /// Run on its own ([`crate::run`]): a chain the lanes do not step (a
-    /// drive, another contact law, a lossy chain run to t_end, loaded or
+    /// Run on its own ([`crate::run`]): a chain the lanes do not step
+    /// (another contact law, a lossy chain run to t_end, loaded, driven or
     /// under a drag), or any chain of a run that is not batched.
     #[default]
     Scalar,
@@ -68,17 +74,6 @@ impl PathCounts {
     }
 }
 
-/// One chain in flight in a lane.
-struct InFlight {
-    job: usize,
-    probe: RatioProbe,
-    maxima: Option<MaxProbe>,
-    last_step: u64,
-    chain_len: usize,
-    t_in_j: f64,
-    lossy: bool,
-}
-
 /// The lossy chains that left their lanes so far, and how many of them met
 /// a contact that may slide (and were rerun on their own): shared by the
 /// batches of one run (a sweep, an ensemble, a design search) so that they
@@ -114,9 +109,23 @@ impl SlideTally {
 pub struct Measure {
     /// The maxima over the run ([`crate::MaxProbe`], `RunConfig::maxima`).
     pub maxima: bool,
-    /// Every chain runs to t_end (`Until::TEnd`) instead of stopping at
-    /// its first peaks.
-    pub to_t_end: bool,
+    /// When each chain's run stops (`RunConfig::until`): under
+    /// [`Until::Auto`] a struck chain stops at its first peaks, one at rest
+    /// under a load or a drive, or driven by a sine, runs to t_end.
+    pub until: Until,
+}
+
+impl Measure {
+    /// The configuration of the run a lane stands in for.
+    pub fn run_config(&self, dt_us: Option<f64>, t_end_us: f64) -> RunConfig {
+        RunConfig {
+            maxima: self.maxima,
+            method: hertzchain_integrate::Method::Verlet { dt_us },
+            t_end_us,
+            until: self.until,
+            ..RunConfig::default()
+        }
+    }
 }
 
 /// Runs every chain of `specs` to its first peaks (or `t_end_us`) with
@@ -144,8 +153,7 @@ pub fn run_verlet_batch(
 }
 
 /// [`run_verlet_batch`] measuring `measure`: each outcome is that of
-/// [`run`](crate::run) with `RunConfig { maxima, until: TEnd if to_t_end
-/// else FirstPeaks, .. }`, bit for bit. `slides` is shared by the batches
+/// [`run`](crate::run) with [`Measure::run_config`], bit for bit. `slides` is shared by the batches
 /// of one run: once most of its lossy chains have met a contact that may
 /// slide, the next lossy ones run on their own from the start.
 pub fn run_verlet_batch_measuring(
@@ -199,9 +207,15 @@ pub fn run_verlet_batch_measuring(
             let Some(model) = &built[job] else {
                 continue;
             };
-            if !takes_lane(model, measure) || (model.table().lossy() && slides.most_rerun()) {
-                // The lanes step undamped, undriven Hertz chains only (and
-                // lossy ones while most of them do not meet a sliding contact).
+            let cfg = measure.run_config(dt_us, t_end_us);
+            if !takes_lane(model, measure)
+                || (model.table().lossy() && slides.most_rerun())
+                || crate::run::certainly_out_of_range(model, &cfg).is_some()
+            {
+                // The lanes step Hertz chains only, lossy ones without a
+                // load, drag or drive (and while most of them do not meet a
+                // sliding contact); a drive refused before its run starts
+                // is refused by the run.
                 done(
                     job,
                     rerun_scalar(&specs[job], dt_us, t_end_us, measure),
@@ -209,34 +223,16 @@ pub fn run_verlet_batch_measuring(
                 );
                 continue;
             }
-            let chain = model.chain();
-            let mut start = || -> Result<InFlight> {
-                let probe = RatioProbe::new(model)?;
-                let dt = match dt_us {
-                    Some(dt) => dt,
-                    None => TimeScales::new(model)?.default_dt_us(),
-                };
-                lanes.load(lane, model, dt)?;
-                let last_step = hertzchain_integrate::fixed_steps(t_end_us, dt)?;
-                Ok(InFlight {
-                    job,
-                    probe,
-                    maxima: (measure.maxima && chain.len() >= 2).then(|| MaxProbe::new(chain)),
-                    last_step,
-                    chain_len: chain.len(),
-                    t_in_j: chain.initial_kinetic_energy_j(),
-                    lossy: model.table().lossy(),
-                })
-            };
-            match start() {
+            match InFlight::start(job, model, lane, lanes, &cfg, dt_us) {
                 Ok(mut f) => {
-                    // The scalar run shows the probe t = 0 first.
-                    if observe(lanes, lane, &mut f) && !measure.to_t_end {
-                        done(
-                            job,
-                            Ok(outcome(lanes, lane, &f, crate::Stop::FirstPeaks, dt_us)),
-                            ChainPath::Lanes,
-                        );
+                    // The scalar run shows the probes t = 0 first.
+                    let seen = observe(lanes, lane, &mut f);
+                    if seen == Seen::OutOfRange || (seen == Seen::Known && f.stop_when_known) {
+                        let r = match seen {
+                            Seen::OutOfRange => Err(out_of_range(model, &f)),
+                            _ => Ok(outcome(lanes, lane, &f, crate::Stop::FirstPeaks, dt_us)),
+                        };
+                        done(job, r, ChainPath::Lanes);
                         lanes.clear(lane);
                         continue;
                     }
@@ -287,16 +283,22 @@ pub fn run_verlet_batch_measuring(
                 continue;
             }
             let step = lanes.steps(lane);
+            let checked = |stop: crate::Stop| lanes.check(lane).map(|_| stop).map_err(Error::from);
             let finished: Option<Result<crate::Stop>> = if lanes.check_due(lane)
                 && let Err(e) = lanes.check(lane)
             {
                 Some(Err(e.into()))
-            } else if observe(&lanes, lane, f) && !measure.to_t_end {
-                Some(lanes.check(lane).map(|_| crate::Stop::FirstPeaks).map_err(Error::from))
-            } else if step >= f.last_step {
-                Some(lanes.check(lane).map(|_| crate::Stop::TEnd).map_err(Error::from))
             } else {
-                None
+                match observe(&lanes, lane, f) {
+                    // (As the scalar run: its energy check, then the drive's error.)
+                    Seen::OutOfRange => Some(checked(crate::Stop::TEnd).and_then(|_| {
+                        let model = built[f.job].as_ref().expect("a built chain is in flight");
+                        Err(out_of_range(model, f))
+                    })),
+                    Seen::Known if f.stop_when_known => Some(checked(crate::Stop::FirstPeaks)),
+                    _ if step >= f.last_step => Some(checked(crate::Stop::TEnd)),
+                    _ => None,
+                }
             };
             if let Some(r) = finished {
                 let f = flight[lane].take().expect("in flight");
@@ -315,8 +317,8 @@ pub fn run_verlet_batch_measuring(
 }
 
 /// Whether the lanes step `model`'s chain as the scalar Verlet does: Hertz
-/// contacts, no drive, and a drag only without a restitutive loss (the
-/// lanes' sliding test does not carry its share of a held force; a
+/// contacts, and a drag or a drive only without a restitutive loss (the
+/// lanes' sliding test does not carry their share of a held force; a
 /// dashpot's is in the forces the test reads). A precompression and a body force are in, without a loss: a
 /// lossy loaded chain starts with every contact loaded at dδ/dt = 0, which
 /// passes the lanes' sliding test at the first step, so its lane's work
@@ -324,9 +326,9 @@ pub fn run_verlet_batch_measuring(
 /// 0.54 s through the lanes, 0.43 s one at a time).
 pub(crate) fn lanes_step(model: &Model) -> bool {
     let drag = model.chain().dissipation().is_some_and(|d| d.drag > 0.0);
-    // (A lossy chain may carry neither a drag nor a load.)
-    let lossy_plain = !(model.table().lossy() && (drag || model.preloaded()));
-    model.table().law().is_hertz() && lossy_plain && !model.driven()
+    // (A lossy chain may carry no drag, load or drive.)
+    let lossy_plain = !(model.table().lossy() && (drag || model.preloaded() || model.driven()));
+    model.table().law().is_hertz() && lossy_plain
 }
 
 /// Whether a batch measuring `measure` steps `model`'s chain in a lane
@@ -336,7 +338,9 @@ pub(crate) fn takes_lane(model: &Model, measure: Measure) -> bool {
     // sliding mode, which would throw its lane's work away (a design
     // search at ω = 0.05 to 300 µs: 42 s through the lanes, 28 s one at a
     // time): it runs on its own from the start.
-    let slides = measure.to_t_end && model.table().lossy();
+    // (The decision does not depend on t_end.)
+    let past_peaks = !crate::run::stops_when_known(model, &measure.run_config(None, 0.0));
+    let slides = past_peaks && model.table().lossy();
     !slides && lanes_step(model)
 }
 
@@ -370,108 +374,7 @@ pub fn lane_class(spec: &ChainSpec, measure: Measure) -> LaneClass {
 
 /// The scalar run a lane stands in for.
 fn rerun_scalar(spec: &ChainSpec, dt_us: Option<f64>, t_end_us: f64, measure: Measure) -> Result<RunOutcome> {
-    crate::run(
-        spec,
-        &crate::RunConfig {
-            maxima: measure.maxima,
-            method: hertzchain_integrate::Method::Verlet { dt_us },
-            t_end_us,
-            until: if measure.to_t_end {
-                crate::Until::TEnd
-            } else {
-                crate::Until::FirstPeaks
-            },
-            ..crate::RunConfig::default()
-        },
-    )
-}
-
-/// Shows the probes of `f` the state of `lane`; returns whether the first
-/// peaks are known.
-fn observe(lanes: &VerletLanes, lane: usize, f: &mut InFlight) -> bool {
-    if let Some(m) = &mut f.maxima {
-        let c = m.contacts();
-        let forces = c.map(|c| lanes.contact_force(lane, c));
-        m.push(lanes.t_us(lane), forces, lanes.velocity(lane, m.last_grain()));
-    }
-    let probe = &mut f.probe;
-    let (c_in, c_out) = probe.contacts();
-    let last = probe.last_grain();
-    // (A contact whose peaks are known is not read any more.)
-    let (want_in, want_out) = probe.wants_contacts();
-    let sample = |want: bool, c: usize| {
-        if want {
-            contact(lanes, lane, c)
-        } else {
-            ContactSample::default()
-        }
-    };
-    probe.push(
-        lanes.t_us(lane),
-        lanes.velocity(lane, last),
-        lanes.acceleration(lane, last),
-        sample(want_in, c_in),
-        sample(want_out, c_out),
-    )
-}
-
-/// Contact `c` of `lane` as the probe reads it. Lanes hold no contact (a
-/// chain that would is rerun on the scalar integrator).
-#[inline(always)]
-fn contact(lanes: &VerletLanes, lane: usize, c: usize) -> ContactSample {
-    ContactSample {
-        overlap_mm: lanes.overlap(lane, c),
-        rate: lanes.overlap_rate(lane, c),
-        force_kn: lanes.contact_force(lane, c),
-        held: false,
-    }
-}
-
-fn outcome(lanes: &VerletLanes, lane: usize, f: &InFlight, reason: crate::Stop, dt_us: Option<f64>) -> RunOutcome {
-    let r = &f.probe;
-    let (t_out, f_in, f_out) = (r.t_out(), r.f_in(), r.f_out());
-    RunOutcome {
-        t_n: crate::Ratio {
-            value: r.t_n(),
-            time_us: t_out.map(|p| p.t_us),
-            flag: r.t_n_flag(),
-            err: None,
-        },
-        f_n: crate::Ratio {
-            value: r.f_n(),
-            time_us: f_out.map(|p| p.t_us),
-            flag: r.f_n_flag(),
-            err: None,
-        },
-        t_in_j: f.t_in_j,
-        t_out_j: t_out.map(|p| p.value),
-        f_in_kn: f_in.map(|p| p.value),
-        f_out_kn: f_out.map(|p| p.value),
-        f_in_time_us: f_in.map(|p| p.t_us),
-        f_out_compression_kn: r.f_out_compression().map(|p| p.value),
-        f_out_compression_time_us: r.f_out_compression().map(|p| p.t_us),
-        f_n_compression: r.f_n_compression(),
-        dt_us: lanes.dt_us(lane),
-        steps: lanes.steps(lane),
-        integrator: hertzchain_integrate::Method::Verlet { dt_us },
-        stopped_at_us: lanes.t_us(lane),
-        events: None,
-        rejected_steps: None,
-        // A lane that met a contact the scalar step might hold was rerun
-        // there; every other lane held none.
-        slide_events: Some(0),
-        held_unsolved: None,
-        error_basis: None,
-        rtol_used: None,
-        stop_reason: reason,
-        grains: f.chain_len,
-        energy: None,
-        transmission: None,
-        maxima: f.maxima.as_ref().map(|m| m.result(r.total_input_energy_j())),
-        wave: None,
-        restitution: None,
-        series: None,
-    }
+    crate::run(spec, &measure.run_config(dt_us, t_end_us))
 }
 
 #[cfg(test)]
@@ -731,33 +634,35 @@ mod tests {
     /// asserting each outcome is [`run`]'s with the same settings; how many
     /// chains stayed in the lanes.
     fn in_lanes_as_run(specs: &[ChainSpec], measure: Measure, t_end_us: f64) -> usize {
-        let cfg = RunConfig {
-            method: Method::Verlet { dt_us: None },
-            t_end_us,
-            until: if measure.to_t_end {
-                Until::TEnd
-            } else {
-                Until::FirstPeaks
-            },
-            maxima: measure.maxima,
-            ..RunConfig::default()
-        };
-        let mut in_lanes = 0;
+        paths_as_run(specs, measure, t_end_us, LaneKernel::detect())
+            .iter()
+            .filter(|&&p| p == ChainPath::Lanes)
+            .count()
+    }
+
+    /// [`in_lanes_as_run`] on `kernel`, errors compared by their text; the
+    /// path of each chain.
+    fn paths_as_run(specs: &[ChainSpec], measure: Measure, t_end_us: f64, kernel: LaneKernel) -> Vec<ChainPath> {
+        let cfg = measure.run_config(None, t_end_us);
+        let mut paths = vec![ChainPath::Scalar; specs.len()];
         run_verlet_batch_measuring(
             specs,
             None,
             t_end_us,
-            LaneKernel::detect(),
+            kernel,
             measure,
             &SlideTally::default(),
             |i, r, path| {
-                let (got, want) = (r.unwrap(), run(&specs[i], &cfg).unwrap());
-                assert_eq!(got, want, "chain {i}, {measure:?}");
-                assert_eq!(got.maxima.is_some(), measure.maxima && specs[i].grains() >= 2);
-                in_lanes += usize::from(path == ChainPath::Lanes);
+                let want = run(&specs[i], &cfg).map_err(|e| e.to_string());
+                let got = r.map_err(|e| e.to_string());
+                assert_eq!(got, want, "chain {i}, {measure:?} on {}", kernel.name());
+                if let Ok(got) = got {
+                    assert_eq!(got.maxima.is_some(), measure.maxima && specs[i].grains() >= 2);
+                }
+                paths[i] = path;
             },
         );
-        in_lanes
+        paths
     }
 
     #[test]
@@ -770,15 +675,15 @@ mod tests {
         for measure in [
             Measure {
                 maxima: true,
-                to_t_end: true,
+                until: Until::TEnd,
             },
             Measure {
                 maxima: true,
-                to_t_end: false,
+                until: Until::FirstPeaks,
             },
             Measure {
                 maxima: false,
-                to_t_end: true,
+                until: Until::TEnd,
             },
         ] {
             let in_lanes = in_lanes_as_run(&specs, measure, 80.0);
@@ -912,10 +817,181 @@ mod tests {
         }
         let measure = Measure {
             maxima: true,
-            to_t_end: true,
+            until: Until::TEnd,
         };
         let in_lanes = in_lanes_as_run(&specs, measure, 120.0);
         assert!(in_lanes >= 7, "{in_lanes} chains in the lanes to t_end");
+    }
+
+    /// Driven chains: struck and driven by a wall pulse, a force on a
+    /// grain, a right-wall piston (the whole chain stepped from the
+    /// start), with a dashpot, under a drag, a column; at rest and driven
+    /// by a sine (run to t_end, the transmission measured) or a step force
+    /// (no ratios); one squeezed out of the contact law's range during the
+    /// run and one before it starts (both errors); and a lossy driven chain,
+    /// beside plain chains.
+    fn driven_specs() -> Vec<ChainSpec> {
+        use hertzchain_core::{DashpotModel, Dissipation, Drive, Forcing, Initial, Motion};
+        // (The right wall pushed in and back: it does work on the chain.)
+        let pulse = Motion::Pulse {
+            amplitude_mm: -2e-4,
+            duration_us: 15.0,
+        };
+        let half_sine = |grain: usize, amplitude_kn: f64| Forcing::HalfSine {
+            grain,
+            amplitude_kn,
+            duration_us: 10.0,
+            start_us: 5.0,
+        };
+        let mut specs = Vec::new();
+        for i in 0..14 {
+            let grains = [10usize, 7, 12, 16, 9, 8, 11, 6, 14, 10, 5, 13, 9, 12][i];
+            let mut s = ChainSpec::doney_sen_tapered(grains, 0.01 * (i % 6) as f64, 0.0);
+            let mut drive = Drive::default();
+            match i {
+                0 => drive.right = Some(pulse.clone()),
+                1 => drive.forces.push(half_sine(3, 2.0)),
+                2 => {
+                    // (A piston: the right wall pushed in.)
+                    drive.right = Some(Motion::Ramp {
+                        amplitude_mm: -5e-4,
+                        duration_us: 40.0,
+                    })
+                }
+                3 => {
+                    drive.right = Some(pulse.clone());
+                    s.dissipation = Some(Dissipation {
+                        model: Some(DashpotModel::Viscous),
+                        gamma: 5.0,
+                        drag: 0.0,
+                    });
+                }
+                4 => {
+                    drive.forces.push(half_sine(2, 1.0));
+                    drive.forces.push(half_sine(5, -0.5));
+                    s.dissipation = Some(Dissipation {
+                        model: None,
+                        gamma: 0.0,
+                        drag: 0.02,
+                    });
+                }
+                5 => {
+                    make_column(&mut s, 2e-6);
+                    drive.forces.push(half_sine(1, 0.5));
+                }
+                6 => {
+                    // At rest, shaken by the left wall.
+                    s.initial = Initial::Struck {
+                        velocity_mm_per_us: 0.0,
+                    };
+                    drive.left = Some(Motion::Sine {
+                        amplitude_mm: 1e-5,
+                        frequency_khz: 20.0,
+                        duration_us: None,
+                    });
+                }
+                7 => {
+                    s.initial = Initial::Struck {
+                        velocity_mm_per_us: 0.0,
+                    };
+                    drive.forces.push(Forcing::Step {
+                        grain: 2,
+                        amplitude_kn: 1.0,
+                        duration_us: Some(30.0),
+                        start_us: 0.0,
+                    });
+                }
+                8 => {
+                    // Struck and shaken by the right wall.
+                    drive.right = Some(Motion::Sine {
+                        amplitude_mm: 2e-5,
+                        frequency_khz: 10.0,
+                        duration_us: Some(60.0),
+                    });
+                }
+                9 => {
+                    // Squeezed past the contact law's range while it runs.
+                    drive.forces.push(Forcing::Step {
+                        grain: 4,
+                        amplitude_kn: 2e6,
+                        duration_us: None,
+                        start_us: 0.0,
+                    });
+                }
+                10 => {
+                    // The walls must meet before t_end: refused at the start.
+                    s.initial = Initial::Struck {
+                        velocity_mm_per_us: 0.0,
+                    };
+                    drive.right = Some(Motion::Ramp {
+                        amplitude_mm: -1e3,
+                        duration_us: 10.0,
+                    });
+                }
+                11 => {
+                    s.omega = 0.05;
+                    drive.right = Some(pulse.clone());
+                }
+                _ => {}
+            }
+            if !(drive.left.is_none() && drive.right.is_none() && drive.forces.is_empty()) {
+                s.drive = Some(drive);
+            }
+            specs.push(s);
+        }
+        specs
+    }
+
+    #[test]
+    fn drives_run_in_the_lanes_bit_for_bit() {
+        let specs = driven_specs();
+        let measures = [
+            Measure::default(),
+            Measure {
+                maxima: true,
+                until: Until::FirstPeaks,
+            },
+            Measure {
+                maxima: true,
+                until: Until::TEnd,
+            },
+        ];
+        for kernel in [LaneKernel::Portable, LaneKernel::Avx2, LaneKernel::Avx512] {
+            if !kernel.available() {
+                continue;
+            }
+            for measure in measures {
+                let paths = paths_as_run(&specs, measure, 150.0, kernel);
+                for (i, s) in specs.iter().enumerate() {
+                    let want = match (s.drive.is_some(), s.omega > 0.0, i) {
+                        // (Refused before it starts, by the run.)
+                        (_, _, 10) => ChainPath::Scalar,
+                        (true, true, _) => ChainPath::Scalar,
+                        (true, false, _) => ChainPath::Lanes,
+                        _ => paths[i],
+                    };
+                    assert_eq!(paths[i], want, "chain {i}, {measure:?} on {}", kernel.name());
+                }
+            }
+        }
+        // The oracle's own sense: the scenes do what they are for.
+        let cfg = Measure::default().run_config(None, 150.0);
+        let out = |i: usize| run(&specs[i], &cfg);
+        // (The force's work and the piston's are in T_in.)
+        let ke0 = |i: usize| specs[i].build().unwrap().initial_kinetic_energy_j();
+        let forced = out(1).unwrap();
+        assert!(forced.t_in_j > 1.1 * ke0(1), "{} J, {} J", forced.t_in_j, ke0(1));
+        assert!(out(2).unwrap().t_in_j > ke0(2));
+        assert!(forced.t_n.value.is_some() && out(0).unwrap().t_n.value.is_some());
+        let shaken = out(6).unwrap();
+        assert!(shaken.t_n.value.is_none() && shaken.transmission.is_some() && shaken.stop_reason == crate::Stop::TEnd);
+        assert!(out(7).unwrap().t_n.value.is_none());
+        assert!(
+            matches!(out(9), Err(Error::DriveOutOfRange { .. })),
+            "{:?}",
+            out(9).err()
+        );
+        assert!(matches!(out(10), Err(Error::DriveCertainlyOutOfRange { .. })));
     }
 
     #[test]
