@@ -828,8 +828,8 @@ mod tests {
     /// start), with a dashpot, under a drag, a column; at rest and driven
     /// by a sine (run to t_end, the transmission measured) or a step force
     /// (no ratios); one squeezed out of the contact law's range during the
-    /// run and one before it starts (both errors); and a lossy driven chain,
-    /// beside plain chains.
+    /// run and one before it starts (both errors); a lossy driven chain; and
+    /// a precompressed chain at rest, beside plain chains.
     fn driven_specs() -> Vec<ChainSpec> {
         use hertzchain_core::{DashpotModel, Dissipation, Drive, Forcing, Initial, Motion};
         // (The right wall pushed in and back: it does work on the chain.)
@@ -844,8 +844,8 @@ mod tests {
             start_us: 5.0,
         };
         let mut specs = Vec::new();
-        for i in 0..14 {
-            let grains = [10usize, 7, 12, 16, 9, 8, 11, 6, 14, 10, 5, 13, 9, 12][i];
+        for i in 0..15 {
+            let grains = [10usize, 7, 12, 16, 9, 8, 11, 6, 14, 10, 5, 13, 9, 12, 8][i];
             let mut s = ChainSpec::doney_sen_tapered(grains, 0.01 * (i % 6) as f64, 0.0);
             let mut drive = Drive::default();
             match i {
@@ -932,6 +932,13 @@ mod tests {
                     s.omega = 0.05;
                     drive.right = Some(pulse.clone());
                 }
+                14 => {
+                    // Precompressed at rest, undriven: no ratios either.
+                    s.load = Some(hertzchain_core::Load::Force { force_kn: 0.2 });
+                    s.initial = Initial::Struck {
+                        velocity_mm_per_us: 0.0,
+                    };
+                }
                 _ => {}
             }
             if !(drive.left.is_none() && drive.right.is_none() && drive.forces.is_empty()) {
@@ -967,7 +974,7 @@ mod tests {
                         // (Refused before it starts, by the run.)
                         (_, _, 10) => ChainPath::Scalar,
                         (true, true, _) => ChainPath::Scalar,
-                        (true, false, _) => ChainPath::Lanes,
+                        (true, false, _) | (false, false, 14) => ChainPath::Lanes,
                         _ => paths[i],
                     };
                     assert_eq!(paths[i], want, "chain {i}, {measure:?} on {}", kernel.name());
@@ -985,7 +992,7 @@ mod tests {
         assert!(forced.t_n.value.is_some() && out(0).unwrap().t_n.value.is_some());
         let shaken = out(6).unwrap();
         assert!(shaken.t_n.value.is_none() && shaken.transmission.is_some() && shaken.stop_reason == crate::Stop::TEnd);
-        assert!(out(7).unwrap().t_n.value.is_none());
+        assert!(out(7).unwrap().t_n.value.is_none() && out(14).unwrap().t_n.value.is_none());
         assert!(
             matches!(out(9), Err(Error::DriveOutOfRange { .. })),
             "{:?}",
