@@ -63,6 +63,9 @@ pub struct VerletLanes {
     /// The drives (wall motions, forces on grains) of lossless lanes that
     /// have one.
     pub(super) drive: DriveRows,
+    /// Per contact, the overlap a watched lane's contact may reach
+    /// ([`Self::watch_range`]; +∞ elsewhere), mm.
+    range_limit: Vec<Lane>,
 }
 
 /// Steps between the per-lane energy checks (as in [`Verlet`](crate::Verlet)).
@@ -108,6 +111,7 @@ impl VerletLanes {
             hold_gain: z(),
             dashpot: DashpotRows::new(n + 2),
             drive: DriveRows::new(n + 2),
+            range_limit: vec![[f64::INFINITY; LANES]; n + 2],
         }
     }
 
@@ -246,6 +250,9 @@ impl VerletLanes {
         for x in &mut self.keep {
             x[lane] = 1.0;
         }
+        for x in &mut self.range_limit {
+            x[lane] = f64::INFINITY;
+        }
         self.dt[lane] = 0.0;
         self.half[lane] = 0.0;
         self.step[lane] = 0;
@@ -258,6 +265,29 @@ impl VerletLanes {
         self.sliding[lane] = false;
         self.dashpot.clear(lane);
         self.drive.clear(lane);
+    }
+
+    /// Watches `lane`'s overlaps: contact c may reach `limit_mm[c]`
+    /// ([`Self::beyond_range`]); until the lane is cleared or loaded.
+    pub fn watch_range(&mut self, lane: usize, limit_mm: &[f64]) {
+        for (row, &l) in self.range_limit.iter_mut().zip(limit_mm) {
+            row[lane] = l;
+        }
+    }
+
+    /// Per lane, whether a contact's overlap is not within its limit
+    /// (`!(δ ≤ limit)`, so a NaN overlap too; the limits of
+    /// [`Self::watch_range`]), in one pass over the rows for all lanes: a
+    /// lane that is not flagged has every contact within its limit.
+    pub fn beyond_range(&self) -> [bool; LANES] {
+        let mut beyond = [false; LANES];
+        for c in 0..=self.n {
+            let (u0, u1, gap, lim) = (&self.u[c], &self.u[c + 1], &self.gap[c], &self.range_limit[c]);
+            for l in 0..LANES {
+                beyond[l] |= !(u0[l] - u1[l] - gap[l] <= lim[l]);
+            }
+        }
+        beyond
     }
 
     /// Whether a lane under drag is occupied.

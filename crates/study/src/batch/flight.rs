@@ -48,12 +48,16 @@ impl InFlight {
         };
         lanes.load(lane, model, dt)?;
         let last_step = hertzchain_integrate::fixed_steps(cfg.t_end_us, dt)?;
+        let range = model.driven().then(|| RangeGuard::new(chain));
+        if let Some(g) = &range {
+            lanes.watch_range(lane, g.limits_mm());
+        }
         Ok(InFlight {
             job,
             probe,
             maxima: (cfg.maxima && chain.len() >= 2).then(|| MaxProbe::new(chain)),
             transmission: TransmissionProbe::new(model, cfg.t_end_us),
-            range: model.driven().then(|| RangeGuard::new(chain)),
+            range,
             stop_when_known: crate::run::stops_when_known(model, cfg),
             last_step,
             chain_len: chain.len(),
@@ -84,10 +88,14 @@ pub(super) fn out_of_range(model: &Model, f: &InFlight) -> Error {
     crate::run::out_of_range(model.chain(), b)
 }
 
-/// Shows the probes of `f` the state of `lane`, as [`crate::run`]'s do.
-pub(super) fn observe(lanes: &VerletLanes, lane: usize, f: &mut InFlight) -> Seen {
+/// Shows the probes of `f` the state of `lane`, as [`crate::run`]'s do;
+/// `may_breach`: whether the lane's overlaps may be out of range (false:
+/// [`VerletLanes::beyond_range`] found every one within it, so the range
+/// guard would not find one either).
+pub(super) fn observe(lanes: &VerletLanes, lane: usize, f: &mut InFlight, may_breach: bool) -> Seen {
     let t = lanes.t_us(lane);
-    if let Some(g) = &mut f.range
+    if may_breach
+        && let Some(g) = &mut f.range
         && g.check(t, |c| lanes.overlap(lane, c))
     {
         return Seen::OutOfRange;

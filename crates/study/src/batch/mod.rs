@@ -226,7 +226,7 @@ pub fn run_verlet_batch_measuring(
             match InFlight::start(job, model, lane, lanes, &cfg, dt_us) {
                 Ok(mut f) => {
                     // The scalar run shows the probes t = 0 first.
-                    let seen = observe(lanes, lane, &mut f);
+                    let seen = observe(lanes, lane, &mut f, true);
                     if seen == Seen::OutOfRange || (seen == Seen::Known && f.stop_when_known) {
                         let r = match seen {
                             Seen::OutOfRange => Err(out_of_range(model, &f)),
@@ -263,6 +263,11 @@ pub fn run_verlet_batch_measuring(
     }
     while flight.iter().any(Option::is_some) {
         lanes.step();
+        // (One pass over the rows for every driven lane's range guard.)
+        let beyond = match flight.iter().flatten().any(|f| f.range.is_some()) {
+            true => lanes.beyond_range(),
+            false => [false; LANES],
+        };
         for lane in 0..LANES {
             let Some(f) = &mut flight[lane] else {
                 continue;
@@ -289,7 +294,7 @@ pub fn run_verlet_batch_measuring(
             {
                 Some(Err(e.into()))
             } else {
-                match observe(&lanes, lane, f) {
+                match observe(&lanes, lane, f, beyond[lane]) {
                     // (As the scalar run: its energy check, then the drive's error.)
                     Seen::OutOfRange => Some(checked(crate::Stop::TEnd).and_then(|_| {
                         let model = built[f.job].as_ref().expect("a built chain is in flight");

@@ -60,6 +60,12 @@ impl RangeGuard {
         self.breach.as_ref()
     }
 
+    /// The overlap each contact may reach, mm (+∞ where it cannot
+    /// press: no contact).
+    pub fn limits_mm(&self) -> &[f64] {
+        &self.limit_mm
+    }
+
     /// Checks the state at a step's end, time `t`, whose contact `c` has
     /// overlap `overlap(c)`, mm: whether one is out of range (the breach
     /// is then kept).
