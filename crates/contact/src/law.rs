@@ -8,8 +8,10 @@ use crate::CONTACT_TIME_FACTOR;
 ///
 /// n = 3/2 is the Hertz law of spheres, computed as k δ √δ (exactly the
 /// operations of [`crate::hertz_force`], so Hertz chains keep their bits);
-/// any other n uses `powf`. Integrators pick the law once per step, outside
-/// their loops.
+/// n = 1, 2, 5/2 and 3 by products too (k δ, k δ δ, k δ δ √δ, k δ δ δ:
+/// [`Self::has_product_form`], which the SIMD lanes can step); any other n
+/// uses `powf`. Integrators pick the law once per step, outside their
+/// loops.
 ///
 /// # References
 ///
@@ -39,24 +41,52 @@ impl ContactLaw {
     pub fn is_hertz(&self) -> bool {
         self.n == 1.5
     }
-    /// F = k δ^n for δ > 0, else 0, kN.
+    /// Whether n is 1, 3/2, 2, 5/2 or 3: the force is then products and a
+    /// square root (the forms the SIMD lanes evaluate with selects,
+    /// [`Self::k_pow`]).
+    #[inline]
+    pub fn has_product_form(&self) -> bool {
+        matches!(self.n, 1.0 | 1.5 | 2.0 | 2.5 | 3.0)
+    }
+    /// k δ^n for δ ≥ 0: (k δ) √δ for Hertz, k δ, (k δ) δ, ((k δ) δ) √δ and
+    /// ((k δ) δ) δ for n = 1, 2, 5/2, 3 (in this order of operations), else
+    /// k δ^n by `powf`.
+    #[inline(always)]
+    pub fn k_pow(&self, k: f64, delta_mm: f64) -> f64 {
+        let (n, d) = (self.n, delta_mm);
+        if n == 1.5 {
+            k * d * d.sqrt()
+        } else if n == 1.0 {
+            k * d
+        } else if n == 2.0 {
+            k * d * d
+        } else if n == 2.5 {
+            k * d * d * d.sqrt()
+        } else if n == 3.0 {
+            k * d * d * d
+        } else {
+            k * d.powf(n)
+        }
+    }
+    /// F = k δ^n for δ > 0, else 0, kN ([`Self::k_pow`]).
     #[inline(always)]
     pub fn force(&self, k: f64, delta_mm: f64) -> f64 {
         if !(delta_mm > 0.0) {
             0.0
-        } else if self.is_hertz() {
-            k * delta_mm * delta_mm.sqrt()
         } else {
-            k * delta_mm.powf(self.n)
+            self.k_pow(k, delta_mm)
         }
     }
-    /// V = k δ^{n+1} / (n + 1) for δ > 0, else 0, J.
+    /// V = k δ^{n+1} / (n + 1) for δ > 0, else 0, J (k δ^n · δ / (n + 1)
+    /// where the force has a product form).
     #[inline(always)]
     pub fn potential(&self, k: f64, delta_mm: f64) -> f64 {
         if !(delta_mm > 0.0) {
             0.0
         } else if self.is_hertz() {
             0.4 * k * delta_mm * delta_mm * delta_mm.sqrt()
+        } else if self.has_product_form() {
+            self.k_pow(k, delta_mm) * delta_mm / (self.n + 1.0)
         } else {
             k * delta_mm.powf(self.n + 1.0) / (self.n + 1.0)
         }
@@ -152,6 +182,28 @@ mod tests {
         let a: f64 = 0.4;
         let general = 2.0 * std::f64::consts::PI.sqrt() * (ln_gamma(1.0 + a) - ln_gamma(0.5 + a)).exp();
         assert!((general - CONTACT_TIME_FACTOR).abs() < 1e-13, "{general}");
+    }
+
+    #[test]
+    fn product_forms_are_the_power_to_rounding() {
+        // k δ^n by products agrees with powf to a few ulps (the lanes
+        // evaluate the products); other exponents take powf itself.
+        for n in [1.0, 1.5, 2.0, 2.5, 3.0] {
+            let law = ContactLaw::new(n);
+            assert!(law.has_product_form());
+            for d in [1e-9, 3.7e-4, 0.013, 0.7, 2.0] {
+                let (got, want) = (law.force(1.7, d), 1.7 * f64::powf(d, n));
+                assert!(
+                    (got - want).abs() <= 4.0 * f64::EPSILON * want,
+                    "n = {n}, δ = {d}: {got} vs {want}"
+                );
+                let (got, want) = (law.potential(1.7, d), 1.7 * f64::powf(d, n + 1.0) / (n + 1.0));
+                assert!((got - want).abs() <= 6.0 * f64::EPSILON * want, "V, n = {n}, δ = {d}");
+            }
+        }
+        let law = ContactLaw::new(1.7);
+        assert!(!law.has_product_form());
+        assert_eq!(law.force(1.7, 0.013), 1.7 * 0.013f64.powf(1.7));
     }
 
     #[test]

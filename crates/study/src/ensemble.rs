@@ -285,10 +285,13 @@ mod tests {
             assert!(a.outcome.as_ref().is_some_and(|o| o.maxima.is_some()));
         }
         assert!(lanes.realisations.iter().any(|r| r.path == ChainPath::Lanes));
-        // RK45, a run that measures more, or a law other than Hertz's runs
-        // one realisation per task.
+        // RK45, a run that measures more, or a law whose force needs `powf`
+        // runs one realisation per task; a cone's (n = 2) runs in the lanes.
         let mut cone = disordered(0.0);
         cone.contact.exponent = 2.0;
+        let c = run_ensemble(&cone, &cfg, 3).unwrap();
+        assert!(c.realisations.iter().all(|r| r.path == ChainPath::Lanes));
+        cone.contact.exponent = 2.2;
         let c = run_ensemble(&cone, &cfg, 3).unwrap();
         assert!(c.realisations.iter().all(|r| r.path == ChainPath::Scalar));
         let spec = disordered(0.0);

@@ -7,6 +7,7 @@
 
 use super::dashpot::DashpotRows;
 use super::drive::DriveRows;
+use super::law::{LawElasticForces, LawExactForces};
 use super::{
     LANES, Lane, kernels::ElasticForces, kernels::ExactForces, kernels::near_any, kernels::step_avx2,
     kernels::step_avx2_body_force, kernels::step_avx2_elastic, kernels::step_avx512, kernels::step_avx512_elastic,
@@ -14,7 +15,7 @@ use super::{
     split::step_split, split::step_split_avx2,
 };
 use crate::{Error, Result, TimeScales};
-use hertzchain_contact::Model;
+use hertzchain_contact::{ContactLaw, Model};
 
 /// Up to [`LANES`] chains stepped together with one velocity Verlet step
 /// each (each lane with its own dt).
@@ -31,6 +32,10 @@ pub struct VerletLanes {
     pub(super) k: Vec<Lane>,
     pub(super) keep: Vec<Lane>,
     pub(super) gap: Vec<Lane>,
+    /// Each lane's force exponent n on its contact rows (3/2 elsewhere).
+    pub(super) exponent: Vec<Lane>,
+    /// Each lane's contact law.
+    pub(super) law: [ContactLaw; LANES],
     pub(super) inv_mass: Vec<Lane>,
     pub(super) mass: Vec<Lane>,
     pub(super) dt: Lane,
@@ -42,15 +47,15 @@ pub struct VerletLanes {
     pub(super) step: [u64; LANES],
     pub(super) grains: [usize; LANES],
     /// Each lane's body acceleration (gravity along the chain), mm/µs².
-    g: Lane,
+    pub(super) g: Lane,
     /// The body acceleration of each lane's own grains, by row (0 for
     /// ghost grains, the walls and lanes without one).
     pub(super) g_rows: Vec<Lane>,
     /// η/m of each lane's own grains under a drag η, by row (0 elsewhere).
     pub(super) drag_rows: Vec<Lane>,
     front: [usize; LANES],
-    e0: Lane,
-    scales: [Option<TimeScales>; LANES],
+    pub(super) e0: Lane,
+    pub(super) scales: [Option<TimeScales>; LANES],
     pub(super) lossy: [bool; LANES],
     /// Lanes that met a contact the scalar Verlet may hold (sliding mode).
     pub(super) sliding: [bool; LANES],
@@ -65,12 +70,8 @@ pub struct VerletLanes {
     pub(super) drive: DriveRows,
     /// Per contact, the overlap a watched lane's contact may reach
     /// ([`Self::watch_range`]; +∞ elsewhere), mm.
-    range_limit: Vec<Lane>,
+    pub(super) range_limit: Vec<Lane>,
 }
-
-/// Steps between the per-lane energy checks (as in [`Verlet`](crate::Verlet)).
-const CHECK_EVERY: u64 = 256;
-const ENERGY_SLACK: f64 = 0.05;
 
 impl VerletLanes {
     /// An empty batch for chains of up to `max_grains` grains.
@@ -92,6 +93,8 @@ impl VerletLanes {
             k: z(),
             keep: vec![[1.0; LANES]; n + 2],
             gap: z(),
+            exponent: vec![[1.5; LANES]; n + 2],
+            law: [ContactLaw::HERTZ; LANES],
             inv_mass: z(),
             mass: z(),
             dt: [0.0; LANES],
@@ -140,10 +143,11 @@ impl VerletLanes {
         // (A precompression or a body force is in the lanes: the t = 0 state
         // is the scalar integrator's static equilibrium, copied below, and
         // the lane steps the whole chain as the scalar run does.)
-        // F = k δ^n for n ≠ 3/2 needs `powf`, which does not vectorise: a
-        // lane pass through it ran slower than the scalar integrator
-        // (200 realisations of N = 100 at n = 2: 6.45 s against 5.30 s).
-        if !table.law().is_hertz() {
+        // F = k δ^n for n other than 1, 3/2, 2, 5/2, 3 needs `powf`, which
+        // does not vectorise: a lane pass through it ran slower than the
+        // scalar integrator (200 realisations of N = 100 at n = 2, when
+        // that took `powf`: 6.45 s against 5.30 s).
+        if !table.law().has_product_form() {
             return Err(Error::LanesNeedHertz {
                 exponent: table.law().exponent(),
             });
@@ -164,7 +168,9 @@ impl VerletLanes {
             self.inv_mass[i + 1][lane] = chain.inv_mass()[i];
             self.mass[i + 1][lane] = chain.mass_mg()[i];
         }
+        self.law[lane] = table.law();
         for c in 0..=n {
+            self.exponent[c][lane] = table.law().exponent();
             self.k[c][lane] = table.k()[c];
             self.keep[c][lane] = table.keep()[c];
             self.gap[c][lane] = table.gap_mm()[c];
@@ -253,6 +259,10 @@ impl VerletLanes {
         for x in &mut self.range_limit {
             x[lane] = f64::INFINITY;
         }
+        for x in &mut self.exponent {
+            x[lane] = 1.5;
+        }
+        self.law[lane] = ContactLaw::HERTZ;
         self.dt[lane] = 0.0;
         self.half[lane] = 0.0;
         self.step[lane] = 0;
@@ -267,27 +277,14 @@ impl VerletLanes {
         self.drive.clear(lane);
     }
 
-    /// Watches `lane`'s overlaps: contact c may reach `limit_mm[c]`
-    /// ([`Self::beyond_range`]); until the lane is cleared or loaded.
-    pub fn watch_range(&mut self, lane: usize, limit_mm: &[f64]) {
-        for (row, &l) in self.range_limit.iter_mut().zip(limit_mm) {
-            row[lane] = l;
-        }
+    /// The contact law of the chain in `lane` (Hertz when empty).
+    pub(super) fn law(&self, lane: usize) -> ContactLaw {
+        self.law[lane]
     }
 
-    /// Per lane, whether a contact's overlap is not within its limit
-    /// (`!(δ ≤ limit)`, so a NaN overlap too; the limits of
-    /// [`Self::watch_range`]), in one pass over the rows for all lanes: a
-    /// lane that is not flagged has every contact within its limit.
-    pub fn beyond_range(&self) -> [bool; LANES] {
-        let mut beyond = [false; LANES];
-        for c in 0..=self.n {
-            let (u0, u1, gap, lim) = (&self.u[c], &self.u[c + 1], &self.gap[c], &self.range_limit[c]);
-            for l in 0..LANES {
-                beyond[l] |= !(u0[l] - u1[l] - gap[l] <= lim[l]);
-            }
-        }
-        beyond
+    /// Whether an occupied lane's law is not Hertz.
+    fn any_law(&self) -> bool {
+        (0..LANES).any(|l| self.grains[l] > 0 && !self.law[l].is_hertz())
     }
 
     /// Whether a lane under drag is occupied.
@@ -376,16 +373,19 @@ impl VerletLanes {
         let mut near = !elastic;
         let body_force = (0..LANES).any(|l| self.grains[l] > 0 && self.g[l] != 0.0) || self.any_drag();
         match (self.kernel, elastic) {
-            _ if self.dashpot.any() || self.drive.any() => {
-                match (self.kernel, elastic) {
+            _ if self.dashpot.any() || self.drive.any() || self.any_law() => {
+                let law = self.any_law();
+                match (self.kernel, elastic, law) {
                     #[cfg(target_arch = "x86_64")]
                     // SAFETY: every kernel but the portable one is chosen only
                     // on a CPU with AVX2 (AVX-512F implies it).
-                    (LaneKernel::Avx2 | LaneKernel::Avx512 | LaneKernel::Avx512Fast, e) => unsafe {
-                        step_split_avx2(self, m, body_force, e)
+                    (LaneKernel::Avx2 | LaneKernel::Avx512 | LaneKernel::Avx512Fast, e, law) => unsafe {
+                        step_split_avx2(self, m, body_force, e, law)
                     },
-                    (_, true) => step_split::<ElasticForces>(self, m, body_force, false),
-                    (_, false) => step_split::<ExactForces>(self, m, body_force, true),
+                    (_, true, false) => step_split::<ElasticForces>(self, m, body_force, false),
+                    (_, false, false) => step_split::<ExactForces>(self, m, body_force, true),
+                    (_, true, true) => step_split::<LawElasticForces>(self, m, body_force, false),
+                    (_, false, true) => step_split::<LawExactForces>(self, m, body_force, true),
                 }
                 // (The sliding test ran inside the step, before the close
                 // shares moved the forces.)
@@ -440,71 +440,6 @@ impl VerletLanes {
             while self.front[l] < n && (self.v[self.front[l] + 1][l] != 0.0 || self.u[self.front[l] + 1][l] != 0.0) {
                 self.front[l] += 1;
             }
-        }
-    }
-
-    /// The energy check of the scalar integrator for `lane`, due every
-    /// 256 steps and at the end: a non-finite state or kinetic energy above
-    /// the input energy stops the run.
-    pub fn check(&self, lane: usize) -> Result<()> {
-        let n = self.grains[lane];
-        let mut ke = 0.0;
-        let mut worst = (0usize, 0.0f64);
-        for i in 0..n {
-            let v = self.v[i + 1][lane];
-            let e = 0.5 * self.mass[i + 1][lane] * v * v;
-            if !(e.is_finite() && self.u[i + 1][lane].is_finite()) {
-                return Err(self.unstable(lane, i, "a non-finite velocity or displacement".to_string()));
-            }
-            ke += e;
-            if e > worst.1 {
-                worst = (i, e);
-            }
-        }
-        // As the scalar integrator: KE + (1 − ω)V never grows under the loss law.
-        let pe: f64 = (0..=n)
-            .map(|c| self.keep[c][lane] * hertzchain_contact::hertz_potential(self.k[c][lane], self.overlap(lane, c)))
-            .sum();
-        // The body force's potential, −g Σ m_i u_i (0 at the start).
-        let g = self.g[lane];
-        let pe = pe
-            - if g != 0.0 {
-                g * (0..n)
-                    .map(|i| self.mass[i + 1][lane] * self.u[i + 1][lane])
-                    .sum::<f64>()
-            } else {
-                0.0
-            };
-        let allowed = self.e0[lane] + self.drive.work_bound(lane);
-        if !pe.is_finite() || ke + pe > allowed * (1.0 + ENERGY_SLACK) {
-            return Err(self.unstable(
-                lane,
-                worst.0,
-                format!(
-                    "the energy KE + (1 − ω)V (− g Σ m u) = {:.6e} J exceeds what the chain was given, {:.6e} J (initial energy + work by a drive; fastest grain)",
-                    ke + pe,
-                    allowed
-                ),
-            ));
-        }
-        Ok(())
-    }
-
-    /// Whether `lane` is due for its periodic energy check.
-    pub fn check_due(&self, lane: usize) -> bool {
-        self.step[lane].is_multiple_of(CHECK_EVERY)
-    }
-
-    fn unstable(&self, lane: usize, grain: usize, what: String) -> Error {
-        let dt = self.dt[lane];
-        let safe = self.scales[lane].map_or(0.25 * dt, |s| s.default_dt_us());
-        Error::Unstable {
-            t_us: self.t_us(lane),
-            step: self.step[lane],
-            grain: grain + 1,
-            what,
-            dt_us: dt,
-            suggest_us: safe.min(0.25 * dt),
         }
     }
 }

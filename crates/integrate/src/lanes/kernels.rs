@@ -76,6 +76,7 @@ pub(super) trait ForcePass {
         k: &[f64],
         keep: &[f64],
         gap: &[f64],
+        expo: &[f64],
         f: &mut [f64],
         rp: &mut [f64],
     );
@@ -94,6 +95,7 @@ impl ForcePass for ExactForces {
         k: &[f64],
         keep: &[f64],
         gap: &[f64],
+        _expo: &[f64],
         f: &mut [f64],
         rp: &mut [f64],
     ) {
@@ -131,6 +133,7 @@ impl ForcePass for ElasticForces {
         k: &[f64],
         _keep: &[f64],
         gap: &[f64],
+        _expo: &[f64],
         f: &mut [f64],
         _rp: &mut [f64],
     ) {
@@ -162,9 +165,10 @@ pub(super) fn force_pass<P: ForcePass>(s: &mut VerletLanes, m: usize) {
         let k = &s.k.as_flattened()[..len];
         let keep = &s.keep.as_flattened()[..len];
         let gap = &s.gap.as_flattened()[..len];
+        let expo = &s.exponent.as_flattened()[..len];
         let f = &mut s.f.as_flattened_mut()[..len];
         let rp = &mut s.rate_prev.as_flattened_mut()[..len];
-        P::forces(u0, u1, v0, v1, k, keep, gap, f, rp);
+        P::forces(u0, u1, v0, v1, k, keep, gap, expo, f, rp);
     }
 }
 

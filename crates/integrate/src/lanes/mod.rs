@@ -26,7 +26,9 @@
 mod batch;
 mod dashpot;
 mod drive;
+mod guard;
 mod kernels;
+mod law;
 mod select;
 mod sliding;
 mod split;

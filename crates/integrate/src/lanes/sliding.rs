@@ -72,7 +72,7 @@ impl VerletLanes {
             if keep >= 1.0 {
                 continue;
             }
-            let fl = hertzchain_contact::hertz_force(self.k[c][l], self.overlap(l, c));
+            let fl = self.law(l).force(self.k[c][l], self.overlap(l, c));
             let left = if c > 0 { im0[l] * self.f[c - 1][l] } else { 0.0 };
             let right = if c < self.n { im1[l] * self.f[c + 1][l] } else { 0.0 };
             let f_rest = (left + right) / (im0[l] + im1[l]);

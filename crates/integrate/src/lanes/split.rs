@@ -1,11 +1,13 @@
 //! The split step: lanes of which some need work between a step's phases
-//! (a dashpot, a drive) run the phases one by one over flat rows, in the
-//! scalar loop's order, with each lane's extra work between them.
+//! (a dashpot, a drive, a force exponent other than 3/2) run the phases one
+//! by one over flat rows, in the scalar loop's order, with each lane's
+//! extra work between them.
 
 use super::VerletLanes;
 use super::kernels::{
     ElasticForces, ExactForces, ForcePass, force_pass, kick, kick_body_force, kick_drift, kick_loaded, near_any,
 };
+use super::law::{LawElasticForces, LawExactForces};
 
 /// One step of lanes of which some need work between the step's phases (a
 /// dashpot, a drive), in the scalar loop's order: kick–drift, the driven
@@ -51,10 +53,11 @@ pub(super) fn step_split<P: ForcePass>(s: &mut VerletLanes, m: usize, body_force
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-pub(super) fn step_split_avx2(s: &mut VerletLanes, m: usize, body_force: bool, elastic: bool) {
-    if elastic {
-        step_split::<ElasticForces>(s, m, body_force, false)
-    } else {
-        step_split::<ExactForces>(s, m, body_force, true)
+pub(super) fn step_split_avx2(s: &mut VerletLanes, m: usize, body_force: bool, elastic: bool, law: bool) {
+    match (elastic, law) {
+        (true, false) => step_split::<ElasticForces>(s, m, body_force, false),
+        (false, false) => step_split::<ExactForces>(s, m, body_force, true),
+        (true, true) => step_split::<LawElasticForces>(s, m, body_force, false),
+        (false, true) => step_split::<LawExactForces>(s, m, body_force, true),
     }
 }

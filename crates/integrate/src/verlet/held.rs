@@ -107,7 +107,7 @@ impl<'c> Verlet<'c> {
             if std::mem::take(&mut unflagged) {
                 let keep = t.keep()[c];
                 let gain = 2.0 * dt * (im[c] + im[c + 1]) * (1.0 - keep) / keep;
-                let fl = hertzchain_contact::hertz_force(t.k()[c], u[c] - u[c + 1] - t.gap_mm()[c]);
+                let fl = t.law().force(t.k()[c], u[c] - u[c + 1] - t.gap_mm()[c]);
                 let left = if c > 0 { im[c] * f[c - 1] } else { 0.0 };
                 let right = if c < n { im[c + 1] * f[c + 1] } else { 0.0 };
                 let f_rest = (left + right) / (im[c] + im[c + 1]);

@@ -210,7 +210,7 @@ impl<'c> Verlet<'c> {
             thomas: (vec![0.0; n + 1], vec![0.0; n + 1]),
             candidates: Vec::with_capacity(n + 1),
             sliding_solve: true,
-            lane_like: table.law().is_hertz()
+            lane_like: table.law().has_product_form()
                 && !model.driven()
                 && !model.preloaded()
                 && chain.dissipation().is_none_or(|d| d.drag == 0.0),

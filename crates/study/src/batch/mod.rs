@@ -321,8 +321,8 @@ pub fn run_verlet_batch_measuring(
     }
 }
 
-/// Whether the lanes step `model`'s chain as the scalar Verlet does: Hertz
-/// contacts, and a drag or a drive only without a restitutive loss (the
+/// Whether the lanes step `model`'s chain as the scalar Verlet does: a
+/// contact law with a product form (n = 1, 3/2, 2, 5/2, 3), and a drag or a drive only without a restitutive loss (the
 /// lanes' sliding test does not carry their share of a held force; a
 /// dashpot's is in the forces the test reads). A precompression and a body force are in, without a loss: a
 /// lossy loaded chain starts with every contact loaded at dδ/dt = 0, which
@@ -333,7 +333,7 @@ pub(crate) fn lanes_step(model: &Model) -> bool {
     let drag = model.chain().dissipation().is_some_and(|d| d.drag > 0.0);
     // (A lossy chain may carry no drag, load or drive.)
     let lossy_plain = !(model.table().lossy() && (drag || model.preloaded() || model.driven()));
-    model.table().law().is_hertz() && lossy_plain
+    model.table().law().has_product_form() && lossy_plain
 }
 
 /// Whether a batch measuring `measure` steps `model`'s chain in a lane
@@ -489,39 +489,70 @@ mod tests {
     }
 
     #[test]
-    fn other_contact_laws_run_on_the_scalar_integrator_beside_hertz_lanes() {
-        // F = k δ^n for n = 1, 2, 2.5 beside Hertz chains in one batch, with
-        // and without loss, the Hertz prefactors or one stiffness for every
-        // contact: the others run on their own (the lanes would need `powf`,
-        // measured slower there), the Hertz chains in the lanes, and every
-        // outcome is the scalar integrator's.
+    fn force_exponents_run_in_the_lanes_bit_for_bit() {
+        // F = k δ^n for n = 1, 2, 5/2, 3 beside Hertz chains in one batch,
+        // with and without loss, the Hertz prefactors or one stiffness for
+        // every contact, one with a dashpot and one driven: every outcome is
+        // the scalar integrator's on every kernel; the exponents with a
+        // product form run in the lanes (lossy ones until a contact may
+        // slide), n = 1.7 and 4 (`powf`) on their own.
+        use hertzchain_core::{DashpotModel, Dissipation, Drive, Forcing};
         let mut specs = Vec::new();
-        for (i, n) in [1.0, 2.0, 1.5, 2.5].into_iter().enumerate() {
+        for (i, n) in [1.0, 2.0, 1.5, 2.5, 3.0, 1.7, 4.0].into_iter().enumerate() {
             for (j, (grains, w)) in [(4usize, 0.0), (9, 0.05), (15, 0.0), (6, 0.1)].into_iter().enumerate() {
                 let mut s = ChainSpec::doney_sen_tapered(grains, 0.05, w);
                 s.contact.exponent = n;
                 if (i + j) % 3 == 1 {
                     s.contact.stiffness_kn_per_mm_n = Some(400.0);
                 }
+                if j == 2 && i % 2 == 0 {
+                    s.dissipation = Some(Dissipation {
+                        model: Some(DashpotModel::Viscous),
+                        gamma: 2.0,
+                        drag: 0.0,
+                    });
+                }
+                if j == 2 && i % 2 == 1 {
+                    s.drive = Some(Drive {
+                        forces: vec![Forcing::HalfSine {
+                            grain: 2,
+                            amplitude_kn: 1.0,
+                            duration_us: 10.0,
+                            start_us: 5.0,
+                        }],
+                        ..Drive::default()
+                    });
+                }
                 specs.push(s);
             }
         }
-        let expected: Vec<RunOutcome> = specs.iter().map(|s| scalar(s, None, 1000.0).unwrap()).collect();
-        let mut hertz_in_lanes = 0;
-        run_verlet_batch(&specs, None, 1000.0, LaneKernel::detect(), |i, r, path| {
-            assert_eq!(
-                r.as_ref().ok(),
-                Some(&expected[i]),
-                "chain {i} (n = {})",
-                specs[i].contact.exponent
-            );
-            if specs[i].contact.exponent == 1.5 {
-                hertz_in_lanes += usize::from(path == ChainPath::Lanes);
-            } else {
-                assert_eq!(path, ChainPath::Scalar, "chain {i} (n = {})", specs[i].contact.exponent);
+        for (kernel, paths) in paths_on_every_kernel(&specs) {
+            let mut lossy_in_lanes = 0;
+            for (i, s) in specs.iter().enumerate() {
+                let n = s.contact.exponent;
+                if n == 1.7 || n == 4.0 {
+                    assert_eq!(paths[i], ChainPath::Scalar, "chain {i} (n = {n}) on {}", kernel.name());
+                } else if s.omega == 0.0 {
+                    assert_eq!(paths[i], ChainPath::Lanes, "chain {i} (n = {n}) on {}", kernel.name());
+                } else {
+                    lossy_in_lanes += usize::from(paths[i] == ChainPath::Lanes && n != 1.5);
+                }
             }
-        });
-        assert!(hertz_in_lanes >= 2, "{hertz_in_lanes} Hertz chains in the lanes");
+            assert!(
+                lossy_in_lanes >= 2,
+                "{lossy_in_lanes} lossy chains of n ≠ 3/2 through on {}",
+                kernel.name()
+            );
+        }
+        // Alone in a batch (the law passes only), and run to t_end with the maxima.
+        let laws: Vec<ChainSpec> = specs.iter().filter(|s| s.contact.exponent != 1.5).cloned().collect();
+        paths_on_every_kernel(&laws);
+        let measure = Measure {
+            maxima: true,
+            until: Until::TEnd,
+        };
+        // (Lossy chains run to t_end run on their own.)
+        assert!(in_lanes_as_run(&laws, measure, 100.0) >= 8);
     }
 
     #[test]
