@@ -107,13 +107,6 @@ pub enum Error {
         /// The chain's exponent.
         exponent: f64,
     },
-    /// The SIMD lanes step chains without a drive only (and a drag only
-    /// where lossless).
-    #[error(
-        "the SIMD lanes step chains without a drive, and a drag only without a restitutive loss; this chain \
-         runs on the scalar integrator (`kernel` scalar)"
-    )]
-    LanesNeedPlainChain,
     /// Nothing moves, so there is no time scale and nothing to simulate.
     #[error(
         "no grain moves initially (v0 = 0): give the struck grain a non-zero velocity \

@@ -152,13 +152,10 @@ impl VerletLanes {
                 exponent: table.law().exponent(),
             });
         }
-        // (A drag or a drive is in the lanes on a lossless chain: the lanes'
-        // sliding test does not carry its share of a held force. A
-        // dashpot's share is in the forces the test reads.)
+        // (A drag or a drive is in the lanes with a loss too: the lanes'
+        // sliding test carries their shares of a held contact's relative
+        // acceleration, and a dashpot's is in the forces the test reads.)
         let drag = chain.dissipation().map_or(0.0, |d| d.drag);
-        if (drag > 0.0 || model.driven()) && table.lossy() {
-            return Err(Error::LanesNeedPlainChain);
-        }
         // The scalar integrator validates the step and computes the t = 0
         // forces; the lane starts from exactly its state.
         let scalar = crate::Verlet::new(model, dt_us)?;
@@ -373,7 +370,9 @@ impl VerletLanes {
         let mut near = !elastic;
         let body_force = (0..LANES).any(|l| self.grains[l] > 0 && self.g[l] != 0.0) || self.any_drag();
         match (self.kernel, elastic) {
-            _ if self.dashpot.any() || self.drive.any() || self.any_law() => {
+            // (A lossy lane under drag too: its sliding test reads the last
+            // step's accelerations, before the kick.)
+            _ if self.dashpot.any() || self.drive.any() || self.any_law() || (!elastic && self.any_drag()) => {
                 let law = self.any_law();
                 match (self.kernel, elastic, law) {
                     #[cfg(target_arch = "x86_64")]

@@ -6,6 +6,10 @@
 //! the kick adds each lane's external accelerations on flat rows with one
 //! select, so every lane performs the scalar operations and keeps its bits.
 //!
+//! In a lossy lane the walls' discrete accelerations are kept too: the
+//! sliding test reads the drive's share of a contact's relative
+//! acceleration, as the scalar held-contact solve does.
+//!
 //! A lane's walls are its rows 0 and n + 1 (the first ghost grain stands
 //! in for the right wall): the drift may move row n + 1, so its position at
 //! the step's start is kept for the discrete wall velocity, as the scalar
@@ -99,6 +103,12 @@ impl DriveRows {
         self.lanes[lane].as_ref().map_or(0.0, |d| d.power)
     }
 
+    /// The padded accelerations `lane`'s drive gives this kick (the scalar
+    /// `drive_acc`; the walls' only in a lossy lane), None without one.
+    pub(super) fn acc(&self, lane: usize) -> Option<&[f64]> {
+        self.lanes[lane].as_ref().map(|d| &d.acc[..])
+    }
+
     /// The positive work `lane`'s drive has done so far, J (0 without one).
     pub(super) fn work_bound(&self, lane: usize) -> f64 {
         self.lanes[lane].as_ref().map_or(0.0, |d| d.work_bound)
@@ -131,6 +141,13 @@ impl VerletLanes {
             u[n + 1][l] = r1.u_mm;
             v[0][l] = (l1.u_mm - l0) / dt;
             v[n + 1][l] = (r1.u_mm - r0) / dt;
+            if self.lossy[l] {
+                // (The walls' discrete accelerations: the sliding test's
+                // share of the drive, as the scalar held-contact solve's.)
+                let [l2, r2] = d.driver.walls(t1 + dt, false);
+                d.acc[0] = (l2.u_mm - 2.0 * l1.u_mm + l0) / (dt * dt);
+                d.acc[n + 1] = (r2.u_mm - 2.0 * r1.u_mm + r0) / (dt * dt);
+            }
             d.driver.force_accel_mean(t1 - 0.5 * dt, t1 + 0.5 * dt, &mut d.acc);
             for &p in d.driver.forced() {
                 ext[p][l] = d.acc[p];

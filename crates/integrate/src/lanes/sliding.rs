@@ -24,6 +24,23 @@ pub(crate) fn may_hold(fc: f64, rate: f64, gain: f64, keep: f64, fl: f64, f_rest
 }
 
 impl VerletLanes {
+    /// The relative acceleration of contact `c` in `lane` besides the
+    /// contact forces, as the scalar held-contact solve's: the body force's
+    /// share, the drag's at the velocities predicted for t_{n+1} (before
+    /// the kick: `a` is the last step's) and a drive's.
+    fn extra_accel(&self, lane: usize, c: usize) -> f64 {
+        let n = self.grains[lane];
+        let body = crate::held::body_relative_accel(c, n, self.g[lane]);
+        let drag = if self.drag_rows[1][lane] != 0.0 {
+            let d = |p: usize| self.drag_rows[p][lane] * (self.v[p][lane] + self.half[lane] * self.a[p][lane]);
+            d(c + 1) - d(c)
+        } else {
+            0.0
+        };
+        let driven = self.drive.acc(lane).map_or(0.0, |a| a[c] - a[c + 1]);
+        body + drag + driven
+    }
+
     /// Whether `lane` has met a contact that the scalar [`Verlet`](crate::Verlet)
     /// may hold at dδ/dt = 0 (the sliding mode of the loss law, solved there
     /// by a tridiagonal solve the lanes do not do). From the step at which
@@ -75,10 +92,121 @@ impl VerletLanes {
             let fl = self.law(l).force(self.k[c][l], self.overlap(l, c));
             let left = if c > 0 { im0[l] * self.f[c - 1][l] } else { 0.0 };
             let right = if c < self.n { im1[l] * self.f[c + 1][l] } else { 0.0 };
-            let f_rest = (left + right) / (im0[l] + im1[l]);
+            let f_rest = (left + right + self.extra_accel(l, c)) / (im0[l] + im1[l]);
             if may_hold(fc, self.rate_prev[c][l], gain, keep, fl, f_rest) {
                 self.sliding[l] = true;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::LaneKernel;
+    use hertzchain_contact::Model;
+    use hertzchain_core::{ChainSpec, Drive, End, Forcing};
+
+    /// A lossy three-grain chain, free at the left, grain 1 pushed by F
+    /// (or not), put by hand in a state where contact 1 carries F and
+    /// contact 2 0.9 F at rest and contact 3 is open: with the force's
+    /// share of contact 1's relative acceleration its neighbours hold it at
+    /// rest inside [(1 − ω)F, F]; without it they do not, and neither holds
+    /// contact 2.
+    fn flagged(pushed: bool) -> bool {
+        let force = 0.5;
+        let mut spec = ChainSpec::doney_sen_monodisperse(3, 0.1);
+        spec.left = End::Free;
+        if pushed {
+            spec.drive = Some(Drive {
+                forces: vec![Forcing::Step {
+                    grain: 1,
+                    amplitude_kn: force,
+                    duration_us: None,
+                    start_us: 0.0,
+                }],
+                ..Drive::default()
+            });
+        }
+        let model = Model::new(spec.build().unwrap()).unwrap();
+        let mut lanes = VerletLanes::new(3, LaneKernel::Portable);
+        lanes.load(0, &model, 1e-3).unwrap();
+        let k = model.table().k();
+        let delta = |f: f64, c: usize| (f / k[c]).powf(2.0 / 3.0);
+        let (d1, d2) = (delta(force, 1), delta(0.9 * force, 2));
+        // Padded rows: 0 the free end, 4 the right wall; δ_c = u_c − u_{c+1}.
+        let u = [0.0, d1 + d2 - 1e-3, d2 - 1e-3, -1e-3, 0.0];
+        for p in 0..5 {
+            lanes.u[p][0] = u[p];
+            lanes.v[p][0] = 0.0;
+            lanes.a[p][0] = 0.0;
+        }
+        for (c, f) in [
+            0.0,
+            model.table().law().force(k[1], d1),
+            model.table().law().force(k[2], d2),
+            0.0,
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            lanes.f[c][0] = f;
+            lanes.rate_prev[c][0] = 0.0;
+        }
+        lanes.detect_sliding(3);
+        lanes.sliding(0)
+    }
+
+    /// Two lossy tapered grains with free ends under a drag η (or not),
+    /// moving together at V with their contact carrying F: the drag slows
+    /// the lighter second grain more, so that the first presses on it with
+    /// η (1/m₂ − 1/m₁) V / (1/m₁ + 1/m₂), set to 0.95 F, which holds the
+    /// contact at rest inside [(1 − ω)F, F]; without the drag's share
+    /// nothing holds it.
+    fn flagged_under_drag(drag: bool) -> bool {
+        use hertzchain_core::Dissipation;
+        let (force, eta) = (0.5, 0.5);
+        let mut spec = ChainSpec::doney_sen_tapered(2, 0.3, 0.1);
+        spec.left = End::Free;
+        spec.right = End::Free;
+        spec.dissipation = drag.then_some(Dissipation {
+            model: None,
+            gamma: 0.0,
+            drag: eta,
+        });
+        let model = Model::new(spec.build().unwrap()).unwrap();
+        let im = model.chain().inv_mass();
+        let speed = 0.95 * force * (im[0] + im[1]) / (eta * (im[1] - im[0]));
+        let mut lanes = VerletLanes::new(2, LaneKernel::Portable);
+        lanes.load(0, &model, 1e-3).unwrap();
+        let k = model.table().k();
+        let d1 = (force / k[1]).powf(2.0 / 3.0);
+        let (u, v) = ([0.0, d1, 0.0, 0.0], [0.0, speed, speed, 0.0]);
+        for p in 0..4 {
+            lanes.u[p][0] = u[p];
+            lanes.v[p][0] = v[p];
+            lanes.a[p][0] = 0.0;
+        }
+        for (c, f) in [0.0, model.table().law().force(k[1], d1), 0.0].into_iter().enumerate() {
+            lanes.f[c][0] = f;
+            lanes.rate_prev[c][0] = 0.0;
+        }
+        lanes.detect_sliding(2);
+        lanes.sliding(0)
+    }
+
+    #[test]
+    fn the_sliding_test_carries_a_drags_share() {
+        assert!(flagged_under_drag(true), "the drag holds the contact at rest");
+        assert!(!flagged_under_drag(false), "without the drag nothing holds it");
+    }
+
+    #[test]
+    fn the_sliding_test_carries_a_drives_share() {
+        assert!(
+            flagged(true),
+            "the pushed contact is held at rest by its neighbour and the force"
+        );
+        assert!(!flagged(false), "without the force nothing holds it");
     }
 }

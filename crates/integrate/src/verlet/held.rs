@@ -110,7 +110,7 @@ impl<'c> Verlet<'c> {
                 let fl = t.law().force(t.k()[c], u[c] - u[c + 1] - t.gap_mm()[c]);
                 let left = if c > 0 { im[c] * f[c - 1] } else { 0.0 };
                 let right = if c < n { im[c + 1] * f[c + 1] } else { 0.0 };
-                let f_rest = (left + right) / (im[c] + im[c + 1]);
+                let f_rest = (left + right + extra(c)) / (im[c] + im[c + 1]);
                 debug_assert!(
                     crate::lanes::may_hold(f[c], rate(c), gain, keep, fl, f_rest),
                     "contact {c}: the held-contact solve changes a force the lanes' sliding test does not flag \

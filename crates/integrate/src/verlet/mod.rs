@@ -99,9 +99,9 @@ pub struct Verlet<'c> {
     switched: Vec<bool>,
     /// Whether held contacts are solved for ([`Self::without_sliding_solve`]).
     sliding_solve: bool,
-    /// Whether the SIMD lanes step this chain (Hertz, undamped, undriven,
-    /// unloaded): the held-contact solve then asserts, in debug builds,
-    /// that the lanes' sliding test flags what it changes.
+    /// Whether the SIMD lanes step this chain when lossy (a law with a
+    /// product form, unloaded): the held-contact solve then asserts, in
+    /// debug builds, that the lanes' sliding test flags what it changes.
     lane_like: bool,
     /// Moving walls and external forces, if any.
     driver: Option<crate::drive::Driver>,
@@ -210,10 +210,7 @@ impl<'c> Verlet<'c> {
             thomas: (vec![0.0; n + 1], vec![0.0; n + 1]),
             candidates: Vec::with_capacity(n + 1),
             sliding_solve: true,
-            lane_like: table.law().has_product_form()
-                && !model.driven()
-                && !model.preloaded()
-                && chain.dissipation().is_none_or(|d| d.drag == 0.0),
+            lane_like: table.law().has_product_form() && !model.preloaded(),
             hold_entries: 0,
             n_held: 0,
             hold_unsolved: 0,

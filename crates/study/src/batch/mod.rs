@@ -322,17 +322,16 @@ pub fn run_verlet_batch_measuring(
 }
 
 /// Whether the lanes step `model`'s chain as the scalar Verlet does: a
-/// contact law with a product form (n = 1, 3/2, 2, 5/2, 3), and a drag or a drive only without a restitutive loss (the
-/// lanes' sliding test does not carry their share of a held force; a
-/// dashpot's is in the forces the test reads). A precompression and a body force are in, without a loss: a
-/// lossy loaded chain starts with every contact loaded at dδ/dt = 0, which
-/// passes the lanes' sliding test at the first step, so its lane's work
-/// would be thrown away (64 realisations of a 30-grain column at ω = 0.05:
-/// 0.54 s through the lanes, 0.43 s one at a time).
+/// contact law with a product form (n = 1, 3/2, 2, 5/2, 3), with any
+/// dashpot, drag or drive (the lanes' sliding test carries their shares of
+/// a held contact's relative acceleration). A precompression and a body
+/// force are in, without a loss: a lossy loaded chain starts with every
+/// contact loaded at dδ/dt = 0, which passes the lanes' sliding test at
+/// the first step, so its lane's work would be thrown away (64
+/// realisations of a 30-grain column at ω = 0.05: 0.54 s through the
+/// lanes, 0.43 s one at a time).
 pub(crate) fn lanes_step(model: &Model) -> bool {
-    let drag = model.chain().dissipation().is_some_and(|d| d.drag > 0.0);
-    // (A lossy chain may carry no drag, load or drive.)
-    let lossy_plain = !(model.table().lossy() && (drag || model.preloaded() || model.driven()));
+    let lossy_plain = !(model.table().lossy() && model.preloaded());
     model.table().law().has_product_form() && lossy_plain
 }
 
@@ -762,7 +761,7 @@ mod tests {
         for (kernel, paths) in paths_on_every_kernel(&specs) {
             assert_eq!(paths[0], ChainPath::Lanes, "{}", kernel.name());
             assert_eq!(paths[1], ChainPath::Lanes, "{}", kernel.name());
-            assert_eq!(
+            assert_ne!(
                 paths[2],
                 ChainPath::Scalar,
                 "a lossy chain under drag, {}",
@@ -880,8 +879,8 @@ mod tests {
             start_us: 5.0,
         };
         let mut specs = Vec::new();
-        for i in 0..15 {
-            let grains = [10usize, 7, 12, 16, 9, 8, 11, 6, 14, 10, 5, 13, 9, 12, 8][i];
+        for i in 0..17 {
+            let grains = [10usize, 7, 12, 16, 9, 8, 11, 6, 14, 10, 5, 13, 9, 12, 8, 20, 16][i];
             let mut s = ChainSpec::doney_sen_tapered(grains, 0.01 * (i % 6) as f64, 0.0);
             let mut drive = Drive::default();
             match i {
@@ -968,6 +967,20 @@ mod tests {
                     s.omega = 0.05;
                     drive.right = Some(pulse.clone());
                 }
+                15 | 16 => {
+                    // Lossy, struck and pushed on from behind by a constant
+                    // force: the contacts behind the pulse come to rest
+                    // under it in the sliding mode (the force is part of
+                    // what holds them, which the lanes' test must carry).
+                    s.omega = 0.1;
+                    s.left = hertzchain_core::End::Free;
+                    drive.forces.push(Forcing::Step {
+                        grain: 1,
+                        amplitude_kn: if i == 15 { 2.0 } else { 0.5 },
+                        duration_us: None,
+                        start_us: 0.0,
+                    });
+                }
                 14 => {
                     // Precompressed at rest, undriven: no ratios either.
                     s.load = Some(hertzchain_core::Load::Force { force_kn: 0.2 });
@@ -1009,11 +1022,19 @@ mod tests {
                     let want = match (s.drive.is_some(), s.omega > 0.0, i) {
                         // (Refused before it starts, by the run.)
                         (_, _, 10) => ChainPath::Scalar,
-                        (true, true, _) => ChainPath::Scalar,
-                        (true, false, _) | (false, false, 14) => ChainPath::Lanes,
+                        // (Lossy and run to t_end: on its own.)
+                        (true, true, _) if measure.until == Until::TEnd => ChainPath::Scalar,
+                        // (In a lane until a contact may slide.)
+                        (true, true, _) if paths[i] == ChainPath::Rerun => ChainPath::Rerun,
+                        (true, _, _) | (false, false, 14) => ChainPath::Lanes,
                         _ => paths[i],
                     };
                     assert_eq!(paths[i], want, "chain {i}, {measure:?} on {}", kernel.name());
+                }
+                if measure.until != Until::TEnd {
+                    // (The pushed chains meet the sliding mode, flagged in their lanes.)
+                    assert_eq!(paths[15], ChainPath::Rerun, "{measure:?} on {}", kernel.name());
+                    assert_eq!(paths[16], ChainPath::Rerun, "{measure:?} on {}", kernel.name());
                 }
             }
         }
