@@ -98,12 +98,13 @@ pub enum Error {
         /// The lane asked for.
         lane: usize,
     },
-    /// The SIMD lanes step the Hertz law only.
+    /// The SIMD lanes step the laws whose force is products and a square
+    /// root only (n = 1, 3/2, 2, 5/2, 3).
     #[error(
-        "the SIMD lanes step the Hertz law (n = 1.5) only; a chain with exponent n = {exponent} runs on the \
-         scalar integrator (`kernel` scalar)"
+        "the SIMD lanes step the force exponents n = 1, 1.5, 2, 2.5 and 3 only (the others need `powf`); a chain \
+         with exponent n = {exponent} runs on the scalar integrator (`kernel` scalar)"
     )]
-    LanesNeedHertz {
+    LanesNeedProductForm {
         /// The chain's exponent.
         exponent: f64,
     },

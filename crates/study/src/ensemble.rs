@@ -138,8 +138,9 @@ const BATCH_REALISATIONS: usize = 4 * hertzchain_integrate::LANES;
 /// thread count.
 ///
 /// A Verlet ensemble that measures T_N and F_N alone, to the first peaks,
-/// of a chain the SIMD lanes step (Hertz contacts, no dashpot or drive,
-/// loaded or not, under a body force or not, a drag where lossless) runs its realisations in lane batches ([`crate::batch`]) on
+/// of a chain the SIMD lanes step (a force exponent of 1, 3/2, 2, 5/2 or 3,
+/// with any dashpot, drag, drive, load or body force, loaded only where
+/// lossless) runs its realisations in lane batches ([`crate::batch`]) on
 /// the widest kernel the CPU has: the same results bit for bit (a
 /// realisation that meets a contact that may slide is rerun on its own),
 /// each realisation saying which path it took. Everything else runs one

@@ -148,7 +148,7 @@ impl VerletLanes {
         // scalar integrator (200 realisations of N = 100 at n = 2, when
         // that took `powf`: 6.45 s against 5.30 s).
         if !table.law().has_product_form() {
-            return Err(Error::LanesNeedHertz {
+            return Err(Error::LanesNeedProductForm {
                 exponent: table.law().exponent(),
             });
         }

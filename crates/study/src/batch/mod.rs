@@ -212,9 +212,9 @@ pub fn run_verlet_batch_measuring(
                 || (model.table().lossy() && slides.most_rerun())
                 || crate::run::certainly_out_of_range(model, &cfg).is_some()
             {
-                // The lanes step Hertz chains only, lossy ones without a
-                // load, drag or drive (and while most of them do not meet a
-                // sliding contact); a drive refused before its run starts
+                // The lanes step the laws with a product form only, lossy
+                // chains without a load (and while most of them do not meet
+                // a sliding contact); a drive refused before its run starts
                 // is refused by the run.
                 done(
                     job,
