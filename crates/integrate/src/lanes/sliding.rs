@@ -201,6 +201,69 @@ mod tests {
         assert!(!flagged_under_drag(false), "without the drag nothing holds it");
     }
 
+    /// A lossy two-grain chain, free at the left, whose right wall shakes
+    /// (u = A sin ωt), at the step whose end is a crest of the wall: grain
+    /// 2 rides on the wall, which decelerates it with −A ω² (the discrete
+    /// acceleration the scalar solve reads), so that their contact carrying
+    /// F = 0.95 F_load(δ) at rest is held by the wall's share alone (a lane
+    /// marked lossless keeps no wall acceleration: `lossy`).
+    fn flagged_by_the_wall(lossy: bool) -> bool {
+        use hertzchain_core::Motion;
+        let (amplitude, khz, dt) = (1e-3, 10.0, 1e-3);
+        let mut spec = ChainSpec::doney_sen_monodisperse(2, 0.1);
+        spec.left = End::Free;
+        spec.drive = Some(Drive {
+            right: Some(Motion::Sine {
+                amplitude_mm: amplitude,
+                frequency_khz: khz,
+                duration_us: None,
+            }),
+            ..Drive::default()
+        });
+        let model = Model::new(spec.build().unwrap()).unwrap();
+        let mut lanes = VerletLanes::new(2, LaneKernel::Portable);
+        lanes.load(0, &model, dt).unwrap();
+        // (Whether the lane keeps the walls' accelerations.)
+        lanes.lossy[0] = lossy;
+        // The step from t0 to t1 = a quarter period (the crest).
+        let w = 2.0 * std::f64::consts::PI * khz * 1e-3;
+        let quarter = (0.25 * 1e3 / khz / dt).round() as u64;
+        lanes.step[0] = quarter - 1;
+        lanes.u[3][0] = amplitude * (w * (quarter - 1) as f64 * dt).sin();
+        lanes.drive_save_walls();
+        lanes.drive_walls();
+        let wall_acc = lanes.drive.acc(0).unwrap()[3];
+        assert!(
+            wall_acc < 0.0 || !lossy,
+            "the wall decelerates at its crest: {wall_acc}"
+        );
+        let k = model.table().k();
+        let im2 = model.chain().inv_mass()[1];
+        let f_load = amplitude * w * w / im2 / 0.95;
+        let d2 = (f_load / k[2]).powf(2.0 / 3.0);
+        let wall_u = lanes.u[3][0];
+        lanes.u[2][0] = wall_u + d2;
+        lanes.u[1][0] = wall_u + d2 - 1e-3;
+        lanes.v[1][0] = 0.0;
+        lanes.v[2][0] = lanes.v[3][0];
+        for (c, f) in [0.0, 0.0, model.table().law().force(k[2], d2)].into_iter().enumerate() {
+            lanes.f[c][0] = f;
+            lanes.rate_prev[c][0] = 0.0;
+        }
+        lanes.detect_sliding(2);
+        lanes.sliding(0)
+    }
+
+    #[test]
+    fn the_sliding_test_carries_a_moving_walls_share() {
+        assert!(
+            flagged_by_the_wall(true),
+            "the wall's deceleration holds the contact at rest"
+        );
+        // (Without the wall's acceleration nothing holds it.)
+        assert!(!flagged_by_the_wall(false));
+    }
+
     #[test]
     fn the_sliding_test_carries_a_drives_share() {
         assert!(
