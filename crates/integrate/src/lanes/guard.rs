@@ -44,15 +44,7 @@ impl VerletLanes {
             };
         let allowed = self.e0[lane] + self.drive.work_bound(lane);
         if !pe.is_finite() || ke + pe > allowed * (1.0 + ENERGY_SLACK) {
-            return Err(self.unstable(
-                lane,
-                worst.0,
-                format!(
-                    "the energy KE + (1 − ω)V (− g Σ m u) = {:.6e} J exceeds what the chain was given, {:.6e} J (initial energy + work by a drive; fastest grain)",
-                    ke + pe,
-                    allowed
-                ),
-            ));
+            return Err(self.unstable(lane, worst.0, crate::verlet::energy_gain(ke + pe, allowed)));
         }
         Ok(())
     }

@@ -45,14 +45,7 @@ impl<'c> Verlet<'c> {
             };
         let allowed = self.e0_j + self.work_bound;
         if !pe.is_finite() || ke + pe > allowed * (1.0 + ENERGY_SLACK) {
-            return Err(self.unstable(
-                worst.0,
-                format!(
-                    "the energy KE + (1 − ω)V (− g Σ m u) = {:.6e} J exceeds what the chain was given, {:.6e} J (initial energy + work by a drive; fastest grain)",
-                    ke + pe,
-                    allowed
-                ),
-            ));
+            return Err(self.unstable(worst.0, energy_gain(ke + pe, allowed)));
         }
         Ok(())
     }
@@ -67,4 +60,12 @@ impl<'c> Verlet<'c> {
             suggest_us: self.scales.default_dt_us().min(0.25 * self.dt_us),
         }
     }
+}
+
+/// What the energy guard of a Verlet run (scalar or in a lane) found:
+/// `energy_j` held against `allowed_j` given.
+pub(crate) fn energy_gain(energy_j: f64, allowed_j: f64) -> String {
+    format!(
+        "the energy KE + (1 − ω)V (− g Σ m u) = {energy_j:.6e} J exceeds what the chain was given, {allowed_j:.6e} J (initial energy + work by a drive; fastest grain)"
+    )
 }

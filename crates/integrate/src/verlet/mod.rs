@@ -7,6 +7,7 @@ mod held;
 
 #[cfg(test)]
 pub(crate) use forces::positive_mean;
+pub(crate) use guard::energy_gain;
 
 use hertzchain_contact::{ContactTable, Model};
 
