@@ -91,18 +91,25 @@ pub const OPEN_BELOW_MM: f64 = 1e-200;
 /// functions, bit for bit.
 #[inline(always)]
 pub fn blended_force(k: f64, keep: f64, delta_mm: f64, rate: f64, rate_prev: f64) -> f64 {
-    let slope = rate - rate_prev;
-    let s0 = (-rate / slope).clamp(0.0, 1.0);
-    let phi = if slope < 0.0 { s0 } else { 1.0 - s0 };
-    let phi = if slope == 0.0 {
-        if rate >= 0.0 { 1.0 } else { 0.0 }
-    } else {
-        phi
-    };
+    let phi = loading_fraction_selects(rate, rate_prev);
     let open = !(delta_mm > OPEN_BELOW_MM);
     let dp = if open { 0.0 } else { delta_mm };
     let val = k * dp * dp.sqrt() * (keep + (1.0 - keep) * phi);
     if open { 0.0 } else { val }
+}
+
+/// [`loading_fraction`]`(rate, rate − rate_prev)` written with selects
+/// only (the same operations), for loops that must vectorise.
+#[inline(always)]
+pub fn loading_fraction_selects(rate: f64, rate_prev: f64) -> f64 {
+    let slope = rate - rate_prev;
+    let s0 = (-rate / slope).clamp(0.0, 1.0);
+    let phi = if slope < 0.0 { s0 } else { 1.0 - s0 };
+    if slope == 0.0 {
+        if rate >= 0.0 { 1.0 } else { 0.0 }
+    } else {
+        phi
+    }
 }
 
 /// [`blended_force`] for any [`ContactLaw`]: the same selects with the

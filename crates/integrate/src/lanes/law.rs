@@ -88,14 +88,7 @@ impl ForcePass for LawExactForces {
         for j in 0..n {
             let d = u0[j] - u1[j] - gap[j];
             let r = v0[j] - v1[j];
-            let slope = r - rp[j];
-            let s0 = (-r / slope).clamp(0.0, 1.0);
-            let phi = if slope < 0.0 { s0 } else { 1.0 - s0 };
-            let phi = if slope == 0.0 {
-                if r >= 0.0 { 1.0 } else { 0.0 }
-            } else {
-                phi
-            };
+            let phi = hertzchain_contact::loading_fraction_selects(r, rp[j]);
             let open = !(d > OPEN_BELOW_MM);
             let dp = if open { 0.0 } else { d };
             let val = k_pow(k[j], dp, expo[j]) * (keep[j] + (1.0 - keep[j]) * phi);
