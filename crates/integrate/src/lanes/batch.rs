@@ -10,9 +10,9 @@ use super::drive::DriveRows;
 use super::law::{LawElasticForces, LawExactForces};
 use super::{
     LANES, Lane, kernels::ElasticForces, kernels::ExactForces, kernels::near_any, kernels::step_avx2,
-    kernels::step_avx2_body_force, kernels::step_avx2_elastic, kernels::step_avx512, kernels::step_avx512_elastic,
-    kernels::step_avx512_fast, kernels::step_body, kernels::step_body_force, kernels::step_with, select::LaneKernel,
-    split::step_split, split::step_split_avx2,
+    kernels::step_avx2_body_force, kernels::step_avx512, kernels::step_avx512_elastic, kernels::step_avx512_fast,
+    kernels::step_body, kernels::step_body_force, kernels::step_with, select::LaneKernel, split::step_split,
+    split::step_split_avx2,
 };
 use crate::{Error, Result, TimeScales};
 use hertzchain_contact::{ContactLaw, Model};
@@ -414,7 +414,7 @@ impl VerletLanes {
             (LaneKernel::Avx2, false) => near = unsafe { step_avx2(self, m) },
             #[cfg(target_arch = "x86_64")]
             // SAFETY: as above, for AVX2.
-            (LaneKernel::Avx2, true) => unsafe { step_avx2_elastic(self, m) },
+            (LaneKernel::Avx2, true) => unsafe { super::fused2::step_avx2_elastic_fused(self, m) },
             #[cfg(target_arch = "x86_64")]
             // SAFETY: as above (AVX-512F).
             (LaneKernel::Avx512Fast, false) => near = unsafe { step_avx512_fast(self, m) },

@@ -45,12 +45,6 @@ pub(super) fn step_avx512_elastic(s: &mut VerletLanes, m: usize) {
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-pub(super) fn step_avx2_elastic(s: &mut VerletLanes, m: usize) {
-    step_with::<ElasticForces>(s, m)
-}
-
-#[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,fma")]
 pub(super) fn step_avx512_fast(s: &mut VerletLanes, m: usize) -> bool {
     fused_avx512(s, m, FusedLaw::Fast)

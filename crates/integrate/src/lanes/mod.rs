@@ -26,6 +26,7 @@
 mod batch;
 mod dashpot;
 mod drive;
+mod fused2;
 mod guard;
 mod kernels;
 mod law;
