@@ -1080,10 +1080,18 @@ fn ensemble_sweeps_summarise_their_realisations_and_shard() {
     let row: Vec<&str> = ens.lines().nth(2).unwrap().split(',').collect();
     assert_eq!(row[0], "0.05");
     assert_eq!(row[1], "6");
-    let run = hertzchain(&["run", "--scene", &base, "--format", "json"]);
+    // (A sweep's points run RK45 by default; `run`'s elastic ensemble its
+    // extrapolated Verlet unless an integrator is named.)
+    let run = hertzchain(&["run", "--scene", &base, "--format", "json", "--integrator", "rk45"]);
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let json = String::from_utf8_lossy(&run.stdout);
     assert!(json.contains(&format!("\"mean\": {},", row[2])), "{json} vs {ens}");
+    let run = hertzchain(&["run", "--scene", &base, "--format", "json"]);
+    let json: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(json["integration"], "extrapolated");
+    let mean: f64 = row[2].parse().unwrap();
+    let d = (json["t_n"]["mean"].as_f64().unwrap() - mean).abs();
+    assert!(d > 0.0 && d < 1e-6 * mean, "extrapolated {} vs RK45 {mean}", json["t_n"]["mean"]);
     // Plotted by key, the realisations are averaged (mean ± sd bars).
     let png = tmp("ens-line.png");
     let pngs = png.to_string_lossy().into_owned();

@@ -179,6 +179,7 @@ fn run<'py>(
         sample_us,
         times: Vec::new(),
     });
+    let chosen = scene.run.overlay(&flags).chooses_integrator();
     let mut cfg = scene.run.overlay(&flags).to_config(spec, energy).map_err(|e| match e {
         Error::InvalidSetting { allowed, .. } => PyValueError::new_err(in_keywords(&allowed)),
         e => value_error(e),
@@ -192,8 +193,12 @@ fn run<'py>(
                 "an ensemble ([disorder] ensemble = M) reports ratios: drop series and estimate_error",
             ));
         }
-        let e = interruptible(py, |_| hertzchain_study::ensemble::run_ensemble(&scene.chain, &cfg, m))?
-            .map_err(value_error)?;
+        let lanes = Some(LaneKernel::detect());
+        let e = interruptible(py, |_| match chosen {
+            true => hertzchain_study::ensemble::run_ensemble_on(&scene.chain, &cfg, m, lanes),
+            false => hertzchain_study::ensemble::run_ensemble_default(&scene.chain, &cfg, m, lanes),
+        })?
+        .map_err(value_error)?;
         return Ok((serde_json::to_string(&e).map_err(value_error)?, None, None));
     }
     // (None: as the CLI's default, an RK45 run with its error estimate.)

@@ -254,6 +254,7 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
         }),
         max_steps: a.max_steps,
     };
+    let chosen = file_run.overlay(&flags).chooses_integrator();
     let mut cfg = file_run
         .overlay(&flags)
         .to_config(series, a.energy)
@@ -286,7 +287,10 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
             bail!("an ensemble ([disorder] ensemble = M) reports ratios: drop --series and --estimate-error");
         }
         let lanes = a.kernel.unwrap_or(crate::sweep::KernelArg::Auto).lanes()?;
-        let e = hertzchain_study::ensemble::run_ensemble_on(&spec, &cfg, m, lanes)?;
+        let e = match chosen {
+            true => hertzchain_study::ensemble::run_ensemble_on(&spec, &cfg, m, lanes)?,
+            false => hertzchain_study::ensemble::run_ensemble_default(&spec, &cfg, m, lanes)?,
+        };
         match a.format {
             Format::Json => println!("{}", serde_json::to_string_pretty(&e)?),
             Format::Table => {
@@ -321,6 +325,19 @@ pub(crate) fn run_command(a: &RunArgs) -> Result<()> {
                         ),
                         None => println!("{name:<14} not found in any realisation"),
                     }
+                }
+                if e.integration == hertzchain_study::ensemble::Integration::Extrapolated {
+                    let fell_back = e.realisations.iter().filter(|r| r.fallback.is_some()).count();
+                    println!(
+                        "integrator     Richardson-extrapolated Verlet ({} and {} × the default step; --integrator rk45 \
+                         for the reference){}",
+                        hertzchain_study::ensemble::FINE_STEP,
+                        2.0 * hertzchain_study::ensemble::FINE_STEP,
+                        match fell_back {
+                            0 => String::new(),
+                            k => format!(", RK45 for {k} whose two runs disagreed"),
+                        }
+                    );
                 }
                 use hertzchain_study::batch::ChainPath;
                 let count = |p: ChainPath| e.realisations.iter().filter(|r| r.path == p).count();

@@ -163,8 +163,24 @@ pub fn run_verlet_batch_measuring(
     kernel: LaneKernel,
     measure: Measure,
     slides: &SlideTally,
+    done: impl FnMut(usize, Result<RunOutcome>, ChainPath),
+) {
+    let steps = vec![dt_us; specs.len()];
+    run_verlet_batch_stepped(specs, &steps, t_end_us, kernel, measure, slides, done);
+}
+
+/// [`run_verlet_batch_measuring`] with each chain's own step: chain `i` at
+/// `dts[i]` (None: its default step); `dts` is as long as `specs`.
+pub fn run_verlet_batch_stepped(
+    specs: &[ChainSpec],
+    dts: &[Option<f64>],
+    t_end_us: f64,
+    kernel: LaneKernel,
+    measure: Measure,
+    slides: &SlideTally,
     mut done: impl FnMut(usize, Result<RunOutcome>, ChainPath),
 ) {
+    assert_eq!(dts.len(), specs.len(), "one step per chain");
     if !(t_end_us.is_finite() && t_end_us >= 0.0) {
         for i in 0..specs.len() {
             done(
@@ -207,6 +223,7 @@ pub fn run_verlet_batch_measuring(
             let Some(model) = &built[job] else {
                 continue;
             };
+            let dt_us = dts[job];
             let cfg = measure.run_config(dt_us, t_end_us);
             if !takes_lane(model, measure)
                 || (model.table().lossy() && slides.most_rerun())
@@ -281,7 +298,7 @@ pub fn run_verlet_batch_measuring(
                 lanes.clear(lane);
                 done(
                     job,
-                    rerun_scalar(&specs[job], dt_us, t_end_us, measure),
+                    rerun_scalar(&specs[job], dts[job], t_end_us, measure),
                     ChainPath::Rerun,
                 );
                 refill(lane, &mut lanes, &mut flight, &mut done);
@@ -312,7 +329,7 @@ pub fn run_verlet_batch_measuring(
                 }
                 done(
                     f.job,
-                    r.map(|reason| outcome(&lanes, lane, &f, reason, dt_us)),
+                    r.map(|reason| outcome(&lanes, lane, &f, reason, dts[f.job])),
                     ChainPath::Lanes,
                 );
                 refill(lane, &mut lanes, &mut flight, &mut done);

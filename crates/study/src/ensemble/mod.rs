@@ -6,6 +6,10 @@ use hertzchain_core::ChainSpec;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+mod extrapolate;
+
+pub use extrapolate::{AGREE, FINE_STEP};
+
 use crate::batch::{ChainPath, Measure};
 use crate::{Error, Result, RunConfig, RunOutcome, run};
 use hertzchain_contact::Model;
@@ -112,6 +116,28 @@ pub struct Realisation {
     /// How it ran: in a SIMD lane beside other realisations, or on its own.
     #[serde(default)]
     pub path: ChainPath,
+    /// Why an extrapolated ensemble's realisation ran RK45 instead
+    /// ([`Integration::Extrapolated`]: its two Verlet runs disagreed or
+    /// failed); absent otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fallback: Option<String>,
+}
+
+/// How an ensemble's realisations were integrated.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Integration {
+    /// By the run's integrator, as configured.
+    #[default]
+    AsConfigured,
+    /// Richardson-extrapolated velocity Verlet: each realisation run at
+    /// h = [`FINE_STEP`] × its default Verlet step and at 2h, in the SIMD
+    /// lanes, its values (4 X(h) − X(2h)) / 3; a realisation whose two runs
+    /// differ by more than [`AGREE`] (relative) runs RK45 at the default
+    /// settings instead ([`Realisation::fallback`]). The default for an
+    /// elastic Hertz chain's ensemble when no integrator is chosen
+    /// ([`run_ensemble_default`]).
+    Extrapolated,
 }
 
 /// An ensemble's result.
@@ -125,8 +151,31 @@ pub struct Ensemble {
     pub t_n: Option<Stats>,
     /// Statistics of F_N.
     pub f_n: Option<Stats>,
+    /// How the realisations were integrated.
+    #[serde(default)]
+    pub integration: Integration,
     /// Every realisation, in seed order.
     pub realisations: Vec<Realisation>,
+}
+
+/// A realisation from its run's result.
+fn filed(seed: u64, r: Result<RunOutcome>, path: ChainPath) -> Realisation {
+    match r {
+        Ok(o) => Realisation {
+            seed,
+            outcome: Some(o),
+            error: None,
+            path,
+            fallback: None,
+        },
+        Err(e) => Realisation {
+            seed,
+            outcome: None,
+            error: Some(e.to_string()),
+            path,
+            fallback: None,
+        },
+    }
 }
 
 /// Realisations per lane-batched task: enough to keep the lanes full, few
@@ -152,6 +201,35 @@ pub fn run_ensemble(spec: &ChainSpec, cfg: &RunConfig, size: u32) -> Result<Ense
 /// [`run_ensemble`] with the lane kernel chosen (`None`: every realisation
 /// on its own, as a reference for the batched path).
 pub fn run_ensemble_on(spec: &ChainSpec, cfg: &RunConfig, size: u32, lanes: Option<LaneKernel>) -> Result<Ensemble> {
+    run_ensemble_as(spec, cfg, size, lanes, Integration::AsConfigured)
+}
+
+/// [`run_ensemble_on`] where the integrator was left to the default (`cfg`
+/// holds RK45's default settings, not chosen): an elastic Hertz chain's
+/// ensemble that measures T_N and F_N to the first peaks runs
+/// Richardson-extrapolated Verlet ([`Integration::Extrapolated`]: T_N and
+/// F_N closer to the converged values than RK45's default, for less work;
+/// docs/integrators.md); anything else runs as configured.
+pub fn run_ensemble_default(
+    spec: &ChainSpec,
+    cfg: &RunConfig,
+    size: u32,
+    lanes: Option<LaneKernel>,
+) -> Result<Ensemble> {
+    let how = match extrapolate::in_scope(spec, cfg) {
+        true => Integration::Extrapolated,
+        false => Integration::AsConfigured,
+    };
+    run_ensemble_as(spec, cfg, size, lanes, how)
+}
+
+fn run_ensemble_as(
+    spec: &ChainSpec,
+    cfg: &RunConfig,
+    size: u32,
+    lanes: Option<LaneKernel>,
+    how: Integration,
+) -> Result<Ensemble> {
     let Some(d) = spec.disorder else {
         return Err(Error::InvalidSetting {
             name: "ensemble".into(),
@@ -167,21 +245,55 @@ pub fn run_ensemble_on(spec: &ChainSpec, cfg: &RunConfig, size: u32, lanes: Opti
         });
         s
     };
-    let filed = |seed: u64, r: Result<RunOutcome>, path: ChainPath| match r {
-        Ok(o) => Realisation {
-            seed,
-            outcome: Some(o),
-            error: None,
-            path,
-        },
-        Err(e) => Realisation {
-            seed,
-            outcome: None,
-            error: Some(e.to_string()),
-            path,
-        },
-    };
     let realisations: Vec<Realisation> = match (lanes, batched_method(spec, cfg)) {
+        _ if how == Integration::Extrapolated => {
+            let measure = Measure {
+                maxima: false,
+                until: cfg.until,
+            };
+            let all: Vec<u64> = (0..size as u64).collect();
+            let slides = crate::batch::SlideTally::default();
+            // (Both runs of a realisation in one batch, each at its step:
+            // the fine runs first, then the coarse ones, which take half
+            // the steps, so that the lanes stay full to the batch's end.)
+            all.par_chunks(BATCH_REALISATIONS)
+                .flat_map_iter(|chunk| {
+                    let specs: Vec<ChainSpec> = chunk.iter().map(|&i| realisation(i)).collect();
+                    let runs: Vec<ChainSpec> = [specs.clone(), specs.clone()].concat();
+                    let steps: Vec<[Option<f64>; 2]> = specs.iter().map(extrapolate::steps).collect();
+                    let dts: Vec<Option<f64>> = (0..2).flat_map(|k| steps.iter().map(move |s| s[k])).collect();
+                    let mut out: Vec<Option<(Result<RunOutcome>, ChainPath)>> = (0..runs.len()).map(|_| None).collect();
+                    match lanes {
+                        Some(kernel) => crate::batch::run_verlet_batch_stepped(
+                            &runs,
+                            &dts,
+                            cfg.t_end_us,
+                            kernel,
+                            measure,
+                            &slides,
+                            |k, r, path| out[k] = Some((r, path)),
+                        ),
+                        None => {
+                            for (k, o) in out.iter_mut().enumerate() {
+                                let r = run(&runs[k], &measure.run_config(dts[k], cfg.t_end_us));
+                                *o = Some((r, ChainPath::Scalar));
+                            }
+                        }
+                    }
+                    let mut out = out.into_iter().map(|r| r.expect("every chain of a batch is reported"));
+                    let fine: Vec<_> = out.by_ref().take(chunk.len()).collect();
+                    let done: Vec<Realisation> = chunk
+                        .iter()
+                        .zip(&specs)
+                        .zip(fine.into_iter().zip(out))
+                        .map(|((&i, s), (fine, coarse))| {
+                            extrapolate::realisation(d.seed.wrapping_add(i), s, cfg, fine, coarse.0)
+                        })
+                        .collect();
+                    done.into_iter()
+                })
+                .collect()
+        }
         (Some(kernel), Some((dt_us, measure))) => {
             let all: Vec<u64> = (0..size as u64).collect();
             let slides = crate::batch::SlideTally::default();
@@ -220,6 +332,7 @@ pub fn run_ensemble_on(spec: &ChainSpec, cfg: &RunConfig, size: u32, lanes: Opti
         failed: realisations.iter().filter(|r| r.outcome.is_none()).count(),
         t_n: Stats::of(&pick(|o| o.t_n.value)),
         f_n: Stats::of(&pick(|o| o.f_n.value)),
+        integration: how,
         realisations,
     })
 }

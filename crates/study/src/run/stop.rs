@@ -67,4 +67,9 @@ pub enum ErrorBasis {
     /// rtol is at its floor (f < 10 left): |X(rtol) − X(100 rtol)|, an upper
     /// bound rather than an estimate.
     LooserBound,
+    /// Richardson extrapolation of two Verlet runs at h and 2h (an elastic
+    /// ensemble's default, [`crate::ensemble`]): the values
+    /// (4 X(h) − X(2h)) / 3, the error |X(h) − X(2h)| / 3, the fine run's
+    /// estimated error and a bound on the extrapolated value's.
+    Extrapolation,
 }

@@ -45,6 +45,14 @@ impl RunDef {
         }
     }
 
+    /// Whether these settings choose the integrator (its name, a step or a
+    /// tolerance); where they do not, a run takes the default one, and an
+    /// elastic ensemble its extrapolated Verlet
+    /// ([`crate::ensemble::run_ensemble_default`]).
+    pub fn chooses_integrator(&self) -> bool {
+        self.integrator.is_some() || self.dt_us.is_some() || self.rtol.is_some() || self.atol.is_some()
+    }
+
     /// The typed run these settings describe, with a time series and
     /// energy bookkeeping if asked.
     ///
