@@ -1091,7 +1091,11 @@ fn ensemble_sweeps_summarise_their_realisations_and_shard() {
     assert_eq!(json["integration"], "extrapolated");
     let mean: f64 = row[2].parse().unwrap();
     let d = (json["t_n"]["mean"].as_f64().unwrap() - mean).abs();
-    assert!(d > 0.0 && d < 1e-6 * mean, "extrapolated {} vs RK45 {mean}", json["t_n"]["mean"]);
+    assert!(
+        d > 0.0 && d < 1e-6 * mean,
+        "extrapolated {} vs RK45 {mean}",
+        json["t_n"]["mean"]
+    );
     // Plotted by key, the realisations are averaged (mean ± sd bars).
     let png = tmp("ens-line.png");
     let pngs = png.to_string_lossy().into_owned();

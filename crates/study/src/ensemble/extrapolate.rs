@@ -165,3 +165,176 @@ pub(crate) fn realisation(
     r.fallback = Some(why);
     r
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ensemble::{Integration, run_ensemble_default, run_ensemble_on};
+    use hertzchain_core::{Disorder, Distribution, Shape};
+    use hertzchain_integrate::{LaneKernel, Method, Rk45Settings};
+
+    fn disordered(omega: f64) -> ChainSpec {
+        ChainSpec {
+            shape: Shape::Monodisperse {
+                grains: 24,
+                radius_mm: 2.0,
+            },
+            omega,
+            disorder: Some(Disorder {
+                relative: 0.05,
+                on_mass: false,
+                distribution: Distribution::Uniform,
+                seed: 11,
+            }),
+            ..ChainSpec::doney_sen_tapered(24, 0.0, 0.0)
+        }
+    }
+
+    fn realisation(spec: &ChainSpec, k: u64) -> ChainSpec {
+        let mut s = spec.clone();
+        s.disorder = s.disorder.map(|d| Disorder { seed: d.seed + k, ..d });
+        s
+    }
+
+    #[test]
+    fn an_elastic_ensemble_extrapolates_closer_than_rk45s_default() {
+        let spec = disordered(0.0);
+        let cfg = RunConfig::default();
+        let x = run_ensemble_default(&spec, &cfg, 8, Some(LaneKernel::detect())).unwrap();
+        assert_eq!(x.integration, Integration::Extrapolated);
+        // The same numbers with every run on its own.
+        let alone = run_ensemble_default(&spec, &cfg, 8, None).unwrap();
+        let strip = |e: &crate::ensemble::Ensemble| -> Vec<_> {
+            e.realisations
+                .iter()
+                .map(|r| (r.seed, r.outcome.clone(), r.fallback.clone()))
+                .collect()
+        };
+        assert_eq!(strip(&x), strip(&alone));
+        let rk45 = run_ensemble_on(&spec, &cfg, 8, None).unwrap();
+        assert_eq!(rk45.integration, Integration::AsConfigured);
+        let tight = RunConfig {
+            method: Method::Rk45(Rk45Settings {
+                rtol: 1e-12,
+                atol: 1e-12,
+                ..Rk45Settings::default()
+            }),
+            ..RunConfig::default()
+        };
+        let (mut worst_x, mut worst_rk) = ([0.0f64; 2], [0.0f64; 2]);
+        for (k, (r, q)) in x.realisations.iter().zip(&rk45.realisations).enumerate() {
+            let s = realisation(&spec, k as u64);
+            let o = r.outcome.as_ref().expect("each realisation runs");
+            assert_eq!(r.fallback, None);
+            assert_eq!(o.error_basis, Some(ErrorBasis::Extrapolation));
+            // (4 X(h) − X(2h)) / 3 of the two runs `run` gives.
+            let [h, h2] = steps(&s);
+            let at = |dt| {
+                crate::run(
+                    &s,
+                    &RunConfig {
+                        method: Method::Verlet { dt_us: dt },
+                        ..RunConfig::default()
+                    },
+                )
+                .unwrap()
+            };
+            let (fine, coarse) = (at(h), at(h2));
+            let (tf, tc) = (fine.t_n.value.unwrap(), coarse.t_n.value.unwrap());
+            assert_eq!(o.t_n.value, Some((4.0 * tf - tc) / 3.0));
+            assert_eq!(o.t_n.err, Some((tf - tc).abs() / 3.0));
+            assert_eq!(o.steps, fine.steps + coarse.steps);
+            let reference = crate::run(&s, &tight).unwrap();
+            let q = q.outcome.as_ref().unwrap();
+            for (i, pick) in [|o: &RunOutcome| o.t_n.value, |o: &RunOutcome| o.f_n.value]
+                .into_iter()
+                .enumerate()
+            {
+                let truth = pick(&reference).unwrap();
+                worst_x[i] = worst_x[i].max((pick(o).unwrap() - truth).abs());
+                worst_rk[i] = worst_rk[i].max((pick(q).unwrap() - truth).abs());
+            }
+        }
+        // As close to the converged T_N and F_N as RK45's default, or closer.
+        assert!(
+            worst_x[0] <= worst_rk[0] && worst_x[1] <= worst_rk[1],
+            "extrapolated {worst_x:?} against RK45 {worst_rk:?}"
+        );
+    }
+
+    #[test]
+    fn only_an_elastic_hertz_ensemble_left_to_the_default_extrapolates() {
+        let cfg = RunConfig::default();
+        assert!(in_scope(&disordered(0.0), &cfg));
+        assert!(!in_scope(&disordered(0.05), &cfg), "lossy");
+        let mut cone = disordered(0.0);
+        cone.contact.exponent = 2.0;
+        assert!(!in_scope(&cone, &cfg), "n = 2");
+        let mut loaded = disordered(0.0);
+        loaded.load = Some(hertzchain_core::Load::Force { force_kn: 0.01 });
+        assert!(!in_scope(&loaded, &cfg), "loaded");
+        for other in [
+            RunConfig {
+                maxima: true,
+                ..cfg.clone()
+            },
+            RunConfig {
+                energy: true,
+                ..cfg.clone()
+            },
+            RunConfig {
+                until: crate::Until::TEnd,
+                ..cfg.clone()
+            },
+            RunConfig {
+                method: Method::Rk45(Rk45Settings {
+                    rtol: 1e-10,
+                    ..Rk45Settings::default()
+                }),
+                ..cfg.clone()
+            },
+        ] {
+            assert!(!in_scope(&disordered(0.0), &other), "{other:?}");
+        }
+        let lossy = run_ensemble_default(&disordered(0.05), &cfg, 2, None).unwrap();
+        assert_eq!(lossy.integration, Integration::AsConfigured);
+        assert!(
+            lossy
+                .realisations
+                .iter()
+                .all(|r| r.outcome.as_ref().unwrap().integrator.name() == "rk45")
+        );
+    }
+
+    #[test]
+    fn runs_that_disagree_fall_back_to_rk45_saying_why() {
+        let spec = realisation(&disordered(0.0), 0);
+        let [h, h2] = steps(&spec);
+        let at = |dt| {
+            crate::run(
+                &spec,
+                &RunConfig {
+                    method: Method::Verlet { dt_us: dt },
+                    ..RunConfig::default()
+                },
+            )
+        };
+        let (fine, coarse) = (at(h).unwrap(), at(h2).unwrap());
+        assert!(combine(&fine, &coarse).is_ok());
+        let mut off = coarse.clone();
+        off.f_n.value = off.f_n.value.map(|x| x * (1.0 + 3.0 * AGREE));
+        let why = combine(&fine, &off).unwrap_err();
+        assert!(why.contains("F_N differs"), "{why}");
+        let mut lost = coarse.clone();
+        lost.f_in_time_us = None;
+        assert!(combine(&fine, &lost).unwrap_err().contains("only one of the runs"));
+        let cfg = RunConfig::default();
+        let r = super::realisation(7, &spec, &cfg, (Ok(fine.clone()), ChainPath::Lanes), Ok(off));
+        assert_eq!(r.path, ChainPath::Scalar);
+        assert_eq!(r.outcome, Some(crate::run(&spec, &cfg).unwrap()));
+        assert!(r.fallback.unwrap().contains("F_N differs"));
+        let failed = super::realisation(7, &spec, &cfg, (Ok(fine), ChainPath::Lanes), at(Some(-1.0)));
+        assert!(failed.fallback.unwrap().starts_with("a Verlet run failed"));
+        assert!(failed.outcome.is_some());
+    }
+}
