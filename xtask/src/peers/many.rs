@@ -222,8 +222,18 @@ pub(super) fn many(root: &Path, work: &Path, bin: &Path, python: &Path, base: &B
             args: run(&[]),
             threads: None,
         },
-        today("hertzchain today (RK45, rtol 1e-9: the default), 2 threads", &[], None),
-        today("hertzchain today (RK45 default), 1 thread", &[], Some(1)),
+        today(
+            "hertzchain today (the default: Richardson-extrapolated Verlet, SIMD lanes at 2 and 4 × the default step), \
+             2 threads",
+            &[],
+            None,
+        ),
+        today("hertzchain today (the default), 1 thread", &[], Some(1)),
+        today(
+            "hertzchain today --integrator rk45 (rtol 1e-9, the ensembles' default before), 2 threads",
+            &["--integrator", "rk45"],
+            None,
+        ),
         today(
             "hertzchain today --integrator verlet (SIMD lanes, default step), 2 threads",
             &["--integrator", "verlet"],

@@ -7,6 +7,7 @@ use super::{
 };
 
 impl<'c> Rk45<'c> {
+    #[inline(always)]
     pub(super) fn prepare_dense(&mut self, h: f64) {
         self.h_dense = h;
         // (Over the window: past it the coefficients stay +0 and the state.)
@@ -47,12 +48,14 @@ impl<'c> Rk45<'c> {
         }
     }
 
+    #[inline(always)]
     pub(super) fn dense_state(&mut self, th: f64) {
         self.dense_prefix(th, 2 * self.n);
     }
 
     /// The dense output's first `len` components (the positions alone with
     /// `len` = N) into `y_dense`, the rest left as they were.
+    #[inline(always)]
     pub(super) fn dense_prefix(&mut self, th: f64, len: usize) {
         if self.driver.is_some() {
             self.clock(self.t + th * self.h_dense, th >= 1.0);

@@ -166,6 +166,7 @@ impl<'c> Rk45<'c> {
     /// The dense output's positions at θ = `th` into `y_dense` and the
     /// window's overlaps from them into `out`, in one pass: what
     /// `dense_prefix(th, N)` and `overlaps` leave, by the same operations.
+    #[inline(always)]
     pub(super) fn probe_overlaps(&mut self, th: f64, out: &mut [f64]) {
         if self.driver.is_some() {
             // (The walls move with the clock `dense_prefix` sets.)

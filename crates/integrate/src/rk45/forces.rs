@@ -118,6 +118,7 @@ impl<'c> Rk45<'c> {
 
     /// Contact forces on the contacts' branches at the state `at` into
     /// `f`; widens the active window when its edge contact takes a force.
+    #[inline(always)]
     pub(super) fn forces(&mut self, at: At, f: &mut [f64]) {
         let n = self.n;
         if let Some(width) = self.regularized {
@@ -204,6 +205,7 @@ impl<'c> Rk45<'c> {
     }
 
     /// dy/dt at `y` for `branch`; also leaves the contact forces in `f`.
+    #[inline(always)]
     pub(super) fn rhs(&mut self, y_is_stage: bool, out: usize) {
         let n = self.n;
         if !y_is_stage {

@@ -10,6 +10,7 @@ impl<'c> Rk45<'c> {
     /// would return if it unloaded now, (1 − ω) V, never grows under the
     /// loss law (it is conserved at ω = 0), so it may exceed E₀ only by the
     /// integrator's error ([`Self::energy_slack`]).
+    #[inline(always)]
     pub(super) fn check(&self) -> Result<()> {
         let n = self.n;
         // (Through plain slices: the operations of `overlap_of` in order.)

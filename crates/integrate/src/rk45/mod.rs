@@ -156,6 +156,9 @@ pub struct Rk45<'c> {
     /// Width of the smooth loss switch in relative velocity, mm/µs
     /// ([`Rk45::with_regularized_loss`]); `None`: the exact switch.
     regularized: Option<f64>,
+    /// Step with the baseline target's code even where the CPU has AVX2
+    /// ([`Self::baseline_target`]).
+    baseline: bool,
     /// Moving walls and external forces, if any.
     driver: Option<crate::drive::Driver>,
     /// The walls at the time the state being evaluated belongs to
@@ -281,6 +284,7 @@ impl<'c> Rk45<'c> {
             mass_mg: chain.mass_mg().to_vec(),
             scales,
             regularized: None,
+            baseline: false,
             thetas: Vec::with_capacity(SUBSTEPS + 8),
             next_sample: 1,
             sample_times: (Vec::new(), 0),
@@ -335,6 +339,14 @@ impl<'c> Rk45<'c> {
     #[doc(hidden)]
     pub fn full_width(mut self) -> Self {
         self.window.live = self.n;
+        self
+    }
+
+    /// Steps with the baseline target's code on every CPU (the same results
+    /// bit for bit as the AVX2 step, [`Self::run`]): for tests.
+    #[doc(hidden)]
+    pub fn baseline_target(mut self) -> Self {
+        self.baseline = true;
         self
     }
 
@@ -416,7 +428,7 @@ impl<'c> Rk45<'c> {
         };
         self.control.forget_rejection();
         while self.t < t_end_us {
-            let (_, flow) = self.step(&mut lp, observer)?;
+            let (_, flow) = self.step_on_this_cpu(&mut lp, observer)?;
             if let Some(reason) = flow.stop_reason() {
                 return Ok(self.stats(reason));
             }

@@ -65,6 +65,7 @@ impl<'c> Rk45<'c> {
     /// grains, the listed contacts' forces and the planned accelerations,
     /// each by the same operations as the whole state's
     /// (`dense_prefix`, `forces` without a sliding contact, `fill_padded`).
+    #[inline(always)]
     pub(super) fn fill_sparse(&mut self, th: f64, plan: &SubstepPlan) {
         let n = self.n;
         // (Past the window's edge contact and the grain after it every

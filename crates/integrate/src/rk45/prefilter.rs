@@ -82,6 +82,7 @@ impl<'c> Rk45<'c> {
     /// bounded the same way from the velocities' coefficients, signed for
     /// its branch) does not go from > 0 to ≤ 0. Not with a drive (the
     /// walls move).
+    #[inline(always)]
     pub(super) fn probes_see_nothing<const LOSSY: bool>(&self) -> bool {
         let (n, w) = (self.n, self.window.live);
         let r = self.rcont.each_ref().map(|x| x.as_slice());

@@ -67,6 +67,7 @@ struct Slide;
 
 impl Search for Touch {
     type G = f64;
+    #[inline(always)]
     fn prefilter(s: &Rk45) -> bool {
         s.probes_see_nothing::<false>()
     }
@@ -79,12 +80,15 @@ impl Search for Touch {
     fn last(s: &Rk45) -> usize {
         s.window.live
     }
+    #[inline(always)]
     fn start(s: &mut Rk45, _f: &mut [f64], out: &mut [f64]) {
         s.overlaps(&s.y, out);
     }
+    #[inline(always)]
     fn probe(s: &mut Rk45, th: f64, _f: &mut [f64], out: &mut [f64]) {
         s.probe_overlaps(th, out);
     }
+    #[inline(always)]
     fn again(s: &Rk45, _f: &[f64], c: usize) -> f64 {
         s.overlap_of(&s.y_dense, c)
     }
@@ -102,6 +106,7 @@ fn put_events(s: &mut Rk45, [prev, now]: [Vec<[f64; 3]>; 2]) {
 
 impl Search for Switch {
     type G = [f64; 3];
+    #[inline(always)]
     fn prefilter(s: &Rk45) -> bool {
         s.probes_see_nothing::<true>()
     }
@@ -114,13 +119,16 @@ impl Search for Switch {
     fn last(s: &Rk45) -> usize {
         s.window.live
     }
+    #[inline(always)]
     fn start(s: &mut Rk45, _f: &mut [f64], out: &mut [[f64; 3]]) {
         s.switch_events(&s.y, out);
     }
+    #[inline(always)]
     fn probe(s: &mut Rk45, th: f64, _f: &mut [f64], out: &mut [[f64; 3]]) {
         s.dense_state(th);
         s.switch_events(&s.y_dense, out);
     }
+    #[inline(always)]
     fn again(s: &Rk45, f: &[f64], c: usize) -> [f64; 3] {
         s.contact_events(&s.y_dense, f, c)
     }
@@ -140,6 +148,7 @@ impl Search for Slide {
     fn last(s: &Rk45) -> usize {
         s.n
     }
+    #[inline(always)]
     fn start(s: &mut Rk45, f: &mut [f64], out: &mut [[f64; 3]]) {
         s.forces(At::State, f);
         for c in 0..=s.n {
@@ -148,6 +157,7 @@ impl Search for Slide {
             }
         }
     }
+    #[inline(always)]
     fn probe(s: &mut Rk45, th: f64, f: &mut [f64], out: &mut [[f64; 3]]) {
         s.dense_state(th);
         s.forces(At::Dense, f);
@@ -157,6 +167,7 @@ impl Search for Slide {
             }
         }
     }
+    #[inline(always)]
     fn again(s: &Rk45, f: &[f64], c: usize) -> [f64; 3] {
         s.contact_events(&s.y_dense, f, c)
     }
@@ -166,6 +177,7 @@ impl<'c> Rk45<'c> {
     /// Finds the earliest event in the accepted trial step (dense output
     /// prepared): one search ([`Self::search`]) through the event
     /// functions the chain's branches need.
+    #[inline(always)]
     pub(super) fn locate(&mut self) -> Option<Event> {
         if self.any_sliding() {
             self.search::<Slide>()
@@ -186,6 +198,7 @@ impl<'c> Rk45<'c> {
     /// ([`Self::probes_see_nothing`]) first rules out steps where no probe
     /// can see one (builds with debug assertions run the probes anyway and
     /// check the bound against them).
+    #[inline(always)]
     fn search<S: Search>(&mut self) -> Option<Event> {
         let nothing = self.driver.is_none() && S::prefilter(self);
         if nothing && !cfg!(debug_assertions) {

@@ -36,6 +36,34 @@ pub(super) struct Stepping {
 }
 
 impl<'c> Rk45<'c> {
+    /// [`Self::step`] compiled for the widest vector unit this CPU has
+    /// (AVX2, detected at run time) or for the baseline target: the step's
+    /// loops over the contacts are the same operations in the same order
+    /// (no FMA, no reassociation), so both give the same bits; AVX2 steps
+    /// four components per instruction where the baseline steps two.
+    #[inline(always)]
+    pub(super) fn step_on_this_cpu<O: Observer>(
+        &mut self,
+        lp: &mut Stepping,
+        observer: &mut O,
+    ) -> Result<(Step, Flow)> {
+        #[cfg(target_arch = "x86_64")]
+        if !self.baseline && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 was detected on this CPU just now.
+            #[allow(unsafe_code)]
+            return unsafe { self.step_avx2(lp, observer) };
+        }
+        self.step(lp, observer)
+    }
+
+    /// [`Self::step`] with AVX2 enabled (its callees are `inline(always)`,
+    /// so they are compiled with it).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn step_avx2<O: Observer>(&mut self, lp: &mut Stepping, observer: &mut O) -> Result<(Step, Flow)> {
+        self.step(lp, observer)
+    }
+
     /// Takes one accepted step towards `lp.t_end_us` (redoing rejected
     /// trials shorter), shows its substeps and its end to `observer`, and
     /// says whether it ended on an event and what the observer answered.
@@ -48,6 +76,7 @@ impl<'c> Rk45<'c> {
     /// [`Error::StepSizeTooSmall`] when steps collapse, [`Error::Rk45Unstable`]
     /// for a non-finite state or an energy gain, [`Error::Unsettled`] when
     /// the branches cannot be made consistent.
+    #[inline(always)]
     pub(super) fn step<O: Observer>(&mut self, lp: &mut Stepping, observer: &mut O) -> Result<(Step, Flow)> {
         loop {
             let mut h_full = self.control.h.min(self.control.h_max).min(lp.t_end_us - self.t);
@@ -244,6 +273,78 @@ impl<'c> Rk45<'c> {
                 None => Step::Accepted,
             };
             return Ok((step, flow));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::{Flow, Observer, Rk45, Rk45Settings, StepView};
+    use hertzchain_contact::Model;
+    use hertzchain_core::{ChainSpec, Disorder, Dissipation, Distribution, Initial};
+
+    /// Every step's time, first grain's and last grain's state, in bits.
+    #[derive(Default)]
+    struct Trace(Vec<[u64; 5]>);
+    impl Observer for Trace {
+        fn observe(&mut self, s: &StepView<'_>) -> Flow {
+            let n = s.grains();
+            self.0.push([
+                s.t_us.to_bits(),
+                s.displacement_mm(0).to_bits(),
+                s.velocity_mm_per_us(0).to_bits(),
+                s.displacement_mm(n - 1).to_bits(),
+                s.velocity_mm_per_us(n - 1).to_bits(),
+            ]);
+            Flow::Continue
+        }
+    }
+
+    #[test]
+    fn the_avx2_step_and_the_baseline_step_give_the_same_bits() {
+        let mut specs = vec![
+            ChainSpec::doney_sen_tapered(20, 0.1, 0.0),
+            // (Loss branches and the sliding mode.)
+            ChainSpec::doney_sen_tapered(16, 0.1, 0.09),
+            ChainSpec::doney_sen_monodisperse(30, 0.05),
+        ];
+        let mut disordered = ChainSpec::doney_sen_monodisperse(60, 0.0);
+        disordered.disorder = Some(Disorder {
+            relative: 0.05,
+            on_mass: false,
+            distribution: Distribution::Uniform,
+            seed: 4,
+        });
+        specs.push(disordered);
+        let mut damped = ChainSpec::doney_sen_tapered(12, 0.05, 0.0);
+        damped.dissipation = Some(Dissipation {
+            model: Some(hertzchain_core::DashpotModel::Viscous),
+            gamma: 0.05,
+            drag: 0.001,
+        });
+        specs.push(damped);
+        let mut cone = ChainSpec::doney_sen_tapered(10, 0.0, 0.02);
+        cone.contact.exponent = 2.0;
+        cone.initial = Initial::Struck {
+            velocity_mm_per_us: 0.02,
+        };
+        specs.push(cone);
+        for spec in &specs {
+            let model = Model::new(spec.build().unwrap()).unwrap();
+            let run = |baseline: bool| {
+                let mut s = Rk45::new(&model, Rk45Settings::default()).unwrap();
+                if baseline {
+                    s = s.baseline_target();
+                }
+                let mut trace = Trace::default();
+                let stats = s.run(300.0, &mut trace).unwrap();
+                (stats, s.counts, trace.0)
+            };
+            let (a, b) = (run(false), run(true));
+            assert!(a.2.len() > 100, "{spec:?}");
+            assert_eq!(a.0, b.0, "{spec:?}");
+            assert_eq!(a.1, b.1, "{spec:?}");
+            assert!(a.2 == b.2, "{spec:?}: the traces differ");
         }
     }
 }

@@ -8,6 +8,7 @@ use super::{
 
 impl<'c> Rk45<'c> {
     /// One trial step of size h from (t, y) with k[0] = f(y); fills y_new, k[1..7], err.
+    #[inline(always)]
     pub(super) fn trial(&mut self, h: f64) -> f64 {
         let dim = 2 * self.n;
         self.h_trial = h;
