@@ -117,7 +117,22 @@ fn method_from_flags(
     Ok(run.to_config(None, false)?.method)
 }
 
+/// A reader that closes the pipe early (`hertzchain run … | head`) ends the
+/// output: the process exits quietly with status 141, as one stopped by
+/// SIGPIPE does, instead of panicking on its next line.
+fn quiet_on_closed_pipe() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let msg = info.payload_as_str().unwrap_or("");
+        if msg.starts_with("failed printing to stdout") && msg.contains("Broken pipe") {
+            std::process::exit(141);
+        }
+        default(info);
+    }));
+}
+
 fn main() -> ExitCode {
+    quiet_on_closed_pipe();
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Run(a) => run_command(a),

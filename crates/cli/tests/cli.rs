@@ -2268,3 +2268,20 @@ fn a_series_sidecar_places_grains_across_their_gaps() {
     assert!((side["length_mm"].as_f64().unwrap() - 24.6).abs() < 1e-12);
     assert_eq!(side["left"]["kind"], "wall", "{}", side["left"]);
 }
+
+#[test]
+fn a_reader_that_closes_the_pipe_ends_the_output_without_a_panic() {
+    // (`hertzchain hardsphere … | head -1`: the pipe closed before the
+    // output is written.)
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hertzchain"))
+        .args(["run", "--grains", "10", "--taper", "0.1", "--format", "json"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run hertzchain");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(out.status.code(), Some(141), "{stderr}");
+}
