@@ -34,14 +34,14 @@ impl<'c> Rk45<'c> {
 
     /// The overlaps of the window's contacts (0..=live) at `y` into `out`
     /// (N + 1 long; the rest is not written).
-    #[inline]
+    #[inline(always)]
     pub(super) fn overlaps(&self, y: &[f64], out: &mut [f64]) {
         self.overlaps_in(y, out, 0, self.window.live);
     }
 
     /// The overlaps of contacts `lo..=hi` at `y` into `out`: the operations
     /// of [`Self::overlap_of`] through plain slices.
-    #[inline]
+    #[inline(always)]
     pub(super) fn overlaps_in(&self, y: &[f64], out: &mut [f64], lo: usize, hi: usize) {
         let n = self.n;
         let (u, gap, out) = (&y[..n], &self.table.gap_mm()[..=n], &mut out[..=n]);

@@ -91,20 +91,33 @@ impl<'c> Rk45<'c> {
         let d_tiny = self.d_tiny;
         // One contact from the dense coefficients of the bodies on its two
         // sides (displacements `ua`, `ub`; velocities `va`, `vb`).
-        let pass = |c: usize, ua: [f64; 5], ub: [f64; 5], va: [f64; 5], vb: [f64; 5]| {
-            let switch = LOSSY && lossy[c];
-            let sign = if branch[c] == Branch::Unloading { -1.0 } else { 1.0 };
-            !active[c] | contact_quiet(ua, ub, va, vb, gap[c], side[c], switch.then_some(sign), d_tiny)
-        };
+        // (A function, not a closure, so that it is inlined into the
+        // AVX2 step with the rest: a closure is compiled on its own, for
+        // the baseline target.)
+        #[inline(always)]
+        #[allow(clippy::too_many_arguments)]
+        fn pass_one<const LOSSY: bool>(
+            quiet: (bool, bool, Branch, f64, f64, f64),
+            ua: [f64; 5],
+            ub: [f64; 5],
+            va: [f64; 5],
+            vb: [f64; 5],
+        ) -> bool {
+            let (active, lossy, branch, gap, side, d_tiny) = quiet;
+            let switch = LOSSY && lossy;
+            let sign = if branch == Branch::Unloading { -1.0 } else { 1.0 };
+            !active | contact_quiet(ua, ub, va, vb, gap, side, switch.then_some(sign), d_tiny)
+        }
+        let of = |c: usize| (active[c], lossy[c], branch[c], gap[c], side[c], d_tiny);
         let grain = |at: usize, i: usize| -> [f64; 5] { std::array::from_fn(|k| r[k][at + i]) };
         // A wall at rest: its position alone.
         let wall = |u: f64| [u, 0.0, 0.0, 0.0, 0.0];
         let still = [0.0; 5];
         // The walls' contacts, then the interior ones (contacts
         // 1 ..= min(w, N − 1), between grains c − 1 and c) through slices.
-        let mut nothing = pass(0, wall(self.walls[0].u_mm), grain(0, 0), still, grain(n, 0));
+        let mut nothing = pass_one::<LOSSY>(of(0), wall(self.walls[0].u_mm), grain(0, 0), still, grain(n, 0));
         if w == n {
-            nothing &= pass(n, grain(0, n - 1), wall(self.walls[1].u_mm), grain(n, n - 1), still);
+            nothing &= pass_one::<LOSSY>(of(n), grain(0, n - 1), wall(self.walls[1].u_mm), grain(n, n - 1), still);
         }
         let hi = w.min(n - 1);
         if hi >= 1 {

@@ -36,7 +36,8 @@ pub const AGREE: f64 = 1e-4;
 
 /// Whether an ensemble of `spec` under `cfg`, with the integrator left to
 /// the default, runs extrapolated Verlet: a struck elastic Hertz chain
-/// (ω = 0, n = 3/2, no load, body force, dashpot, drag, drive or gaps)
+/// between walls (ω = 0, n = 3/2, no load, body force, dashpot, drag, drive
+/// or gaps)
 /// measured for T_N and F_N alone, to its first peaks, with RK45's default
 /// settings as the run's.
 pub(crate) fn in_scope(spec: &ChainSpec, cfg: &RunConfig) -> bool {
@@ -51,7 +52,13 @@ pub(crate) fn in_scope(spec: &ChainSpec, cfg: &RunConfig) -> bool {
         && spec.body_force.is_none()
         && spec.dissipation.is_none()
         && spec.drive.is_none()
-        && spec.gaps_mm.is_none();
+        && spec.gaps_mm.is_none()
+        // (A free end's last grain leaves at a plateau of its energy, whose
+        // peak the two runs read apart: measured, T_N extrapolated 1.1e-7
+        // off against RK45's 7.6e-8 on a 30-grain chain with a free right
+        // end.)
+        && matches!(spec.left, hertzchain_core::End::Wall { .. })
+        && matches!(spec.right, hertzchain_core::End::Wall { .. });
     if *cfg != plain || !physics {
         return false;
     }
@@ -270,6 +277,9 @@ mod tests {
         let mut cone = disordered(0.0);
         cone.contact.exponent = 2.0;
         assert!(!in_scope(&cone, &cfg), "n = 2");
+        let mut free = disordered(0.0);
+        free.right = hertzchain_core::End::Free;
+        assert!(!in_scope(&free, &cfg), "a free end");
         let mut loaded = disordered(0.0);
         loaded.load = Some(hertzchain_core::Load::Force { force_kn: 0.01 });
         assert!(!in_scope(&loaded, &cfg), "loaded");
