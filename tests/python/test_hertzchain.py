@@ -235,6 +235,13 @@ def test_an_ensemble_scene_reports_its_statistics(cli, tmp_path):
     ours = hc.run_scene(path)
     assert dict(ours) == cli.json("run", "--scene", path)
     assert len(ours["realisations"]) == 5
+    # An elastic ensemble left to the default is extrapolated Verlet; a named
+    # integrator runs as named, as the CLI's.
+    assert ours["integration"] == "extrapolated"
+    reference = hc.run_scene(path, integrator="rk45")
+    assert reference["integration"] == "as-configured"
+    assert dict(reference) == cli.json("run", "--scene", path, "--integrator", "rk45")
+    assert abs(ours["t_n"]["mean"] - reference["t_n"]["mean"]) < 1e-6 * reference["t_n"]["mean"]
 
 
 def test_runs_release_the_gil():
