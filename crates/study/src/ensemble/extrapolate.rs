@@ -177,24 +177,11 @@ pub(crate) fn realisation(
 mod tests {
     use super::*;
     use crate::ensemble::{Integration, run_ensemble_default, run_ensemble_on};
-    use hertzchain_core::{Disorder, Distribution, Shape};
+    use hertzchain_core::Disorder;
     use hertzchain_integrate::{LaneKernel, Method, Rk45Settings};
 
     fn disordered(omega: f64) -> ChainSpec {
-        ChainSpec {
-            shape: Shape::Monodisperse {
-                grains: 24,
-                radius_mm: 2.0,
-            },
-            omega,
-            disorder: Some(Disorder {
-                relative: 0.05,
-                on_mass: false,
-                distribution: Distribution::Uniform,
-                seed: 11,
-            }),
-            ..ChainSpec::doney_sen_tapered(24, 0.0, 0.0)
-        }
+        crate::ensemble::tests::disordered_from(omega, 11)
     }
 
     fn realisation(spec: &ChainSpec, k: u64) -> ChainSpec {

@@ -338,11 +338,17 @@ fn run_ensemble_as(
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use hertzchain_core::{Disorder, Distribution, Shape};
 
-    fn disordered(omega: f64) -> ChainSpec {
+    /// 24 grains of 2 mm with 5 % uniform radius disorder, seed 7.
+    pub(super) fn disordered(omega: f64) -> ChainSpec {
+        disordered_from(omega, 7)
+    }
+
+    /// [`disordered`] from seed `seed`.
+    pub(super) fn disordered_from(omega: f64, seed: u64) -> ChainSpec {
         ChainSpec {
             shape: Shape::Monodisperse {
                 grains: 24,
@@ -353,7 +359,7 @@ mod tests {
                 relative: 0.05,
                 on_mass: false,
                 distribution: Distribution::Uniform,
-                seed: 7,
+                seed,
             }),
             ..ChainSpec::doney_sen_tapered(24, 0.0, 0.0)
         }
