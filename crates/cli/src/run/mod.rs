@@ -75,7 +75,9 @@ pub(crate) struct RunArgs {
     scene: Option<PathBuf>,
 
     /// Integrator: the adaptive RK45 reference with event location, or
-    /// fixed-step velocity Verlet [default: rk45; verlet with --series or --dt].
+    /// fixed-step velocity Verlet [default: rk45; verlet with --series or --dt;
+    /// an elastic chain's ensemble between walls: Richardson-extrapolated
+    /// Verlet, docs/integrators.md].
     #[arg(long, value_name = "NAME", value_parser = crate::method_parser())]
     integrator: Option<Method>,
     /// RK45 relative tolerance, 1e-14…1e-2 [default: 1e-9].
@@ -156,9 +158,10 @@ pub(crate) struct RunArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     format: Format,
-    /// Verlet ensembles: step 8 realisations at once in SIMD lanes on this
-    /// kernel [default: auto, the widest this CPU runs], or one at a time
-    /// (scalar). Results are bit-identical on all but avx512-fast.
+    /// Verlet ensembles (and extrapolated ones): step 8 realisations at once
+    /// in SIMD lanes on this kernel [default: auto, the widest this CPU
+    /// runs], or one at a time (scalar). Results are bit-identical on all
+    /// but avx512-fast.
     #[arg(long, value_enum, value_name = "KERNEL")]
     kernel: Option<crate::sweep::KernelArg>,
 }
