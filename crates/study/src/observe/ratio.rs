@@ -288,8 +288,12 @@ impl RatioProbe {
         if out_live && self.out_quiet.count > 0 {
             replay_force(&mut self.f_out, &mut self.out_quiet);
         }
-        for (finder, c, live) in [(&mut self.f_in, c_in, true), (&mut self.f_out, c_out, out_live)] {
-            if live && !finder.done() {
+        // (Two calls, not a loop over an array of the finders and their
+        // samples: building that array took a fifth of this function's time
+        // in the lanes' batches, `perf annotate`.)
+        #[inline(always)]
+        fn feed(finder: &mut ForcePeak, t: f64, c: ContactSample) {
+            if !finder.done() {
                 finder.push(
                     Sample {
                         t,
@@ -300,6 +304,10 @@ impl RatioProbe {
                     c.held || c.rate < 0.0,
                 );
             }
+        }
+        feed(&mut self.f_in, t, c_in);
+        if out_live {
+            feed(&mut self.f_out, t, c_out);
         }
         self.done()
     }
