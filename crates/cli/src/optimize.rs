@@ -240,7 +240,7 @@ pub(crate) fn optimize_command(a: &OptimizeArgs) -> Result<()> {
     let report = report(&design, a, &found, taper.as_ref(), wall)?;
     std::fs::write(a.out.join("report.md"), &report)?;
     println!(
-        "best {} = {} ({} evaluations, {} from the checkpoint, {wall:.1} s); wrote {}/{{best.toml,history.csv,report.md,convergence.png{}}}",
+        "best {} = {} ({} evaluations, {} repeated proposals answered from the history, {wall:.1} s); wrote {}/{{best.toml,history.csv,report.md,convergence.png{}}}",
         design.config().objective.text(),
         best.objective,
         found.history.len(),
@@ -321,7 +321,7 @@ fn report(
     )?;
     writeln!(
         md,
-        "{} evaluations ({} taken from the checkpoint), {} conditions each, {:.1} s on this machine; \
+        "{} evaluations ({} repeated proposals answered from the history or the checkpoint), {} conditions each, {:.1} s on this machine; \
          {} failed or infeasible; this run's {} chains: {} in SIMD lanes, {} on their own, {} rerun on their \
          own after a lane met a contact that may slide. {}; {}.\n",
         found.history.len(),

@@ -31,7 +31,9 @@ pub struct Found {
     pub best: Evaluation,
     /// Every evaluation, in the order they were made.
     pub history: Vec<Evaluation>,
-    /// Evaluations taken from the checkpoint instead of run.
+    /// Proposals answered from the history instead of run: a design evaluated
+    /// earlier in this run (the swarm proposed it again) or read from the
+    /// checkpoint.
     pub reused: usize,
     /// How many chains of this run's evaluations (one per condition) ran
     /// in SIMD lanes, on their own, or rerun on their own after a lane met
