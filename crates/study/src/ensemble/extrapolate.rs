@@ -22,7 +22,8 @@ use crate::run::stops_when_known;
 use crate::{ErrorBasis, RunConfig, RunOutcome};
 use hertzchain_contact::Model;
 use hertzchain_core::ChainSpec;
-use hertzchain_integrate::TimeScales;
+use hertzchain_integrate::{LaneKernel, TimeScales};
+use rayon::prelude::*;
 
 /// The fine run's step in default Verlet steps
 /// ([`TimeScales::default_dt_us`]); the coarse run takes twice it.
@@ -171,6 +172,62 @@ pub(crate) fn realisation(
     let mut r = super::filed(seed, crate::run(spec, cfg), ChainPath::Scalar);
     r.fallback = Some(why);
     r
+}
+
+/// Every realisation of an extrapolated ensemble: realisation `i` is
+/// `spec_of(i)`, with seed `seed0 + i`; both runs of each in the lanes on
+/// `lanes` (None: one run at a time, the same bits).
+pub(super) fn run_all(
+    spec_of: &(dyn Fn(u64) -> ChainSpec + Sync),
+    seed0: u64,
+    size: u32,
+    cfg: &RunConfig,
+    lanes: Option<LaneKernel>,
+) -> Vec<Realisation> {
+    let measure = Measure {
+        maxima: false,
+        until: cfg.until,
+    };
+    let all: Vec<u64> = (0..size as u64).collect();
+    let slides = crate::batch::SlideTally::default();
+    // (Both runs of a realisation in one batch, each at its step:
+    // the fine runs first, then the coarse ones, which take half
+    // the steps, so that the lanes stay full to the batch's end.)
+    all.par_chunks(super::BATCH_REALISATIONS)
+        .flat_map_iter(|chunk| {
+            let specs: Vec<ChainSpec> = chunk.iter().map(|&i| spec_of(i)).collect();
+            let runs: Vec<ChainSpec> = [specs.clone(), specs.clone()].concat();
+            let steps: Vec<[Option<f64>; 2]> = specs.iter().map(steps).collect();
+            let dts: Vec<Option<f64>> = (0..2).flat_map(|k| steps.iter().map(move |s| s[k])).collect();
+            let mut out: Vec<Option<(crate::Result<RunOutcome>, ChainPath)>> = (0..runs.len()).map(|_| None).collect();
+            match lanes {
+                Some(kernel) => crate::batch::run_verlet_batch_stepped(
+                    &runs,
+                    &dts,
+                    cfg.t_end_us,
+                    kernel,
+                    measure,
+                    &slides,
+                    |k, r, path| out[k] = Some((r, path)),
+                ),
+                None => {
+                    for (k, o) in out.iter_mut().enumerate() {
+                        let r = crate::run(&runs[k], &measure.run_config(dts[k], cfg.t_end_us));
+                        *o = Some((r, ChainPath::Scalar));
+                    }
+                }
+            }
+            let mut out = out.into_iter().map(|r| r.expect("every chain of a batch is reported"));
+            let fine: Vec<_> = out.by_ref().take(chunk.len()).collect();
+            let done: Vec<Realisation> = chunk
+                .iter()
+                .zip(&specs)
+                .zip(fine.into_iter().zip(out))
+                .map(|((&i, s), (fine, coarse))| realisation(seed0.wrapping_add(i), s, cfg, fine, coarse.0))
+                .collect();
+            done.into_iter()
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -246,54 +246,7 @@ fn run_ensemble_as(
         s
     };
     let realisations: Vec<Realisation> = match (lanes, batched_method(spec, cfg)) {
-        _ if how == Integration::Extrapolated => {
-            let measure = Measure {
-                maxima: false,
-                until: cfg.until,
-            };
-            let all: Vec<u64> = (0..size as u64).collect();
-            let slides = crate::batch::SlideTally::default();
-            // (Both runs of a realisation in one batch, each at its step:
-            // the fine runs first, then the coarse ones, which take half
-            // the steps, so that the lanes stay full to the batch's end.)
-            all.par_chunks(BATCH_REALISATIONS)
-                .flat_map_iter(|chunk| {
-                    let specs: Vec<ChainSpec> = chunk.iter().map(|&i| realisation(i)).collect();
-                    let runs: Vec<ChainSpec> = [specs.clone(), specs.clone()].concat();
-                    let steps: Vec<[Option<f64>; 2]> = specs.iter().map(extrapolate::steps).collect();
-                    let dts: Vec<Option<f64>> = (0..2).flat_map(|k| steps.iter().map(move |s| s[k])).collect();
-                    let mut out: Vec<Option<(Result<RunOutcome>, ChainPath)>> = (0..runs.len()).map(|_| None).collect();
-                    match lanes {
-                        Some(kernel) => crate::batch::run_verlet_batch_stepped(
-                            &runs,
-                            &dts,
-                            cfg.t_end_us,
-                            kernel,
-                            measure,
-                            &slides,
-                            |k, r, path| out[k] = Some((r, path)),
-                        ),
-                        None => {
-                            for (k, o) in out.iter_mut().enumerate() {
-                                let r = run(&runs[k], &measure.run_config(dts[k], cfg.t_end_us));
-                                *o = Some((r, ChainPath::Scalar));
-                            }
-                        }
-                    }
-                    let mut out = out.into_iter().map(|r| r.expect("every chain of a batch is reported"));
-                    let fine: Vec<_> = out.by_ref().take(chunk.len()).collect();
-                    let done: Vec<Realisation> = chunk
-                        .iter()
-                        .zip(&specs)
-                        .zip(fine.into_iter().zip(out))
-                        .map(|((&i, s), (fine, coarse))| {
-                            extrapolate::realisation(d.seed.wrapping_add(i), s, cfg, fine, coarse.0)
-                        })
-                        .collect();
-                    done.into_iter()
-                })
-                .collect()
-        }
+        _ if how == Integration::Extrapolated => extrapolate::run_all(&realisation, d.seed, size, cfg, lanes),
         (Some(kernel), Some((dt_us, measure))) => {
             let all: Vec<u64> = (0..size as u64).collect();
             let slides = crate::batch::SlideTally::default();
