@@ -7,9 +7,9 @@ use anyhow::{Context, Result, bail};
 /// `N`, `A..=B` or `a,b,c` as grain counts.
 pub fn parse_grains(s: &str) -> Result<Vec<usize>> {
     let num = |x: &str| {
-        x.trim()
-            .parse::<usize>()
-            .with_context(|| format!("--grains: `{x}` is not a whole number of grains"))
+        x.trim().parse::<usize>().with_context(|| {
+            format!("--grains: `{x}` is not a whole number of grains (allowed: N, A..=B, or a list a,b,c)")
+        })
     };
     if let Some((a, b)) = s.split_once("..=") {
         let (a, b) = (num(a)?, num(b)?);
@@ -17,6 +17,13 @@ pub fn parse_grains(s: &str) -> Result<Vec<usize>> {
             bail!("--grains {s}: the range is empty (end {b} < start {a})");
         }
         return Ok((a..=b).collect());
+    }
+    // A range in another notation: say how this one is written.
+    let range = s.split_once("..").or_else(|| s.split_once(':'));
+    if let Some((a, b)) = range
+        && let (Ok(a), Ok(b)) = (a.trim().parse::<usize>(), b.trim().parse::<usize>())
+    {
+        bail!("--grains {s}: a range of grain counts is written A..=B, both ends included (here {a}..={b})");
     }
     s.split(',').map(num).collect()
 }
@@ -103,6 +110,10 @@ mod tests {
         assert!(parse_axis("taper", "1:0:0.1").is_err());
         assert!(parse_axis("taper", "nan").is_err());
         assert!(parse_grains("5..=3").is_err());
+        for other in ["3..20", "3:20", " 3 .. 20"] {
+            let e = parse_grains(other).unwrap_err().to_string();
+            assert!(e.contains("written A..=B") && e.contains("3..=20"), "{other}: {e}");
+        }
         assert_eq!(
             parse_numbers_out("contacts-out", "contact", "0,N", 0, 20).unwrap(),
             vec![0, 20]
