@@ -242,6 +242,12 @@ def test_an_ensemble_scene_reports_its_statistics(cli, tmp_path):
     assert reference["integration"] == "as-configured"
     assert dict(reference) == cli.json("run", "--scene", path, "--integrator", "rk45")
     assert abs(ours["t_n"]["mean"] - reference["t_n"]["mean"]) < 1e-6 * reference["t_n"]["mean"]
+    # A sweep of the scene computes its realisations as the run does.
+    swept = hc.sweep(scene=path, out=tmp_path / "sw")
+    assert [float(x) for x in swept["t_n"]] == [r["t_n"] for r in ours["realisations"]]
+    assert list(swept["integration"]) == ["extrapolated"] * 5
+    meta = swept.attrs["metadata"] if hasattr(swept, "attrs") else swept.metadata
+    assert meta["integration"] == {"extrapolated": 5, "rk45": 0, "rk45_fallback": 0}
 
 
 def test_runs_release_the_gil():
@@ -296,25 +302,27 @@ def test_ctrl_c_interrupts_a_sweep_and_resume_completes_it(tmp_path):
         import hertzchain as hc
         print("start", flush=True)
         try:
-            hc.sweep(grains=list(range(3, 40)), taper=[0.0, 0.02, 0.04, 0.06, 0.08, 0.1],
+            hc.sweep(grains=list(range(3, 50)), taper=[0.0, 0.02, 0.04, 0.06, 0.08, 0.1],
                      omega=[0.0, 0.05, 0.1], out={str(out)!r}, integrator="rk45", rtol=1e-12, threads=1)
             print("finished")
         except KeyboardInterrupt as e:
             print("interrupted", e)
     """)
-    text, _ = _interrupt(script, 1.5)
+    # (About 3 s on one thread of a 2026 server: the interrupt lands well
+    # inside it, not at its end, where the sweep may finish first.)
+    text, _ = _interrupt(script, 0.6)
     assert text.startswith("interrupted") and "resume=True" in text, text
     assert not (out / "results.csv").exists()
     with pytest.raises(ValueError, match="resume"):
-        hc.sweep(grains=list(range(3, 40)), taper=[0.0, 0.02, 0.04, 0.06, 0.08, 0.1], omega=[0.0, 0.05, 0.1],
+        hc.sweep(grains=list(range(3, 50)), taper=[0.0, 0.02, 0.04, 0.06, 0.08, 0.1], omega=[0.0, 0.05, 0.1],
                  out=out, integrator="rk45", rtol=1e-12)
-    resumed = hc.sweep(grains=list(range(3, 40)), taper=[0.0, 0.02, 0.04, 0.06, 0.08, 0.1], omega=[0.0, 0.05, 0.1],
+    resumed = hc.sweep(grains=list(range(3, 50)), taper=[0.0, 0.02, 0.04, 0.06, 0.08, 0.1], omega=[0.0, 0.05, 0.1],
                        out=out, integrator="rk45", rtol=1e-12, resume=True)
     one_go = tmp_path / "one"
-    hc.sweep(grains=list(range(3, 40)), taper=[0.0, 0.02, 0.04, 0.06, 0.08, 0.1], omega=[0.0, 0.05, 0.1],
+    hc.sweep(grains=list(range(3, 50)), taper=[0.0, 0.02, 0.04, 0.06, 0.08, 0.1], omega=[0.0, 0.05, 0.1],
              out=one_go, integrator="rk45", rtol=1e-12)
     assert (out / "results.csv").read_bytes() == (one_go / "results.csv").read_bytes()
-    assert len(resumed) == 37 * 18
+    assert len(resumed) == 47 * 18
 
 
 def test_the_studies_observables_equal_the_cli(cli, tmp_path):

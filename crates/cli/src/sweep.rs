@@ -149,6 +149,7 @@ fn sweep_config(a: &SweepArgs, method: Method) -> Result<hertzchain_study::sweep
         method,
         t_end_us: a.t_end,
         ensemble: false,
+        extrapolate: false,
     };
     if let Some(g) = &a.grains {
         config.axes.push(Axis::new(
@@ -224,7 +225,11 @@ pub(crate) fn sweep_command(a: &SweepArgs) -> Result<()> {
     if matches!(method, Method::VerletPlain { .. }) {
         bail!("--integrator verlet-plain is for single runs and comparisons; sweeps use verlet or rk45");
     }
-    let config = sweep_config(a, method)?;
+    let mut config = sweep_config(a, method)?;
+    // An ensemble left to the default integrator is extrapolated where an
+    // ensemble run would be, so that `sweep` gives `run`'s numbers.
+    config.extrapolate =
+        config.ensemble && a.integrator.is_none() && a.dt.is_none() && a.rtol.is_none() && a.atol.is_none();
     let shard = match &a.shard {
         Some(s) => Shard::parse(s)?,
         None => Shard::ALL,
@@ -248,6 +253,7 @@ pub(crate) fn sweep_command(a: &SweepArgs) -> Result<()> {
     let mut info = build_info();
     info["lane_kernel"] = match (opts.lanes, &config.method) {
         (Some(k), Method::Verlet { .. }) => k.name().into(),
+        (Some(k), _) if config.extrapolate => k.name().into(),
         _ => "none".into(),
     };
     let bar = if a.quiet {

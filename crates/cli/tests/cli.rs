@@ -1080,22 +1080,62 @@ fn ensemble_sweeps_summarise_their_realisations_and_shard() {
     let row: Vec<&str> = ens.lines().nth(2).unwrap().split(',').collect();
     assert_eq!(row[0], "0.05");
     assert_eq!(row[1], "6");
-    // (A sweep's points run RK45 by default; `run`'s elastic ensemble its
-    // extrapolated Verlet unless an integrator is named.)
-    let run = hertzchain(&["run", "--scene", &base, "--format", "json", "--integrator", "rk45"]);
+    // An elastic ensemble left to the default integrator is extrapolated by
+    // `sweep` as by `run`: the same numbers, bit for bit, and results.csv
+    // says how each point was computed (kept through shards, a merge and a
+    // resume); named, RK45 gives `run --integrator rk45`'s.
+    let run = hertzchain(&["run", "--scene", &base, "--format", "json"]);
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let json = String::from_utf8_lossy(&run.stdout);
+    assert!(json.contains("\"integration\": \"extrapolated\""), "{json}");
     assert!(json.contains(&format!("\"mean\": {},", row[2])), "{json} vs {ens}");
-    let run = hertzchain(&["run", "--scene", &base, "--format", "json"]);
-    let json: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
-    assert_eq!(json["integration"], "extrapolated");
-    let mean: f64 = row[2].parse().unwrap();
-    let d = (json["t_n"]["mean"].as_f64().unwrap() - mean).abs();
     assert!(
-        d > 0.0 && d < 1e-6 * mean,
-        "extrapolated {} vs RK45 {mean}",
-        json["t_n"]["mean"]
+        results.lines().next().unwrap().ends_with(",status,integration"),
+        "{results}"
     );
+    assert!(
+        results.lines().skip(1).all(|l| l.ends_with(",ok,extrapolated")),
+        "{results}"
+    );
+    let o = hertzchain(&[
+        "sweep",
+        "--scene",
+        &base,
+        "--set",
+        "chain.taper=0,0.05",
+        "--out",
+        &one,
+        "--resume",
+    ]);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("0 points computed, 12 reused"));
+    assert_eq!(std::fs::read_to_string(format!("{one}/results.csv")).unwrap(), results);
+    let rk = dir("ens-rk45");
+    let args = [
+        "sweep",
+        "--quiet",
+        "--scene",
+        &base,
+        "--set",
+        "chain.taper=0,0.05",
+        "--integrator",
+        "rk45",
+        "--out",
+        &rk,
+    ];
+    let o = hertzchain(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rk_results = std::fs::read_to_string(format!("{rk}/results.csv")).unwrap();
+    assert!(rk_results.lines().next().unwrap().ends_with(",status"), "{rk_results}");
+    let rk_ens = std::fs::read_to_string(format!("{rk}/ensemble.csv")).unwrap();
+    let rk_row: Vec<&str> = rk_ens.lines().nth(2).unwrap().split(',').collect();
+    let run = hertzchain(&["run", "--scene", &base, "--format", "json", "--integrator", "rk45"]);
+    let json = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        json.contains(&format!("\"mean\": {},", rk_row[2])),
+        "{json} vs {rk_ens}"
+    );
+    let (x, r): (f64, f64) = (row[2].parse().unwrap(), rk_row[2].parse().unwrap());
+    assert!(x != r && (x - r).abs() < 1e-6 * r, "extrapolated {x} vs RK45 {r}");
     // Plotted by key, the realisations are averaged (mean ± sd bars).
     let png = tmp("ens-line.png");
     let pngs = png.to_string_lossy().into_owned();

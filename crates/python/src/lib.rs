@@ -476,9 +476,13 @@ fn sweep(
         method,
         t_end_us,
         ensemble: false,
+        extrapolate: false,
     };
     config.expand_ensemble().map_err(value_error)?;
     config.validate().map_err(value_error)?;
+    // (As the command line: an ensemble left to the default integrator is
+    // extrapolated where `run_scene` would extrapolate it.)
+    config.extrapolate = config.ensemble && !flags.chooses_integrator();
     let lanes = match kernel {
         "auto" => Some(LaneKernel::detect()),
         "scalar" => None,
@@ -511,6 +515,7 @@ fn sweep(
     });
     info["lane_kernel"] = match (lanes, &config.method) {
         (Some(k), Method::Verlet { .. }) => k.name().into(),
+        (Some(k), _) if config.extrapolate => k.name().into(),
         _ => "none".into(),
     };
     let summary = interruptible(py, |flag| {

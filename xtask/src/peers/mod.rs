@@ -114,6 +114,13 @@ fn peer_wall_s(stderr: &[u8]) -> Result<f64> {
     timing["wall_s"][0].as_f64().context("peer wall_s")
 }
 
+/// The sweep's own wall time, s: `wall_s` of the metadata.json in `out`.
+fn own_wall_s(out: &Path) -> Result<f64> {
+    let text = std::fs::read_to_string(out.join("metadata.json"))?;
+    let v: serde_json::Value = serde_json::from_str(&text)?;
+    v["wall_s"].as_f64().context("metadata.json has no wall_s")
+}
+
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
@@ -170,7 +177,8 @@ pub fn peers(root: &Path, repeat: usize, base: &str) -> Result<()> {
         eprintln!("peers: {}", set.name);
         let mut contenders = defaults.to_vec();
         contenders.extend(set.matched.iter().map(|(name, args)| (*name, args.to_vec())));
-        let sweep = |out: &PathBuf, extra: &[&str]| -> Result<f64> {
+        // (The process's wall, and the sweep's own: metadata.json's wall_s.)
+        let sweep = |out: &PathBuf, extra: &[&str]| -> Result<(f64, f64)> {
             let t0 = Instant::now();
             let o = Command::new(&bin)
                 .args([
@@ -185,7 +193,7 @@ pub fn peers(root: &Path, repeat: usize, base: &str) -> Result<()> {
             if !o.status.success() {
                 bail!("hertzchain sweep {extra:?}: {}", String::from_utf8_lossy(&o.stderr));
             }
-            Ok(wall)
+            Ok((wall, own_wall_s(out)?))
         };
         let ref_dir = work.join("reference");
         sweep(&ref_dir, &["--rtol", "1e-12"])?;
@@ -195,6 +203,7 @@ pub fn peers(root: &Path, repeat: usize, base: &str) -> Result<()> {
         let mut peer_times = Vec::new();
         let mut peer_results = Results::new();
         let mut times: Vec<Vec<f64>> = vec![Vec::new(); contenders.len()];
+        let mut own: Vec<Vec<f64>> = vec![Vec::new(); contenders.len()];
         let mut errors = vec![(0.0, 0.0); contenders.len()];
         for rep in 0..repeat {
             let o = Command::new(&python)
@@ -212,7 +221,9 @@ pub fn peers(root: &Path, repeat: usize, base: &str) -> Result<()> {
             peer_times.push(peer_wall_s(&o.stderr)?);
             for (c, (_, extra)) in contenders.iter().enumerate() {
                 let out = work.join(format!("c{c}"));
-                times[c].push(sweep(&out, extra)?);
+                let (wall, own_s) = sweep(&out, extra)?;
+                times[c].push(wall);
+                own[c].push(own_s);
                 if rep == 0 {
                     errors[c] = max_errors(&read_results(&out)?, &reference)?;
                 }
@@ -223,26 +234,29 @@ pub fn peers(root: &Path, repeat: usize, base: &str) -> Result<()> {
         writeln!(md, "## {}\n", set.name)?;
         writeln!(
             md,
-            "| code | wall (median) | max abs error T_N | max abs error F_N | speed-up over the peer |\n|---|---|---|---|---|"
+            "| code | wall (median) | own clock (median) | max abs error T_N | max abs error F_N | speed-up over the peer | by the own clocks |\n|---|---|---|---|---|---|---|"
         )?;
         writeln!(
             md,
-            "| numba velocity Verlet, dt = 1e-3 µs, 1 thread (`bench/peers/vv_numba.py`) | {:.4} s | {pe_t:.1e} | {pe_f:.1e} | 1 |",
+            "| numba velocity Verlet, dt = 1e-3 µs, 1 thread (`bench/peers/vv_numba.py`) | – | {:.4} s | {pe_t:.1e} | {pe_f:.1e} | 1 | 1 |",
             peer
         )?;
         let walls: Vec<f64> = times.iter_mut().map(|t| median(t)).collect();
+        let owns: Vec<f64> = own.iter_mut().map(|t| median(t)).collect();
         if si == 1 {
             // (Contender 0 is RK45's default, 2 the Verlet lanes' on 2 threads.)
-            grid_walls = Some((walls.clone(), work.join("c2")));
+            grid_walls = Some((walls.clone(), owns.clone(), work.join("c2")));
         }
         for (c, (name, _)) in contenders.iter().enumerate() {
             let t = walls[c];
             writeln!(
                 md,
-                "| {name} | {t:.4} s | {:.1e} | {:.1e} | {:.1}× |",
+                "| {name} | {t:.4} s | {:.4} s | {:.1e} | {:.1e} | {:.1}× | {:.1}× |",
+                owns[c],
                 errors[c].0,
                 errors[c].1,
-                peer / t
+                peer / t,
+                peer / owns[c]
             )?;
         }
         writeln!(md)?;
@@ -253,24 +267,33 @@ pub fn peers(root: &Path, repeat: usize, base: &str) -> Result<()> {
          error columns with it. The first four hertzchain rows are its defaults; the last two of each \
          set use settings chosen to meet the peer's error on that set (equal or better error, read \
          off the same run). Both codes stop at the first peaks (the equal-work rule); the 1-thread \
-         rows are the per-core figure."
+         rows are the per-core figure. The speed-up over the peer divides the peer's own clock by \
+         hertzchain's whole process; the last column divides it by hertzchain's own clock (the sweep \
+         call's `wall_s` in metadata.json: the checkpoint, its fsync and results.csv included; the \
+         process's start, argument parsing and exit, as the peer's interpreter start, left out), the \
+         like-for-like of the two."
     )?;
     // The machine's floor for the paper's grid: the kernel alone (ns per
     // lane-contact update, criterion) times the contact updates the grid
     // needs at Verlet's default step, over the cores.
-    if let Some((walls, verlet_dir)) = grid_walls {
+    if let Some((walls, owns, verlet_dir)) = grid_walls {
         let (floor_s, lines) = floor(root, kernel, cores, &verlet_dir)?;
         writeln!(md, "\n## The paper's grid against the machine's floor\n")?;
         writeln!(md, "{lines}")?;
         writeln!(
             md,
-            "| hertzchain sweep on the grid (2 threads) | wall | × the floor |\n|---|---|---|\n\
-             | Verlet lanes, default step | {:.4} s | {:.2} |\n\
-             | RK45, default | {:.4} s | {:.2} |\n",
+            "| hertzchain sweep on the grid (2 threads) | wall | × the floor | own clock | × the floor |\n\
+             |---|---|---|---|---|\n\
+             | Verlet lanes, default step | {:.4} s | {:.2} | {:.4} s | {:.2} |\n\
+             | RK45, default | {:.4} s | {:.2} | {:.4} s | {:.2} |\n",
             walls[2],
             walls[2] / floor_s,
+            owns[2],
+            owns[2] / floor_s,
             walls[0],
-            walls[0] / floor_s
+            walls[0] / floor_s,
+            owns[0],
+            owns[0] / floor_s
         )?;
         writeln!(
             md,

@@ -145,22 +145,30 @@ pub(crate) fn combine(fine: &RunOutcome, coarse: &RunOutcome) -> Result<RunOutco
     Ok(out)
 }
 
-/// One realisation from its two runs: extrapolated where both ran and
+/// One chain's outcome by extrapolation: its two runs combined where both
+/// ran and agree, else RK45 at the run's settings, `fallback` saying why.
+pub(crate) struct Extrapolated {
+    /// The outcome (or the error of the run that gave it).
+    pub outcome: crate::Result<RunOutcome>,
+    /// The fine run's path (lanes or alone), or alone for a fallback.
+    pub path: ChainPath,
+    /// Why RK45 ran instead of the extrapolation, if it did.
+    pub fallback: Option<String>,
+}
+
+/// `spec`'s outcome from its two runs: extrapolated where both ran and
 /// agree, else RK45 at `cfg` (the reference default), saying why.
-pub(crate) fn realisation(
-    seed: u64,
+fn extrapolated(
     spec: &ChainSpec,
     cfg: &RunConfig,
     fine: (crate::Result<RunOutcome>, ChainPath),
     coarse: crate::Result<RunOutcome>,
-) -> Realisation {
+) -> Extrapolated {
     let why = match (&fine.0, &coarse) {
         (Ok(f), Ok(c)) => match combine(f, c) {
             Ok(o) => {
-                return Realisation {
-                    seed,
-                    outcome: Some(o),
-                    error: None,
+                return Extrapolated {
+                    outcome: Ok(o),
                     path: fine.1,
                     fallback: None,
                 };
@@ -169,9 +177,53 @@ pub(crate) fn realisation(
         },
         (Err(e), _) | (_, Err(e)) => format!("a Verlet run failed: {e}"),
     };
-    let mut r = super::filed(seed, crate::run(spec, cfg), ChainPath::Scalar);
-    r.fallback = Some(why);
-    r
+    Extrapolated {
+        outcome: crate::run(spec, cfg),
+        path: ChainPath::Scalar,
+        fallback: Some(why),
+    }
+}
+
+/// The chains `specs` (each [`in_scope`] under `cfg`) by extrapolation, in
+/// order: both runs of each in one lane batch on `lanes` (None: one run at
+/// a time, the same bits).
+pub(crate) fn run_batch(
+    specs: &[ChainSpec],
+    cfg: &RunConfig,
+    lanes: Option<LaneKernel>,
+    slides: &crate::batch::SlideTally,
+) -> Vec<Extrapolated> {
+    let measure = Measure {
+        maxima: false,
+        until: cfg.until,
+    };
+    // (Both runs of a chain in one batch, each at its step: the fine runs
+    // first, then the coarse ones, which take half the steps, so that the
+    // lanes stay full to the batch's end.)
+    let runs: Vec<ChainSpec> = [specs, specs].concat();
+    let steps: Vec<[Option<f64>; 2]> = specs.iter().map(steps).collect();
+    let dts: Vec<Option<f64>> = (0..2).flat_map(|k| steps.iter().map(move |s| s[k])).collect();
+    let mut out: Vec<Option<(crate::Result<RunOutcome>, ChainPath)>> = (0..runs.len()).map(|_| None).collect();
+    match lanes {
+        Some(kernel) => {
+            crate::batch::run_verlet_batch_stepped(&runs, &dts, cfg.t_end_us, kernel, measure, slides, |k, r, path| {
+                out[k] = Some((r, path))
+            })
+        }
+        None => {
+            for (k, o) in out.iter_mut().enumerate() {
+                let r = crate::run(&runs[k], &measure.run_config(dts[k], cfg.t_end_us));
+                *o = Some((r, ChainPath::Scalar));
+            }
+        }
+    }
+    let mut out = out.into_iter().map(|r| r.expect("every chain of a batch is reported"));
+    let fine: Vec<_> = out.by_ref().take(specs.len()).collect();
+    specs
+        .iter()
+        .zip(fine.into_iter().zip(out))
+        .map(|(s, (fine, coarse))| extrapolated(s, cfg, fine, coarse.0))
+        .collect()
 }
 
 /// Every realisation of an extrapolated ensemble: realisation `i` is
@@ -184,46 +236,19 @@ pub(super) fn run_all(
     cfg: &RunConfig,
     lanes: Option<LaneKernel>,
 ) -> Vec<Realisation> {
-    let measure = Measure {
-        maxima: false,
-        until: cfg.until,
-    };
     let all: Vec<u64> = (0..size as u64).collect();
     let slides = crate::batch::SlideTally::default();
-    // (Both runs of a realisation in one batch, each at its step:
-    // the fine runs first, then the coarse ones, which take half
-    // the steps, so that the lanes stay full to the batch's end.)
     all.par_chunks(super::BATCH_REALISATIONS)
         .flat_map_iter(|chunk| {
             let specs: Vec<ChainSpec> = chunk.iter().map(|&i| spec_of(i)).collect();
-            let runs: Vec<ChainSpec> = [specs.clone(), specs.clone()].concat();
-            let steps: Vec<[Option<f64>; 2]> = specs.iter().map(steps).collect();
-            let dts: Vec<Option<f64>> = (0..2).flat_map(|k| steps.iter().map(move |s| s[k])).collect();
-            let mut out: Vec<Option<(crate::Result<RunOutcome>, ChainPath)>> = (0..runs.len()).map(|_| None).collect();
-            match lanes {
-                Some(kernel) => crate::batch::run_verlet_batch_stepped(
-                    &runs,
-                    &dts,
-                    cfg.t_end_us,
-                    kernel,
-                    measure,
-                    &slides,
-                    |k, r, path| out[k] = Some((r, path)),
-                ),
-                None => {
-                    for (k, o) in out.iter_mut().enumerate() {
-                        let r = crate::run(&runs[k], &measure.run_config(dts[k], cfg.t_end_us));
-                        *o = Some((r, ChainPath::Scalar));
-                    }
-                }
-            }
-            let mut out = out.into_iter().map(|r| r.expect("every chain of a batch is reported"));
-            let fine: Vec<_> = out.by_ref().take(chunk.len()).collect();
             let done: Vec<Realisation> = chunk
                 .iter()
-                .zip(&specs)
-                .zip(fine.into_iter().zip(out))
-                .map(|((&i, s), (fine, coarse))| realisation(seed0.wrapping_add(i), s, cfg, fine, coarse.0))
+                .zip(run_batch(&specs, cfg, lanes, &slides))
+                .map(|(&i, x)| {
+                    let mut r = super::filed(seed0.wrapping_add(i), x.outcome, x.path);
+                    r.fallback = x.fallback;
+                    r
+                })
                 .collect();
             done.into_iter()
         })
@@ -383,12 +408,12 @@ mod tests {
         lost.f_in_time_us = None;
         assert!(combine(&fine, &lost).unwrap_err().contains("only one of the runs"));
         let cfg = RunConfig::default();
-        let r = super::realisation(7, &spec, &cfg, (Ok(fine.clone()), ChainPath::Lanes), Ok(off));
+        let r = extrapolated(&spec, &cfg, (Ok(fine.clone()), ChainPath::Lanes), Ok(off));
         assert_eq!(r.path, ChainPath::Scalar);
-        assert_eq!(r.outcome, Some(crate::run(&spec, &cfg).unwrap()));
+        assert_eq!(r.outcome.unwrap(), crate::run(&spec, &cfg).unwrap());
         assert!(r.fallback.unwrap().contains("F_N differs"));
-        let failed = super::realisation(7, &spec, &cfg, (Ok(fine), ChainPath::Lanes), at(Some(-1.0)));
+        let failed = extrapolated(&spec, &cfg, (Ok(fine), ChainPath::Lanes), at(Some(-1.0)));
         assert!(failed.fallback.unwrap().starts_with("a Verlet run failed"));
-        assert!(failed.outcome.is_some());
+        assert!(failed.outcome.is_ok());
     }
 }

@@ -6,7 +6,7 @@ use hertzchain_core::ChainSpec;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-mod extrapolate;
+pub(crate) mod extrapolate;
 
 pub use extrapolate::{AGREE, FINE_STEP};
 

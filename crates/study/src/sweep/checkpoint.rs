@@ -1,7 +1,7 @@
 //! The bincode checkpoint that makes a sweep resumable, and the atomic
 //! writes of a sweep folder's files.
 
-use super::{CHECKPOINT, grid::SweepConfig, points::PointResult, points::Shard};
+use super::{CHECKPOINT, grid::SweepConfig, points::PointIntegration, points::PointResult, points::Shard};
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::fs;
@@ -21,7 +21,19 @@ pub struct Checkpoint {
     pub results: Vec<Option<PointResult>>,
 }
 
-const CHECKPOINT_VERSION: u32 = 4;
+/// Version 5 is version 4 followed by an [`Extension`]; a version 4
+/// checkpoint still loads (its sweep extrapolates nothing).
+const CHECKPOINT_VERSION: u32 = 5;
+
+/// What version 5 adds, encoded after the version 4 checkpoint: whether the
+/// sweep extrapolates ([`SweepConfig::extrapolate`]) and how each point
+/// held was computed ([`PointResult::integration`]), in the order of the
+/// points held.
+#[derive(Debug, Default, Serialize, Deserialize)]
+struct Extension {
+    extrapolate: bool,
+    integration: Vec<Option<PointIntegration>>,
+}
 
 pub(super) fn io_err(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::Output {
@@ -70,8 +82,13 @@ impl Checkpoint {
 
     /// Saves atomically.
     pub fn save(&self, dir: &Path) -> Result<()> {
-        let bytes = bincode::serde::encode_to_vec(self, bincode::config::standard())
-            .map_err(|e| io_err(&dir.join(CHECKPOINT), e))?;
+        let ext = Extension {
+            extrapolate: self.config.extrapolate,
+            integration: self.results.iter().flatten().map(|r| r.integration.clone()).collect(),
+        };
+        let err = |e: bincode::error::EncodeError| io_err(&dir.join(CHECKPOINT), e);
+        let mut bytes = bincode::serde::encode_to_vec(self, bincode::config::standard()).map_err(err)?;
+        bytes.extend(bincode::serde::encode_to_vec(&ext, bincode::config::standard()).map_err(err)?);
         write_atomic(&dir.join(CHECKPOINT), &bytes)
     }
 
@@ -95,6 +112,7 @@ impl Checkpoint {
         // is named as such, not as corrupt.
         if let Ok((v, _)) = bincode::serde::decode_from_slice::<u32, _>(&bytes, bincode::config::standard())
             && v != CHECKPOINT_VERSION
+            && v != 4
             && v < 100
         {
             return Err(Error::InvalidSetting {
@@ -102,14 +120,37 @@ impl Checkpoint {
                 value: path.display().to_string(),
                 allowed: format!(
                     "the checkpoint has format version {v} and this hertzchain reads version {CHECKPOINT_VERSION} \
-                     (version 3 sweeps any scene key); rerun the sweep into a new folder, or with `force`"
+                     (version 3 sweeps any scene key, version 5 extrapolates ensembles); rerun the sweep into a new folder, or with `force`"
                 ),
             });
         }
-        let (c, used): (Checkpoint, usize) = bincode::serde::decode_from_slice(&bytes, bincode::config::standard())
+        let (mut c, used): (Checkpoint, usize) = bincode::serde::decode_from_slice(&bytes, bincode::config::standard())
             .map_err(|e| corrupt(e.to_string()))?;
-        if used != bytes.len() || c.version != CHECKPOINT_VERSION || c.results.len() != c.config.len() {
+        let ext = match c.version {
+            4 => Extension::default(),
+            _ => {
+                let (ext, more): (Extension, usize) =
+                    bincode::serde::decode_from_slice(&bytes[used.min(bytes.len())..], bincode::config::standard())
+                        .map_err(|e| corrupt(e.to_string()))?;
+                if used + more != bytes.len() {
+                    return Err(corrupt("unexpected length".into()));
+                }
+                ext
+            }
+        };
+        let held = c.results.iter().flatten().count();
+        let length_ok = if c.version == 4 {
+            used == bytes.len()
+        } else {
+            ext.integration.len() == held
+        };
+        if !length_ok || !(c.version == 4 || c.version == CHECKPOINT_VERSION) || c.results.len() != c.config.len() {
             return Err(corrupt("unexpected length or version".into()));
+        }
+        c.version = CHECKPOINT_VERSION;
+        c.config.extrapolate = ext.extrapolate;
+        for (r, p) in c.results.iter_mut().flatten().zip(ext.integration) {
+            r.integration = p;
         }
         Ok(Some(c))
     }

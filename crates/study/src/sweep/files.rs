@@ -32,16 +32,20 @@ pub fn write_results(ckpt: &Checkpoint, dir: &Path) -> Result<()> {
     let axes = &ckpt.config.axes;
     // A sweep of driven scenes has a transmission column too.
     let transmission = ckpt.results.iter().flatten().any(|r| r.transmission.is_some());
+    // An extrapolating sweep says how each point was computed.
+    let integration = ckpt.config.extrapolate;
     let header = axes
         .iter()
         .map(|a| a.column())
         .chain(outputs)
-        .chain(transmission.then_some("transmission"));
+        .chain(transmission.then_some("transmission"))
+        .chain(integration.then_some("integration"));
     w.write_record(header).map_err(|e| io_err(&path, e))?;
     for r in ckpt.results.iter().flatten() {
         let c = ckpt.config.coords(r.index);
         let coords = axes.iter().zip(&c).map(|(a, &j)| a.values.text(j));
         let extra = transmission.then(|| fmt_opt(r.transmission));
+        let how = integration.then(|| super::PointIntegration::text(r.integration.as_ref()));
         w.write_record(
             coords
                 .chain([
@@ -57,7 +61,8 @@ pub fn write_results(ckpt: &Checkpoint, dir: &Path) -> Result<()> {
                     r.f_n_flag.map_or(String::new(), |f| f.to_string()),
                     r.status.to_string(),
                 ])
-                .chain(extra),
+                .chain(extra)
+                .chain(how),
         )
         .map_err(|e| io_err(&path, e))?;
     }
@@ -139,6 +144,22 @@ pub(super) fn write_metadata(
     // their own after a lane met a contact that may slide.
     if let Some(p) = paths {
         meta["paths_this_run"] = serde_json::json!(p);
+    }
+    // An extrapolating sweep: how many of the folder's points were
+    // extrapolated, and how many fell back to RK45.
+    if ckpt.config.extrapolate {
+        let held = || ckpt.results.iter().flatten().map(|r| r.integration.as_ref());
+        let extrapolated = held()
+            .filter(|p| matches!(p, Some(super::PointIntegration::Extrapolated)))
+            .count();
+        let fallback = held()
+            .filter(|p| matches!(p, Some(super::PointIntegration::Fallback(_))))
+            .count();
+        meta["integration"] = serde_json::json!({
+            "extrapolated": extrapolated,
+            "rk45_fallback": fallback,
+            "rk45": held().count() - extrapolated - fallback,
+        });
     }
     let path = dir.join(METADATA);
     let text = serde_json::to_string_pretty(&meta).map_err(|e| io_err(&path, e))?;

@@ -108,6 +108,13 @@ pub struct SweepConfig {
     /// summarises each point of the other axes.
     #[serde(default)]
     pub ensemble: bool,
+    /// An ensemble sweep whose integrator was left to the default: its
+    /// points that an ensemble run would extrapolate
+    /// ([`crate::ensemble::Integration::Extrapolated`]) are computed so
+    /// (so `sweep` and `run` of one ensemble give the same numbers), the
+    /// others by `method`. (Kept in the checkpoint after the results.)
+    #[serde(skip)]
+    pub extrapolate: bool,
 }
 
 /// One grid point's paper coordinates: N, q and ω, swept or the base
@@ -147,6 +154,7 @@ impl SweepConfig {
             method,
             t_end_us,
             ensemble: false,
+            extrapolate: false,
         }
     }
 

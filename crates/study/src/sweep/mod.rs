@@ -26,7 +26,7 @@ pub use checkpoint::{Checkpoint, write_atomic};
 pub use files::{ENSEMBLE, write_results};
 pub use grid::{Axis, AxisValues, Point, SweepConfig};
 pub use merge::{load_results, merge};
-pub use points::{PointResult, PointStatus, Shard};
+pub use points::{PointIntegration, PointResult, PointStatus, Shard};
 pub use schedule::{SweepOptions, SweepSummary, run_sweep};
 
 #[cfg(test)]
@@ -68,9 +68,30 @@ mod tests {
         c.results[3] = Some(compute(&c.config, &c.config.doc().unwrap(), 3));
         c.save(&dir).unwrap();
         assert_eq!(Checkpoint::load(&dir).unwrap().unwrap(), c);
+        // What version 5 keeps after the results: the sweep's extrapolation
+        // and each point's integration.
+        c.config.extrapolate = true;
+        c.results[3].as_mut().unwrap().integration = Some(PointIntegration::Fallback("why".into()));
+        c.results[5] = Some(compute(&c.config, &c.config.doc().unwrap(), 5));
+        c.results[5].as_mut().unwrap().integration = Some(PointIntegration::Extrapolated);
+        c.save(&dir).unwrap();
+        let back = Checkpoint::load(&dir).unwrap().unwrap();
+        assert_eq!(back, c);
+        assert!(back.config.extrapolate);
         let bytes = fs::read(dir.join(CHECKPOINT)).unwrap();
-        fs::write(dir.join(CHECKPOINT), &bytes[..bytes.len() / 2]).unwrap();
-        let e = Checkpoint::load(&dir).unwrap_err().to_string();
-        assert!(e.contains("corrupt or truncated") && e.contains("`force`"), "{e}");
+        // Cut anywhere, in the results or in what follows them: refused.
+        for cut in [bytes.len() / 2, bytes.len() - 1, bytes.len() - 5] {
+            fs::write(dir.join(CHECKPOINT), &bytes[..cut]).unwrap();
+            let e = Checkpoint::load(&dir).unwrap_err().to_string();
+            assert!(
+                e.contains("corrupt or truncated") && e.contains("`force`"),
+                "{cut}: {e}"
+            );
+        }
+        let mut longer = bytes.clone();
+        longer.push(0);
+        fs::write(dir.join(CHECKPOINT), &longer).unwrap();
+        assert!(Checkpoint::load(&dir).is_err());
+        let _ = fs::remove_dir_all(&dir);
     }
 }

@@ -34,6 +34,33 @@ pub struct PointResult {
     pub transmission: Option<f64>,
     /// Whether the point gave its ratios, and if not why.
     pub status: PointStatus,
+    /// How a point of an extrapolating sweep ([`super::SweepConfig::extrapolate`])
+    /// was computed; None: by the sweep's method. (Kept in the checkpoint
+    /// after the results, see [`super::checkpoint`].)
+    #[serde(skip)]
+    pub integration: Option<PointIntegration>,
+}
+
+/// How a point of an extrapolating sweep was computed.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum PointIntegration {
+    /// Richardson-extrapolated Verlet: two runs, at 2 and 4 × the default
+    /// step, combined ([`crate::ErrorBasis::Extrapolation`]).
+    Extrapolated,
+    /// RK45 at its defaults instead: the two runs did not agree (or one
+    /// failed), for the reason given.
+    Fallback(String),
+}
+
+impl PointIntegration {
+    /// The `integration` column of results.csv.
+    pub fn text(p: Option<&PointIntegration>) -> String {
+        match p {
+            Some(PointIntegration::Extrapolated) => "extrapolated".into(),
+            Some(PointIntegration::Fallback(why)) => format!("rk45 ({why})"),
+            None => "rk45".into(),
+        }
+    }
 }
 
 /// What became of one grid point (the `status` column of results.csv).

@@ -4,7 +4,8 @@
 
 use super::{
     CHECKPOINT, METADATA, RESULTS, checkpoint::Checkpoint, checkpoint::io_err, files::ENSEMBLE, files::write_metadata,
-    files::write_results, grid::SweepConfig, points::PointResult, points::PointStatus, points::Shard,
+    files::write_results, grid::SweepConfig, points::PointIntegration, points::PointResult, points::PointStatus,
+    points::Shard,
 };
 use crate::batch::{ChainPath, LaneClass, PathCounts, SlideTally};
 use crate::scene::SceneDoc;
@@ -103,6 +104,67 @@ fn compute_batch(
     });
 }
 
+/// An extrapolating sweep's points: those an ensemble run would
+/// extrapolate, in lane batches on `lanes` (None: one run at a time, the
+/// same bits), longest chains first, filed as they finish; returns the
+/// others, for the sweep's method.
+fn extrapolate_points(
+    config: &SweepConfig,
+    doc: &SceneDoc,
+    pending: &[usize],
+    lanes: Option<LaneKernel>,
+    stopped: &(dyn Fn() -> bool + Sync),
+    file: &(dyn Fn(PointResult, ChainPath) + Sync),
+) -> Vec<usize> {
+    use crate::ensemble::extrapolate;
+    let cfg = RunConfig {
+        method: config.method,
+        t_end_us: config.t_end_us,
+        ..RunConfig::default()
+    };
+    let scope: Vec<Option<(ChainSpec, usize)>> = pending
+        .par_iter()
+        .map(|&i| {
+            let s = config.scene(doc, i).ok()?;
+            extrapolate::in_scope(&s.chain, &cfg).then(|| {
+                let n = s.chain.grains();
+                (s.chain, n)
+            })
+        })
+        .collect();
+    let mut batched: Vec<(usize, ChainSpec, usize)> = pending
+        .iter()
+        .zip(scope.iter())
+        .filter_map(|(&i, s)| s.as_ref().map(|(spec, n)| (i, spec.clone(), *n)))
+        .collect();
+    batched.sort_by_key(|p| std::cmp::Reverse(p.2));
+    let chunks: Vec<&[(usize, ChainSpec, usize)]> = batched.chunks(BATCH_CHAINS).collect();
+    let slides = SlideTally::default();
+    let next = AtomicUsize::new(0);
+    rayon::broadcast(|_| {
+        while !stopped() {
+            let Some(chunk) = chunks.get(next.fetch_add(1, Ordering::Relaxed)) else {
+                break;
+            };
+            let specs: Vec<ChainSpec> = chunk.iter().map(|p| p.1.clone()).collect();
+            for (p, x) in chunk.iter().zip(extrapolate::run_batch(&specs, &cfg, lanes, &slides)) {
+                let mut r = point_result(config, p.0, x.outcome);
+                r.integration = Some(match x.fallback {
+                    None => PointIntegration::Extrapolated,
+                    Some(why) => PointIntegration::Fallback(why),
+                });
+                file(r, x.path);
+            }
+        }
+    });
+    pending
+        .iter()
+        .zip(&scope)
+        .filter(|p| p.1.is_none())
+        .map(|p| *p.0)
+        .collect()
+}
+
 /// `points` cut into batches in order: the first `small` of one lane-width
 /// each, then of [`BATCH_CHAINS`].
 fn graded_chunks<T>(points: &[T], small: usize) -> Vec<&[T]> {
@@ -180,6 +242,7 @@ fn point_result(config: &SweepConfig, index: usize, r: Result<crate::RunOutcome>
                 dt_us: o.dt_us,
                 transmission,
                 status,
+                integration: None,
             }
         }
         Err(e) => PointResult {
@@ -196,6 +259,7 @@ fn point_result(config: &SweepConfig, index: usize, r: Result<crate::RunOutcome>
             dt_us: 0.0,
             transmission: None,
             status: PointStatus::Failed { error: e.to_string() },
+            integration: None,
         },
     }
 }
@@ -299,6 +363,7 @@ pub fn run_sweep(
         // one by one (a batch of chains that run on their own would keep
         // a core on BATCH_CHAINS of them while the other idles).
         let alone: Vec<usize> = match lanes {
+            _ if config.extrapolate => extrapolate_points(config, doc, &pending, opts.lanes, &stopped, &file),
             Some(kernel) => {
                 let class: Vec<(LaneClass, usize)> = pending
                     .par_iter()
