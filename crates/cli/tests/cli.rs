@@ -1047,7 +1047,7 @@ fn ensemble_sweeps_summarise_their_realisations_and_shard() {
         d.to_string_lossy().into_owned()
     };
     let (one, s0, s1, merged) = (dir("ens-one"), dir("ens-s0"), dir("ens-s1"), dir("ens-merged"));
-    for (extra, out) in [(None, &one), (Some("0/2"), &s0), (Some("1/2"), &s1)] {
+    let sweep = |out: &str, extra: &[&str]| {
         let mut args = vec![
             "sweep",
             "--quiet",
@@ -1058,11 +1058,16 @@ fn ensemble_sweeps_summarise_their_realisations_and_shard() {
             "--out",
             out,
         ];
-        if let Some(s) = extra {
-            args.extend(["--shard", s]);
-        }
+        args.extend(extra);
         let o = hertzchain(&args);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    for (extra, out) in [
+        (&[][..], &one),
+        (&["--shard", "0/2"][..], &s0),
+        (&["--shard", "1/2"][..], &s1),
+    ] {
+        sweep(out, extra);
     }
     let o = hertzchain(&["merge", &s0, &s1, "--out", &merged]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -1110,20 +1115,7 @@ fn ensemble_sweeps_summarise_their_realisations_and_shard() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("0 points computed, 12 reused"));
     assert_eq!(std::fs::read_to_string(format!("{one}/results.csv")).unwrap(), results);
     let rk = dir("ens-rk45");
-    let args = [
-        "sweep",
-        "--quiet",
-        "--scene",
-        &base,
-        "--set",
-        "chain.taper=0,0.05",
-        "--integrator",
-        "rk45",
-        "--out",
-        &rk,
-    ];
-    let o = hertzchain(&args);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    sweep(&rk, &["--integrator", "rk45"]);
     let rk_results = std::fs::read_to_string(format!("{rk}/results.csv")).unwrap();
     assert!(rk_results.lines().next().unwrap().ends_with(",status"), "{rk_results}");
     let rk_ens = std::fs::read_to_string(format!("{rk}/ensemble.csv")).unwrap();
