@@ -217,7 +217,10 @@ pub(crate) fn sweep_command(a: &SweepArgs) -> Result<()> {
             .filter(|&i| i < n)
             .with_context(|| format!("--show-point {dir} {index}: give a point index from 0 to {}", n - 1))?;
         println!("# point {i} of the sweep in {dir}: {}", ckpt.config.describe(i));
-        print!("{}", ckpt.config.scene_text(i)?);
+        let extrapolated = ckpt.results[i]
+            .as_ref()
+            .is_some_and(|r| r.integration == Some(hertzchain_study::sweep::PointIntegration::Extrapolated));
+        print!("{}", ckpt.config.scene_text_as(i, extrapolated)?);
         return Ok(());
     }
     let out = a.out.clone().context("give --out DIR")?;

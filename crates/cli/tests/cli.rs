@@ -1114,6 +1114,17 @@ fn ensemble_sweeps_summarise_their_realisations_and_shard() {
     ]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("0 points computed, 12 reused"));
     assert_eq!(std::fs::read_to_string(format!("{one}/results.csv")).unwrap(), results);
+    // --show-point of an extrapolated realisation: a one-realisation
+    // ensemble, which `run` extrapolates to the same bits.
+    let shown = hertzchain(&["sweep", "--show-point", &one, "8"]);
+    let point = scene("ens-point.toml", &String::from_utf8_lossy(&shown.stdout));
+    let run = hertzchain(&["run", "--scene", &point, "--format", "json"]);
+    let json: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let row8: Vec<&str> = results.lines().nth(9).unwrap().split(',').collect();
+    for (k, col) in [("t_n", 2), ("f_n", 3)] {
+        let got = json["realisations"][0][k].as_f64().unwrap();
+        assert_eq!(got, row8[col].parse::<f64>().unwrap(), "{k}: {json}");
+    }
     let rk = dir("ens-rk45");
     sweep(&rk, &["--integrator", "rk45"]);
     let rk_results = std::fs::read_to_string(format!("{rk}/results.csv")).unwrap();

@@ -352,10 +352,24 @@ impl SweepConfig {
     /// The scene of point `index` as scene-file TOML, with the sweep's run
     /// settings as its `[run]`: `run --scene` on it repeats the point.
     pub fn scene_text(&self, index: usize) -> Result<String> {
+        self.scene_text_as(index, false)
+    }
+
+    /// [`Self::scene_text`] of a point computed `extrapolated`
+    /// ([`super::PointIntegration::Extrapolated`]): a one-realisation
+    /// ensemble with no integrator named, which `run` extrapolates the same
+    /// way (a single run does not).
+    pub fn scene_text_as(&self, index: usize, extrapolated: bool) -> Result<String> {
         let mut d = self.doc()?;
         let mut set = |key: &str, v: toml::Value| d.set_str(key, v);
         for (a, &j) in self.axes.iter().zip(&self.coords(index)) {
             set(&a.key, a.values.toml(j))?;
+        }
+        if extrapolated {
+            set("disorder.ensemble", toml::Value::Integer(1))?;
+            set("run.t_end_us", toml::Value::Float(self.t_end_us))?;
+            d.set_str("run.until", toml::Value::String("first-peaks".into()))?;
+            return d.to_toml();
         }
         match self.method {
             Method::Rk45(r) => {
