@@ -1114,6 +1114,22 @@ fn ensemble_sweeps_summarise_their_realisations_and_shard() {
     ]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("0 points computed, 12 reused"));
     assert_eq!(std::fs::read_to_string(format!("{one}/results.csv")).unwrap(), results);
+    // Resumed with an integrator named, it would mix methods: refused, saying why.
+    check_error(
+        &[
+            "sweep",
+            "--scene",
+            &base,
+            "--set",
+            "chain.taper=0,0.05",
+            "--out",
+            &one,
+            "--resume",
+            "--integrator",
+            "rk45",
+        ],
+        &["extrapolates its ensemble", "without an integrator"],
+    );
     // --show-point of an extrapolated realisation: a one-realisation
     // ensemble, which `run` extrapolates to the same bits.
     let shown = hertzchain(&["sweep", "--show-point", &one, "8"]);

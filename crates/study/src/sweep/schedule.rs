@@ -290,13 +290,34 @@ pub fn run_sweep(
             }
             c
         }
-        Some(_) => {
+        Some(c) => {
+            // (The one difference a resume with or without a named
+            // integrator makes: say which way the folder's sweep went.)
+            let only_extrapolation = c.shard == opts.shard
+                && SweepConfig {
+                    extrapolate: config.extrapolate,
+                    ..c.config.clone()
+                } == *config;
+            let why = match (only_extrapolation, c.config.extrapolate) {
+                (true, true) => {
+                    "this folder's sweep extrapolates its ensemble (it was started with no integrator \
+                                 named): resume it without an integrator, or use another folder, or `force` to \
+                                 overwrite it"
+                }
+                (true, false) => {
+                    "this folder's sweep runs its ensemble on the integrator it was started with: \
+                                  resume it with that integrator named, or use another folder, or `force` to \
+                                  overwrite it"
+                }
+                _ => {
+                    "this folder holds a different sweep (other axes, settings or shard); use another folder, \
+                      or `force` to overwrite it"
+                }
+            };
             return Err(Error::InvalidSetting {
                 name: "out".into(),
                 value: opts.out.display().to_string(),
-                allowed: "this folder holds a different sweep (other axes, settings or shard); use \
-                          another folder, or `force` to overwrite it"
-                    .into(),
+                allowed: why.into(),
             });
         }
         None => Checkpoint::new(config.clone(), opts.shard),
