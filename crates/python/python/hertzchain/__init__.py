@@ -526,7 +526,11 @@ def sweep(
     (``{"load.force_kn": [0.01, 0.1]}``), outermost first. Integer values
     make an integer axis. ``integrator`` "rk45" (default) or "verlet"
     (default with ``dt_us``); ``kernel`` picks Verlet's SIMD lanes ("auto",
-    "scalar", "portable", "avx2", "avx512", "avx512-fast").
+    "scalar", "portable", "avx2", "avx512", "avx512-fast"). A scene with
+    ``[disorder] ensemble = M`` sweeps its realisations (``disorder.seed``);
+    with no integrator named they are computed as ``run_scene`` computes
+    them (an elastic chain's by extrapolated Verlet in the lanes, the
+    ``integration`` column says which), the same numbers bit for bit.
 
     Ctrl-C stops the sweep and keeps its checkpoint: call again with the
     same ``out`` and ``resume=True`` to compute only the rest.
