@@ -285,8 +285,16 @@ pub(crate) fn sweep_command(a: &SweepArgs) -> Result<()> {
         } else {
             String::new()
         };
+        // (An ensemble left to the default integrator: how its realisations ran.)
+        let how = match s.extrapolated {
+            Some((x, 0)) => format!(", {x} of the folder's points extrapolated"),
+            Some((x, f)) => {
+                format!(", {x} of the folder's points extrapolated ({f} fell back to RK45: see results.csv)")
+            }
+            None => String::new(),
+        };
         eprintln!(
-            "{} points computed{paths}, {} reused from the checkpoint, {} failed, {:.2} s; wrote {}",
+            "{} points computed{paths}, {} reused from the checkpoint, {} failed{how}, {:.2} s; wrote {}",
             s.computed,
             s.reused,
             s.failed,

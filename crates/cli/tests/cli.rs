@@ -1112,7 +1112,11 @@ fn ensemble_sweeps_summarise_their_realisations_and_shard() {
         &one,
         "--resume",
     ]);
-    assert!(String::from_utf8_lossy(&o.stderr).contains("0 points computed, 12 reused"));
+    let said = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        said.contains("0 points computed, 12 reused") && said.contains("12 of the folder's points extrapolated,"),
+        "{said}"
+    );
     assert_eq!(std::fs::read_to_string(format!("{one}/results.csv")).unwrap(), results);
     // Resumed with an integrator named, it would mix methods: refused, saying why.
     check_error(

@@ -60,6 +60,10 @@ pub struct SweepSummary {
     /// The paths this call's points took (a Verlet sweep's lane batches;
     /// every point of another sweep runs on its own).
     pub paths: PathCounts,
+    /// An extrapolating sweep ([`SweepConfig::extrapolate`]): of the
+    /// folder's points, how many were extrapolated and how many fell back
+    /// to RK45 (the rest ran on the sweep's method); None for another sweep.
+    pub extrapolated: Option<(usize, usize)>,
 }
 
 pub(super) fn compute(config: &SweepConfig, doc: &SceneDoc, index: usize) -> PointResult {
@@ -479,11 +483,19 @@ pub fn run_sweep(
     let failed = ckpt.results.iter().flatten().filter(|r| !r.status.is_ok()).count();
     let wall_s = start.elapsed().as_secs_f64();
     write_metadata(&ckpt, &opts.out, started, wall_s, metadata_extra, Some(paths))?;
+    let extrapolated = config.extrapolate.then(|| {
+        let how = || ckpt.results.iter().flatten().filter_map(|r| r.integration.as_ref());
+        (
+            how().filter(|p| **p == PointIntegration::Extrapolated).count(),
+            how().filter(|p| matches!(p, PointIntegration::Fallback(_))).count(),
+        )
+    });
     Ok(SweepSummary {
         computed: pending.len(),
         reused,
         failed,
         wall_s,
         paths,
+        extrapolated,
     })
 }
