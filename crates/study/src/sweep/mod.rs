@@ -9,6 +9,7 @@
 //! killed and resumed, or in shards merged afterwards).
 
 mod checkpoint;
+mod extrapolated;
 mod files;
 mod grid;
 mod merge;

@@ -78,7 +78,7 @@ pub(super) fn compute(config: &SweepConfig, doc: &SceneDoc, index: usize) -> Poi
 
 /// Chains per lane-batched task: enough to keep the lanes full, few enough
 /// to balance the threads.
-const BATCH_CHAINS: usize = 4 * hertzchain_integrate::LANES;
+pub(super) const BATCH_CHAINS: usize = 4 * hertzchain_integrate::LANES;
 
 fn compute_batch(
     config: &SweepConfig,
@@ -106,67 +106,6 @@ fn compute_batch(
     crate::batch::run_verlet_batch_measuring(&specs, dt_us, config.t_end_us, kernel, measure, slides, |k, r, path| {
         send(point_result(config, at[k], r), path);
     });
-}
-
-/// An extrapolating sweep's points: those an ensemble run would
-/// extrapolate, in lane batches on `lanes` (None: one run at a time, the
-/// same bits), longest chains first, filed as they finish; returns the
-/// others, for the sweep's method.
-fn extrapolate_points(
-    config: &SweepConfig,
-    doc: &SceneDoc,
-    pending: &[usize],
-    lanes: Option<LaneKernel>,
-    stopped: &(dyn Fn() -> bool + Sync),
-    file: &(dyn Fn(PointResult, ChainPath) + Sync),
-) -> Vec<usize> {
-    use crate::ensemble::extrapolate;
-    let cfg = RunConfig {
-        method: config.method,
-        t_end_us: config.t_end_us,
-        ..RunConfig::default()
-    };
-    let scope: Vec<Option<(ChainSpec, usize)>> = pending
-        .par_iter()
-        .map(|&i| {
-            let s = config.scene(doc, i).ok()?;
-            extrapolate::in_scope(&s.chain, &cfg).then(|| {
-                let n = s.chain.grains();
-                (s.chain, n)
-            })
-        })
-        .collect();
-    let mut batched: Vec<(usize, ChainSpec, usize)> = pending
-        .iter()
-        .zip(scope.iter())
-        .filter_map(|(&i, s)| s.as_ref().map(|(spec, n)| (i, spec.clone(), *n)))
-        .collect();
-    batched.sort_by_key(|p| std::cmp::Reverse(p.2));
-    let chunks: Vec<&[(usize, ChainSpec, usize)]> = batched.chunks(BATCH_CHAINS).collect();
-    let slides = SlideTally::default();
-    let next = AtomicUsize::new(0);
-    rayon::broadcast(|_| {
-        while !stopped() {
-            let Some(chunk) = chunks.get(next.fetch_add(1, Ordering::Relaxed)) else {
-                break;
-            };
-            let specs: Vec<ChainSpec> = chunk.iter().map(|p| p.1.clone()).collect();
-            for (p, x) in chunk.iter().zip(extrapolate::run_batch(&specs, &cfg, lanes, &slides)) {
-                let mut r = point_result(config, p.0, x.outcome);
-                r.integration = Some(match x.fallback {
-                    None => PointIntegration::Extrapolated,
-                    Some(why) => PointIntegration::Fallback(why),
-                });
-                file(r, x.path);
-            }
-        }
-    });
-    pending
-        .iter()
-        .zip(&scope)
-        .filter(|p| p.1.is_none())
-        .map(|p| *p.0)
-        .collect()
 }
 
 /// `points` cut into batches in order: the first `small` of one lane-width
@@ -221,7 +160,7 @@ fn longest_first(config: &SweepConfig, doc: &SceneDoc, pending: &[usize]) -> Vec
     order.into_iter().map(|k| pending[k]).collect()
 }
 
-fn point_result(config: &SweepConfig, index: usize, r: Result<crate::RunOutcome>) -> PointResult {
+pub(super) fn point_result(config: &SweepConfig, index: usize, r: Result<crate::RunOutcome>) -> PointResult {
     match r {
         Ok(o) => {
             let transmission = o.transmission.and_then(|t| t.ratio);
@@ -388,7 +327,7 @@ pub fn run_sweep(
         // one by one (a batch of chains that run on their own would keep
         // a core on BATCH_CHAINS of them while the other idles).
         let alone: Vec<usize> = match lanes {
-            _ if config.extrapolate => extrapolate_points(config, doc, &pending, opts.lanes, &stopped, &file),
+            _ if config.extrapolate => super::extrapolated::points(config, doc, &pending, opts.lanes, &stopped, &file),
             Some(kernel) => {
                 let class: Vec<(LaneClass, usize)> = pending
                     .par_iter()
