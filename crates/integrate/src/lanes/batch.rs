@@ -8,6 +8,7 @@
 use super::dashpot::DashpotRows;
 use super::drive::DriveRows;
 use super::law::{LawElasticForces, LawExactForces};
+use super::mix::Mix;
 use super::{
     LANES, Lane, kernels::ElasticForces, kernels::ExactForces, kernels::near_any, kernels::step_avx2,
     kernels::step_avx2_body_force, kernels::step_avx512, kernels::step_avx512_elastic, kernels::step_avx512_fast,
@@ -71,6 +72,9 @@ pub struct VerletLanes {
     /// Per contact, the overlap a watched lane's contact may reach
     /// ([`Self::watch_range`]; +∞ elsewhere), mm.
     pub(super) range_limit: Vec<Lane>,
+    /// What the occupied lanes hold, for the step's choice of pass; None
+    /// after a load or a clear until the next step works it out.
+    pub(super) mix: Option<Mix>,
 }
 
 impl VerletLanes {
@@ -115,6 +119,7 @@ impl VerletLanes {
             dashpot: DashpotRows::new(n + 2),
             drive: DriveRows::new(n + 2),
             range_limit: vec![[f64::INFINITY; LANES]; n + 2],
+            mix: None,
         }
     }
 
@@ -131,6 +136,7 @@ impl VerletLanes {
     /// Puts `chain` into `lane` at t = 0 with step `dt_us` (validated as
     /// [`Verlet::new`](crate::Verlet::new) does).
     pub fn load(&mut self, lane: usize, model: &Model, dt_us: f64) -> Result<()> {
+        self.mix = None;
         let (chain, table) = (model.chain(), model.table());
         let n = chain.len();
         if n > self.n || lane >= LANES {
@@ -230,6 +236,7 @@ impl VerletLanes {
 
     /// Empties `lane`: dt = 0, so nothing in it moves.
     pub fn clear(&mut self, lane: usize) {
+        self.mix = None;
         for arr in [
             &mut self.u,
             &mut self.v,
@@ -277,16 +284,6 @@ impl VerletLanes {
     /// The contact law of the chain in `lane` (Hertz when empty).
     pub(super) fn law(&self, lane: usize) -> ContactLaw {
         self.law[lane]
-    }
-
-    /// Whether an occupied lane's law is not Hertz.
-    fn any_law(&self) -> bool {
-        (0..LANES).any(|l| self.grains[l] > 0 && !self.law[l].is_hertz())
-    }
-
-    /// Whether a lane under drag is occupied.
-    fn any_drag(&self) -> bool {
-        (0..LANES).any(|l| self.grains[l] > 0 && self.drag_rows[1][l] != 0.0)
     }
 
     /// Whether `lane` holds a chain.
@@ -362,18 +359,19 @@ impl VerletLanes {
         if m == 0 {
             return;
         }
-        // Without loss in any lane the blended force is the plain Hertz force
-        // (keep = 1), so the cheaper elastic pass gives the same bits.
-        let elastic = !self.lossy.iter().zip(&self.grains).any(|(&l, &n)| l && n > 0);
+        let mix = match self.mix {
+            Some(mix) => mix,
+            None => *self.mix.insert(Mix::of(self)),
+        };
+        let (elastic, body_force) = (mix.elastic, mix.body_force);
         // Whether the sliding check must run its full pass: the fused
         // AVX-512 kernels evaluate its cheap first test in registers.
         let mut near = !elastic;
-        let body_force = (0..LANES).any(|l| self.grains[l] > 0 && self.g[l] != 0.0) || self.any_drag();
         match (self.kernel, elastic) {
             // (A lossy lane under drag too: its sliding test reads the last
             // step's accelerations, before the kick.)
-            _ if self.dashpot.any() || self.drive.any() || self.any_law() || (!elastic && self.any_drag()) => {
-                let law = self.any_law();
+            _ if mix.dashpot || mix.drive || mix.law || (!elastic && mix.drag) => {
+                let law = mix.law;
                 match (self.kernel, elastic, law) {
                     #[cfg(target_arch = "x86_64")]
                     // SAFETY: every kernel but the portable one is chosen only

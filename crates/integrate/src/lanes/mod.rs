@@ -30,6 +30,7 @@ mod fused2;
 mod guard;
 mod kernels;
 mod law;
+mod mix;
 mod select;
 mod sliding;
 mod split;
