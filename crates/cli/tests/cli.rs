@@ -1102,7 +1102,7 @@ fn ensemble_sweeps_summarise_their_realisations_and_shard() {
         results.lines().skip(1).all(|l| l.ends_with(",ok,extrapolated")),
         "{results}"
     );
-    let o = hertzchain(&[
+    let resume = [
         "sweep",
         "--scene",
         &base,
@@ -1111,7 +1111,8 @@ fn ensemble_sweeps_summarise_their_realisations_and_shard() {
         "--out",
         &one,
         "--resume",
-    ]);
+    ];
+    let o = hertzchain(&resume);
     let said = String::from_utf8_lossy(&o.stderr);
     assert!(
         said.contains("0 points computed, 12 reused") && said.contains("12 of the folder's points extrapolated,"),
@@ -1120,18 +1121,7 @@ fn ensemble_sweeps_summarise_their_realisations_and_shard() {
     assert_eq!(std::fs::read_to_string(format!("{one}/results.csv")).unwrap(), results);
     // Resumed with an integrator named, it would mix methods: refused, saying why.
     check_error(
-        &[
-            "sweep",
-            "--scene",
-            &base,
-            "--set",
-            "chain.taper=0,0.05",
-            "--out",
-            &one,
-            "--resume",
-            "--integrator",
-            "rk45",
-        ],
+        &[&resume[..], &["--integrator", "rk45"]].concat(),
         &["extrapolates its ensemble", "without an integrator"],
     );
     // --show-point of an extrapolated realisation: a one-realisation

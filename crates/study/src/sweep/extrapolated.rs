@@ -32,33 +32,37 @@ pub(super) fn points(
         t_end_us: config.t_end_us,
         ..RunConfig::default()
     };
-    let scope: Vec<Option<(ChainSpec, usize)>> = pending
+    let scope: Vec<Option<ChainSpec>> = pending
         .par_iter()
         .map(|&i| {
             let s = config.scene(doc, i).ok()?;
-            extrapolate::in_scope(&s.chain, &cfg).then(|| {
-                let n = s.chain.grains();
-                (s.chain, n)
-            })
+            extrapolate::in_scope(&s.chain, &cfg).then_some(s.chain)
         })
         .collect();
-    let mut batched: Vec<(usize, ChainSpec, usize)> = pending
+    let alone: Vec<usize> = pending
         .iter()
-        .zip(scope.iter())
-        .filter_map(|(&i, s)| s.as_ref().map(|(spec, n)| (i, spec.clone(), *n)))
+        .zip(&scope)
+        .filter(|p| p.1.is_none())
+        .map(|p| *p.0)
         .collect();
-    batched.sort_by_key(|p| std::cmp::Reverse(p.2));
-    let chunks: Vec<&[(usize, ChainSpec, usize)]> = batched.chunks(BATCH_CHAINS).collect();
+    // Longest chains first: the last batches to finish are the short ones.
+    let mut batched: Vec<(usize, ChainSpec)> = pending
+        .iter()
+        .zip(scope)
+        .filter_map(|(&i, s)| s.map(|spec| (i, spec)))
+        .collect();
+    batched.sort_by_key(|p| std::cmp::Reverse(p.1.grains()));
+    let (index, specs): (Vec<usize>, Vec<ChainSpec>) = batched.into_iter().unzip();
+    let chunks: Vec<(&[usize], &[ChainSpec])> = index.chunks(BATCH_CHAINS).zip(specs.chunks(BATCH_CHAINS)).collect();
     let slides = SlideTally::default();
     let next = AtomicUsize::new(0);
     rayon::broadcast(|_| {
         while !stopped() {
-            let Some(chunk) = chunks.get(next.fetch_add(1, Ordering::Relaxed)) else {
+            let Some(&(index, specs)) = chunks.get(next.fetch_add(1, Ordering::Relaxed)) else {
                 break;
             };
-            let specs: Vec<ChainSpec> = chunk.iter().map(|p| p.1.clone()).collect();
-            for (p, x) in chunk.iter().zip(extrapolate::run_batch(&specs, &cfg, lanes, &slides)) {
-                let mut r = point_result(config, p.0, x.outcome);
+            for (&i, x) in index.iter().zip(extrapolate::run_batch(specs, &cfg, lanes, &slides)) {
+                let mut r = point_result(config, i, x.outcome);
                 r.integration = Some(match x.fallback {
                     None => PointIntegration::Extrapolated,
                     Some(why) => PointIntegration::Fallback(why),
@@ -67,10 +71,5 @@ pub(super) fn points(
             }
         }
     });
-    pending
-        .iter()
-        .zip(&scope)
-        .filter(|p| p.1.is_none())
-        .map(|p| *p.0)
-        .collect()
+    alone
 }
