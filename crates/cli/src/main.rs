@@ -134,10 +134,27 @@ fn quiet_on_closed_pipe() {
     }));
 }
 
+/// Starts the worker threads every command's parallel work runs on, the
+/// calling thread one of them: it works beside the others instead of
+/// sleeping while they do (on two cores, two threads rather than three).
+/// `threads`: `sweep --threads`; else `RAYON_NUM_THREADS` or one per core.
+fn start_pool(threads: Option<usize>) -> anyhow::Result<()> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .use_current_thread()
+        .build_global()
+        .context("the worker threads could not start")
+}
+
 fn main() -> ExitCode {
     quiet_on_closed_pipe();
     let cli = Cli::parse();
-    let result = match &cli.command {
+    let threads = match &cli.command {
+        // (`--threads 0` is refused by the sweep itself.)
+        Command::Sweep(a) => a.threads.filter(|&t| t > 0),
+        _ => None,
+    };
+    let result = start_pool(threads).and_then(|()| match &cli.command {
         Command::Run(a) => run_command(a),
         Command::Hardsphere(a) => hardsphere_command(a),
         Command::Bench(a) => bench_command(a),
@@ -148,7 +165,7 @@ fn main() -> ExitCode {
         Command::Optimize(a) => optimize::optimize_command(a),
         Command::Calibrate(a) => calibrate::calibrate_command(a),
         Command::Animate(a) => animate::animate_command(a),
-    };
+    });
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e)

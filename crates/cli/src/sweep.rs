@@ -64,7 +64,7 @@ pub(crate) struct SweepArgs {
     shard: Option<String>,
     /// Worker threads [default: all cores].
     #[arg(long, value_name = "N")]
-    threads: Option<usize>,
+    pub(crate) threads: Option<usize>,
     /// Verlet sweeps: step 8 chains at once in SIMD lanes on this kernel
     /// (auto: the widest this CPU runs), or one chain at a time (scalar).
     /// Results are bit-identical on all but avx512-fast.
@@ -237,11 +237,9 @@ pub(crate) fn sweep_command(a: &SweepArgs) -> Result<()> {
         Some(s) => Shard::parse(s)?,
         None => Shard::ALL,
     };
-    if let Some(t) = a.threads {
-        if t == 0 {
-            bail!("--threads 0: give at least one thread");
-        }
-        rayon::ThreadPoolBuilder::new().num_threads(t).build_global()?;
+    // (The pool of `--threads N` was started with the process.)
+    if a.threads == Some(0) {
+        bail!("--threads 0: give at least one thread");
     }
     let opts = SweepOptions {
         out: out.clone(),

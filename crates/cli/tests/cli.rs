@@ -384,6 +384,22 @@ fn sweep_is_deterministic_shardable_and_survives_sigkill() {
             .success()
     );
     assert_eq!(std::fs::read(one.join("results.csv")).unwrap(), reference);
+    // (The pool is the size asked for, the calling thread one of it; three
+    // threads on any machine give the same bytes too.)
+    let threads = |dir: &std::path::Path| {
+        let m: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("metadata.json")).unwrap()).unwrap();
+        m["threads"].as_u64()
+    };
+    assert_eq!(threads(&one), Some(1));
+    let three = tmp("sweep-three");
+    let _ = std::fs::remove_dir_all(&three);
+    assert!(
+        sweep(&["--out", &three.to_string_lossy(), "--threads", "3"])
+            .status
+            .success()
+    );
+    assert_eq!(threads(&three), Some(3));
+    assert_eq!(std::fs::read(three.join("results.csv")).unwrap(), reference);
 
     // Three shards merged give the same bytes.
     let mut dirs = Vec::new();
