@@ -35,6 +35,16 @@ struct Extension {
     integration: Vec<Option<PointIntegration>>,
 }
 
+/// How long a sweep computes before its checkpoint saves wait for the disk:
+/// before that a power loss may take at most this much of its work (its
+/// checkpoint is then missing or refused as corrupt, and the sweep runs
+/// again), and the wait (about half a millisecond here) would be a large
+/// share of a short sweep. A sweep resumed from a checkpoint waits at
+/// every save, so that a save never puts an unsynced file over a durable
+/// one; interruptions (Ctrl-C, a kill) lose nothing either way: the file
+/// system holds what the process wrote.
+pub(super) const DURABLE_AFTER: std::time::Duration = std::time::Duration::from_secs(1);
+
 pub(super) fn io_err(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::Output {
         path: path.to_path_buf(),
@@ -51,8 +61,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 /// Writes a file derived from the checkpoint (results.csv, ensemble.csv,
 /// metadata.json) atomically but without waiting for the disk: a reader
 /// sees the old file or the new one, never a part. The checkpoint is the
-/// durable record; should a power loss take a derived file, `--resume`
-/// writes it again from the checkpoint at once.
+/// durable record (once its sweep has run [`DURABLE_AFTER`]); should a
+/// power loss take a derived file, `--resume` writes it again from the
+/// checkpoint at once.
 pub(super) fn write_derived(path: &Path, bytes: &[u8]) -> Result<()> {
     replace(path, bytes, false)
 }
@@ -80,8 +91,14 @@ impl Checkpoint {
         }
     }
 
-    /// Saves atomically.
+    /// Saves atomically and durably.
     pub fn save(&self, dir: &Path) -> Result<()> {
+        self.save_as(dir, true)
+    }
+
+    /// Saves atomically; `durable`: waits for the disk too (else a power
+    /// loss within the file system's commit interval may take it).
+    pub(super) fn save_as(&self, dir: &Path, durable: bool) -> Result<()> {
         let ext = Extension {
             extrapolate: self.config.extrapolate,
             integration: self.results.iter().flatten().map(|r| r.integration.clone()).collect(),
@@ -89,7 +106,7 @@ impl Checkpoint {
         let err = |e: bincode::error::EncodeError| io_err(&dir.join(CHECKPOINT), e);
         let mut bytes = bincode::serde::encode_to_vec(self, bincode::config::standard()).map_err(err)?;
         bytes.extend(bincode::serde::encode_to_vec(&ext, bincode::config::standard()).map_err(err)?);
-        write_atomic(&dir.join(CHECKPOINT), &bytes)
+        replace(&dir.join(CHECKPOINT), &bytes, durable)
     }
 
     /// Loads the checkpoint of a sweep folder, if there is one.

@@ -3,9 +3,9 @@
 //! resume and shards.
 
 use super::{
-    CHECKPOINT, METADATA, RESULTS, checkpoint::Checkpoint, checkpoint::io_err, files::ENSEMBLE, files::write_metadata,
-    files::write_results, grid::SweepConfig, points::PointIntegration, points::PointResult, points::PointStatus,
-    points::Shard,
+    CHECKPOINT, METADATA, RESULTS, checkpoint::Checkpoint, checkpoint::DURABLE_AFTER, checkpoint::io_err,
+    files::ENSEMBLE, files::write_metadata, files::write_results, grid::SweepConfig, points::PointIntegration,
+    points::PointResult, points::PointStatus, points::Shard,
 };
 use crate::batch::{ChainPath, LaneClass, PathCounts, SlideTally};
 use crate::scene::SceneDoc;
@@ -125,6 +125,10 @@ struct Sink<'a, P> {
     total: usize,
     last_save: Instant,
     every: Duration,
+    /// Whether saves wait for the disk from the start (a resumed sweep),
+    /// and when the sweep started (they do from [`DURABLE_AFTER`] on).
+    durable: bool,
+    start: Instant,
     out: &'a Path,
     save_error: Option<Error>,
     paths: PathCounts,
@@ -139,11 +143,18 @@ impl<P: FnMut(usize, usize)> Sink<'_, P> {
         self.done += 1;
         (self.progress)(self.done, self.total);
         if self.last_save.elapsed() >= self.every {
-            if let Err(e) = self.ckpt.save(self.out) {
+            if let Err(e) = self.ckpt.save_as(self.out, self.durable()) {
                 self.save_error.get_or_insert(e);
             }
             self.last_save = Instant::now();
         }
+    }
+}
+
+impl<P> Sink<'_, P> {
+    /// Whether a save now waits for the disk.
+    fn durable(&self) -> bool {
+        self.durable || self.start.elapsed() >= DURABLE_AFTER
     }
 }
 
@@ -220,6 +231,7 @@ pub fn run_sweep(
     let started = SystemTime::now();
     fs::create_dir_all(&opts.out).map_err(|e| io_err(&opts.out, e))?;
     let existing = if opts.force { None } else { Checkpoint::load(&opts.out)? };
+    let existing_checkpoint = existing.is_some();
     let ckpt = match existing {
         Some(c) if c.config == *config && c.shard == opts.shard => {
             if !opts.resume {
@@ -311,6 +323,8 @@ pub fn run_sweep(
         done: reused,
         total: owned,
         last_save: Instant::now(),
+        durable: existing_checkpoint,
+        start,
         every: opts.checkpoint_every,
         out: &opts.out,
         save_error: None,
@@ -404,17 +418,19 @@ pub fn run_sweep(
         Some(p) => p.install(work),
         None => work(),
     }
+    let sink = sink.into_inner().unwrap_or_else(PoisonError::into_inner);
+    let durable = sink.durable();
     let Sink {
         ckpt,
         done,
         save_error,
         paths,
         ..
-    } = sink.into_inner().unwrap_or_else(PoisonError::into_inner);
+    } = sink;
     if let Some(e) = save_error {
         return Err(e);
     }
-    ckpt.save(&opts.out)?;
+    ckpt.save_as(&opts.out, durable)?;
     if done < owned {
         return Err(Error::Interrupted { done, total: owned });
     }
