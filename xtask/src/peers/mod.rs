@@ -28,6 +28,11 @@ struct Set {
     omega: &'static str,
     /// The same chains in the peer's syntax.
     peer: [&'static str; 3],
+    /// Timings of each code per repetition, back to back, of which the
+    /// repetition takes the median: a set of a few milliseconds is timed
+    /// several times, so that one sample of a noisy moment does not decide
+    /// it, the peer's and hertzchain's within the same second.
+    inner: usize,
 }
 
 const SETS: [Set; 2] = [
@@ -44,6 +49,7 @@ const SETS: [Set; 2] = [
         taper: "0,0.05,0.1",
         omega: "0",
         peer: ["3..20", "0,0.05,0.1", "0"],
+        inner: 5,
     },
     Set {
         name: "the paper's grid (2178 chains, N = 3…20, q, ω = 0…0.1 by 0.01)",
@@ -62,6 +68,7 @@ const SETS: [Set; 2] = [
             "0,0.01,0.02,0.03,0.04,0.05,0.06,0.07,0.08,0.09,0.1",
             "0,0.01,0.02,0.03,0.04,0.05,0.06,0.07,0.08,0.09,0.1",
         ],
+        inner: 1,
     },
 ];
 
@@ -103,6 +110,7 @@ fn max_errors(got: &Results, reference: &Results) -> Result<(f64, f64)> {
 
 /// The wall time of the peer's first timed pass, s, from the JSON line
 /// it prints last on stderr.
+/// The median of the peer's timings of its set (`--repeat`), s.
 fn peer_wall_s(stderr: &[u8]) -> Result<f64> {
     let stderr = String::from_utf8_lossy(stderr);
     let last = stderr
@@ -111,7 +119,13 @@ fn peer_wall_s(stderr: &[u8]) -> Result<f64> {
         .find(|l| l.starts_with('{'))
         .context("the peer printed no timing")?;
     let timing: serde_json::Value = serde_json::from_str(last)?;
-    timing["wall_s"][0].as_f64().context("peer wall_s")
+    let mut walls: Vec<f64> = (timing["wall_s"].as_array().context("peer wall_s")?.iter())
+        .map(|w| w.as_f64().context("peer wall_s"))
+        .collect::<Result<_>>()?;
+    if walls.is_empty() {
+        bail!("the peer printed no timing");
+    }
+    Ok(median(&mut walls))
 }
 
 /// The sweep's own wall time, s: `wall_s` of the metadata.json in `out`.
@@ -149,11 +163,13 @@ pub fn peers(root: &Path, repeat: usize, base: &str) -> Result<()> {
     let kernel = hertzchain_integrate::LaneKernel::detect().name();
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let mut md = String::new();
+    let inner = SETS[0].inner;
     writeln!(
         md,
         "# hertzchain against a hand-written numba Verlet\n\n\
          `cargo xtask peers` (this file is its output): {cpu}, {cores} cores, lane kernel {kernel}; \
-         {repeat} alternating repetitions, medians. The peer is `bench/peers/vv_numba.py` \
+         {repeat} alternating repetitions, medians (on the 54 chains each repetition times each code \
+         {inner} times back to back and takes the median). The peer is `bench/peers/vv_numba.py` \
          (velocity Verlet at dt = 1e-3 µs, one thread, the paper's per-step loss branch, stopped at \
          the first peaks: equal work), timed by its own clock around the set after a warm-up \
          (no interpreter start, no compilation); hertzchain is timed as a user runs it, the whole \
@@ -209,6 +225,7 @@ pub fn peers(root: &Path, repeat: usize, base: &str) -> Result<()> {
             let o = Command::new(&python)
                 .arg(&peer_script)
                 .args(["--chains", set.peer[0], "--taper", set.peer[1], "--omega", set.peer[2]])
+                .args(["--repeat", &set.inner.to_string()])
                 .output()?;
             if !o.status.success() {
                 bail!("the numba peer failed: {}", String::from_utf8_lossy(&o.stderr));
@@ -221,9 +238,14 @@ pub fn peers(root: &Path, repeat: usize, base: &str) -> Result<()> {
             peer_times.push(peer_wall_s(&o.stderr)?);
             for (c, (_, extra)) in contenders.iter().enumerate() {
                 let out = work.join(format!("c{c}"));
-                let (wall, own_s) = sweep(&out, extra)?;
-                times[c].push(wall);
-                own[c].push(own_s);
+                let (mut walls, mut owns) = (Vec::new(), Vec::new());
+                for _ in 0..set.inner {
+                    let (wall, own_s) = sweep(&out, extra)?;
+                    walls.push(wall);
+                    owns.push(own_s);
+                }
+                times[c].push(median(&mut walls));
+                own[c].push(median(&mut owns));
                 if rep == 0 {
                     errors[c] = max_errors(&read_results(&out)?, &reference)?;
                 }
