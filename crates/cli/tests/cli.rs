@@ -375,30 +375,24 @@ fn sweep_is_deterministic_shardable_and_survives_sigkill() {
         assert!(meta.get(key).is_some(), "metadata lacks {key}");
     }
 
-    // One thread gives the same bytes.
-    let one = tmp("sweep-one");
-    let _ = std::fs::remove_dir_all(&one);
-    assert!(
-        sweep(&["--out", &one.to_string_lossy(), "--threads", "1"])
-            .status
-            .success()
-    );
-    assert_eq!(std::fs::read(one.join("results.csv")).unwrap(), reference);
-    // (The pool is the size asked for, the calling thread one of it; three
-    // threads on any machine give the same bytes too.)
-    let threads = |dir: &std::path::Path| {
+    // One thread gives the same bytes, and so do three on any machine (the
+    // pool is the size asked for, the calling thread one of it).
+    let on_threads = |name: &str, threads: &str| {
+        let dir = tmp(name);
+        let _ = std::fs::remove_dir_all(&dir);
+        assert!(
+            sweep(&["--out", &dir.to_string_lossy(), "--threads", threads])
+                .status
+                .success()
+        );
         let m: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.join("metadata.json")).unwrap()).unwrap();
-        m["threads"].as_u64()
+        (dir, m["threads"].as_u64())
     };
-    assert_eq!(threads(&one), Some(1));
-    let three = tmp("sweep-three");
-    let _ = std::fs::remove_dir_all(&three);
-    assert!(
-        sweep(&["--out", &three.to_string_lossy(), "--threads", "3"])
-            .status
-            .success()
-    );
-    assert_eq!(threads(&three), Some(3));
+    let (one, threads) = on_threads("sweep-one", "1");
+    assert_eq!(std::fs::read(one.join("results.csv")).unwrap(), reference);
+    assert_eq!(threads, Some(1));
+    let (three, threads) = on_threads("sweep-three", "3");
+    assert_eq!(threads, Some(3));
     assert_eq!(std::fs::read(three.join("results.csv")).unwrap(), reference);
 
     // Three shards merged give the same bytes.
